@@ -1,0 +1,22 @@
+// Parameters of the core pipeline stages, one struct per stage, read from the scenario's
+// `pipeline:` section. Lengths in the file are in mm (`*_mm`), angles in degrees (`*_deg`);
+// the structs hold SI units.
+#pragma once
+
+#include "tracetwin/hal/config.hpp"
+
+namespace tracetwin::core {
+
+/// Resampling in space (thesis §6.2).
+struct ResampleParams {
+  double spacing_m = 1.5e-3;  ///< `resample_mm`, thesis Fig. 6.2 uses 1.5 mm
+};
+
+struct PipelineParams {
+  ResampleParams resample;
+};
+
+/// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.
+PipelineParams load_pipeline_params(hal::ConfigSection pipeline);
+
+}  // namespace tracetwin::core

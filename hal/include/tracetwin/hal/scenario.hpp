@@ -1,0 +1,44 @@
+// The top level of a scenario (sim) or hardware config (real cell) file.
+// Each layer reads its own section: sim/ the `cell` and `operator` sections and the "sim"
+// drivers' settings, core/ the `pipeline` section, the evaluator the `expect` section.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tracetwin/hal/config.hpp"
+
+namespace tracetwin::hal {
+
+/// One device of a scenario: which driver, and that driver's settings.
+struct DeviceConfig {
+  std::string kind;         ///< "tracker", "camera" or "robot"
+  std::string driver;       ///< registry name: "sim", "replay", "natnet", ...
+  ConfigSection settings;   ///< the device section; the driver reads the keys besides `driver`
+};
+
+struct Scenario {
+  std::string file;         ///< the scenario file as given
+  std::string name;         ///< `name:`, defaults to the file's stem
+  std::uint64_t seed = 1;   ///< `seed:`; every random draw derives from it
+  std::string description;  ///< `description:`, free text
+  ConfigSection root;
+  ConfigSection cell;       ///< `cell:` (sim only): model, workpiece, ...
+  ConfigSection operator_;  ///< `operator:` (sim only): the demonstrating hand
+  ConfigSection pipeline;   ///< `pipeline:`: parameters of the core stages
+  ConfigSection expect;     ///< `expect:`: bounds the report must meet
+  DeviceConfig tracker;
+  DeviceConfig camera;
+  DeviceConfig robot;
+
+  std::shared_ptr<ConfigDiagnostics> diagnostics() const { return root.diagnostics(); }
+};
+
+/// Loads the top level of `file` with command-line overrides ("a.b=v") applied first.
+/// Problems in the top level are collected in the returned scenario's diagnostics; a file
+/// that cannot be read or parsed, or a malformed override, throws ConfigError.
+Scenario load_scenario(const std::string& file, const std::vector<std::string>& overrides = {});
+
+}  // namespace tracetwin::hal

@@ -1,0 +1,31 @@
+// The optical tracker interface (OptiTrack in the real cell, sim::SimTracker in the twin).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "tracetwin/hal/types.hpp"
+
+namespace tracetwin::hal {
+
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+
+  /// Names of the rigid bodies this tracker reports (e.g. "pen", "tool", "scanner", "work").
+  virtual std::vector<std::string> body_names() const = 0;
+
+  /// Frame rate, Hz.
+  virtual double rate_hz() const = 0;
+
+  /// Blocks until the next frame and returns it. Time advances by one frame period:
+  /// wall-clock I/O on hardware, the shared simulated clock in the twin.
+  virtual TrackerFrame next_frame() = 0;
+
+  /// Measures one body while it stands still: the mean of its valid samples over
+  /// `duration_s`. Returns an invalid sample if no frame in that time was valid.
+  /// Throws std::invalid_argument naming the body if this tracker has no such body.
+  virtual RigidBodySample measure(const std::string& body, double duration_s);
+};
+
+}  // namespace tracetwin::hal

@@ -1,0 +1,47 @@
+#include "tracetwin/hal/scenario.hpp"
+
+#include <filesystem>
+
+namespace tracetwin::hal {
+
+namespace {
+DeviceConfig read_device(ConfigSection& devices, const std::string& kind) {
+  DeviceConfig d;
+  d.kind = kind;
+  d.settings = devices.section(kind);
+  if (!devices.has(kind)) {
+    devices.error(kind, "is required: expected a section with at least `driver: NAME`");
+    return d;
+  }
+  d.driver = d.settings.required_text("driver");
+  return d;
+}
+}  // namespace
+
+Scenario load_scenario(const std::string& file, const std::vector<std::string>& overrides) {
+  auto diagnostics = std::make_shared<ConfigDiagnostics>();
+  ConfigSection root = ConfigSection::load_file(file, diagnostics);
+  for (const auto& o : overrides) root.apply_override(o);
+
+  Scenario s;
+  s.file = file;
+  s.root = root;
+  s.name = root.text("name", std::filesystem::path(file).stem().string());
+  if (s.name.empty()) root.error("name", "expected a non-empty scenario name");
+  s.seed = root.unsigned_integer("seed", 1);
+  s.description = root.text("description", "");
+  s.cell = root.section("cell");
+  s.operator_ = root.section("operator");
+  s.pipeline = root.section("pipeline");
+  s.expect = root.section("expect");
+  ConfigSection devices = root.section("devices");
+  if (!root.has("devices")) root.error("devices", "is required: expected tracker, camera, robot");
+  s.tracker = read_device(devices, "tracker");
+  s.camera = read_device(devices, "camera");
+  s.robot = read_device(devices, "robot");
+  devices.finish();
+  root.finish();
+  return s;
+}
+
+}  // namespace tracetwin::hal

@@ -1,0 +1,11 @@
+# tracetwin_sim: the MuJoCo world and the simulated devices (implements hal/ interfaces).
+# MuJoCo and EGL headers are private to this library's .cpp files.
+
+add_library(tracetwin_sim
+  src/depth_renderer.cpp
+  src/devices.cpp
+)
+target_include_directories(tracetwin_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(tracetwin_sim
+  PUBLIC tracetwin_hal
+  PRIVATE mujoco::mujoco OpenGL::EGL OpenGL::OpenGL tracetwin_warnings)

@@ -1,0 +1,45 @@
+include(GoogleTest)
+
+function(tracetwin_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main tracetwin_warnings)
+  target_compile_definitions(${name} PRIVATE
+    TRACETWIN_SOURCE_DIR="${TRACETWIN_SOURCE_DIR}"
+    TRACETWIN_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+tracetwin_test(test_hal test_config.cpp test_registry.cpp test_types.cpp)
+target_link_libraries(test_hal PRIVATE tracetwin_hal)
+
+tracetwin_test(test_core_params test_core_params.cpp)
+target_link_libraries(test_core_params PRIVATE tracetwin_core)
+
+tracetwin_test(test_render test_render.cpp)
+target_link_libraries(test_render PRIVATE tracetwin_sim mujoco::mujoco)
+
+# The command line, as a user runs it.
+add_test(NAME cli_help COMMAND tracetwin --help)
+set_tests_properties(cli_help PROPERTIES PASS_REGULAR_EXPRESSION "tracetwin check")
+add_test(NAME cli_version COMMAND tracetwin --version)
+set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^tracetwin [0-9]+\\.[0-9]+")
+add_test(NAME cli_check_default COMMAND tracetwin check scenarios/default.yaml
+         WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_check_default PROPERTIES PASS_REGULAR_EXPRESSION "^ok")
+add_test(NAME cli_check_valid COMMAND tracetwin check ${CMAKE_CURRENT_SOURCE_DIR}/data/valid.yaml)
+set_tests_properties(cli_check_valid PROPERTIES PASS_REGULAR_EXPRESSION "^ok")
+# A misspelled key: exit 2, naming the file, the line (13) and the key.
+add_test(NAME cli_check_misspelled
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/misspelled.yaml
+                 -DEXPECT_RC=2 -DEXPECT_OUT=misspelled.yaml:13:3: pipeline.resampel_mm: unknown key
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_check_bad_override
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/valid.yaml\;--set\;pipeline.resample_mm=abc
+                 -DEXPECT_RC=2 -DEXPECT_OUT=--set: pipeline.resample_mm: expected a number
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_run_not_built
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DARGS=run
+                 -DEXPECT_RC=2 -DEXPECT_OUT=not built yet
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)

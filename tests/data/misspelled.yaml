@@ -1,0 +1,13 @@
+name: misspelled
+seed: 7
+cell:
+  model: ../../models/cell.xml
+devices:
+  tracker:
+    driver: sim
+  camera:
+    driver: sim
+  robot:
+    driver: sim
+pipeline:
+  resampel_mm: 1.5

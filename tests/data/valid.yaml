@@ -1,0 +1,13 @@
+name: valid
+seed: 7
+cell:
+  model: ../../models/cell.xml
+devices:
+  tracker:
+    driver: sim
+  camera:
+    driver: sim
+  robot:
+    driver: sim
+pipeline:
+  resample_mm: 2.0

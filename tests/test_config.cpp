@@ -1,0 +1,143 @@
+#include <gtest/gtest.h>
+
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/scenario.hpp"
+
+using tracetwin::hal::ConfigDiagnostics;
+using tracetwin::hal::ConfigError;
+using tracetwin::hal::ConfigSection;
+
+namespace {
+ConfigSection parse(const std::string& text, std::shared_ptr<ConfigDiagnostics>& diag) {
+  diag = std::make_shared<ConfigDiagnostics>();
+  return ConfigSection::load_string(text, "test.yaml", diag);
+}
+}  // namespace
+
+TEST(Config, ReadsTypedValuesAndDefaults) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("a: 1.5\nb: 3\nc: true\nname: x\nv: [1, 2, 3]\nsub:\n  k: 2\n", d);
+  EXPECT_DOUBLE_EQ(root.number("a", 0.0), 1.5);
+  EXPECT_EQ(root.integer("b", 0), 3);
+  EXPECT_TRUE(root.boolean("c", false));
+  EXPECT_EQ(root.text("name", ""), "x");
+  EXPECT_EQ(root.vector3("v", Eigen::Vector3d::Zero()), Eigen::Vector3d(1, 2, 3));
+  EXPECT_DOUBLE_EQ(root.number("missing", 7.0), 7.0);
+  auto sub = root.section("sub");
+  EXPECT_EQ(sub.integer("k", 0), 2);
+  sub.finish();
+  root.finish();
+  EXPECT_TRUE(d->empty());
+}
+
+TEST(Config, UnknownKeyNamesFileLineAndField) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("good: 1\nsub:\n  known: 1\n  typo_key: 2\n", d);
+  root.number("good", 0);
+  auto sub = root.section("sub");
+  sub.number("known", 0);
+  sub.finish();
+  root.finish();
+  ASSERT_EQ(d->issues().size(), 1u);
+  const auto& i = d->issues()[0];
+  EXPECT_EQ(i.file, "test.yaml");
+  EXPECT_EQ(i.line, 4);
+  EXPECT_EQ(i.column, 3);
+  EXPECT_EQ(i.field, "sub.typo_key");
+  EXPECT_NE(i.message.find("unknown key 'typo_key'"), std::string::npos);
+  EXPECT_NE(i.message.find("known"), std::string::npos) << "lists the expected keys";
+  EXPECT_THROW(d->throw_if_any(), ConfigError);
+}
+
+TEST(Config, WrongTypeAndRangeAreReportedNotClamped) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("x: abc\ny: 500\nz: -1\nflag: yes please\n", d);
+  EXPECT_DOUBLE_EQ(root.number("x", 1.0), 1.0);
+  EXPECT_DOUBLE_EQ(root.number("y", 2.0, 0.0, 100.0), 2.0);
+  EXPECT_EQ(root.integer("z", 3, 0, 10), 3);
+  EXPECT_TRUE(root.boolean("flag", true));
+  root.finish();
+  ASSERT_EQ(d->issues().size(), 4u);
+  EXPECT_EQ(d->issues()[0].line, 1);
+  EXPECT_NE(d->issues()[0].message.find("expected a finite number, got 'abc'"),
+            std::string::npos);
+  EXPECT_EQ(d->issues()[1].line, 2);
+  EXPECT_NE(d->issues()[1].message.find("[0, 100]"), std::string::npos);
+  EXPECT_NE(d->issues()[2].message.find("whole number in [0, 10]"), std::string::npos);
+  EXPECT_NE(d->issues()[3].message.find("true or false"), std::string::npos);
+}
+
+TEST(Config, SyntaxErrorNamesLine) {
+  auto d = std::make_shared<ConfigDiagnostics>();
+  try {
+    ConfigSection::load_string("a: 1\nb: [1, 2\n", "broken.yaml", d);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.issues().size(), 1u);
+    EXPECT_EQ(e.issues()[0].file, "broken.yaml");
+    EXPECT_GE(e.issues()[0].line, 2);
+  }
+}
+
+TEST(Config, MissingFileIsNamed) {
+  try {
+    ConfigSection::load_file("/nonexistent/tracetwin.yaml", nullptr);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/tracetwin.yaml"), std::string::npos);
+  }
+}
+
+TEST(Config, ExistingFileChecksThePath) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("model: no_such_model.xml\n", d);
+  const std::string p = root.existing_file("model", "");
+  ASSERT_EQ(d->issues().size(), 1u);
+  EXPECT_NE(d->issues()[0].message.find("file not found"), std::string::npos);
+  EXPECT_NE(d->issues()[0].message.find("no_such_model.xml"), std::string::npos);
+  EXPECT_EQ(d->issues()[0].line, 1);
+  EXPECT_NE(p.find("no_such_model.xml"), std::string::npos);
+}
+
+TEST(Config, OverridesReplaceAndAddAndAreValidated) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("pipeline:\n  resample_mm: 1.5\n", d);
+  root.apply_override("pipeline.resample_mm=1.0");
+  root.apply_override("pipeline.new_section.k=3");
+  root.apply_override("seed=9");
+  auto p = root.section("pipeline");
+  EXPECT_DOUBLE_EQ(p.number("resample_mm", 0.0), 1.0);
+  auto ns = p.section("new_section");
+  EXPECT_EQ(ns.integer("k", 0), 3);
+  ns.finish();
+  p.finish();
+  EXPECT_EQ(root.unsigned_integer("seed", 0), 9u);
+  root.finish();
+  EXPECT_TRUE(d->empty());
+
+  // An override of a key nobody reads is an unknown key, attributed to --set.
+  auto root2 = parse("pipeline:\n  resample_mm: 1.5\n", d);
+  root2.apply_override("pipeline.resampel_mm=1.0");
+  auto p2 = root2.section("pipeline");
+  p2.number("resample_mm", 0.0);
+  p2.finish();
+  ASSERT_EQ(d->issues().size(), 1u);
+  EXPECT_EQ(d->issues()[0].file, "--set");
+  EXPECT_EQ(d->issues()[0].field, "pipeline.resampel_mm");
+
+  EXPECT_THROW(root2.apply_override("no_equals_sign"), ConfigError);
+  EXPECT_THROW(root2.apply_override("pipeline.resample_mm.deeper=1"), ConfigError);
+}
+
+TEST(Scenario, MissingDevicesAndDriversAreReported) {
+  const std::string file = std::string(TRACETWIN_TEST_DATA) + "/valid.yaml";
+  auto s = tracetwin::hal::load_scenario(file, {"devices.camera.driver=sim"});
+  EXPECT_EQ(s.name, "valid");
+  EXPECT_EQ(s.seed, 7u);
+  EXPECT_EQ(s.tracker.driver, "sim");
+  EXPECT_EQ(s.camera.kind, "camera");
+  auto s2 = tracetwin::hal::load_scenario(file, {"seed=123"});
+  EXPECT_EQ(s2.seed, 123u);
+  auto s3 = tracetwin::hal::load_scenario(file, {"seed=-4"});
+  EXPECT_FALSE(s3.diagnostics()->empty());
+}

@@ -1,0 +1,6 @@
+# Google Benchmark targets: built with the tree, not run by CI.
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE tracetwin_sim mujoco::mujoco benchmark::benchmark
+                                           tracetwin_warnings)
+target_compile_definitions(bench_render PRIVATE
+  TRACETWIN_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")

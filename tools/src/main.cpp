@@ -1,0 +1,117 @@
+// The tracetwin command line. Only tools/ prints; libraries return values or throw.
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "wiring.hpp"
+
+#ifndef TRACETWIN_VERSION
+#define TRACETWIN_VERSION "unknown"
+#endif
+#ifndef TRACETWIN_DEFAULT_SCENARIO
+#define TRACETWIN_DEFAULT_SCENARIO "scenarios/default.yaml"
+#endif
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitError = 2;
+
+const char* kUsage = R"(tracetwin — a digital twin for robot programming by demonstration
+
+Usage:
+  tracetwin --help | --version
+  tracetwin check [SCENARIO] [--set KEY=VALUE ...] [--seed N]
+      Validate a scenario or hardware config: prints "ok" (exit 0) or every problem with
+      file, line, field and what was expected (exit 2).
+  tracetwin run [SCENARIO] [--out DIR] [--seed N] [--set KEY=VALUE ...]
+      Run the pipeline headless and write a report.               (not built yet)
+  tracetwin probe camera|robot|tracker SCENARIO --json
+      Measure one simulated device and print a JSON object.      (not built yet)
+
+SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
+--set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
+)";
+
+struct Args {
+  std::string scenario = TRACETWIN_DEFAULT_SCENARIO;
+  std::vector<std::string> overrides;
+};
+
+// Parses the options shared by scenario commands; throws std::invalid_argument.
+Args parse_scenario_args(const std::vector<std::string>& a, std::size_t from) {
+  Args out;
+  bool have_scenario = false;
+  for (std::size_t i = from; i < a.size(); ++i) {
+    const std::string& s = a[i];
+    auto value = [&](const std::string& opt) {
+      if (i + 1 >= a.size()) throw std::invalid_argument(opt + " needs a value");
+      return a[++i];
+    };
+    if (s == "--set") {
+      out.overrides.push_back(value(s));
+    } else if (s.rfind("--set=", 0) == 0) {
+      out.overrides.push_back(s.substr(6));
+    } else if (s == "--seed") {
+      out.overrides.push_back("seed=" + value(s));
+    } else if (!s.empty() && s[0] == '-') {
+      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin --help)");
+    } else if (!have_scenario) {
+      out.scenario = s;
+      have_scenario = true;
+    } else {
+      throw std::invalid_argument("unexpected argument '" + s + "' (one scenario per command)");
+    }
+  }
+  return out;
+}
+
+int cmd_check(const std::vector<std::string>& a) {
+  const Args args = parse_scenario_args(a, 2);
+  const auto registry = tracetwin::tools::make_registry();
+  try {
+    tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  } catch (const tracetwin::hal::ConfigError& e) {
+    for (const auto& i : e.issues()) std::cout << i.str() << '\n';
+    std::cout << e.issues().size() << " problem(s) in " << args.scenario << '\n';
+    return kExitError;
+  }
+  std::cout << "ok\n";
+  return kExitOk;
+}
+
+int not_built(const std::string& what, const std::string& issue) {
+  std::cerr << "tracetwin " << what << ": not built yet (" << issue
+            << "). Nothing was run.\n";
+  return kExitError;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> a(argv, argv + argc);
+  if (a.size() < 2 || a[1] == "--help" || a[1] == "-h" || a[1] == "help") {
+    std::cout << kUsage;
+    return a.size() < 2 ? kExitError : kExitOk;
+  }
+  try {
+    const std::string& cmd = a[1];
+    if (cmd == "--version") {
+      std::cout << "tracetwin " << TRACETWIN_VERSION << '\n';
+      return kExitOk;
+    }
+    if (cmd == "check") return cmd_check(a);
+    if (cmd == "run") return not_built("run", "the end-to-end pipeline, issue 9");
+    if (cmd == "probe") return not_built("probe", "the simulated devices, issues 3-5");
+    std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
+    return kExitError;
+  } catch (const tracetwin::hal::ConfigError& e) {
+    std::cerr << e.what() << '\n';
+    return kExitError;
+  } catch (const std::exception& e) {
+    std::cerr << "tracetwin: " << e.what() << '\n';
+    return kExitError;
+  }
+}

@@ -1,0 +1,26 @@
+#include "wiring.hpp"
+
+namespace tracetwin::tools {
+
+hal::DeviceRegistry make_registry() {
+  hal::DeviceRegistry r;
+  sim::register_devices(r);
+  return r;
+}
+
+LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
+                                 const hal::DeviceRegistry& registry) {
+  hal::Scenario s = hal::load_scenario(file, overrides);
+  LoadedScenario out{s, {}, {}};
+  out.cell = sim::load_cell(s.cell);
+  out.pipeline = core::load_pipeline_params(s.pipeline);
+  // Sections whose readers arrive with later issues must still not hide typos: until a
+  // reader exists, any key in them is reported as unknown.
+  s.operator_.finish();
+  s.expect.finish();
+  registry.validate(s);
+  s.diagnostics()->throw_if_any();
+  return out;
+}
+
+}  // namespace tracetwin::tools

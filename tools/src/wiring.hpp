@@ -1,0 +1,27 @@
+// tools/ is the only place that wires a config to concrete devices (DESIGN.md).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "tracetwin/core/params.hpp"
+#include "tracetwin/hal/registry.hpp"
+#include "tracetwin/sim/devices.hpp"
+
+namespace tracetwin::tools {
+
+/// Every driver this build knows.
+hal::DeviceRegistry make_registry();
+
+/// A scenario with every section read and validated by the layer that owns it.
+struct LoadedScenario {
+  hal::Scenario scenario;
+  sim::CellConfig cell;
+  core::PipelineParams pipeline;
+};
+
+/// Loads and validates the whole scenario; throws hal::ConfigError listing every problem.
+LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
+                                 const hal::DeviceRegistry& registry);
+
+}  // namespace tracetwin::tools
