@@ -59,8 +59,7 @@ TEST(Config, WrongTypeAndRangeAreReportedNotClamped) {
   root.finish();
   ASSERT_EQ(d->issues().size(), 4u);
   EXPECT_EQ(d->issues()[0].line, 1);
-  EXPECT_NE(d->issues()[0].message.find("expected a finite number, got 'abc'"),
-            std::string::npos);
+  EXPECT_NE(d->issues()[0].message.find("expected a finite number, got 'abc'"), std::string::npos);
   EXPECT_EQ(d->issues()[1].line, 2);
   EXPECT_NE(d->issues()[1].message.find("[0, 100]"), std::string::npos);
   EXPECT_NE(d->issues()[2].message.find("whole number in [0, 10]"), std::string::npos);

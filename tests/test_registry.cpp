@@ -47,7 +47,8 @@ Scenario scenario_with(const std::string& tracker_yaml) {
 
 DeviceRegistry fake_registry() {
   DeviceRegistry r;
-  r.add_tracker("fake", {"test", [](ConfigSection s, const Scenario&) {
+  r.add_tracker("fake", {"test",
+                         [](ConfigSection s, const Scenario&) {
                            s.number("rate_hz", 100.0, 1.0, 1000.0);
                            s.finish();
                          },
@@ -96,8 +97,14 @@ TEST(Registry, SettingTypoIsCaughtByTheDriversValidator) {
 TEST(Registry, SharedResourcesAreCreatedOnce) {
   SharedResources shared;
   int made = 0;
-  auto a = shared.get_or_create<int>("world", [&] { ++made; return std::make_shared<int>(5); });
-  auto b = shared.get_or_create<int>("world", [&] { ++made; return std::make_shared<int>(6); });
+  auto a = shared.get_or_create<int>("world", [&] {
+    ++made;
+    return std::make_shared<int>(5);
+  });
+  auto b = shared.get_or_create<int>("world", [&] {
+    ++made;
+    return std::make_shared<int>(6);
+  });
   EXPECT_EQ(made, 1);
   EXPECT_EQ(a.get(), b.get());
 }

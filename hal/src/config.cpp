@@ -122,8 +122,7 @@ ConfigSection ConfigSection::load_string(const std::string& text, const std::str
   try {
     root = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
-    ConfigIssue i{name, e.mark.line + 1, e.mark.column + 1, "",
-                  "not valid YAML: " + e.msg};
+    ConfigIssue i{name, e.mark.line + 1, e.mark.column + 1, "", "not valid YAML: " + e.msg};
     throw ConfigError({i});
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
@@ -181,8 +180,7 @@ void ConfigSection::apply_override(const std::string& assignment) {
       next = cur[parts[k]];
     } else if (!next.IsMap()) {
       throw ConfigError({ConfigIssue{"--set", 0, 0, walked,
-                                     "is not a section, so it has no key '" + parts[k + 1] +
-                                         "'"}});
+                                     "is not a section, so it has no key '" + parts[k + 1] + "'"}});
     }
     YAML::Node tmp;
     tmp.reset(next);
@@ -192,9 +190,15 @@ void ConfigSection::apply_override(const std::string& assignment) {
   impl_->state->overridden.insert(key);
 }
 
-const std::string& ConfigSection::file() const { return impl_->state->file; }
-const std::string& ConfigSection::directory() const { return impl_->state->directory; }
-const std::string& ConfigSection::path() const { return impl_->path; }
+const std::string& ConfigSection::file() const {
+  return impl_->state->file;
+}
+const std::string& ConfigSection::directory() const {
+  return impl_->state->directory;
+}
+const std::string& ConfigSection::path() const {
+  return impl_->path;
+}
 std::shared_ptr<ConfigDiagnostics> ConfigSection::diagnostics() const {
   return impl_->state->diagnostics;
 }
@@ -282,8 +286,8 @@ std::int64_t ConfigSection::integer(std::string_view key, std::int64_t def, std:
   }
   if (x < min || x > max) {
     impl_->issue(v, key,
-                 "expected a whole number in [" + std::to_string(min) + ", " +
-                     std::to_string(max) + "], got " + std::to_string(x));
+                 "expected a whole number in [" + std::to_string(min) + ", " + std::to_string(max) +
+                     "], got " + std::to_string(x));
     return def;
   }
   return x;
@@ -363,8 +367,11 @@ std::string ConfigSection::existing_file(std::string_view key, const std::string
   if (p.is_relative()) p = fs::path(impl_->state->directory) / p;
   p = p.lexically_normal();
   if (!fs::is_regular_file(p)) {
-    impl_->issue(v, key, "file not found: " + p.string() + " (relative paths are resolved "
-                         "against the folder of " + impl_->state->file + ")");
+    impl_->issue(v, key,
+                 "file not found: " + p.string() +
+                     " (relative paths are resolved "
+                     "against the folder of " +
+                     impl_->state->file + ")");
   }
   return p.string();
 }
@@ -406,8 +413,8 @@ ConfigSection ConfigSection::section(std::string_view key) {
   impl->path = impl_->field(key);
   if (impl_->present(v)) {
     if (!v.IsMap()) {
-      impl_->issue(v, key, "expected a section (a mapping of keys to values), got " +
-                               Impl::shown(v));
+      impl_->issue(v, key,
+                   "expected a section (a mapping of keys to values), got " + Impl::shown(v));
     } else {
       impl->node = v;
     }

@@ -35,8 +35,7 @@ std::unique_ptr<Device> create_one(const std::map<std::string, D>& table, const 
   const D* d = find_driver(table, dev);
   if (!d) {
     throw UnknownDriverError(s.file + ": devices." + dev.kind + ".driver: unknown " + dev.kind +
-                             " driver '" + dev.driver + "': expected one of " +
-                             known_list(table));
+                             " driver '" + dev.driver + "': expected one of " + known_list(table));
   }
   return d->create(DeviceContext{s, dev, shared});
 }

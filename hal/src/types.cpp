@@ -17,8 +17,8 @@ const RigidBodySample& TrackerFrame::body(const std::string& name) const {
 void DepthFrame::derive_from_depth_m() {
   const std::size_t n = pixel_count();
   if (depth_m.size() != n || valid.size() != n) {
-    throw std::invalid_argument("DepthFrame: depth_m and valid must have width*height = " +
-                                std::to_string(n) + " entries");
+    throw std::invalid_argument(
+        "DepthFrame: depth_m and valid must have width*height = " + std::to_string(n) + " entries");
   }
   depth_mm.assign(n, 0);
   points.clear();

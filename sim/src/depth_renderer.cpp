@@ -15,17 +15,28 @@ namespace tracetwin::sim {
 namespace {
 std::string egl_error_text(EGLint e) {
   switch (e) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    default: return "EGL error 0x" + std::to_string(e);
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    default:
+      return "EGL error 0x" + std::to_string(e);
   }
 }
 
@@ -58,8 +69,8 @@ struct HeadlessGlContext::Impl {
         eglGetProcAddress("eglGetPlatformDisplayEXT"));
     if (!get_platform_display) egl_fail("eglGetProcAddress(eglGetPlatformDisplayEXT)");
     if (has_extension(client, "EGL_EXT_platform_device")) {
-      auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(
-          eglGetProcAddress("eglQueryDevicesEXT"));
+      auto query_devices =
+          reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
       EGLDeviceEXT devices[16];
       EGLint count = 0;
       if (query_devices && query_devices(16, devices, &count)) {
@@ -74,8 +85,8 @@ struct HeadlessGlContext::Impl {
       }
     }
     if (has_extension(client, "EGL_MESA_platform_surfaceless")) {
-      EGLDisplay dpy = get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY,
-                                            nullptr);
+      EGLDisplay dpy =
+          get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
       if (dpy != EGL_NO_DISPLAY && eglInitialize(dpy, nullptr, nullptr)) {
         display = dpy;
         platform = "surfaceless";
@@ -88,9 +99,20 @@ struct HeadlessGlContext::Impl {
 
 HeadlessGlContext::HeadlessGlContext() : impl_(std::make_unique<Impl>()) {
   impl_->open_display();
-  const EGLint config_attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RED_SIZE, 8,
-                                   EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_ALPHA_SIZE, 8,
-                                   EGL_DEPTH_SIZE, 24, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
+  const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
+                                   EGL_PBUFFER_BIT,
+                                   EGL_RED_SIZE,
+                                   8,
+                                   EGL_GREEN_SIZE,
+                                   8,
+                                   EGL_BLUE_SIZE,
+                                   8,
+                                   EGL_ALPHA_SIZE,
+                                   8,
+                                   EGL_DEPTH_SIZE,
+                                   24,
+                                   EGL_RENDERABLE_TYPE,
+                                   EGL_OPENGL_BIT,
                                    EGL_NONE};
   EGLConfig config;
   EGLint n = 0;
@@ -117,8 +139,12 @@ HeadlessGlContext::~HeadlessGlContext() {
   }
 }
 
-const std::string& HeadlessGlContext::platform() const { return impl_->platform; }
-const std::string& HeadlessGlContext::renderer() const { return impl_->renderer; }
+const std::string& HeadlessGlContext::platform() const {
+  return impl_->platform;
+}
+const std::string& HeadlessGlContext::renderer() const {
+  return impl_->renderer;
+}
 
 void HeadlessGlContext::make_current() {
   if (!eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl_->context)) {
@@ -254,8 +280,14 @@ DepthImage DepthRenderer::render_from(mjData_* d, const Eigen::Isometry3d& T_wor
   return impl_->read(n, f);
 }
 
-const HeadlessGlContext& DepthRenderer::context() const { return impl_->gl; }
-int DepthRenderer::width() const { return impl_->width; }
-int DepthRenderer::height() const { return impl_->height; }
+const HeadlessGlContext& DepthRenderer::context() const {
+  return impl_->gl;
+}
+int DepthRenderer::width() const {
+  return impl_->width;
+}
+int DepthRenderer::height() const {
+  return impl_->height;
+}
 
 }  // namespace tracetwin::sim

@@ -44,16 +44,16 @@ void validate_robot(hal::ConfigSection s, const hal::Scenario&) {
 }  // namespace
 
 void register_devices(hal::DeviceRegistry& registry) {
-  registry.add_tracker("sim", {"simulated optical tracker (six cameras, MuJoCo ray casts)",
-                               validate_tracker,
-                               [](const hal::DeviceContext&) -> std::unique_ptr<hal::Tracker> {
-                                 not_built("tracker", "issue 4");
-                               }});
-  registry.add_camera("sim", {"simulated Kinect v1 (EGL depth render + noise model)",
-                              validate_camera,
-                              [](const hal::DeviceContext&) -> std::unique_ptr<hal::DepthCamera> {
-                                not_built("Kinect", "issue 5");
-                              }});
+  registry.add_tracker(
+      "sim", {"simulated optical tracker (six cameras, MuJoCo ray casts)", validate_tracker,
+              [](const hal::DeviceContext&) -> std::unique_ptr<hal::Tracker> {
+                not_built("tracker", "issue 4");
+              }});
+  registry.add_camera("sim",
+                      {"simulated Kinect v1 (EGL depth render + noise model)", validate_camera,
+                       [](const hal::DeviceContext&) -> std::unique_ptr<hal::DepthCamera> {
+                         not_built("Kinect", "issue 5");
+                       }});
   registry.add_robot("sim", {"simulated Motoman IA20 (MuJoCo position servos)", validate_robot,
                              [](const hal::DeviceContext&) -> std::unique_ptr<hal::Robot> {
                                not_built("robot", "issue 3");

@@ -83,8 +83,7 @@ int cmd_check(const std::vector<std::string>& a) {
 }
 
 int not_built(const std::string& what, const std::string& issue) {
-  std::cerr << "tracetwin " << what << ": not built yet (" << issue
-            << "). Nothing was run.\n";
+  std::cerr << "tracetwin " << what << ": not built yet (" << issue << "). Nothing was run.\n";
   return kExitError;
 }
 

@@ -20,11 +20,11 @@
 namespace tracetwin::hal {
 
 struct ConfigIssue {
-  std::string file;    ///< the config file, or "--set" for a command-line override
-  int line = 0;        ///< 1-based; 0 when unknown
-  int column = 0;      ///< 1-based; 0 when unknown
-  std::string field;   ///< dotted path, e.g. "pipeline.resample_mm"
-  std::string message; ///< what is wrong and what was expected
+  std::string file;         ///< the config file, or "--set" for a command-line override
+  int line = 0;             ///< 1-based; 0 when unknown
+  int column = 0;           ///< 1-based; 0 when unknown
+  std::string field;        ///< dotted path, e.g. "pipeline.resample_mm"
+  std::string message;      ///< what is wrong and what was expected
   std::string str() const;  ///< "file:line:col: field: message"
 };
 

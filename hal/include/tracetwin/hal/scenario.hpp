@@ -14,9 +14,9 @@ namespace tracetwin::hal {
 
 /// One device of a scenario: which driver, and that driver's settings.
 struct DeviceConfig {
-  std::string kind;         ///< "tracker", "camera" or "robot"
-  std::string driver;       ///< registry name: "sim", "replay", "natnet", ...
-  ConfigSection settings;   ///< the device section; the driver reads the keys besides `driver`
+  std::string kind;        ///< "tracker", "camera" or "robot"
+  std::string driver;      ///< registry name: "sim", "replay", "natnet", ...
+  ConfigSection settings;  ///< the device section; the driver reads the keys besides `driver`
 };
 
 struct Scenario {

@@ -15,19 +15,19 @@ namespace tracetwin::hal {
 /// When `valid` is false the body was not found in that frame; `pose` is then identity and
 /// must not be used. Lost tracking is never encoded as NaN.
 struct RigidBodySample {
-  int id = -1;                   ///< device id of the body (NatNet streaming id, or sim index)
-  std::string name;              ///< configured name: "pen", "tool", "scanner", "work"
-  double time_s = 0.0;           ///< device time of the frame, seconds
+  int id = -1;          ///< device id of the body (NatNet streaming id, or sim index)
+  std::string name;     ///< configured name: "pen", "tool", "scanner", "work"
+  double time_s = 0.0;  ///< device time of the frame, seconds
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< T_tracker_body, metres
-  bool valid = false;            ///< tracking valid flag (NatNet params bit 0)
+  bool valid = false;                ///< tracking valid flag (NatNet params bit 0)
   double mean_marker_error_m = 0.0;  ///< mean distance of measured markers to the model, m
-  int markers_used = 0;          ///< how many markers the pose was fitted from
+  int markers_used = 0;              ///< how many markers the pose was fitted from
 };
 
 /// All rigid bodies of one tracker frame.
 struct TrackerFrame {
   std::uint64_t frame_number = 0;
-  double time_s = 0.0;           ///< device time, seconds
+  double time_s = 0.0;  ///< device time, seconds
   std::vector<RigidBodySample> bodies;
 
   /// The sample of the body called `name`; throws std::out_of_range naming it if absent.
@@ -39,9 +39,9 @@ struct TrackerFrame {
 struct CameraIntrinsics {
   int width = 640;
   int height = 480;
-  double fx = 580.0;   ///< focal length in pixels (REFERENCE.md §2: Kinect v1 ≈ 580 px)
+  double fx = 580.0;  ///< focal length in pixels (REFERENCE.md §2: Kinect v1 ≈ 580 px)
   double fy = 580.0;
-  double cx = 319.5;   ///< principal point, pixels
+  double cx = 319.5;  ///< principal point, pixels
   double cy = 239.5;
   double min_depth_m = 0.5;  ///< closer than this is invalid (Kinect v1 range gate)
   double max_depth_m = 4.5;  ///< farther than this is invalid
@@ -61,14 +61,14 @@ struct CameraIntrinsics {
 struct DepthFrame {
   double time_s = 0.0;
   CameraIntrinsics intrinsics;
-  std::vector<float> depth_m;          ///< metres, width*height
-  std::vector<std::uint16_t> depth_mm; ///< millimetres, 0 = invalid
-  std::vector<std::uint16_t> raw;      ///< Kinect 11-bit raw disparity (2047 = invalid); empty
-                                       ///< when the device does not provide it
-  std::vector<std::uint8_t> valid;     ///< 1 = valid
+  std::vector<float> depth_m;           ///< metres, width*height
+  std::vector<std::uint16_t> depth_mm;  ///< millimetres, 0 = invalid
+  std::vector<std::uint16_t> raw;       ///< Kinect 11-bit raw disparity (2047 = invalid); empty
+                                        ///< when the device does not provide it
+  std::vector<std::uint8_t> valid;      ///< 1 = valid
   /// Valid pixels as points in the camera (scanner) frame, metres, in row-major pixel order.
   std::vector<Eigen::Vector3d> points;
-  std::vector<int> point_pixel;        ///< pixel index (v*width+u) of each point
+  std::vector<int> point_pixel;  ///< pixel index (v*width+u) of each point
 
   std::size_t pixel_count() const {
     return static_cast<std::size_t>(intrinsics.width) * static_cast<std::size_t>(intrinsics.height);
@@ -77,7 +77,8 @@ struct DepthFrame {
   void derive_from_depth_m();
 };
 
-/// Joint positions as the controller reports them, in controller order (S L E U R B T for the IA20).
+/// Joint positions as the controller reports them, in controller order (S L E U R B T for the
+/// IA20).
 struct JointState {
   double time_s = 0.0;
   std::vector<std::string> names;
