@@ -43,3 +43,6 @@ add_test(NAME cli_run_not_built
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DARGS=run
                  -DEXPECT_RC=2 -DEXPECT_OUT=not built yet
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+tracetwin_test(test_path test_kalman.cpp test_path.cpp)
+target_link_libraries(test_path PRIVATE tracetwin_core)

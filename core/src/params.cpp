@@ -2,9 +2,55 @@
 
 namespace tracetwin::core {
 
+namespace {
+// Reads a length given in mm into metres, with its range in mm.
+double mm(hal::ConfigSection& s, const char* key, double def_m, double min_mm, double max_mm) {
+  return 1e-3 * s.number(key, 1e3 * def_m, min_mm, max_mm);
+}
+}  // namespace
+
 PipelineParams load_pipeline_params(hal::ConfigSection s) {
   PipelineParams p;
-  p.resample.spacing_m = 1e-3 * s.number("resample_mm", 1e3 * p.resample.spacing_m, 0.05, 50.0);
+  p.resample.spacing_m = mm(s, "resample_mm", p.resample.spacing_m, 0.05, 50.0);
+
+  auto f = s.section("filter");
+  p.filter.measurement_sigma_m =
+      mm(f, "measurement_sigma_mm", p.filter.measurement_sigma_m, 1e-4, 100.0);
+  p.filter.accel_sigma_m_s2 = mm(f, "accel_sigma_mm_s2", p.filter.accel_sigma_m_s2, 1e-3, 1e6);
+  p.filter.gate_sigma = f.number("gate_sigma", p.filter.gate_sigma, 1.0, 1e3);
+  p.filter.initial_speed_sigma_m_s =
+      mm(f, "initial_speed_sigma_mm_s", p.filter.initial_speed_sigma_m_s, 1e-3, 1e5);
+  f.finish();
+
+  auto g = s.section("segment");
+  const std::string method = g.choice("method", "differentiation", {"differentiation", "pca"});
+  p.segment.method =
+      method == "pca" ? SegmentParams::Method::Pca : SegmentParams::Method::Differentiation;
+  p.segment.baseline_m = mm(g, "baseline_mm", p.segment.baseline_m, 0.1, 500.0);
+  p.segment.min_dot = g.number("min_dot", p.segment.min_dot, -1.0, 1.0);
+  p.segment.fve_radius_m = mm(g, "fve_radius_mm", p.segment.fve_radius_m, 0.1, 500.0);
+  p.segment.fve_threshold = g.number("fve_threshold", p.segment.fve_threshold, 0.5, 1.0);
+  p.segment.min_segment_m = mm(g, "min_segment_mm", p.segment.min_segment_m, 0.0, 1e4);
+  p.segment.refine_window_m = mm(g, "refine_window_mm", p.segment.refine_window_m, 1.0, 1e4);
+  g.finish();
+
+  auto c = s.section("classify");
+  p.classify.fve2_max = c.number("fve2_max", p.classify.fve2_max, 0.0, 0.5);
+  p.classify.line_circle_ratio =
+      c.number("line_circle_ratio", p.classify.line_circle_ratio, 1.0, 100.0);
+  p.classify.line_fit_max_m = mm(c, "line_fit_max_mm", p.classify.line_fit_max_m, 0.0, 100.0);
+  p.classify.circle_rms_max_m = mm(c, "circle_rms_max_mm", p.classify.circle_rms_max_m, 0.0, 100.0);
+  p.classify.circle_rms_ratio = c.number("circle_rms_ratio", p.classify.circle_rms_ratio, 0.0, 1.0);
+  c.finish();
+
+  auto r = s.section("reconstruct");
+  p.reconstruct.radius_m = mm(r, "radius_mm", p.reconstruct.radius_m, 0.5, 1e4);
+  p.reconstruct.degree = static_cast<int>(r.integer("degree", p.reconstruct.degree, 1, 6));
+  p.reconstruct.beta = r.number("beta", p.reconstruct.beta, 0.0, 1.0);
+  p.reconstruct.lines = r.boolean("lines", p.reconstruct.lines);
+  p.reconstruct.circles = r.boolean("circles", p.reconstruct.circles);
+  r.finish();
+
   s.finish();
   return p;
 }

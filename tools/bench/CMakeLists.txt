@@ -4,3 +4,6 @@ target_link_libraries(bench_render PRIVATE tracetwin_sim mujoco::mujoco benchmar
                                            tracetwin_warnings)
 target_compile_definitions(bench_render PRIVATE
   TRACETWIN_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+
+add_executable(bench_path bench_path.cpp)
+target_link_libraries(bench_path PRIVATE tracetwin_core benchmark::benchmark tracetwin_warnings)

@@ -3,6 +3,8 @@
 // the structs hold SI units.
 #pragma once
 
+#include "tracetwin/core/kalman.hpp"
+#include "tracetwin/core/path.hpp"
 #include "tracetwin/hal/config.hpp"
 
 namespace tracetwin::core {
@@ -13,7 +15,11 @@ struct ResampleParams {
 };
 
 struct PipelineParams {
-  ResampleParams resample;
+  FilterParams filter;            ///< `pipeline.filter`
+  ResampleParams resample;        ///< `pipeline.resample_mm`
+  SegmentParams segment;          ///< `pipeline.segment`
+  ClassifyParams classify;        ///< `pipeline.classify`
+  ReconstructParams reconstruct;  ///< `pipeline.reconstruct`
 };
 
 /// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.

@@ -1,0 +1,120 @@
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/QR>
+
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/path.hpp"
+
+namespace tracetwin::core {
+
+namespace {
+// Least-squares polynomial y = Σ c_j x^j of the given degree. x is scaled by `scale` for
+// conditioning.
+Eigen::VectorXd fit_polynomial(const std::vector<Eigen::Vector2d>& q, int degree, double scale) {
+  Eigen::MatrixXd V(static_cast<Eigen::Index>(q.size()), degree + 1);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(q.size()));
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    double xp = 1.0;
+    const double x = q[i].x() / scale;
+    for (int j = 0; j <= degree; ++j) {
+      V(static_cast<Eigen::Index>(i), j) = xp;
+      xp *= x;
+    }
+    y(static_cast<Eigen::Index>(i)) = q[i].y();
+  }
+  return V.colPivHouseholderQr().solve(y);
+}
+
+double eval_polynomial(const Eigen::VectorXd& c, double x, double scale) {
+  double y = 0.0;
+  for (Eigen::Index j = c.size(); j-- > 0;) y = y * (x / scale) + c(j);
+  return y;
+}
+}  // namespace
+
+Eigen::Vector3d reconstruct_point(const Points& nb, const Eigen::Vector3d& p, int degree,
+                                  double beta) {
+  if (nb.size() < static_cast<std::size_t>(degree) + 2) {
+    throw StageError("reconstruct", "a neighbourhood of " + std::to_string(nb.size()) +
+                                        " points is too small for a degree-" +
+                                        std::to_string(degree) + " polynomial");
+  }
+  const Pca c = pca(nb);
+  std::vector<Eigen::Vector2d> q;
+  q.reserve(nb.size());
+  double scale = 0.0;
+  for (const auto& x : nb) {
+    const Eigen::Vector3d h = c.axes.transpose() * (x - c.mean);  // eq. 6.9, third part dropped
+    q.emplace_back(h.x(), h.y());
+    scale = std::max(scale, std::abs(h.x()));
+  }
+  if (!(scale > 0.0)) return p;
+  const Eigen::VectorXd f = fit_polynomial(q, degree, scale);
+  const Eigen::Vector3d ph = c.axes.transpose() * (p - c.mean);
+  // eq. 6.10: p̃ = μ + Cˣ x̂ + Cʸ f(x̂); β blends from the point itself (0) to p̃ (1).
+  const Eigen::Vector3d full =
+      c.mean + c.axes.col(0) * ph.x() + c.axes.col(1) * eval_polynomial(f, ph.x(), scale);
+  return p + beta * (full - p);
+}
+
+Points reconstruct_path(const Points& path, const std::vector<Segment>& segments,
+                        const ReconstructParams& rp) {
+  if (path.empty()) throw StageError("reconstruct", "the path is empty");
+  const double length = polyline_length(path);
+  if (length < rp.radius_m) {
+    std::ostringstream s;
+    s << "the path is " << length * 1e3 << " mm long, shorter than the reconstruction radius "
+      << rp.radius_m * 1e3 << " mm";
+    throw StageError("reconstruct", s.str());
+  }
+  if (segments.empty()) throw StageError("reconstruct", "no segments to reconstruct");
+  Points out = path;
+  for (std::size_t si = 0; si < segments.size(); ++si) {
+    const Segment& seg = segments[si];
+    if (seg.last >= path.size() || seg.first > seg.last) {
+      throw StageError("reconstruct",
+                       "segment " + std::to_string(si) + " does not index into the path");
+    }
+    for (std::size_t i = seg.first; i <= seg.last; ++i) {
+      Eigen::Vector3d target;
+      if (seg.kind == SegmentClass::Straight && rp.lines) {
+        target = seg.line.project(path[i]);
+      } else if (seg.kind == SegmentClass::CircularArc && rp.circles) {
+        target = seg.circle.project(path[i]);
+      } else {
+        // N_P: the contiguous points of this segment within r of p_i.
+        std::size_t lo = i, hi = i;
+        while (lo > seg.first && (path[lo - 1] - path[i]).norm() <= rp.radius_m) --lo;
+        while (hi < seg.last && (path[hi + 1] - path[i]).norm() <= rp.radius_m) ++hi;
+        const Points nb(path.begin() + static_cast<std::ptrdiff_t>(lo),
+                        path.begin() + static_cast<std::ptrdiff_t>(hi) + 1);
+        target = reconstruct_point(nb, path[i], rp.degree, 1.0);
+      }
+      out[i] = path[i] + rp.beta * (target - path[i]);
+    }
+  }
+  // A break point belongs to two segments; it took the later one's value above. Put it where
+  // both reconstructions meet instead: the corner of two fitted lines, else the mean.
+  for (std::size_t si = 0; si + 1 < segments.size(); ++si) {
+    const std::size_t b = segments[si].last;
+    if (segments[si + 1].first != b) continue;
+    const Segment &s0 = segments[si], &s1 = segments[si + 1];
+    Eigen::Vector3d corner;
+    if (rp.lines && s0.kind == SegmentClass::Straight && s1.kind == SegmentClass::Straight &&
+        closest_approach(s0.line, s1.line, corner, 1e-3)) {
+      out[b] = path[b] + rp.beta * (corner - path[b]);
+      continue;
+    }
+    auto value_in = [&](const Segment& seg) -> Eigen::Vector3d {
+      if (seg.kind == SegmentClass::Straight && rp.lines) return seg.line.project(path[b]);
+      if (seg.kind == SegmentClass::CircularArc && rp.circles) return seg.circle.project(path[b]);
+      return out[b];
+    };
+    const Eigen::Vector3d m = 0.5 * (value_in(segments[si]) + value_in(segments[si + 1]));
+    out[b] = path[b] + rp.beta * (m - path[b]);
+  }
+  return out;
+}
+
+}  // namespace tracetwin::core
