@@ -2,6 +2,7 @@
 # Light on purpose: Eigen and the standard library in its headers, yaml-cpp only inside.
 add_library(tracetwin_hal
   src/config.cpp
+  src/kinematics.cpp
   src/registry.cpp
   src/scenario.cpp
   src/types.cpp

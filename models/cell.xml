@@ -1,41 +1,90 @@
-<!-- The tracetwin robot cell. This first version holds the static cell: floor, work table and
-     lights. The IA20 arm, end effector, teaching pen, tracker cameras and the workpieces are
-     added by the cell issue (see models/README.md). -->
+<!-- The tracetwin robot cell: the IA20 with its end effector, a work table, a movable
+     work-object platform carrying the workpiece the scenario names, the teaching pen, and
+     the optical tracker's six cameras. Where every number came from: models/README.md. -->
 <mujoco model="tracetwin_cell">
   <compiler angle="radian" autolimits="true"/>
-  <option integrator="implicitfast" timestep="0.002"/>
+  <!-- MuJoCo 2.2.2 has Euler, RK4 and implicit; implicit at Menagerie's 0.002 s step. -->
+  <option integrator="implicit" timestep="0.002"/>
 
   <visual>
     <!-- Offscreen buffer large enough for the tracker's 1280x1024 cameras and the Kinect. -->
     <global offwidth="1280" offheight="1024"/>
-    <!-- Tight clipping planes keep depth precision (REFERENCE.md §2); scaled by stat.extent. -->
-    <map znear="0.01" zfar="5"/>
+    <!-- Clipping planes (times extent 2): 0.04 m to 10 m (REFERENCE.md §2: keep them tight). -->
+    <map znear="0.02" zfar="5"/>
   </visual>
-  <statistic extent="2" center="0.8 0 0.8"/>
+  <statistic extent="2" center="0.5 0 0.8"/>
 
-  <default>
-    <default class="visual">
-      <geom group="2" contype="0" conaffinity="0"/>
-    </default>
-    <default class="collision">
-      <geom group="3"/>
-    </default>
-  </default>
+  <include file="ia20/ia20.xml"/>
+  <include file="workpieces/assets.xml"/>
 
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
              width="512" height="512"/>
     <material name="floor" texture="grid" texrepeat="4 4" reflectance="0"/>
     <material name="table" rgba="0.55 0.45 0.35 1"/>
+    <material name="workpiece" rgba="0.8 0.75 0.6 1"/>
   </asset>
 
   <worldbody>
-    <light name="top" pos="0.8 0 3" dir="0 0 -1" directional="true"/>
+    <light name="top" pos="0.6 0 3" dir="0 0 -1" directional="true"/>
+    <light name="side" pos="-1 -1 2.5" dir="1 1 -1"/>
     <geom name="floor" type="plane" size="4 4 0.05" material="floor"/>
-    <!-- Work table: top surface 0.75 m above the floor, centred 0.8 m in front of the robot
-         base (thesis §2.3 cell, dimensions estimated). -->
-    <body name="table" pos="0.8 0 0.725">
-      <geom name="table_top" type="box" size="0.4 0.6 0.025" material="table"/>
+    <!-- The robot's pedestal: base_link stands 0.3 m above the floor (ia20.xml). -->
+    <geom name="pedestal" type="box" size="0.2 0.2 0.15" pos="0 0 0.15" rgba="0.4 0.4 0.4 1"/>
+
+    <!-- The tracker's global frame, where its ground-plane calibration put it: on the floor,
+         off the robot, turned 0.5 rad about z. Every tracker output is in this frame. -->
+    <site name="tracker_frame" pos="1.2 0.8 0" euler="0 0 0.5" size="0.02"/>
+
+    <!-- Work table: top 0.45 m above the floor, 0.35 to 0.95 m in front of the robot. -->
+    <body name="table" pos="0.65 0 0.425">
+      <geom name="table_top" type="box" size="0.3 0.45 0.025" material="table"/>
     </body>
+
+    <!-- Work-object platform on the table, moved by the scenario (mocap). Four markers with
+         all pairwise distances different (160.1 ... 360.7 mm). -->
+    <body name="work" mocap="true" pos="0.65 0 0.45">
+      <geom name="work_plate" type="box" size="0.15 0.15 0.005" pos="0 0 0.005" rgba="0.3 0.3 0.35 1"/>
+      <site name="work_frame" pos="0 0 0.01" size="0.005"/>
+      <geom name="work_m1" class="marker" pos="0.13 0.13 0.02"/>
+      <geom name="work_m2" class="marker" pos="-0.13 0.07 0.02"/>
+      <geom name="work_m3" class="marker" pos="-0.12 -0.13 0.02"/>
+      <geom name="work_m4" class="marker" pos="0.04 -0.125 0.02"/>
+      <!-- The workpiece stands on the plate (its frame: bottom centre, z up). sim::World maps
+           workpiece.xml to the file the scenario names. -->
+      <body name="workpiece" pos="0 0 0.01">
+        <include file="workpiece.xml"/>
+      </body>
+    </body>
+
+    <include file="pen.xml"/>
+
+    <!-- The optical tracker: six cameras on a 2.3 m ring around the table, 2.0-2.5 m up,
+         looking at (0.65, 0, 0.6). 1280x1024 with 56 deg horizontal FOV: fovy 46.09 deg. -->
+    <body name="tracker_cam1" pos="2.6419 1.1500 2.0000">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam1" xyaxes="-0.500000 0.866025 0.000000 -0.450287 -0.259973 0.854199" fovy="46.09"/>
+    </body>
+    <body name="tracker_cam2" pos="0.6500 2.3000 2.2500">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam2" xyaxes="-1.000000 0.000000 0.000000 -0.000000 -0.582908 0.812538" fovy="46.09"/>
+    </body>
+    <body name="tracker_cam3" pos="-1.3419 1.1500 2.5000">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam3" xyaxes="-0.500000 -0.866025 0.000000 0.551556 -0.318441 0.770962" fovy="46.09"/>
+    </body>
+    <body name="tracker_cam4" pos="-1.3419 -1.1500 2.0000">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam4" xyaxes="0.500000 -0.866025 0.000000 0.450287 0.259973 0.854199" fovy="46.09"/>
+    </body>
+    <body name="tracker_cam5" pos="0.6500 -2.3000 2.2500">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam5" xyaxes="1.000000 -0.000000 0.000000 0.000000 0.582908 0.812538" fovy="46.09"/>
+    </body>
+    <body name="tracker_cam6" pos="2.6419 -1.1500 2.5000">
+      <geom class="visual" type="box" size="0.04 0.04 0.05" rgba="0.15 0.15 0.15 1"/>
+      <camera name="tracker_cam6" xyaxes="0.500000 0.866025 -0.000000 -0.551556 0.318441 0.770962" fovy="46.09"/>
+    </body>
+
   </worldbody>
 </mujoco>

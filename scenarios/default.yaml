@@ -1,10 +1,16 @@
-# The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a).
+# The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a); the task is
+# its top front edge.
 name: default
-description: IA20 cell, simulated tracker, Kinect and robot
+description: IA20 cell, simulated tracker, Kinect and robot; box top edge
 seed: 42
 
 cell:
   model: ../models/cell.xml
+  workpiece: ../models/workpieces/box_250x120.xml
+  task: top_front_edge
+  work_pose:              # the work-object platform on the table
+    xyz_mm: [650, 0, 450]
+    rpy_deg: [0, 0, 0]
 
 devices:
   tracker:
@@ -18,6 +24,10 @@ devices:
     fy: 580
   robot:
     driver: sim
+    kinematic_errors:     # the real arm differs from the controller's nominal model (§3.4)
+      link_sigma_mm: 0.5
+      joint_zero_sigma_deg: 0.05
+    e_joint_deg: 0        # the controller API drives 6 of 7 joints; E is held (§2.3)
 
 pipeline:
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2

@@ -4,6 +4,10 @@
 add_library(tracetwin_sim
   src/depth_renderer.cpp
   src/devices.cpp
+  src/ground_truth.cpp
+  src/robot_survey.cpp
+  src/sim_robot.cpp
+  src/world.cpp
 )
 target_include_directories(tracetwin_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tracetwin_sim

@@ -32,7 +32,7 @@ set_tests_properties(cli_check_valid PROPERTIES PASS_REGULAR_EXPRESSION "^ok")
 add_test(NAME cli_check_misspelled
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/misspelled.yaml
-                 -DEXPECT_RC=2 -DEXPECT_OUT=misspelled.yaml:13:3: pipeline.resampel_mm: unknown key
+                 -DEXPECT_RC=2 -DEXPECT_OUT=misspelled.yaml:14:3: pipeline.resampel_mm: unknown key
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME cli_check_bad_override
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
@@ -46,3 +46,15 @@ add_test(NAME cli_run_not_built
 
 tracetwin_test(test_path test_kalman.cpp test_path.cpp)
 target_link_libraries(test_path PRIVATE tracetwin_core)
+
+tracetwin_test(test_robot test_robot.cpp)
+target_link_libraries(test_robot PRIVATE tracetwin_sim tracetwin_core mujoco::mujoco)
+add_test(NAME cli_check_unknown_task
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/valid.yaml\;--set\;cell.task=top_edge
+                 -DEXPECT_RC=2 -DEXPECT_OUT=has no task curve 'top_edge'
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_probe_robot COMMAND tracetwin probe robot scenarios/default.yaml --json
+         WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_probe_robot PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"joint_names\": \\[\"S\", \"L\", \"E\", \"U\", \"R\", \"B\", \"T\"\\].*\"ik_success_fraction\".*\"realtime_factor\"")

@@ -1,6 +1,7 @@
 # The tracetwin command line, and the benchmarks.
 add_executable(tracetwin
   src/main.cpp
+  src/probe.cpp
   src/wiring.cpp
 )
 target_link_libraries(tracetwin PRIVATE tracetwin_core tracetwin_sim tracetwin_hal

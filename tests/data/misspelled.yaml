@@ -2,6 +2,7 @@ name: misspelled
 seed: 7
 cell:
   model: ../../models/cell.xml
+  workpiece: ../../models/workpieces/box_250x120.xml
 devices:
   tracker:
     driver: sim

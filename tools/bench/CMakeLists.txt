@@ -7,3 +7,7 @@ target_compile_definitions(bench_render PRIVATE
 
 add_executable(bench_path bench_path.cpp)
 target_link_libraries(bench_path PRIVATE tracetwin_core benchmark::benchmark tracetwin_warnings)
+
+add_executable(bench_robot bench_robot.cpp)
+target_link_libraries(bench_robot PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
+target_compile_definitions(bench_robot PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

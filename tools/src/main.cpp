@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "probe.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -28,8 +29,10 @@ Usage:
       file, line, field and what was expected (exit 2).
   tracetwin run [SCENARIO] [--out DIR] [--seed N] [--set KEY=VALUE ...]
       Run the pipeline headless and write a report.               (not built yet)
-  tracetwin probe camera|robot|tracker SCENARIO --json
-      Measure one simulated device and print a JSON object.      (not built yet)
+  tracetwin probe robot [SCENARIO] --json
+      Measure the simulated robot: absolute accuracy over the table (nominal vs actual
+      kinematics), IK success and rate, real-time factor; prints one JSON object.
+  tracetwin probe camera|tracker SCENARIO --json                 (not built yet)
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -82,6 +85,28 @@ int cmd_check(const std::vector<std::string>& a) {
   return kExitOk;
 }
 
+int not_built(const std::string& what, const std::string& issue);
+
+int cmd_probe(const std::vector<std::string>& a) {
+  if (a.size() < 3) throw std::invalid_argument("probe needs a device: robot, camera or tracker");
+  const std::string device = a[2];
+  std::vector<std::string> rest;
+  for (std::size_t i = 3; i < a.size(); ++i) {
+    if (a[i] != "--json") rest.push_back(a[i]);  // JSON is the only output format
+  }
+  rest.insert(rest.begin(), {a[0], a[1]});
+  const Args args = parse_scenario_args(rest, 2);
+  if (device == "camera") return not_built("probe camera", "the simulated Kinect, issue 5");
+  if (device == "tracker") return not_built("probe tracker", "the simulated tracker, issue 4");
+  if (device != "robot") {
+    throw std::invalid_argument("unknown device '" + device +
+                                "': expected robot, camera or tracker");
+  }
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  return tracetwin::tools::probe_robot(loaded, std::cout);
+}
+
 int not_built(const std::string& what, const std::string& issue) {
   std::cerr << "tracetwin " << what << ": not built yet (" << issue << "). Nothing was run.\n";
   return kExitError;
@@ -103,7 +128,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "check") return cmd_check(a);
     if (cmd == "run") return not_built("run", "the end-to-end pipeline, issue 9");
-    if (cmd == "probe") return not_built("probe", "the simulated devices, issues 3-5");
+    if (cmd == "probe") return cmd_probe(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -20,6 +20,15 @@ LoadedScenario load_and_validate(const std::string& file, const std::vector<std:
   s.expect.finish();
   registry.validate(s);
   s.diagnostics()->throw_if_any();
+  // The model must load and the task curve must exist on the workpiece.
+  try {
+    sim::make_world(out.cell, s.seed);
+  } catch (const std::invalid_argument& e) {
+    s.cell.error("task", e.what());
+  } catch (const std::exception& e) {
+    s.cell.error("model", e.what());
+  }
+  s.diagnostics()->throw_if_any();
   return out;
 }
 

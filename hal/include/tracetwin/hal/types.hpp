@@ -96,8 +96,9 @@ enum class MotionType {
 struct ToolPoseWaypoint {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  ///< T_base_flange
   MotionType motion = MotionType::Linear;
-  double speed_m_s = 0.05;  ///< TCP speed for Linear; for Joint a fraction of max joint speed
-                            ///< is taken as speed_m_s / 1 m/s, in (0, 1]
+  double speed_m_s = 0.05;            ///< TCP speed of a Linear move, m/s
+  double joint_speed_fraction = 0.2;  ///< a Joint move's peak speed as a fraction (0, 1] of
+                                      ///< each joint's maximum speed
 };
 using ToolPoseTrajectory = std::vector<ToolPoseWaypoint>;
 

@@ -1,20 +1,31 @@
 // The simulated devices' registration and the sim-only scenario sections.
 #pragma once
 
+#include <memory>
 #include <string>
 
 #include "tracetwin/hal/registry.hpp"
+#include "tracetwin/sim/world.hpp"
 
 namespace tracetwin::sim {
 
-/// The `cell:` section: which MJCF cell. (The workpiece choice arrives with the cell issue.)
+/// The `cell:` section.
 struct CellConfig {
-  std::string model;  ///< resolved path of the cell MJCF
+  std::string model;      ///< `model`: the cell MJCF, relative to the scenario file
+  std::string workpiece;  ///< `workpiece`: the workpiece MJCF
+  std::string task;       ///< `task`: the task curve on the workpiece (sim::GroundTruth)
+  bool work_pose_set = false;
+  Eigen::Isometry3d T_world_work = Eigen::Isometry3d::Identity();  ///< `work_pose`
 };
-/// Reads and validates `cell:` (the model file must exist); problems go to its diagnostics.
+/// Reads and validates `cell:` (files must exist); problems go to its diagnostics.
 CellConfig load_cell(hal::ConfigSection cell);
 
-/// Registers the "sim" tracker, camera and robot drivers.
+/// Builds the world a scenario describes and checks its task curve exists; throws
+/// std::runtime_error / std::invalid_argument naming the file or the curve.
+std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed);
+
+/// Registers the "sim" tracker, camera and robot drivers. The devices of one run share one
+/// World, kept in the run's hal::SharedResources under "sim.world".
 void register_devices(hal::DeviceRegistry& registry);
 
 }  // namespace tracetwin::sim

@@ -1,0 +1,79 @@
+#include "tracetwin/sim/robot_survey.hpp"
+
+#include <cmath>
+
+namespace tracetwin::sim {
+
+Eigen::Isometry3d tool_down_flange_target(const SimRobot& robot, const Eigen::Vector3d& tcp_world,
+                                          double yaw_rad) {
+  Eigen::Isometry3d T_world_tcp = Eigen::Isometry3d::Identity();
+  T_world_tcp.translation() = tcp_world;
+  // Tool z down, tool x along world x turned by yaw.
+  T_world_tcp.linear() = (Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
+                          Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()))
+                             .toRotationMatrix();
+  return robot.T_world_base().inverse() * T_world_tcp * robot.flange_to_tcp().inverse();
+}
+
+RobotSurvey survey_robot(const SimRobot& robot, const Eigen::Vector3d& lo,
+                         const Eigen::Vector3d& hi, double h) {
+  RobotSurvey s;
+  s.spacing_m = h;
+  s.nx = static_cast<int>(std::floor((hi.x() - lo.x()) / h + 1e-9)) + 1;
+  s.ny = static_cast<int>(std::floor((hi.y() - lo.y()) / h + 1e-9)) + 1;
+  s.nz = static_cast<int>(std::floor((hi.z() - lo.z()) / h + 1e-9)) + 1;
+  Eigen::VectorXd seed =
+      robot.inverse_kinematics(tool_down_flange_target(robot, 0.5 * (lo + hi)), std::nullopt)
+          .position_rad;
+  if (seed.size() != 7) seed = Eigen::VectorXd::Zero(7);
+  const Eigen::VectorXd centre_seed = seed;
+  int ok = 0;
+  double sum = 0.0;
+  for (int k = 0; k < s.nz; ++k) {
+    for (int j = 0; j < s.ny; ++j) {
+      Eigen::VectorXd row_seed = centre_seed;
+      for (int i = 0; i < s.nx; ++i) {
+        SurveyPose p;
+        p.tcp_world = lo + h * Eigen::Vector3d(i, j, k);
+        const Eigen::Isometry3d target = tool_down_flange_target(robot, p.tcp_world);
+        hal::IkResult r = robot.inverse_kinematics(target, row_seed);
+        if (!r.ok) r = robot.inverse_kinematics(target, centre_seed);
+        if (r.ok) {
+          p.reachable = true;
+          p.q = r.position_rad;
+          row_seed = p.q;
+          const Eigen::Isometry3d nominal_tcp =
+              robot.forward_kinematics(p.q) * robot.flange_to_tcp();
+          p.error_m = (robot.actual_tcp_pose(p.q).translation() - nominal_tcp.translation()).norm();
+          s.max_error_m = std::max(s.max_error_m, p.error_m);
+          sum += p.error_m;
+          ++ok;
+        }
+        s.poses.push_back(p);
+      }
+    }
+  }
+  s.ik_success_fraction = static_cast<double>(ok) / static_cast<double>(s.poses.size());
+  s.mean_error_m = ok > 0 ? sum / ok : 0.0;
+  auto at = [&](int i, int j, int k) -> const SurveyPose& {
+    return s.poses[static_cast<std::size_t>((k * s.ny + j) * s.nx + i)];
+  };
+  for (int k = 0; k < s.nz; ++k)
+    for (int j = 0; j < s.ny; ++j)
+      for (int i = 0; i < s.nx; ++i) {
+        const SurveyPose& a = at(i, j, k);
+        if (!a.reachable) continue;
+        const int nb[3][3] = {{i + 1, j, k}, {i, j + 1, k}, {i, j, k + 1}};
+        for (const auto& n : nb) {
+          if (n[0] >= s.nx || n[1] >= s.ny || n[2] >= s.nz) continue;
+          const SurveyPose& b = at(n[0], n[1], n[2]);
+          // Neighbours on the same IK branch only (a branch change moves the arm elsewhere).
+          if (!b.reachable || (a.q - b.q).cwiseAbs().maxCoeff() > 0.3) continue;
+          s.max_neighbour_difference_m =
+              std::max(s.max_neighbour_difference_m, std::abs(a.error_m - b.error_m));
+        }
+      }
+  return s;
+}
+
+}  // namespace tracetwin::sim

@@ -1,0 +1,363 @@
+#include "tracetwin/sim/sim_robot.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <mujoco/mujoco.h>
+
+namespace tracetwin::sim {
+
+SimRobotSettings load_sim_robot_settings(hal::ConfigSection s) {
+  SimRobotSettings r;
+  auto e = s.section("kinematic_errors");
+  r.link_sigma_m = 1e-3 * e.number("link_sigma_mm", 1e3 * r.link_sigma_m, 0.0, 100.0);
+  r.joint_zero_sigma_rad =
+      M_PI / 180.0 *
+      e.number("joint_zero_sigma_deg", 180.0 / M_PI * r.joint_zero_sigma_rad, 0.0, 10.0);
+  e.finish();
+  r.e_joint_rad = M_PI / 180.0 * s.number("e_joint_deg", 0.0, -170.0, 170.0);
+  r.control_period_s = 1e-3 * s.number("control_period_ms", 1e3 * r.control_period_s, 1.0, 100.0);
+  r.linear_accel_m_s2 = 1e-3 * s.number("linear_accel_mm_s2", 1e3 * r.linear_accel_m_s2, 1.0, 1e5);
+  r.rotation_speed_rad_s =
+      M_PI / 180.0 *
+      s.number("rotation_speed_deg_s", 180.0 / M_PI * r.rotation_speed_rad_s, 1.0, 400.0);
+  r.vibration_rad = 1e-3 * s.number("vibration_mrad", 1e3 * r.vibration_rad, 0.0, 10.0);
+  r.settle_tolerance_rad =
+      1e-3 * s.number("settle_tolerance_mrad", 1e3 * r.settle_tolerance_rad, 1e-4, 10.0);
+  s.finish();
+  return r;
+}
+
+// Joint setpoints at the controller's interpolation period, from time t0.
+struct SimRobot::Plan {
+  double t0 = 0.0;
+  double dt = 0.004;
+  std::vector<Eigen::VectorXd> q;
+  double duration() const { return dt * static_cast<double>(q.size() - 1); }
+};
+
+namespace {
+constexpr const char* kJoints[] = {"S", "L", "E", "U", "R", "B", "T"};
+constexpr int kWaves = 3;
+
+Eigen::Quaterniond quat_of(const mjtNum* q) {
+  return {q[0], q[1], q[2], q[3]};
+}
+
+// Normalised progress s(t) in [0, 1] of a trapezoidal profile of duration T with ramps tau.
+double trapezoid(double t, double T, double tau) {
+  if (t <= 0.0) return 0.0;
+  if (t >= T) return 1.0;
+  const double vpk = 1.0 / (T - tau);
+  if (t < tau) return 0.5 * vpk * t * t / tau;
+  if (t > T - tau) return 1.0 - 0.5 * vpk * (T - t) * (T - t) / tau;
+  return vpk * (t - 0.5 * tau);
+}
+}  // namespace
+
+SimRobot::SimRobot(std::shared_ptr<World> world, const SimRobotSettings& settings)
+    : world_(std::move(world)), settings_(settings), nominal_(hal::ia20_nominal()) {
+  mjModel* m = world_->model();
+  ik_.held = {{2, settings_.e_joint_rad}};
+  for (const char* j : kJoints) {
+    const int jid = world_->joint_id(j);
+    qpos_adr_.push_back(m->jnt_qposadr[jid]);
+    dof_adr_.push_back(m->jnt_dofadr[jid]);
+    actuators_.push_back(world_->actuator_id(j));
+  }
+  kv_.resize(7);
+  for (int i = 0; i < 7; ++i) kv_[i] = -m->actuator_biasprm[actuators_[i] * mjNBIAS + 2];
+  base_site_ = world_->site_id("base");
+  tool0_site_ = world_->site_id("tool0");
+  tcp_site_ = world_->site_id("tcp");
+  T_flange_tcp_ = world_->site_pose(tool0_site_).inverse() * world_->site_pose(tcp_site_);
+
+  // The actual arm: every link's origin off by N(0, σ_link) per axis, every joint's zero off
+  // by N(0, σ_zero) about its axis (a pre-rotation of the child body about the joint axis).
+  rng_ = world_->rng("robot");
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (const char* j : kJoints) {
+    const int jid = world_->joint_id(j);
+    const int b = m->jnt_bodyid[jid];
+    for (int k = 0; k < 3; ++k) m->body_pos[3 * b + k] += settings_.link_sigma_m * n(rng_);
+    const Eigen::Vector3d axis(m->jnt_axis[3 * jid], m->jnt_axis[3 * jid + 1],
+                               m->jnt_axis[3 * jid + 2]);
+    const Eigen::Quaterniond q =
+        quat_of(m->body_quat + 4 * b) *
+        Eigen::Quaterniond(Eigen::AngleAxisd(settings_.joint_zero_sigma_rad * n(rng_), axis));
+    m->body_quat[4 * b] = q.w();
+    m->body_quat[4 * b + 1] = q.x();
+    m->body_quat[4 * b + 2] = q.y();
+    m->body_quat[4 * b + 3] = q.z();
+  }
+  std::uniform_real_distribution<double> f(8.0, 20.0), ph(0.0, 2.0 * M_PI);
+  vib_freq_.resize(7, kWaves);
+  vib_phase_.resize(7, kWaves);
+  for (int i = 0; i < 7; ++i)
+    for (int k = 0; k < kWaves; ++k) vib_freq_(i, k) = f(rng_), vib_phase_(i, k) = ph(rng_);
+
+  world_->forward();
+  scratch_ = mj_makeData(m);
+  hold_ = measured_q();
+  for (int i = 0; i < 7; ++i) world_->data()->ctrl[actuators_[i]] = hold_[i];
+  world_->add_hook([this, alive = alive_](World& w) {
+    if (*alive) hook(w);
+  });
+}
+
+SimRobot::~SimRobot() {
+  *alive_ = false;
+  if (scratch_) mj_deleteData(scratch_);
+}
+
+Eigen::VectorXd SimRobot::measured_q() const {
+  Eigen::VectorXd q(7);
+  for (int i = 0; i < 7; ++i) q[i] = world_->data()->qpos[qpos_adr_[i]];
+  return q;
+}
+
+void SimRobot::hook(World& w) {
+  mjData* d = w.data();
+  Eigen::VectorXd q_ref = hold_, qd_ref = Eigen::VectorXd::Zero(7), vib = Eigen::VectorXd::Zero(7);
+  if (plan_) {
+    const double s = w.time() - plan_->t0, T = plan_->duration();
+    if (s < T) {
+      const double x = std::max(0.0, s) / plan_->dt;
+      const auto k = static_cast<std::size_t>(x);
+      const double a = x - static_cast<double>(k);
+      q_ref = (1.0 - a) * plan_->q[k] + a * plan_->q[k + 1];
+      qd_ref = (plan_->q[k + 1] - plan_->q[k]) / plan_->dt;
+      // Vibration while moving, faded in and out over 0.1 s (thesis Table 8.1, Fig. 8.3).
+      const double window = std::clamp(std::min(s, T - s) / 0.1, 0.0, 1.0);
+      for (int i = 0; i < 7; ++i) {
+        double v = 0.0;
+        for (int kk = 0; kk < kWaves; ++kk)
+          v += std::sin(2.0 * M_PI * vib_freq_(i, kk) * w.time() + vib_phase_(i, kk));
+        vib[i] = settings_.vibration_rad * window * v / std::sqrt(0.5 * kWaves);
+      }
+    } else {
+      q_ref = plan_->q.back();
+    }
+  }
+  for (int i = 0; i < 7; ++i) {
+    d->ctrl[actuators_[i]] = q_ref[i] + vib[i];
+    // The controller's feed-forward: gravity and Coriolis (bias forces) and the servo's
+    // velocity term, so a moving setpoint is followed without lag.
+    d->qfrc_applied[dof_adr_[i]] = d->qfrc_bias[dof_adr_[i]] + kv_[i] * qd_ref[i];
+  }
+}
+
+void SimRobot::set_servo(bool on) {
+  if (!on && plan_) throw std::runtime_error("robot: servo off requested during a motion");
+  servo_on_ = on;
+}
+
+hal::JointState SimRobot::joint_state() {
+  hal::JointState s;
+  s.time_s = world_->time();
+  s.names = joint_names();
+  s.position_rad = measured_q();
+  s.velocity_rad_s.resize(7);
+  for (int i = 0; i < 7; ++i) s.velocity_rad_s[i] = world_->data()->qvel[dof_adr_[i]];
+  return s;
+}
+
+Eigen::Isometry3d SimRobot::flange_pose() {
+  return nominal_.forward(measured_q());
+}
+
+Eigen::Isometry3d SimRobot::forward_kinematics(const Eigen::VectorXd& q) const {
+  return nominal_.forward(q);
+}
+
+hal::IkResult SimRobot::inverse_kinematics(const Eigen::Isometry3d& T,
+                                           const std::optional<Eigen::VectorXd>& seed) const {
+  const hal::IkSolution s = nominal_.inverse(T, seed ? *seed : measured_q(), ik_);
+  return {s.ok, s.q, s.error};
+}
+
+Eigen::Isometry3d SimRobot::T_world_base() const {
+  return world_->site_pose(base_site_);
+}
+
+Eigen::Isometry3d SimRobot::actual_flange_pose(const Eigen::VectorXd& q) const {
+  const mjModel* m = world_->model();
+  for (int i = 0; i < 7; ++i) scratch_->qpos[qpos_adr_[i]] = q[i];
+  mj_kinematics(m, scratch_);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Map<const Eigen::Vector3d>(scratch_->site_xpos + 3 * tool0_site_);
+  T.linear() = Eigen::Map<const Eigen::Matrix<mjtNum, 3, 3, Eigen::RowMajor>>(scratch_->site_xmat +
+                                                                              9 * tool0_site_);
+  return T_world_base().inverse() * T;
+}
+
+Eigen::Isometry3d SimRobot::actual_tcp_pose(const Eigen::VectorXd& q) const {
+  return actual_flange_pose(q) * T_flange_tcp_;
+}
+
+double SimRobot::planned_duration() const {
+  return plan_ ? plan_->duration() : 0.0;
+}
+
+void SimRobot::require_ready(const char* what) const {
+  if (!connected_) throw std::runtime_error(std::string("robot: ") + what + ": not connected");
+  if (!servo_on_) throw std::runtime_error(std::string("robot: ") + what + ": servos are off");
+  if (plan_)
+    throw std::runtime_error(std::string("robot: ") + what + ": a motion is still running");
+}
+
+void SimRobot::begin(std::shared_ptr<Plan> plan) {
+  plan->t0 = world_->time();
+  plan_ = std::move(plan);
+}
+
+namespace {
+std::string joint_speed_error(const hal::SerialChain& c, const Eigen::VectorXd& dq, double dt) {
+  for (int j = 0; j < c.dof(); ++j) {
+    const double v = std::abs(dq[j]) / dt, vmax = c.joints()[j].max_speed_rad_s;
+    if (v > vmax * (1.0 + 1e-9)) {
+      std::ostringstream s;
+      s << "joint " << c.joints()[j].name << " would need " << v << " rad/s, above its " << vmax
+        << " rad/s";
+      return s.str();
+    }
+  }
+  return {};
+}
+}  // namespace
+
+void SimRobot::start(const hal::ToolPoseTrajectory& traj) {
+  require_ready("start");
+  if (traj.empty()) throw std::invalid_argument("robot: empty trajectory");
+  auto plan = std::make_shared<Plan>();
+  plan->dt = settings_.control_period_s;
+  const double dt = plan->dt;
+  Eigen::VectorXd q = hold_;
+  plan->q.push_back(q);
+  for (std::size_t w = 0; w < traj.size(); ++w) {
+    const hal::ToolPoseWaypoint& wp = traj[w];
+    auto fail = [&](const std::string& why) {
+      std::ostringstream s;
+      s << "robot: waypoint " << w << " (flange at " << wp.pose.translation().transpose() * 1e3
+        << " mm): " << why;
+      throw std::runtime_error(s.str());
+    };
+    const Eigen::Isometry3d T0 = nominal_.forward(q);
+    if (wp.motion == hal::MotionType::Linear) {
+      if (!(wp.speed_m_s > 0.0)) fail("a linear move needs a speed > 0");
+      const Eigen::Vector3d p0 = T0.translation(), p1 = wp.pose.translation();
+      const Eigen::Quaterniond r0(T0.linear()), r1(wp.pose.linear());
+      const double L = (p1 - p0).norm(), th = r0.angularDistance(r1);
+      const double v = wp.speed_m_s, a = settings_.linear_accel_m_s2;
+      const double w_rot = settings_.rotation_speed_rad_s, a_rot = 4.0 * w_rot;
+      const double TL = L >= v * v / a ? L / v + v / a : 2.0 * std::sqrt(L / a);
+      const double TR =
+          th >= w_rot * w_rot / a_rot ? th / w_rot + w_rot / a_rot : 2.0 * std::sqrt(th / a_rot);
+      const double T = std::max({TL, TR, dt});
+      const double tau = TL >= TR ? std::min(0.5 * T, v / a) : std::min(0.5 * T, w_rot / a_rot);
+      const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));
+      const double Tn = n * dt;
+      for (int k = 1; k <= n; ++k) {
+        const double s = trapezoid(k * dt, Tn, tau * Tn / T);
+        Eigen::Isometry3d Tk = Eigen::Isometry3d::Identity();
+        Tk.translation() = p0 + s * (p1 - p0);
+        Tk.linear() = r0.slerp(s, r1).toRotationMatrix();
+        const hal::IkSolution sol = nominal_.inverse(Tk, q, ik_);
+        if (!sol.ok) fail("unreachable on the line: " + sol.error);
+        const std::string sp = joint_speed_error(nominal_, sol.q - q, dt);
+        if (!sp.empty()) fail("MOVL too fast: " + sp);
+        q = sol.q;
+        plan->q.push_back(q);
+      }
+    } else {
+      const double f = wp.joint_speed_fraction;
+      if (!(f > 0.0 && f <= 1.0)) fail("joint_speed_fraction must be in (0, 1]");
+      const hal::IkSolution sol = nominal_.inverse(wp.pose, q, ik_);
+      if (!sol.ok) fail(sol.error);
+      const Eigen::VectorXd dq = sol.q - q;
+      double T = dt;
+      for (int j = 0; j < 7; ++j)
+        T = std::max(T, 0.5 * M_PI * std::abs(dq[j]) / (f * nominal_.joints()[j].max_speed_rad_s));
+      const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));
+      const Eigen::VectorXd q0 = q;
+      for (int k = 1; k <= n; ++k) {
+        const double s = 0.5 * (1.0 - std::cos(M_PI * k / n));  // cosine profile
+        q = q0 + s * dq;
+        plan->q.push_back(q);
+      }
+    }
+  }
+  begin(plan);
+}
+
+void SimRobot::start(const hal::JointTrajectory& traj) {
+  require_ready("start");
+  if (traj.empty()) throw std::invalid_argument("robot: empty joint trajectory");
+  auto plan = std::make_shared<Plan>();
+  plan->dt = settings_.control_period_s;
+  const double dt = plan->dt;
+  const Eigen::VectorXd lo = nominal_.lower(), hi = nominal_.upper();
+  Eigen::VectorXd q = hold_;
+  double t = 0.0;
+  plan->q.push_back(q);
+  for (std::size_t w = 0; w < traj.size(); ++w) {
+    const auto& wp = traj[w];
+    auto fail = [&](const std::string& why) {
+      throw std::runtime_error("robot: joint waypoint " + std::to_string(w) + ": " + why);
+    };
+    if (wp.position_rad.size() != 7) fail("expected 7 joint values");
+    for (int j = 0; j < 7; ++j) {
+      if (wp.position_rad[j] < lo[j] || wp.position_rad[j] > hi[j]) {
+        fail("joint " + nominal_.joints()[j].name + " target " +
+             std::to_string(wp.position_rad[j]) + " rad is outside its limits");
+      }
+    }
+    if (w == 0 && wp.time_from_start_s <= 0.0) {
+      if ((wp.position_rad - q).cwiseAbs().maxCoeff() > 1e-3) {
+        fail("the point at time 0 must be the current position");
+      }
+      continue;
+    }
+    if (!(wp.time_from_start_s > t)) fail("times must increase");
+    const int n = std::max(1, static_cast<int>(std::lround((wp.time_from_start_s - t) / dt)));
+    const Eigen::VectorXd q0 = q;
+    for (int k = 1; k <= n; ++k) {
+      const Eigen::VectorXd qk = q0 + (wp.position_rad - q0) * (static_cast<double>(k) / n);
+      const std::string sp = joint_speed_error(nominal_, qk - q, dt);
+      if (!sp.empty()) fail("too fast: " + sp);
+      q = qk;
+      plan->q.push_back(q);
+    }
+    t = wp.time_from_start_s;
+  }
+  begin(plan);
+}
+
+bool SimRobot::motion_done() {
+  if (!plan_) return true;
+  if (world_->time() < plan_->t0 + plan_->duration()) return false;
+  const Eigen::VectorXd err = measured_q() - plan_->q.back();
+  Eigen::VectorXd qd(7);
+  for (int i = 0; i < 7; ++i) qd[i] = world_->data()->qvel[dof_adr_[i]];
+  if (err.cwiseAbs().maxCoeff() > settings_.settle_tolerance_rad ||
+      qd.cwiseAbs().maxCoeff() > 20.0 * settings_.settle_tolerance_rad) {
+    return false;
+  }
+  hold_ = plan_->q.back();
+  plan_.reset();
+  return true;
+}
+
+void SimRobot::wait_motion_done() {
+  while (!motion_done()) {
+    if (world_->time() > plan_->t0 + plan_->duration() + 5.0) {
+      const double e = (measured_q() - plan_->q.back()).cwiseAbs().maxCoeff();
+      throw std::runtime_error("robot: did not settle within 5 s after the motion (joint error " +
+                               std::to_string(e) + " rad)");
+    }
+    world_->advance(settings_.control_period_s);
+  }
+}
+
+}  // namespace tracetwin::sim

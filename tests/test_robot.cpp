@@ -1,0 +1,280 @@
+// The IA20 cell in MuJoCo and the simulated robot (REFERENCE.md §1; thesis §2.3, §3.4, §8.1).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include <mujoco/mujoco.h>
+
+#include "tracetwin/core/geometry.hpp"
+#include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/sim/devices.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/robot_survey.hpp"
+#include "tracetwin/sim/sim_robot.hpp"
+
+using namespace tracetwin;
+
+namespace {
+const std::string kModels = std::string(TRACETWIN_SOURCE_DIR) + "/models";
+
+std::shared_ptr<sim::World> make_world(const std::string& workpiece = "box_250x120",
+                                       std::uint64_t seed = 1) {
+  sim::CellConfig c;
+  c.model = kModels + "/cell.xml";
+  c.workpiece = kModels + "/workpieces/" + workpiece + ".xml";
+  c.task = workpiece == "cylinder_150"    ? "top_edge"
+           : workpiece == "freeform_wave" ? "front_top_edge"
+                                          : "top_front_edge";
+  return sim::make_world(c, seed);
+}
+
+sim::SimRobotSettings exact() {
+  sim::SimRobotSettings s;
+  s.link_sigma_m = 0.0;
+  s.joint_zero_sigma_rad = 0.0;
+  s.vibration_rad = 0.0;
+  return s;
+}
+
+Eigen::VectorXd random_q(std::mt19937_64& rng, const hal::SerialChain& c, double e_joint,
+                         double margin = 0.1) {
+  Eigen::VectorXd q(7);
+  for (int j = 0; j < 7; ++j) {
+    std::uniform_real_distribution<double> u(c.joints()[j].lower_rad + margin,
+                                             c.joints()[j].upper_rad - margin);
+    q[j] = u(rng);
+  }
+  q[2] = e_joint;
+  return q;
+}
+}  // namespace
+
+TEST(CellModel, EveryWorkpieceLoadsAndRandomControlsRaiseNoWarning) {
+  // Menagerie-style smoke test: 1 s of random controls in the joint ranges.
+  for (const char* wp :
+       {"box_250x120", "cylinder_150", "cube_100", "plate_300x200", "freeform_wave"}) {
+    auto w = make_world(wp);
+    mjModel* m = w->model();
+    mjData* d = w->data();
+    std::mt19937_64 rng(3);
+    for (int step = 0; step < 500; ++step) {
+      if (step % 50 == 0) {
+        for (int a = 0; a < m->nu; ++a) {
+          std::uniform_real_distribution<double> u(m->actuator_ctrlrange[2 * a],
+                                                   m->actuator_ctrlrange[2 * a + 1]);
+          d->ctrl[a] = u(rng);
+        }
+      }
+      mj_step(m, d);
+    }
+    for (int i = 0; i < mjNWARNING; ++i)
+      EXPECT_EQ(d->warning[i].number, 0) << wp << " warning " << i;
+    EXPECT_FALSE(sim::GroundTruth(w).curve_names().empty()) << wp;
+  }
+}
+
+TEST(CellModel, LimitsAndZeroPoseMatchTheReference) {
+  auto w = make_world();
+  const mjModel* m = w->model();
+  const hal::SerialChain nominal = hal::ia20_nominal();
+  const double ref[7][2] = {{-3.1415, 3.1415}, {-1.9198, 1.9198}, {-2.9670, 2.9670},
+                            {-2.2689, 2.2689}, {-3.1415, 3.1415}, {-1.9198, 1.9198},
+                            {-3.1415, 3.1415}};
+  const char* names[7] = {"S", "L", "E", "U", "R", "B", "T"};
+  for (int j = 0; j < 7; ++j) {
+    const int id = w->joint_id(names[j]);
+    EXPECT_EQ(m->jnt_range[2 * id], ref[j][0]) << names[j];
+    EXPECT_EQ(m->jnt_range[2 * id + 1], ref[j][1]) << names[j];
+    EXPECT_EQ(nominal.joints()[j].lower_rad, ref[j][0]);
+    EXPECT_EQ(nominal.joints()[j].upper_rad, ref[j][1]);
+    EXPECT_EQ(nominal.joint_names()[j], names[j]);
+  }
+  // Zero pose: the arm points straight up; the flange 1.50 m above base_link (1.09 m above
+  // the robot frame `base`, which is 0.41 m up).
+  const Eigen::Isometry3d T = nominal.forward(Eigen::VectorXd::Zero(7));
+  EXPECT_NEAR(T.translation().z() + hal::kIa20BaseHeight, 1.50, 1e-12);
+  EXPECT_NEAR(T.translation().head<2>().norm(), 0.0, 1e-12);
+  mjData* d = w->data();
+  for (int j = 0; j < 7; ++j) d->qpos[m->jnt_qposadr[w->joint_id(names[j])]] = 0.0;
+  mj_kinematics(m, d);
+  const Eigen::Vector3d flange(d->site_xpos + 3 * w->site_id("tool0"));
+  const Eigen::Vector3d base_link(d->xpos + 3 * w->body_id("base_link"));
+  EXPECT_NEAR(flange.z() - base_link.z(), 1.50, 1e-9);
+}
+
+TEST(SimRobot, NominalKinematicsEqualsMujocoWithoutErrors) {
+  auto w = make_world();
+  sim::SimRobot robot(w, exact());
+  std::mt19937_64 rng(4);
+  double worst_p = 0.0, worst_r = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const Eigen::VectorXd q = random_q(rng, robot.nominal(), 0.3 * (k % 5 - 2), 0.0);
+    const Eigen::Isometry3d a = robot.forward_kinematics(q), b = robot.actual_flange_pose(q);
+    worst_p = std::max(worst_p, hal::position_distance(a, b));
+    worst_r = std::max(worst_r, hal::rotation_distance(a, b));
+  }
+  EXPECT_LT(worst_p, 1e-9);
+  EXPECT_LT(worst_r, 1e-9);
+}
+
+TEST(SimRobot, InverseKinematicsRoundTrip) {
+  auto w = make_world();
+  sim::SimRobot robot(w, exact());
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 0.1);
+  int solved = 0, from_home = 0;
+  const int trials = 300;
+  double worst_p = 0.0, worst_r = 0.0;
+  const Eigen::VectorXd home = robot.joint_state().position_rad;
+  for (int k = 0; k < trials; ++k) {
+    const Eigen::VectorXd q = random_q(rng, robot.nominal(), 0.0);
+    const Eigen::Isometry3d T = robot.forward_kinematics(q);
+    Eigen::VectorXd seed = q;
+    for (int j = 0; j < 7; ++j) seed[j] += n(rng);  // a nearby seed, as along a path
+    const hal::IkResult r = robot.inverse_kinematics(T, seed);
+    if (r.ok) {
+      ++solved;
+      const Eigen::Isometry3d back = robot.forward_kinematics(r.position_rad);
+      worst_p = std::max(worst_p, hal::position_distance(T, back));
+      worst_r = std::max(worst_r, hal::rotation_distance(T, back));
+      EXPECT_DOUBLE_EQ(r.position_rad[2], 0.0) << "E is held";
+    }
+    if (robot.inverse_kinematics(T, home).ok) ++from_home;
+  }
+  std::cout << "IK: " << solved << "/" << trials << " from a nearby seed, " << from_home << "/"
+            << trials << " from home; worst round trip " << worst_p << " m, " << worst_r
+            << " rad\n";
+  EXPECT_GE(solved, 290);
+  EXPECT_LT(worst_p, 1e-6);
+  EXPECT_LT(worst_r, 1e-6);
+}
+
+TEST(SimRobot, UnreachableTargetsSayWhy) {
+  auto w = make_world();
+  sim::SimRobot robot(w, exact());
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(2.0, 0.0, 0.0);
+  const hal::IkResult r = robot.inverse_kinematics(far, std::nullopt);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("beyond reach"), std::string::npos) << r.error;
+  robot.connect();
+  hal::ToolPoseWaypoint wp;
+  wp.pose = far;
+  try {
+    robot.start(hal::ToolPoseTrajectory{wp});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("waypoint 0"), std::string::npos) << e.what();
+  }
+  robot.set_servo(false);
+  EXPECT_THROW(robot.start(hal::JointTrajectory{{1.0, Eigen::VectorXd::Zero(7)}}),
+               std::runtime_error);
+}
+
+TEST(SimRobot, DefaultErrorsGiveMillimetresSmoothlyVarying) {
+  auto w = make_world("box_250x120", 42);
+  sim::SimRobot robot(w, sim::SimRobotSettings{});
+  const sim::RobotSurvey s = sim::survey_robot(robot, Eigen::Vector3d(0.4, -0.25, 0.55),
+                                               Eigen::Vector3d(0.8, 0.25, 0.65), 0.01);
+  std::cout << "absolute error over " << s.poses.size() << " poses: mean " << s.mean_error_m * 1e3
+            << " mm, max " << s.max_error_m * 1e3 << " mm, IK success " << s.ik_success_fraction
+            << ", largest neighbour difference (1 cm apart) " << s.max_neighbour_difference_m * 1e3
+            << " mm\n";
+  EXPECT_GT(s.ik_success_fraction, 0.9);
+  EXPECT_GT(s.mean_error_m, 1e-3);
+  EXPECT_LT(s.mean_error_m, 10e-3);
+  EXPECT_LT(s.max_neighbour_difference_m, 0.2e-3);
+}
+
+namespace {
+// Executes a MOVL of 300 mm at 50 mm/s along world y over the table, recording the true TCP
+// every 4 ms while moving.
+struct LineRun {
+  core::Points tcp;
+  Eigen::Vector3d a, b;
+  double duration = 0.0;
+};
+LineRun run_line(sim::SimRobot& robot, sim::World& w) {
+  const Eigen::Vector3d a(0.65, -0.15, 0.6), b(0.65, 0.15, 0.6);
+  robot.connect();
+  hal::ToolPoseWaypoint start;
+  start.pose = sim::tool_down_flange_target(robot, a);
+  start.motion = hal::MotionType::Joint;
+  robot.move_to(start);
+  hal::ToolPoseWaypoint line;
+  line.pose = sim::tool_down_flange_target(robot, b);
+  line.speed_m_s = 0.05;
+  robot.start(hal::ToolPoseTrajectory{line});
+  LineRun r{{}, a, b, robot.planned_duration()};
+  const sim::GroundTruth gt(std::shared_ptr<const sim::World>(&w, [](const sim::World*) {}));
+  const Eigen::Isometry3d T_world_tracker = w.T_world_tracker();
+  while (!robot.motion_done()) {
+    w.advance(0.004);
+    r.tcp.push_back(T_world_tracker * gt.tcp().translation());
+  }
+  return r;
+}
+}  // namespace
+
+TEST(SimRobot, LinearMoveStaysOnTheLineAndVibratesAsTheThesisMeasured) {
+  // Without kinematic errors and vibration the true TCP follows the commanded line.
+  {
+    auto w = make_world();
+    sim::SimRobot robot(w, exact());
+    const LineRun r = run_line(robot, *w);
+    const auto d = core::distances_to_polyline(r.tcp, {r.a, r.b});
+    std::cout << "MOVL 300 mm at 50 mm/s: " << r.duration << " s planned, max distance from the "
+              << "line " << d.max_m * 1e3 << " mm\n";
+    EXPECT_NEAR(r.duration, 0.3 / 0.05 + 0.05 / 0.5, 0.01);
+    EXPECT_LT(d.max_m, 0.5e-3);
+    EXPECT_LT((r.tcp.back() - r.b).norm(), 0.1e-3);
+  }
+  // With the default vibration: distances to a line fitted to the recording (Table 8.1: mean
+  // 0.09 mm, max 0.25–0.41 mm).
+  {
+    sim::SimRobotSettings s = exact();
+    s.vibration_rad = sim::SimRobotSettings{}.vibration_rad;
+    auto w = make_world();
+    sim::SimRobot robot(w, s);
+    const LineRun r = run_line(robot, *w);
+    // The steady part: drop the first and last 0.3 s (acceleration).
+    const core::Points mid(r.tcp.begin() + 75, r.tcp.end() - 100);
+    const core::LineFit fit = core::fit_line(mid);
+    const core::Points ends = {fit.project(mid.front()), fit.project(mid.back())};
+    const auto d = core::distances_to_polyline(mid, ends);
+    std::cout << "vibration: mean " << d.mean_m * 1e3 << " mm, max " << d.max_m * 1e3 << " mm\n";
+    EXPECT_GT(d.mean_m, 0.06e-3);
+    EXPECT_LT(d.mean_m, 0.12e-3);
+    EXPECT_GT(d.max_m, 0.2e-3);
+    EXPECT_LT(d.max_m, 0.45e-3);
+  }
+}
+
+TEST(GroundTruth, TaskCurvesAreTheWorkpiecesEdges) {
+  auto w = make_world();
+  const sim::GroundTruth gt(w);
+  const sim::TaskCurve c = gt.curve_in_workpiece("top_front_edge", 1e-3);
+  EXPECT_NEAR(c.points.front().x(), -0.125, 1e-12);
+  EXPECT_NEAR(c.points.back().x(), 0.125, 1e-12);
+  EXPECT_NEAR(c.points.front().y(), -0.06, 1e-12);
+  EXPECT_NEAR(c.points.front().z(), 0.08, 1e-12);
+  EXPECT_EQ(c.points.size(), 251u);
+  EXPECT_THROW(gt.curve("no_such_curve"), std::invalid_argument);
+  // In the tracker frame the curve lies where the workpiece stands: its top edge is 0.45 +
+  // 0.01 + 0.08 m above the floor.
+  const sim::TaskCurve t = gt.curve("top_front_edge", 1e-3);
+  const Eigen::Vector3d world = w->T_world_tracker() * t.points.front();
+  EXPECT_NEAR(world.z(), 0.54, 1e-9);
+  auto cyl = make_world("cylinder_150");
+  const sim::TaskCurve e = sim::GroundTruth(cyl).curve_in_workpiece("top_edge", 1e-3);
+  for (const auto& p : e.points) EXPECT_NEAR(p.head<2>().norm(), 0.075, 1e-12);
+  auto wave = make_world("freeform_wave");
+  const sim::TaskCurve f = sim::GroundTruth(wave).curve_in_workpiece("front_top_edge", 1e-3);
+  for (std::size_t i = 0; i < f.points.size(); i += 37) {
+    const double x = f.points[i].x();
+    EXPECT_NEAR(f.points[i].z(), 0.06 + 0.015 * std::sin(2 * M_PI * x / 0.16), 2e-5);
+    EXPECT_NEAR(f.points[i].y(), -0.05, 1e-6);
+    EXPECT_GT(f.normals[i].z(), 0.5);
+  }
+}
