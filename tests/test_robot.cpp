@@ -150,6 +150,29 @@ TEST(SimRobot, InverseKinematicsRoundTrip) {
   EXPECT_LT(worst_r, 1e-6);
 }
 
+TEST(SimRobot, NullSpaceOptionUsesAllSevenJoints) {
+  auto w = make_world();
+  sim::SimRobotSettings s = exact();
+  s.null_space = true;
+  sim::SimRobot robot(w, s);
+  std::mt19937_64 rng(15);
+  std::normal_distribution<double> n(0.0, 0.1);
+  int solved = 0, e_moved = 0;
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::VectorXd q = random_q(rng, robot.nominal(), n(rng) * 5);
+    Eigen::VectorXd seed = q;
+    for (int j = 0; j < 7; ++j) seed[j] += n(rng);
+    const Eigen::Isometry3d T = robot.forward_kinematics(q);
+    const hal::IkResult r = robot.inverse_kinematics(T, seed);
+    if (!r.ok) continue;
+    ++solved;
+    EXPECT_LT(hal::position_distance(T, robot.forward_kinematics(r.position_rad)), 1e-6);
+    if (std::abs(r.position_rad[2] - seed[2]) > 1e-6) ++e_moved;
+  }
+  EXPECT_GE(solved, 95);
+  EXPECT_GT(e_moved, 50) << "E takes part in the solution";
+}
+
 TEST(SimRobot, UnreachableTargetsSayWhy) {
   auto w = make_world();
   sim::SimRobot robot(w, exact());

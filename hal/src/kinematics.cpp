@@ -131,7 +131,9 @@ IkSolution SerialChain::inverse(const Eigen::Isometry3d& target, const Eigen::Ve
     const Eigen::Matrix<double, 6, 6> A =
         Jf * Jf.transpose() + lambda2 * Eigen::Matrix<double, 6, 6>::Identity();
     Eigen::VectorXd dq = Jf.transpose() * A.ldlt().solve(e);
-    if (opt.null_space_gain > 0.0 && nf > 6) {
+    // Null-space motion only while far from the target: the damped projector is not exact,
+    // so the last iterations are pure task-space steps that converge to the tolerance.
+    if (opt.null_space_gain > 0.0 && nf > 6 && e.norm() > 1e-4) {
       Eigen::VectorXd centre(nf);
       for (int k = 0; k < nf; ++k) centre[k] = 0.5 * (lo[free[k]] + hi[free[k]]) - q[free[k]];
       const Eigen::MatrixXd N =

@@ -17,6 +17,7 @@ SimRobotSettings load_sim_robot_settings(hal::ConfigSection s) {
       e.number("joint_zero_sigma_deg", 180.0 / M_PI * r.joint_zero_sigma_rad, 0.0, 10.0);
   e.finish();
   r.e_joint_rad = M_PI / 180.0 * s.number("e_joint_deg", 0.0, -170.0, 170.0);
+  r.null_space = s.choice("redundancy", "hold_e", {"hold_e", "null_space"}) == "null_space";
   r.control_period_s = 1e-3 * s.number("control_period_ms", 1e3 * r.control_period_s, 1.0, 100.0);
   r.linear_accel_m_s2 = 1e-3 * s.number("linear_accel_mm_s2", 1e3 * r.linear_accel_m_s2, 1.0, 1e5);
   r.rotation_speed_rad_s =
@@ -59,7 +60,11 @@ double trapezoid(double t, double T, double tau) {
 SimRobot::SimRobot(std::shared_ptr<World> world, const SimRobotSettings& settings)
     : world_(std::move(world)), settings_(settings), nominal_(hal::ia20_nominal()) {
   mjModel* m = world_->model();
-  ik_.held = {{2, settings_.e_joint_rad}};
+  if (settings_.null_space) {
+    ik_.null_space_gain = 0.05;
+  } else {
+    ik_.held = {{2, settings_.e_joint_rad}};
+  }
   for (const char* j : kJoints) {
     const int jid = world_->joint_id(j);
     qpos_adr_.push_back(m->jnt_qposadr[jid]);

@@ -23,9 +23,12 @@ namespace tracetwin::sim {
 struct SimRobotSettings {
   double link_sigma_m = 0.5e-3;  ///< `kinematic_errors.link_sigma_mm` (per axis)
   double joint_zero_sigma_rad = 0.05 * M_PI / 180.0;  ///< `kinematic_errors.joint_zero_sigma_deg`
-  double e_joint_rad = 0.0;         ///< `e_joint_deg`: E held here by IK (thesis §2.3)
-  double control_period_s = 0.004;  ///< `control_period_ms`: interpolation period
-  double linear_accel_m_s2 = 0.5;   ///< `linear_accel_mm_s2`: MOVL ramp
+  double e_joint_rad = 0.0;  ///< `e_joint_deg`: E held here by IK (thesis §2.3)
+  /// `redundancy`: "hold_e" (the controller API's 6 of 7 joints, default) or "null_space"
+  /// (all 7 joints, the redundancy used to stay near the joint-range centres).
+  bool null_space = false;
+  double control_period_s = 0.004;                    ///< `control_period_ms`: interpolation period
+  double linear_accel_m_s2 = 0.5;                     ///< `linear_accel_mm_s2`: MOVL ramp
   double rotation_speed_rad_s = 60.0 * M_PI / 180.0;  ///< `rotation_speed_deg_s` in MOVL
   double vibration_rad = 4.3e-4;       ///< `vibration_mrad`: joint vibration while moving
   double settle_tolerance_rad = 2e-5;  ///< `settle_tolerance_mrad`: done when within this
