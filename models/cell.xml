@@ -36,14 +36,15 @@
          off the robot, turned 0.5 rad about z. Every tracker output is in this frame. -->
     <site name="tracker_frame" pos="1.2 0.8 0" euler="0 0 0.5" size="0.02"/>
 
-    <!-- Work table: top 0.45 m above the floor, 0.35 to 0.95 m in front of the robot. -->
-    <body name="table" pos="0.65 0 0.425">
+    <!-- Work table: top 0.30 m above the floor, 0.35 to 0.95 m in front of the robot: low
+         enough that the Kinect can look straight down from its 0.55 m stand-off. -->
+    <body name="table" pos="0.65 0 0.275">
       <geom name="table_top" type="box" size="0.3 0.45 0.025" material="table"/>
     </body>
 
     <!-- Work-object platform on the table, moved by the scenario (mocap). Four markers with
          all pairwise distances different (160.1 ... 360.7 mm). -->
-    <body name="work" mocap="true" pos="0.65 0 0.45">
+    <body name="work" mocap="true" pos="0.65 0 0.30">
       <geom name="work_plate" type="box" size="0.15 0.15 0.005" pos="0 0 0.005" rgba="0.3 0.3 0.35 1"/>
       <site name="work_frame" pos="0 0 0.01" size="0.005"/>
       <geom name="work_m1" class="marker" pos="0.13 0.13 0.02"/>

@@ -3,7 +3,7 @@
      Four markers, all pairwise distances different (47.8 ... 87.1 mm), one at the top. The
      operator's hand is a capsule around the grip that occludes markers and the workpiece. -->
 <mujoco>
-  <body name="pen" mocap="true" pos="0.65 0 0.75">
+  <body name="pen" mocap="true" pos="0.65 0.2 0.6">
     <geom class="visual" type="capsule" size="0.006" fromto="0 0 -0.145 0 0 0" rgba="0.9 0.5 0.1 1"/>
     <geom class="visual" type="sphere" size="0.004" pos="0 0 -0.146" rgba="0.2 0.2 0.2 1"/>
     <site name="pen_tip" pos="0 0 -0.15" size="0.002"/>

@@ -9,7 +9,7 @@ cell:
   workpiece: ../models/workpieces/box_250x120.xml
   task: top_front_edge
   work_pose:              # the work-object platform on the table
-    xyz_mm: [650, 0, 450]
+    xyz_mm: [650, 0, 300]
     rpy_deg: [0, 0, 0]
 
 devices:

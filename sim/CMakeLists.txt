@@ -6,6 +6,7 @@ add_library(tracetwin_sim
   src/devices.cpp
   src/ground_truth.cpp
   src/robot_survey.cpp
+  src/sim_kinect.cpp
   src/sim_robot.cpp
   src/world.cpp
 )

@@ -58,3 +58,6 @@ add_test(NAME cli_probe_robot COMMAND tracetwin probe robot scenarios/default.ya
          WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(cli_probe_robot PROPERTIES PASS_REGULAR_EXPRESSION
   "\"joint_names\": \\[\"S\", \"L\", \"E\", \"U\", \"R\", \"B\", \"T\"\\].*\"ik_success_fraction\".*\"realtime_factor\"")
+
+tracetwin_test(test_kinect test_kinect.cpp)
+target_link_libraries(test_kinect PRIVATE tracetwin_sim)

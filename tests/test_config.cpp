@@ -66,6 +66,21 @@ TEST(Config, WrongTypeAndRangeAreReportedNotClamped) {
   EXPECT_NE(d->issues()[3].message.find("true or false"), std::string::npos);
 }
 
+TEST(Config, ReportingAnErrorLeavesTheSectionIntact) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("s:\n  a: 1\n  b: {c: 2}\n", d);
+  auto s = root.section("s");
+  s.number("a", 0);
+  s.error("a", "custom check failed");
+  EXPECT_TRUE(s.has("b"));
+  auto b = s.section("b");
+  EXPECT_EQ(b.integer("c", 0), 2);
+  b.finish();
+  s.finish();
+  ASSERT_EQ(d->issues().size(), 1u);
+  EXPECT_EQ(d->issues()[0].line, 2);
+}
+
 TEST(Config, SyntaxErrorNamesLine) {
   auto d = std::make_shared<ConfigDiagnostics>();
   try {

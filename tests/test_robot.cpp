@@ -198,8 +198,8 @@ TEST(SimRobot, UnreachableTargetsSayWhy) {
 TEST(SimRobot, DefaultErrorsGiveMillimetresSmoothlyVarying) {
   auto w = make_world("box_250x120", 42);
   sim::SimRobot robot(w, sim::SimRobotSettings{});
-  const sim::RobotSurvey s = sim::survey_robot(robot, Eigen::Vector3d(0.4, -0.25, 0.55),
-                                               Eigen::Vector3d(0.8, 0.25, 0.65), 0.01);
+  const sim::RobotSurvey s = sim::survey_robot(robot, Eigen::Vector3d(0.4, -0.25, 0.40),
+                                               Eigen::Vector3d(0.8, 0.25, 0.50), 0.01);
   std::cout << "absolute error over " << s.poses.size() << " poses: mean " << s.mean_error_m * 1e3
             << " mm, max " << s.max_error_m * 1e3 << " mm, IK success " << s.ik_success_fraction
             << ", largest neighbour difference (1 cm apart) " << s.max_neighbour_difference_m * 1e3
@@ -219,7 +219,7 @@ struct LineRun {
   double duration = 0.0;
 };
 LineRun run_line(sim::SimRobot& robot, sim::World& w) {
-  const Eigen::Vector3d a(0.65, -0.15, 0.6), b(0.65, 0.15, 0.6);
+  const Eigen::Vector3d a(0.65, -0.15, 0.45), b(0.65, 0.15, 0.45);
   robot.connect();
   hal::ToolPoseWaypoint start;
   start.pose = sim::tool_down_flange_target(robot, a);
@@ -284,11 +284,11 @@ TEST(GroundTruth, TaskCurvesAreTheWorkpiecesEdges) {
   EXPECT_NEAR(c.points.front().z(), 0.08, 1e-12);
   EXPECT_EQ(c.points.size(), 251u);
   EXPECT_THROW(gt.curve("no_such_curve"), std::invalid_argument);
-  // In the tracker frame the curve lies where the workpiece stands: its top edge is 0.45 +
+  // In the tracker frame the curve lies where the workpiece stands: its top edge is 0.30 +
   // 0.01 + 0.08 m above the floor.
   const sim::TaskCurve t = gt.curve("top_front_edge", 1e-3);
   const Eigen::Vector3d world = w->T_world_tracker() * t.points.front();
-  EXPECT_NEAR(world.z(), 0.54, 1e-9);
+  EXPECT_NEAR(world.z(), 0.39, 1e-9);
   auto cyl = make_world("cylinder_150");
   const sim::TaskCurve e = sim::GroundTruth(cyl).curve_in_workpiece("top_edge", 1e-3);
   for (const auto& p : e.points) EXPECT_NEAR(p.head<2>().norm(), 0.075, 1e-12);

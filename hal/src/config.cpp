@@ -132,7 +132,7 @@ ConfigSection ConfigSection::load_string(const std::string& text, const std::str
   }
   auto impl = std::make_shared<Impl>();
   impl->state = state;
-  impl->node = root;
+  impl->node.reset(root);
   return ConfigSection(impl);
 }
 
@@ -416,7 +416,7 @@ ConfigSection ConfigSection::section(std::string_view key) {
       impl_->issue(v, key,
                    "expected a section (a mapping of keys to values), got " + Impl::shown(v));
     } else {
-      impl->node = v;
+      impl->node.reset(v);
     }
   }
   return ConfigSection(impl);
@@ -438,7 +438,7 @@ std::vector<ConfigSection> ConfigSection::sections(std::string_view key) {
       impl_->issue(v[i], std::string(key) + "[" + std::to_string(i) + "]",
                    "expected a section (a mapping of keys to values), got " + Impl::shown(v[i]));
     } else {
-      impl->node = v[i];
+      impl->node.reset(v[i]);
     }
     out.push_back(ConfigSection(impl));
   }
@@ -446,10 +446,12 @@ std::vector<ConfigSection> ConfigSection::sections(std::string_view key) {
 }
 
 void ConfigSection::error(std::string_view key, const std::string& message) const {
-  YAML::Node at = impl_->node;
+  // reset() rebinds; YAML::Node's operator= would overwrite the referenced node's value.
+  YAML::Node at;
+  at.reset(impl_->node);
   if (!key.empty() && impl_->node && impl_->node.IsMap()) {
     const YAML::Node v = impl_->node[std::string(key)];
-    if (v.IsDefined()) at = v;
+    if (v.IsDefined()) at.reset(v);
   }
   impl_->issue(at, key, message);
 }

@@ -125,6 +125,7 @@
     <exclude body1="link_b" body2="link_t"/>
     <exclude body1="link_t" body2="flange"/>
     <!-- Links joined through a zero-length link (E, R, B sit at their parent's origin). -->
+    <exclude body1="base_link" body2="link_l"/>
     <exclude body1="link_s" body2="link_e"/>
     <exclude body1="link_l" body2="link_u"/>
     <exclude body1="link_e" body2="link_r"/>

@@ -159,11 +159,26 @@ RenderIntrinsics render_intrinsics(double fovy_deg, int width, int height) {
   return {f, f, 0.5 * width - 0.5, 0.5 * height - 0.5};
 }
 
+namespace {
+// One EGL display and context per process, shared by every renderer: EGL hands out the same
+// display for the same device, so terminating it for one renderer would break the others.
+std::shared_ptr<HeadlessGlContext> shared_context() {
+  static std::weak_ptr<HeadlessGlContext> cache;
+  std::shared_ptr<HeadlessGlContext> c = cache.lock();
+  if (!c) {
+    c = std::make_shared<HeadlessGlContext>();
+    cache = c;
+  }
+  return c;
+}
+}  // namespace
+
 struct DepthRenderer::Impl {
   const mjModel* model = nullptr;
   int width = 0;
   int height = 0;
-  HeadlessGlContext gl;
+  std::shared_ptr<HeadlessGlContext> shared_gl = shared_context();
+  HeadlessGlContext& gl = *shared_gl;
   mjvScene scene;
   mjrContext con;
   mjvOption option;
@@ -171,6 +186,8 @@ struct DepthRenderer::Impl {
 
   DepthImage read(double znear_m, double zfar_m) {
     mjrRect viewport{0, 0, width, height};
+    // Renderers share the GL context: bind this one's offscreen buffer before drawing.
+    mjr_setBuffer(mjFB_OFFSCREEN, &con);
     mjr_render(viewport, &scene, &con);
     mjr_readPixels(nullptr, buffer.data(), viewport, &con);
     DepthImage img;
@@ -227,7 +244,11 @@ DepthRenderer::DepthRenderer(const mjModel_* m, int width, int height)
 }
 
 DepthRenderer::~DepthRenderer() {
-  impl_->gl.make_current();
+  try {
+    impl_->gl.make_current();
+  } catch (const std::exception&) {
+    // Nothing to do in a destructor; MuJoCo's resources die with the context.
+  }
   mjr_freeContext(&impl_->con);
   mjv_freeScene(&impl_->scene);
 }
@@ -251,33 +272,45 @@ DepthImage DepthRenderer::render(mjData_* d, int camera_id) {
 
 DepthImage DepthRenderer::render_from(mjData_* d, const Eigen::Isometry3d& T_world_cam,
                                       double fovy_deg) {
-  const mjModel* m = impl_->model;
   if (!(fovy_deg > 0.0 && fovy_deg < 180.0)) {
     throw std::invalid_argument("DepthRenderer::render_from: fovy_deg must be in (0, 180)");
   }
+  const RenderIntrinsics k = render_intrinsics(fovy_deg, impl_->width, impl_->height);
+  return render_from(d, T_world_cam, k.fy, k.cx, k.cy);
+}
+
+DepthImage DepthRenderer::render_from(mjData_* d, const Eigen::Isometry3d& T_world_cam, double f,
+                                      double cx, double cy) {
+  const mjModel* m = impl_->model;
+  if (!(f > 0.0)) throw std::invalid_argument("DepthRenderer::render_from: focal length <= 0");
   impl_->gl.make_current();
   mjvCamera cam;
   mjv_defaultFreeCamera(m, &cam);
   mjv_updateScene(m, d, &impl_->option, nullptr, &cam, mjCAT_ALL, &impl_->scene);
   impl_->prepare_scene_flags();
   const double extent = m->stat.extent;
-  const double n = m->vis.map.znear * extent, f = m->vis.map.zfar * extent;
+  const double n = m->vis.map.znear * extent, far = m->vis.map.zfar * extent;
+  const double W = impl_->width, H = impl_->height;
   const Eigen::Vector3d pos = T_world_cam.translation();
   const Eigen::Vector3d forward = T_world_cam.linear().col(2);
   const Eigen::Vector3d up = -T_world_cam.linear().col(1);
+  // Frustum at the near plane for pixel centres at integer (u, v), v down: left/right from cx,
+  // bottom/top from cy (MuJoCo sets the width from the aspect ratio: square pixels).
+  const double centre = n * (0.5 * W - cx - 0.5) / f;
+  const double bottom = -n * (H - cy - 0.5) / f, top = n * (cy + 0.5) / f;
   for (auto& gc : impl_->scene.camera) {
     for (int k = 0; k < 3; ++k) {
       gc.pos[k] = static_cast<float>(pos[k]);
       gc.forward[k] = static_cast<float>(forward[k]);
       gc.up[k] = static_cast<float>(up[k]);
     }
-    gc.frustum_center = 0.0f;
+    gc.frustum_center = static_cast<float>(centre);
     gc.frustum_near = static_cast<float>(n);
-    gc.frustum_far = static_cast<float>(f);
-    gc.frustum_top = static_cast<float>(n * std::tan(0.5 * fovy_deg * M_PI / 180.0));
-    gc.frustum_bottom = -gc.frustum_top;
+    gc.frustum_far = static_cast<float>(far);
+    gc.frustum_top = static_cast<float>(top);
+    gc.frustum_bottom = static_cast<float>(bottom);
   }
-  return impl_->read(n, f);
+  return impl_->read(n, far);
 }
 
 const HeadlessGlContext& DepthRenderer::context() const {

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_robot.hpp"
 
 namespace tracetwin::sim {
@@ -14,7 +15,7 @@ CellConfig load_cell(hal::ConfigSection cell) {
   c.task = cell.text("task", "top_front_edge");
   if (cell.has("work_pose")) {
     auto p = cell.section("work_pose");
-    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 450));
+    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
     const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
     p.finish();
     c.work_pose_set = true;
@@ -50,20 +51,6 @@ void validate_tracker(hal::ConfigSection s, const hal::Scenario&) {
   s.finish();
 }
 
-void validate_camera(hal::ConfigSection s, const hal::Scenario&) {
-  // Defaults: Kinect v1, REFERENCE.md §2.
-  const auto w = s.integer("width", 640, 16, 4096);
-  const auto h = s.integer("height", 480, 16, 4096);
-  s.number("fx", 580.0, 1.0, 1e5);
-  s.number("fy", 580.0, 1.0, 1e5);
-  s.number("cx", 0.5 * static_cast<double>(w) - 0.5, 0.0, static_cast<double>(w));
-  s.number("cy", 0.5 * static_cast<double>(h) - 0.5, 0.0, static_cast<double>(h));
-  const double zmin = s.number("min_depth_m", 0.5, 0.0, 100.0);
-  const double zmax = s.number("max_depth_m", 4.5, 0.0, 100.0);
-  if (zmax <= zmin) s.error("max_depth_m", "expected max_depth_m > min_depth_m");
-  s.finish();
-}
-
 [[noreturn]] void not_built(const std::string& what, const std::string& issue) {
   throw std::runtime_error("the simulated " + what + " is not built yet (" + issue +
                            "); this scenario validates but cannot run");
@@ -77,9 +64,11 @@ void register_devices(hal::DeviceRegistry& registry) {
                 not_built("tracker", "issue 4");
               }});
   registry.add_camera("sim",
-                      {"simulated Kinect v1 (EGL depth render + noise model)", validate_camera,
-                       [](const hal::DeviceContext&) -> std::unique_ptr<hal::DepthCamera> {
-                         not_built("Kinect", "issue 5");
+                      {"simulated Kinect v1 (EGL depth render + noise model)",
+                       [](hal::ConfigSection s, const hal::Scenario&) { load_kinect_settings(s); },
+                       [](const hal::DeviceContext& c) -> std::unique_ptr<hal::DepthCamera> {
+                         return std::make_unique<SimKinect>(
+                             shared_world(c), load_kinect_settings(c.device.settings));
                        }});
   registry.add_robot(
       "sim", {"simulated Motoman IA20 (MuJoCo position servos)",

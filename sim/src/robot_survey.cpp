@@ -15,6 +15,18 @@ Eigen::Isometry3d tool_down_flange_target(const SimRobot& robot, const Eigen::Ve
   return robot.T_world_base().inverse() * T_world_tcp * robot.flange_to_tcp().inverse();
 }
 
+Eigen::Isometry3d camera_down_flange_target(const SimRobot& robot, const World& world,
+                                            const std::string& camera,
+                                            const Eigen::Vector3d& camera_world) {
+  // The camera's mounting on the flange, from the model (flange = site tool0).
+  const Eigen::Isometry3d T_flange_cam = world.site_pose(world.site_id("tool0")).inverse() *
+                                         world.camera_pose(world.camera_id(camera));
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  T_world_cam.translation() = camera_world;
+  T_world_cam.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  return robot.T_world_base().inverse() * T_world_cam * T_flange_cam.inverse();
+}
+
 RobotSurvey survey_robot(const SimRobot& robot, const Eigen::Vector3d& lo,
                          const Eigen::Vector3d& hi, double h) {
   RobotSurvey s;

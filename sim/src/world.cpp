@@ -28,14 +28,16 @@ Eigen::Isometry3d pose_from(const mjtNum* pos, const mjtNum* mat) {
 }  // namespace
 
 World::World(const WorldConfig& config) : config_(config) {
-  const std::string wp = read_file(config.workpiece, "workpiece");
   auto vfs = std::make_unique<mjVFS>();
   mj_defaultVFS(vfs.get());
-  if (mj_makeEmptyFileVFS(vfs.get(), "workpiece.xml", static_cast<int>(wp.size())) != 0) {
-    throw std::runtime_error("world: cannot stage the workpiece in MuJoCo's virtual file system");
+  if (!config.workpiece.empty()) {
+    const std::string wp = read_file(config.workpiece, "workpiece");
+    if (mj_makeEmptyFileVFS(vfs.get(), "workpiece.xml", static_cast<int>(wp.size())) != 0) {
+      throw std::runtime_error("world: cannot stage the workpiece in MuJoCo's virtual file system");
+    }
+    const int idx = mj_findFileVFS(vfs.get(), "workpiece.xml");
+    std::memcpy(vfs->filedata[idx], wp.data(), wp.size());
   }
-  const int idx = mj_findFileVFS(vfs.get(), "workpiece.xml");
-  std::memcpy(vfs->filedata[idx], wp.data(), wp.size());
   char err[1000] = "";
   model_ = mj_loadXML(config.cell_model.c_str(), vfs.get(), err, sizeof(err));
   mj_deleteVFS(vfs.get());

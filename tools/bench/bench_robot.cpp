@@ -50,14 +50,15 @@ static void BM_RobotMotionSimSecond(benchmark::State& state) {
   sim::SimRobot robot(w, sim::SimRobotSettings{});
   robot.connect();
   hal::ToolPoseWaypoint a;
-  a.pose = sim::tool_down_flange_target(robot, Eigen::Vector3d(0.6, -0.2, 0.6));
+  a.pose = sim::tool_down_flange_target(robot, Eigen::Vector3d(0.6, -0.2, 0.45));
   a.motion = hal::MotionType::Joint;
   robot.move_to(a);
   bool forward = true;
   for (auto _ : state) {
     if (robot.motion_done()) {
       hal::ToolPoseWaypoint b;
-      b.pose = sim::tool_down_flange_target(robot, Eigen::Vector3d(0.6, forward ? 0.2 : -0.2, 0.6));
+      b.pose =
+          sim::tool_down_flange_target(robot, Eigen::Vector3d(0.6, forward ? 0.2 : -0.2, 0.45));
       b.speed_m_s = 0.05;
       robot.start(hal::ToolPoseTrajectory{b});
       forward = !forward;

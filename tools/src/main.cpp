@@ -32,7 +32,10 @@ Usage:
   tracetwin probe robot [SCENARIO] --json
       Measure the simulated robot: absolute accuracy over the table (nominal vs actual
       kinematics), IK success and rate, real-time factor; prints one JSON object.
-  tracetwin probe camera|tracker SCENARIO --json                 (not built yet)
+  tracetwin probe camera [SCENARIO] --json [--out DIR]
+      Capture 30 frames of the simulated Kinect over the workpiece: captures per second
+      (render + error model), valid fraction, median depth; --out writes the PNGs.
+  tracetwin probe tracker SCENARIO --json                        (not built yet)
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -91,19 +94,26 @@ int cmd_probe(const std::vector<std::string>& a) {
   if (a.size() < 3) throw std::invalid_argument("probe needs a device: robot, camera or tracker");
   const std::string device = a[2];
   std::vector<std::string> rest;
+  std::string out_dir;
   for (std::size_t i = 3; i < a.size(); ++i) {
-    if (a[i] != "--json") rest.push_back(a[i]);  // JSON is the only output format
+    if (a[i] == "--json") continue;  // JSON is the only output format
+    if (a[i] == "--out") {
+      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
+      out_dir = a[++i];
+      continue;
+    }
+    rest.push_back(a[i]);
   }
   rest.insert(rest.begin(), {a[0], a[1]});
   const Args args = parse_scenario_args(rest, 2);
-  if (device == "camera") return not_built("probe camera", "the simulated Kinect, issue 5");
   if (device == "tracker") return not_built("probe tracker", "the simulated tracker, issue 4");
-  if (device != "robot") {
+  if (device != "robot" && device != "camera") {
     throw std::invalid_argument("unknown device '" + device +
                                 "': expected robot, camera or tracker");
   }
   const auto registry = tracetwin::tools::make_registry();
   const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  if (device == "camera") return tracetwin::tools::probe_camera(loaded, out_dir, std::cout);
   return tracetwin::tools::probe_robot(loaded, std::cout);
 }
 

@@ -67,6 +67,10 @@ class DepthRenderer {
   /// for hal::CameraIntrinsics) with vertical field of view fovy_deg. Used for a second
   /// viewpoint such as a structured-light projector.
   DepthImage render_from(mjData_* d, const Eigen::Isometry3d& T_world_cam, double fovy_deg);
+  /// The same with pinhole intrinsics (pixel centres at integers). MuJoCo renders square
+  /// pixels, so fx = fy; the principal point may be off centre.
+  DepthImage render_from(mjData_* d, const Eigen::Isometry3d& T_world_cam, double f_px, double cx,
+                         double cy);
 
   const HeadlessGlContext& context() const;
   int width() const;

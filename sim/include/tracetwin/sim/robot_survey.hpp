@@ -37,4 +37,10 @@ RobotSurvey survey_robot(const SimRobot& robot, const Eigen::Vector3d& lo,
 Eigen::Isometry3d tool_down_flange_target(const SimRobot& robot, const Eigen::Vector3d& tcp_world,
                                           double yaw_rad = 0.0);
 
+/// The flange target that puts the camera `camera` (hal frame) at `camera_world` looking
+/// straight down, image x along world x.
+Eigen::Isometry3d camera_down_flange_target(const SimRobot& robot, const World& world,
+                                            const std::string& camera,
+                                            const Eigen::Vector3d& camera_world);
+
 }  // namespace tracetwin::sim

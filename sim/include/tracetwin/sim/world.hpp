@@ -19,7 +19,8 @@ namespace tracetwin::sim {
 
 struct WorldConfig {
   std::string cell_model;  ///< path of the cell MJCF (models/cell.xml)
-  std::string workpiece;   ///< path of the workpiece MJCF, included as workpiece.xml
+  std::string workpiece;   ///< path of the workpiece MJCF, included as workpiece.xml (empty:
+                           ///< the model includes none)
   Eigen::Isometry3d T_world_work = Eigen::Isometry3d::Identity();  ///< platform pose; identity
                                                                    ///< keeps the model's
   bool keep_model_work_pose = true;  ///< true: leave the platform where the MJCF puts it

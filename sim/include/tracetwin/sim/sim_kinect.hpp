@@ -1,0 +1,75 @@
+// The simulated Kinect v1 behind hal::DepthCamera: the MuJoCo scene rendered from the
+// flange-mounted camera through EGL, then the sensor's error model (REFERENCE.md §2):
+// axial noise σz(z, θ) and lateral noise σL(θ) (Nguyen, Izadi, Lovell 2012), spatially
+// correlated over the correlation window, quantisation to whole raw disparity counts,
+// the projector's shadow (a second render from the projector), grazing-angle dropouts,
+// the range gate and edge erosion. Every random draw comes from the world's "kinect" stream.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/depth_camera.hpp"
+#include "tracetwin/sim/depth_renderer.hpp"
+#include "tracetwin/sim/world.hpp"
+
+namespace tracetwin::sim {
+
+struct KinectSettings {
+  hal::CameraIntrinsics intrinsics;  ///< `width height fx fy cx cy min_depth_m max_depth_m`
+  double baseline_m = 0.075;         ///< `baseline_mm`: IR camera ↔ projector
+  double doff = 1090.0;              ///< `doff`: z = 8·b·f / (doff − kd)
+  double frame_rate_hz = 30.0;       ///< `frame_rate_hz`
+  double max_incidence_rad = 78.0 * M_PI / 180.0;  ///< `max_incidence_deg`: grazing dropout
+  int correlation_window_px = 9;     ///< `correlation_window_px`: 9×9 block matching window
+  double correlated_fraction = 0.5;  ///< `correlated_fraction`: share of the axial noise
+                                     ///< variance that is correlated over the window
+  int erosion_px = 1;                ///< `erosion_px`: invalid margin around dropouts
+  // Feature switches (`features:` section), all on by default.
+  bool axial_noise = true;
+  bool lateral_noise = true;
+  bool quantise = true;
+  bool shadow = true;
+  bool grazing = true;
+  bool range_gate = true;
+  bool correlated = true;
+  bool erosion = true;
+  std::string camera = "kinect_depth";  ///< `camera`: the MJCF camera that gives the pose
+};
+/// Reads the camera section (keys besides `driver`); calls finish(). fx must equal fy.
+KinectSettings load_kinect_settings(hal::ConfigSection section);
+
+/// Axial noise σz(z, θ) in metres (Nguyen et al. 2012, REFERENCE.md §2).
+double kinect_axial_sigma(double z_m, double theta_rad);
+/// Lateral noise σL(θ) in pixels.
+double kinect_lateral_sigma_px(double theta_rad);
+
+class SimKinect final : public hal::DepthCamera {
+ public:
+  SimKinect(std::shared_ptr<World> world, const KinectSettings& settings);
+  ~SimKinect() override;
+
+  hal::CameraIntrinsics intrinsics() const override { return settings_.intrinsics; }
+  /// Waits one frame period on the simulated clock, then renders and applies the model.
+  hal::DepthFrame capture() override;
+
+  /// The camera's true pose in the world (hal convention). Ground truth, for tests.
+  Eigen::Isometry3d T_world_camera() const;
+  const KinectSettings& settings() const { return settings_; }
+  /// The last noiseless linearised depth, for tests.
+  const DepthImage& last_true_depth() const { return truth_; }
+
+ private:
+  std::shared_ptr<World> world_;
+  KinectSettings settings_;
+  int camera_ = -1;
+  std::unique_ptr<DepthRenderer> renderer_;
+  std::unique_ptr<DepthRenderer> projector_renderer_;
+  std::mt19937_64 rng_;
+  DepthImage truth_;
+  double next_frame_time_ = 0.0;
+};
+
+}  // namespace tracetwin::sim
