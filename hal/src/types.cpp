@@ -23,6 +23,10 @@ void DepthFrame::derive_from_depth_m() {
   depth_mm.assign(n, 0);
   points.clear();
   point_pixel.clear();
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) count += valid[i] ? 1 : 0;
+  points.reserve(count);  // one allocation: first-touch page faults dominate otherwise
+  point_pixel.reserve(count);
   const int w = intrinsics.width;
   for (std::size_t i = 0; i < n; ++i) {
     if (!valid[i]) {

@@ -66,8 +66,9 @@ double kinect_lateral_sigma_px(double theta) {
 }
 
 namespace {
-// xoshiro256** with Box–Muller pairs: a fast, seeded source of standard normal deviates
-// (several hundred thousand per frame).
+// Standard normal deviates, fast enough for several hundred thousand a frame: a seeded
+// xoshiro256** picks one of 2^16 equiprobable quantiles of N(0, 1) (inverse-CDF sampling
+// with a 16-bit uniform; tails reach ±4.3σ).
 class FastNormal {
  public:
   explicit FastNormal(std::uint64_t seed) {
@@ -79,20 +80,34 @@ class FastNormal {
       w = z ^ (z >> 31);
     }
   }
-  double operator()() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
+  float operator()() {
+    if (bits_ == 0) {
+      word_ = next();
+      bits_ = 4;
     }
-    const double u1 = (static_cast<double>(next() >> 11) + 0.5) * 0x1.0p-53;
-    const double u2 = static_cast<double>(next() >> 11) * 0x1.0p-53;
-    const double r = std::sqrt(-2.0 * std::log(u1)), a = 2.0 * M_PI * u2;
-    spare_ = r * std::sin(a);
-    has_spare_ = true;
-    return r * std::cos(a);
+    --bits_;
+    const auto i = static_cast<std::size_t>(word_ & 0xFFFF);
+    word_ >>= 16;
+    return table()[i];
   }
 
  private:
+  static const std::vector<float>& table() {
+    static const std::vector<float> t = [] {
+      std::vector<float> q(65536);
+      for (std::size_t i = 0; i < q.size(); ++i) {
+        const double p = (static_cast<double>(i) + 0.5) / 65536.0;
+        double lo = -10.0, hi = 10.0;  // bisection on Φ(x) = p
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+        }
+        q[i] = static_cast<float>(0.5 * (lo + hi));
+      }
+      return q;
+    }();
+    return t;
+  }
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   std::uint64_t next() {
     const std::uint64_t result = rotl(s_[1] * 5, 7) * 9, t = s_[1] << 17;
@@ -105,14 +120,17 @@ class FastNormal {
     return result;
   }
   std::uint64_t s_[4];
-  double spare_ = 0.0;
-  bool has_spare_ = false;
+  std::uint64_t word_ = 0;
+  int bits_ = 0;
 };
 
 // Unit-variance noise correlated over a k×k window: white noise box-filtered (separable
 // running sums), scaled by k.
-std::vector<float> correlated_field(int W, int H, int k, FastNormal& n) {
-  std::vector<float> white(static_cast<std::size_t>(W) * H), tmp(white.size()), out(white.size());
+void correlated_field(int W, int H, int k, FastNormal& n, std::vector<float>& white,
+                      std::vector<float>& tmp, std::vector<float>& out) {
+  white.resize(static_cast<std::size_t>(W) * H);
+  tmp.resize(white.size());
+  out.resize(white.size());
   for (auto& x : white) x = static_cast<float>(n());
   const int r = k / 2;
   for (int v = 0; v < H; ++v) {  // horizontal, edges clamped
@@ -136,7 +154,6 @@ std::vector<float> correlated_field(int W, int H, int k, FastNormal& n) {
              tmp[static_cast<std::size_t>(std::max(v - r, 0)) * W + u];
     }
   }
-  return out;
 }
 }  // namespace
 
@@ -145,9 +162,6 @@ SimKinect::SimKinect(std::shared_ptr<World> world, const KinectSettings& setting
   camera_ = world_->camera_id(settings_.camera);
   const auto& k = settings_.intrinsics;
   renderer_ = std::make_unique<DepthRenderer>(world_->model(), k.width, k.height);
-  if (settings_.shadow) {
-    projector_renderer_ = std::make_unique<DepthRenderer>(world_->model(), k.width, k.height);
-  }
   rng_ = world_->rng("kinect");
 }
 
@@ -167,39 +181,64 @@ hal::DepthFrame SimKinect::capture() {
   const std::vector<float>& z = truth_.depth_m;
   FastNormal normal(rng_());
 
-  // Incidence angle θ from the true surface: normal by central differences of the points.
-  auto point = [&](int u, int v) {
-    return K.unproject(u, v, z[static_cast<std::size_t>(v) * W + u]);
-  };
-  std::vector<float> theta(N, static_cast<float>(M_PI / 2));
+  // Incidence angle θ from the true surface: the normal by central differences of the points.
+  std::vector<float>& theta = theta_;
+  theta.assign(N, static_cast<float>(M_PI / 2));
+  const float ifx = static_cast<float>(1.0 / K.fx), ify = static_cast<float>(1.0 / K.fy);
+  const float fcx = static_cast<float>(K.cx), fcy = static_cast<float>(K.cy);
   for (int v = 1; v + 1 < H; ++v) {
+    const float yv = (static_cast<float>(v) - fcy) * ify;
+    const float yu = (static_cast<float>(v - 1) - fcy) * ify,
+                yd = (static_cast<float>(v + 1) - fcy) * ify;
     for (int u = 1; u + 1 < W; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * W + u;
-      if (!std::isfinite(z[i]) || !std::isfinite(z[i - 1]) || !std::isfinite(z[i + 1]) ||
-          !std::isfinite(z[i - W]) || !std::isfinite(z[i + W]))
+      const float zc = z[i], zl = z[i - 1], zr = z[i + 1], zu = z[i - W], zd = z[i + W];
+      if (!std::isfinite(zc) || !std::isfinite(zl) || !std::isfinite(zr) || !std::isfinite(zu) ||
+          !std::isfinite(zd))
         continue;
-      const Eigen::Vector3d n =
-          (point(u + 1, v) - point(u - 1, v)).cross(point(u, v + 1) - point(u, v - 1));
-      const Eigen::Vector3d p = point(u, v);
-      const double c = std::abs(n.dot(p)) / (n.norm() * p.norm());
-      theta[i] = static_cast<float>(std::acos(std::min(1.0, c)));
+      const float xc = (static_cast<float>(u) - fcx) * ifx;
+      const float xl = xc - ifx, xr = xc + ifx;
+      // a = P(u+1) − P(u−1), b = P(v+1) − P(v−1), n = a × b.
+      const float ax = xr * zr - xl * zl, ay = yv * (zr - zl), az = zr - zl;
+      const float bx = xc * (zd - zu), by = yd * zd - yu * zu, bz = zd - zu;
+      const float nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
+      const float px = xc * zc, py = yv * zc, pz = zc;
+      const float c = std::abs(nx * px + ny * py + nz * pz) /
+                      std::sqrt((nx * nx + ny * ny + nz * nz) * (px * px + py * py + pz * pz));
+      theta[i] = std::acos(std::min(1.0f, c));
     }
   }
 
-  // The projector's view, for its shadow: a render from 7.5 cm to the camera's −x, wider so
-  // that everything the camera sees falls inside it.
-  DepthImage proj;
-  const double fp = 0.8 * K.fx, cxp = 0.5 * W - 0.5, cyp = 0.5 * H - 0.5;
+  // The projector's shadow. The projector sits b to the camera's −x with the same
+  // orientation, so the pair is rectified: a point at pixel (u, v, z) is lit along projector
+  // column u_p = u + f·b/z of the same row. Walking a row left to right, a point is lit only if
+  // no pixel to its left reaches that projector column first (u_p must keep increasing); a
+  // surface to the left that is nearer casts the shadow (the ordering constraint of
+  // rectified stereo). Exact for whatever the camera sees.
+  std::vector<std::uint8_t>& lit = lit_;
+  lit.assign(N, 1);
   if (settings_.shadow) {
-    const Eigen::Isometry3d T_wp = T_wc * Eigen::Translation3d(-settings_.baseline_m, 0.0, 0.0);
-    proj = projector_renderer_->render_from(world_->data(), T_wp, fp, cxp, cyp);
+    const double fb = K.fx * settings_.baseline_m;
+    for (int v = 0; v < H; ++v) {
+      double reach = -std::numeric_limits<double>::infinity();
+      for (int u = 0; u < W; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * W + u;
+        if (!std::isfinite(z[i])) continue;
+        const double up = u + fb / z[i];
+        if (up < reach - 1e-3) {
+          lit[i] = 0;
+        } else {
+          reach = up;
+        }
+      }
+    }
   }
 
-  std::vector<float> corr;
   const double rho = settings_.correlated ? settings_.correlated_fraction : 0.0;
-  if (settings_.axial_noise && rho > 0.0) {
-    corr = correlated_field(W, H, settings_.correlation_window_px, normal);
-  }
+  const bool use_corr = settings_.axial_noise && rho > 0.0;
+  if (use_corr)
+    correlated_field(W, H, settings_.correlation_window_px, normal, white_, tmp_, corr_);
+  const std::vector<float>& corr = corr_;
   const double a_white = std::sqrt(1.0 - rho), a_corr = std::sqrt(rho);
   const double bf8 = 8.0 * settings_.baseline_m * K.fx;
 
@@ -216,16 +255,7 @@ hal::DepthFrame SimKinect::capture() {
       if (!std::isfinite(zi)) continue;
       const double th = theta[i];
       if (settings_.grazing && th > settings_.max_incidence_rad) continue;
-      if (settings_.shadow) {
-        // The point in the projector frame (camera at +b along its x).
-        const Eigen::Vector3d P =
-            K.unproject(u, v, zi) + Eigen::Vector3d(settings_.baseline_m, 0, 0);
-        const double up = fp * P.x() / P.z() + cxp, vp = fp * P.y() / P.z() + cyp;
-        const int iu = static_cast<int>(std::lround(up)), iv = static_cast<int>(std::lround(vp));
-        if (iu < 0 || iv < 0 || iu >= W || iv >= H) continue;  // not lit
-        const double zp = proj.at(iu, iv);
-        if (zp < P.z() - (0.01 * P.z() + 0.002)) continue;  // something nearer blocks the light
-      }
+      if (!lit[i]) continue;
       if (settings_.lateral_noise) {
         // Lateral error: the depth is measured a little off the pixel (σL(θ) px). It only
         // changes the result near depth steps; elsewhere the surface is locally smooth.
@@ -244,7 +274,7 @@ hal::DepthFrame SimKinect::capture() {
         }
       }
       if (settings_.axial_noise) {
-        const double e = a_white * normal() + (corr.empty() ? 0.0 : a_corr * corr[i]);
+        const double e = a_white * normal() + (use_corr ? a_corr * corr[i] : 0.0);
         zi += kinect_axial_sigma(zi, th) * e;
       }
       int raw = -1;

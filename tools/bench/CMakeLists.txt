@@ -11,3 +11,7 @@ target_link_libraries(bench_path PRIVATE tracetwin_core benchmark::benchmark tra
 add_executable(bench_robot bench_robot.cpp)
 target_link_libraries(bench_robot PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
 target_compile_definitions(bench_robot PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_kinect bench_kinect.cpp)
+target_link_libraries(bench_kinect PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
+target_compile_definitions(bench_kinect PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -2,7 +2,8 @@
 // flange-mounted camera through EGL, then the sensor's error model (REFERENCE.md §2):
 // axial noise σz(z, θ) and lateral noise σL(θ) (Nguyen, Izadi, Lovell 2012), spatially
 // correlated over the correlation window, quantisation to whole raw disparity counts,
-// the projector's shadow (a second render from the projector), grazing-angle dropouts,
+// the projector's shadow (what the projector 7.5 cm to the side cannot light, found along
+// the rectified rows of the rendered depth), grazing-angle dropouts,
 // the range gate and edge erosion. Every random draw comes from the world's "kinect" stream.
 #pragma once
 
@@ -66,9 +67,11 @@ class SimKinect final : public hal::DepthCamera {
   KinectSettings settings_;
   int camera_ = -1;
   std::unique_ptr<DepthRenderer> renderer_;
-  std::unique_ptr<DepthRenderer> projector_renderer_;
   std::mt19937_64 rng_;
   DepthImage truth_;
+  // Per-frame work buffers, kept so that each frame does not fault in fresh pages.
+  std::vector<float> theta_, corr_, white_, tmp_;
+  std::vector<std::uint8_t> lit_;
   double next_frame_time_ = 0.0;
 };
 
