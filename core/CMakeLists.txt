@@ -1,5 +1,6 @@
 # tracetwin_core: the pipeline. Sees devices only through hal/; never MuJoCo, EGL, sim/.
 add_library(tracetwin_core
+  src/calibration.cpp
   src/geometry.cpp
   src/kalman.cpp
   src/params.cpp

@@ -4,6 +4,7 @@ add_library(tracetwin_hal
   src/config.cpp
   src/kinematics.cpp
   src/registry.cpp
+  src/rigid_fit.cpp
   src/scenario.cpp
   src/types.cpp
 )

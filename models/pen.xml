@@ -5,6 +5,9 @@
 <mujoco>
   <body name="pen" mocap="true" pos="0.65 0.2 0.6">
     <geom class="visual" type="capsule" size="0.006" fromto="0 0 -0.145 0 0 0" rgba="0.9 0.5 0.1 1"/>
+    <!-- The shaft as an occluder for the tracker (group 3 like the other collision shapes). -->
+    <geom name="pen_shaft" type="capsule" size="0.006" fromto="0 0 -0.145 0 0 -0.005" group="3"
+          contype="0" conaffinity="0"/>
     <geom class="visual" type="sphere" size="0.004" pos="0 0 -0.146" rgba="0.2 0.2 0.2 1"/>
     <site name="pen_tip" pos="0 0 -0.15" size="0.002"/>
     <geom class="visual" type="capsule" size="0.003" fromto="0 0 -0.012 0.038 0 -0.012" rgba="0.3 0.3 0.3 1"/>

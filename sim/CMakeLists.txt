@@ -5,9 +5,11 @@ add_library(tracetwin_sim
   src/depth_renderer.cpp
   src/devices.cpp
   src/ground_truth.cpp
+  src/operator.cpp
   src/robot_survey.cpp
   src/sim_kinect.cpp
   src/sim_robot.cpp
+  src/sim_tracker.cpp
   src/world.cpp
 )
 target_include_directories(tracetwin_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -61,3 +61,19 @@ set_tests_properties(cli_probe_robot PROPERTIES PASS_REGULAR_EXPRESSION
 
 tracetwin_test(test_kinect test_kinect.cpp)
 target_link_libraries(test_kinect PRIVATE tracetwin_sim)
+
+tracetwin_test(test_tracker test_tracker.cpp)
+target_link_libraries(test_tracker PRIVATE tracetwin_sim tracetwin_core)
+add_test(NAME cli_probe_camera COMMAND tracetwin probe camera scenarios/default.yaml --json
+         --out ${CMAKE_CURRENT_BINARY_DIR}/probe_camera
+         WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_probe_camera PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"width\": 640.*\"captures_per_second\".*\"valid_fraction\".*\"median_depth_m\".*depth_mm.png")
+add_test(NAME cli_probe_tracker COMMAND tracetwin probe tracker scenarios/default.yaml --json
+         --seconds 1 --static WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_probe_tracker PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"rate_hz\": 120.*\"realtime_factor\".*\"name\": \"pen\", \"frames\": 120, \"valid_fraction\": 1")
+add_test(NAME cli_calibrate_pen COMMAND tracetwin calibrate pen scenarios/default.yaml
+         WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_calibrate_pen PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"tip_offset_mm\": \\[[-0-9.e]+, [-0-9.e]+, -1(49\\.[5-9]|50\\.[0-4])")

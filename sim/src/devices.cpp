@@ -5,6 +5,7 @@
 #include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_robot.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
 
 namespace tracetwin::sim {
 
@@ -46,22 +47,15 @@ std::shared_ptr<World> shared_world(const hal::DeviceContext& c) {
       "sim.world", [&] { return make_world(load_cell(c.scenario.cell), c.scenario.seed); });
 }
 
-void validate_tracker(hal::ConfigSection s, const hal::Scenario&) {
-  s.number("rate_hz", 120.0, 1.0, 1000.0);  // thesis §2.1: Flex 13 at 120 FPS
-  s.finish();
-}
-
-[[noreturn]] void not_built(const std::string& what, const std::string& issue) {
-  throw std::runtime_error("the simulated " + what + " is not built yet (" + issue +
-                           "); this scenario validates but cannot run");
-}
 }  // namespace
 
 void register_devices(hal::DeviceRegistry& registry) {
   registry.add_tracker(
-      "sim", {"simulated optical tracker (six cameras, MuJoCo ray casts)", validate_tracker,
-              [](const hal::DeviceContext&) -> std::unique_ptr<hal::Tracker> {
-                not_built("tracker", "issue 4");
+      "sim", {"simulated optical tracker (six cameras, MuJoCo ray casts)",
+              [](hal::ConfigSection s, const hal::Scenario&) { load_tracker_settings(s); },
+              [](const hal::DeviceContext& c) -> std::unique_ptr<hal::Tracker> {
+                return std::make_unique<SimTracker>(shared_world(c),
+                                                    load_tracker_settings(c.device.settings));
               }});
   registry.add_camera("sim",
                       {"simulated Kinect v1 (EGL depth render + noise model)",

@@ -172,7 +172,13 @@ Eigen::Isometry3d SimKinect::T_world_camera() const {
 }
 
 hal::DepthFrame SimKinect::capture() {
-  world_->advance(1.0 / settings_.frame_rate_hz);
+  // Frames on a fixed schedule, taken at the nearest physics step (see SimTracker).
+  const double period = 1.0 / settings_.frame_rate_hz;
+  if (next_frame_time_ <= 0.0 || next_frame_time_ < world_->time() - period) {
+    next_frame_time_ = world_->time();
+  }
+  next_frame_time_ += period;
+  world_->advance_to(next_frame_time_);
   const auto& K = settings_.intrinsics;
   const int W = K.width, H = K.height;
   const std::size_t N = static_cast<std::size_t>(W) * H;

@@ -15,3 +15,7 @@ target_compile_definitions(bench_robot PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_S
 add_executable(bench_kinect bench_kinect.cpp)
 target_link_libraries(bench_kinect PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
 target_compile_definitions(bench_kinect PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_tracker bench_tracker.cpp)
+target_link_libraries(bench_tracker PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
+target_compile_definitions(bench_tracker PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

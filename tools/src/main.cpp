@@ -35,7 +35,12 @@ Usage:
   tracetwin probe camera [SCENARIO] --json [--out DIR]
       Capture 30 frames of the simulated Kinect over the workpiece: captures per second
       (render + error model), valid fraction, median depth; --out writes the PNGs.
-  tracetwin probe tracker SCENARIO --json                        (not built yet)
+  tracetwin probe tracker [SCENARIO] --json [--seconds S] [--static]
+      Run the simulated tracker S seconds (default 5) while the operator demonstrates the
+      task (or, with --static, holds the pen still): per body valid fraction, position and
+      rotation scatter, outliers (> 5 mm from the truth), real-time factor.
+  tracetwin calibrate pen [SCENARIO]
+      The operator pivots the pen about its tip; prints the tip offset and the residual.
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -95,8 +100,19 @@ int cmd_probe(const std::vector<std::string>& a) {
   const std::string device = a[2];
   std::vector<std::string> rest;
   std::string out_dir;
+  bool still = false;
+  double seconds = 5.0;
   for (std::size_t i = 3; i < a.size(); ++i) {
     if (a[i] == "--json") continue;  // JSON is the only output format
+    if (a[i] == "--static") {
+      still = true;
+      continue;
+    }
+    if (a[i] == "--seconds") {
+      if (i + 1 >= a.size()) throw std::invalid_argument("--seconds needs a number");
+      seconds = std::stod(a[++i]);
+      continue;
+    }
     if (a[i] == "--out") {
       if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
       out_dir = a[++i];
@@ -106,15 +122,32 @@ int cmd_probe(const std::vector<std::string>& a) {
   }
   rest.insert(rest.begin(), {a[0], a[1]});
   const Args args = parse_scenario_args(rest, 2);
-  if (device == "tracker") return not_built("probe tracker", "the simulated tracker, issue 4");
-  if (device != "robot" && device != "camera") {
+  if (device != "robot" && device != "camera" && device != "tracker") {
     throw std::invalid_argument("unknown device '" + device +
                                 "': expected robot, camera or tracker");
   }
   const auto registry = tracetwin::tools::make_registry();
   const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
   if (device == "camera") return tracetwin::tools::probe_camera(loaded, out_dir, std::cout);
+  if (device == "tracker") {
+    return tracetwin::tools::probe_tracker(loaded, seconds, still, std::cout);
+  }
   return tracetwin::tools::probe_robot(loaded, std::cout);
+}
+
+int cmd_calibrate(const std::vector<std::string>& a) {
+  if (a.size() < 3) throw std::invalid_argument("calibrate needs what: pen");
+  const std::string what = a[2];
+  std::vector<std::string> rest(a.begin(), a.begin() + 2);
+  rest.insert(rest.end(), a.begin() + 3, a.end());
+  const Args args = parse_scenario_args(rest, 2);
+  if (what == "robot") return not_built("calibrate robot", "the execution issue, 8");
+  if (what == "scanner") return not_built("calibrate scanner", "the scan-fusion issue, 7");
+  if (what != "pen")
+    throw std::invalid_argument("unknown calibration '" + what + "': expected pen");
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  return tracetwin::tools::calibrate_pen(loaded, std::cout);
 }
 
 int not_built(const std::string& what, const std::string& issue) {
@@ -139,6 +172,7 @@ int main(int argc, char** argv) {
     if (cmd == "check") return cmd_check(a);
     if (cmd == "run") return not_built("run", "the end-to-end pipeline, issue 9");
     if (cmd == "probe") return cmd_probe(a);
+    if (cmd == "calibrate") return cmd_calibrate(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -8,11 +8,15 @@
 #include <stdexcept>
 
 #include "images.hpp"
+#include "tracetwin/core/calibration.hpp"
+#include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/operator.hpp"
 #include "tracetwin/sim/robot_survey.hpp"
 #include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_robot.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -141,6 +145,101 @@ int probe_camera(const LoadedScenario& ls, const std::string& out_dir, std::ostr
       << "  \"files\": [";
   for (std::size_t i = 0; i < files.size(); ++i) out << (i ? ", " : "") << '"' << files[i] << '"';
   out << "]\n}\n";
+  return 0;
+}
+
+int probe_tracker(const LoadedScenario& ls, double seconds, bool still, std::ostream& out) {
+  if (ls.scenario.tracker.driver != "sim") {
+    throw std::invalid_argument("probe tracker measures the simulated tracker; " +
+                                ls.scenario.file + " names driver '" + ls.scenario.tracker.driver +
+                                "'");
+  }
+  if (!(seconds > 0.0)) throw std::invalid_argument("--seconds must be > 0");
+  auto world = sim::make_world(ls.cell, ls.scenario.seed);
+  sim::SimRobot robot(world, sim::load_sim_robot_settings(ls.scenario.robot.settings));
+  const sim::TrackerSettings ts = sim::load_tracker_settings(ls.scenario.tracker.settings);
+  sim::SimTracker tracker(world, ts);
+  sim::Operator op(world, ls.operator_settings);
+  const sim::GroundTruth gt(world);
+  if (still) {
+    op.hold(Eigen::Vector3d(0.55, 0.25, 0.45), 0.3);  // beside the workpiece, tilted 17°
+  } else {
+    op.start(gt.curve(ls.cell.task));
+  }
+  const int frames = std::max(1, static_cast<int>(std::lround(seconds * ts.rate_hz)));
+  std::vector<std::vector<hal::RigidBodySample>> samples(ts.bodies.size());
+  std::vector<std::vector<Eigen::Isometry3d>> truth(ts.bodies.size());
+  const Eigen::Isometry3d T_tracker_world = world->T_world_tracker().inverse();
+  const double sim0 = world->time();
+  const auto t0 = Clock::now();
+  for (int k = 0; k < frames; ++k) {
+    const hal::TrackerFrame f = tracker.next_frame();
+    for (std::size_t b = 0; b < ts.bodies.size(); ++b) {
+      samples[b].push_back(f.bodies[b]);
+      truth[b].push_back(T_tracker_world * world->body_pose(world->body_id(ts.bodies[b].body)));
+    }
+  }
+  const double wall = seconds_since(t0), simulated = world->time() - sim0;
+  out << std::setprecision(6) << "{\n  \"rate_hz\": " << ts.rate_hz << ",\n"
+      << "  \"seconds\": " << simulated << ",\n  \"static\": " << (still ? "true" : "false")
+      << ",\n  \"realtime_factor\": " << simulated / wall << ",\n  \"bodies\": [";
+  for (std::size_t b = 0; b < ts.bodies.size(); ++b) {
+    const auto& s = samples[b];
+    int valid = 0, outliers = 0;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Eigen::Vector4d qsum = Eigen::Vector4d::Zero();
+    for (std::size_t k = 0; k < s.size(); ++k) {
+      if (!s[k].valid) continue;
+      ++valid;
+      mean += s[k].pose.translation();
+      Eigen::Quaterniond q(s[k].pose.linear());
+      Eigen::Vector4d qv(q.w(), q.x(), q.y(), q.z());
+      if (qsum.dot(qv) < 0) qv = -qv;
+      qsum += qv;
+      if ((s[k].pose.translation() - truth[b][k].translation()).norm() > 5e-3) ++outliers;
+    }
+    double pos_var = 0.0, rot_var = 0.0;
+    if (valid > 0) {
+      mean /= valid;
+      const Eigen::Vector4d qm = qsum.normalized();
+      Eigen::Isometry3d Rm = Eigen::Isometry3d::Identity();
+      Rm.linear() = Eigen::Quaterniond(qm[0], qm[1], qm[2], qm[3]).toRotationMatrix();
+      for (const auto& x : s) {
+        if (!x.valid) continue;
+        pos_var += (x.pose.translation() - mean).squaredNorm() / 3.0;
+        rot_var += std::pow(hal::rotation_distance(x.pose, Rm), 2);
+      }
+      pos_var /= std::max(1, valid - 1);
+      rot_var /= std::max(1, valid - 1);
+    }
+    out << (b ? ",\n" : "\n") << "    {\"name\": \"" << ts.bodies[b].name
+        << "\", \"frames\": " << s.size()
+        << ", \"valid_fraction\": " << static_cast<double>(valid) / static_cast<double>(s.size())
+        << ", \"position_std_mm\": " << std::sqrt(pos_var) * 1e3
+        << ", \"rotation_std_deg\": " << std::sqrt(rot_var) * 180.0 / M_PI
+        << ", \"outliers\": " << outliers << "}";
+  }
+  out << "\n  ]\n}\n";
+  return 0;
+}
+
+int calibrate_pen(const LoadedScenario& ls, std::ostream& out) {
+  auto world = sim::make_world(ls.cell, ls.scenario.seed);
+  sim::SimRobot robot(world, sim::load_sim_robot_settings(ls.scenario.robot.settings));
+  sim::SimTracker tracker(world, sim::load_tracker_settings(ls.scenario.tracker.settings));
+  sim::Operator op(world, ls.operator_settings);
+  // The operator sets the tip on the table beside the workpiece and turns the pen about it.
+  op.pivot(Eigen::Vector3d(0.55, 0.25, 0.30), 8.0, 30.0 * M_PI / 180.0);
+  std::vector<hal::RigidBodySample> pen;
+  while (!op.done()) pen.push_back(tracker.next_frame().body("pen"));
+  const core::PivotCalibration c = core::pivot_calibrate(pen);
+  out << std::setprecision(6) << "{\n  \"tip_offset_mm\": [" << c.tip_offset.x() * 1e3 << ", "
+      << c.tip_offset.y() * 1e3 << ", " << c.tip_offset.z() * 1e3 << "],\n"
+      << "  \"pivot_point_mm\": [" << c.pivot_point.x() * 1e3 << ", " << c.pivot_point.y() * 1e3
+      << ", " << c.pivot_point.z() * 1e3 << "],\n"
+      << "  \"rms_residual_mm\": " << c.rms_residual_m * 1e3 << ",\n"
+      << "  \"max_residual_mm\": " << c.max_residual_m * 1e3 << ",\n"
+      << "  \"samples\": " << c.samples << ",\n  \"rejected\": " << c.rejected << "\n}\n";
   return 0;
 }
 

@@ -14,4 +14,11 @@ int probe_robot(const LoadedScenario& scenario, std::ostream& out);
 /// error model), valid fraction, median depth; with `out_dir`, the last frame as PNGs.
 int probe_camera(const LoadedScenario& scenario, const std::string& out_dir, std::ostream& out);
 
+/// `tracetwin probe tracker`: per body valid fraction, noise, outliers; real-time factor.
+/// `still`: the operator holds the pen still (the robot holds still anyway).
+int probe_tracker(const LoadedScenario& scenario, double seconds, bool still, std::ostream& out);
+
+/// `tracetwin calibrate pen`: the operator pivots the pen; prints the tip offset and residual.
+int calibrate_pen(const LoadedScenario& scenario, std::ostream& out);
+
 }  // namespace tracetwin::tools

@@ -7,6 +7,7 @@
 #include "tracetwin/core/params.hpp"
 #include "tracetwin/hal/registry.hpp"
 #include "tracetwin/sim/devices.hpp"
+#include "tracetwin/sim/operator.hpp"
 
 namespace tracetwin::tools {
 
@@ -17,6 +18,7 @@ hal::DeviceRegistry make_registry();
 struct LoadedScenario {
   hal::Scenario scenario;
   sim::CellConfig cell;
+  sim::OperatorSettings operator_settings;
   core::PipelineParams pipeline;
 };
 

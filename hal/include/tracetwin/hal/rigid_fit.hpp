@@ -1,0 +1,16 @@
+// Least-squares rigid transform between corresponding point sets (Kabsch/Umeyama without
+// scale, via SVD). Shared by the simulated tracker, calibrations and registration.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Geometry>
+
+namespace tracetwin::hal {
+
+/// T minimising Σ |T·from_i − to_i|². Needs ≥ 3 non-collinear pairs for a unique rotation;
+/// throws std::invalid_argument for fewer than 3 pairs or mismatched sizes.
+Eigen::Isometry3d rigid_fit(const std::vector<Eigen::Vector3d>& from,
+                            const std::vector<Eigen::Vector3d>& to);
+
+}  // namespace tracetwin::hal

@@ -1,0 +1,87 @@
+// The simulated optical tracker behind hal::Tracker, working like the real system
+// (thesis §2.1, §4.1; REFERENCE.md §3): six cameras see each marker only inside their field
+// of view, in range and along an unblocked ray (mj_ray through the whole scene); each seen
+// marker is a 2D centroid with pixel noise, biased toward its visible part when partly
+// hidden; markers seen by two or more cameras are triangulated (DLT on all of them); rigid
+// bodies are fitted to the unlabelled 3D points, the correspondence found from the pairwise
+// distances alone, so symmetric partial views can flip a body; ghost markers from
+// reflections and an optional vibration of the camera frame add outliers.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/tracker.hpp"
+#include "tracetwin/sim/world.hpp"
+
+namespace tracetwin::sim {
+
+struct TrackedBodyConfig {
+  std::string name;           ///< output name: pen, tool, scanner, work
+  std::string body;           ///< MJCF body whose frame is the rigid body's frame
+  std::string marker_prefix;  ///< its marker geoms are named PREFIX1, PREFIX2, ...
+};
+
+struct TrackerSettings {
+  double rate_hz = 120.0;                     ///< `rate_hz`: Flex 13 at 120 FPS (thesis §2.1)
+  std::string camera_prefix = "tracker_cam";  ///< `camera_prefix`: MJCF cameras PREFIX1..N
+  int image_width = 1280;  ///< `image_width`, `image_height`: Flex 13 (REFERENCE.md §3)
+  int image_height = 1024;
+  double hfov_rad = 56.0 * M_PI / 180.0;  ///< `hfov_deg`
+  double pixel_noise_px = 0.04;  ///< `pixel_noise_px`: centroid σ (tuned to thesis Table 4.1)
+  double min_range_m = 0.3;      ///< `min_range_m`, `max_range_m`
+  double max_range_m = 6.0;
+  double max_hidden_fraction = 0.5;    ///< `max_hidden_fraction`: blobs hidden more are dropped
+  double distance_tolerance_m = 4e-3;  ///< `distance_tolerance_mm`: marker-distance match
+  double ghost_rate = 0.0;             ///< `ghost_rate`: ghost markers per frame (reflections)
+  double ghost_offset_max_m = 6e-3;    ///< `ghost_offset_max_mm`: how far from a real marker
+  double vibration_m = 0.0;            ///< `vibration_mm`: camera-frame vibration amplitude
+  double vibration_hz = 8.0;           ///< `vibration_hz`
+  std::vector<TrackedBodyConfig> bodies = {{"pen", "pen", "pen_m"},
+                                           {"tool", "tool", "tool_m"},
+                                           {"scanner", "scanner", "scanner_m"},
+                                           {"work", "work", "work_m"}};
+};
+/// Reads the tracker section (keys besides `driver`); calls finish().
+TrackerSettings load_tracker_settings(hal::ConfigSection section);
+
+/// Visibility and centroid of one marker in one camera (exposed for tests).
+struct MarkerView {
+  bool visible = false;
+  double hidden_fraction = 0.0;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< centroid with bias, before noise
+};
+
+class SimTracker final : public hal::Tracker {
+ public:
+  SimTracker(std::shared_ptr<World> world, const TrackerSettings& settings);
+  ~SimTracker() override;
+
+  std::vector<std::string> body_names() const override;
+  double rate_hz() const override { return settings_.rate_hz; }
+  hal::TrackerFrame next_frame() override;
+
+  /// Measures the current state without advancing time.
+  hal::TrackerFrame measure_now();
+  /// How camera c sees marker geom g now (no noise). For tests.
+  MarkerView view(int camera, int marker_geom) const;
+  int camera_count() const;
+  const TrackerSettings& settings() const { return settings_; }
+
+ private:
+  struct Camera;
+  struct Body;
+  std::shared_ptr<World> world_;
+  TrackerSettings settings_;
+  std::vector<Camera> cameras_;
+  std::vector<Body> bodies_;
+  std::mt19937_64 rng_;
+  std::uint64_t frame_ = 0;
+  double next_time_ = -1.0;
+  double focal_px_ = 0.0;
+};
+
+}  // namespace tracetwin::sim

@@ -1,0 +1,370 @@
+#include "tracetwin/sim/sim_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+
+#include <mujoco/mujoco.h>
+#include <Eigen/SVD>
+
+#include "tracetwin/hal/rigid_fit.hpp"
+
+namespace tracetwin::sim {
+
+TrackerSettings load_tracker_settings(hal::ConfigSection s) {
+  TrackerSettings t;
+  t.rate_hz = s.number("rate_hz", t.rate_hz, 1.0, 1000.0);
+  t.camera_prefix = s.text("camera_prefix", t.camera_prefix);
+  t.image_width = static_cast<int>(s.integer("image_width", t.image_width, 16, 8192));
+  t.image_height = static_cast<int>(s.integer("image_height", t.image_height, 16, 8192));
+  t.hfov_rad = M_PI / 180.0 * s.number("hfov_deg", 180.0 / M_PI * t.hfov_rad, 1.0, 170.0);
+  t.pixel_noise_px = s.number("pixel_noise_px", t.pixel_noise_px, 0.0, 10.0);
+  t.min_range_m = s.number("min_range_m", t.min_range_m, 0.0, 100.0);
+  t.max_range_m = s.number("max_range_m", t.max_range_m, 0.0, 100.0);
+  if (t.max_range_m <= t.min_range_m) s.error("max_range_m", "expected max_range_m > min_range_m");
+  t.max_hidden_fraction = s.number("max_hidden_fraction", t.max_hidden_fraction, 0.0, 1.0);
+  t.distance_tolerance_m =
+      1e-3 * s.number("distance_tolerance_mm", 1e3 * t.distance_tolerance_m, 0.01, 100.0);
+  t.ghost_rate = s.number("ghost_rate", t.ghost_rate, 0.0, 100.0);
+  t.ghost_offset_max_m =
+      1e-3 * s.number("ghost_offset_max_mm", 1e3 * t.ghost_offset_max_m, 0.1, 1000.0);
+  t.vibration_m = 1e-3 * s.number("vibration_mm", 1e3 * t.vibration_m, 0.0, 100.0);
+  t.vibration_hz = s.number("vibration_hz", t.vibration_hz, 0.01, 200.0);
+  if (s.has("bodies")) {
+    t.bodies.clear();
+    for (auto b : s.sections("bodies")) {
+      TrackedBodyConfig c;
+      c.name = b.required_text("name");
+      c.body = b.text("body", c.name);
+      c.marker_prefix = b.text("marker_prefix", c.body + "_m");
+      b.finish();
+      t.bodies.push_back(c);
+    }
+    if (t.bodies.empty()) s.error("bodies", "expected at least one rigid body");
+  }
+  s.finish();
+  return t;
+}
+
+struct SimTracker::Camera {
+  int id = -1;
+  int body = -1;
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();  // hal convention
+};
+
+struct SimTracker::Body {
+  TrackedBodyConfig config;
+  int body = -1;
+  std::vector<int> marker_geoms;
+  std::vector<Eigen::Vector3d> model;  // marker positions in the body frame
+  std::vector<double> model_dist;      // n×n pairwise distances
+};
+
+namespace {
+constexpr int kRimRays = 8;
+// What occludes markers: the world (group 0), markers and the hand (group 1) and the
+// collision primitives (group 3) — not the visual meshes (group 2), whose thin decorations
+// (marker posts) would hide rims that real marker bases do not.
+const mjtByte kGroups[mjNGROUP] = {1, 1, 0, 1, 0, 0};
+
+// Hidden area of a disk of radius r behind a chord at distance s from its centre.
+double segment_area(double r, double s) {
+  return r * r * std::acos(std::clamp(s / r, -1.0, 1.0)) -
+         s * std::sqrt(std::max(0.0, r * r - s * s));
+}
+}  // namespace
+
+SimTracker::SimTracker(std::shared_ptr<World> world, const TrackerSettings& settings)
+    : world_(std::move(world)), settings_(settings) {
+  const mjModel* m = world_->model();
+  for (int i = 1;; ++i) {
+    const int id =
+        mj_name2id(m, mjOBJ_CAMERA, (settings_.camera_prefix + std::to_string(i)).c_str());
+    if (id < 0) break;
+    Camera c;
+    c.id = id;
+    c.body = m->cam_bodyid[id];
+    cameras_.push_back(c);
+  }
+  if (cameras_.size() < 2) {
+    throw std::invalid_argument(world_->config().cell_model +
+                                ": the tracker needs at least 2 "
+                                "cameras named " +
+                                settings_.camera_prefix + "1, " + settings_.camera_prefix +
+                                "2, ...");
+  }
+  focal_px_ = 0.5 * settings_.image_width / std::tan(0.5 * settings_.hfov_rad);
+  for (const auto& bc : settings_.bodies) {
+    Body b;
+    b.config = bc;
+    b.body = world_->body_id(bc.body);
+    for (int i = 1;; ++i) {
+      const int g = mj_name2id(m, mjOBJ_GEOM, (bc.marker_prefix + std::to_string(i)).c_str());
+      if (g < 0) break;
+      if (m->geom_bodyid[g] != b.body) {
+        throw std::invalid_argument(world_->config().cell_model + ": marker geom " +
+                                    bc.marker_prefix + std::to_string(i) + " is not on body " +
+                                    bc.body);
+      }
+      b.marker_geoms.push_back(g);
+      b.model.emplace_back(m->geom_pos[3 * g], m->geom_pos[3 * g + 1], m->geom_pos[3 * g + 2]);
+    }
+    if (b.model.size() < 3) {
+      throw std::invalid_argument(world_->config().cell_model + ": rigid body '" + bc.name +
+                                  "' needs at least 3 markers named " + bc.marker_prefix + "1...");
+    }
+    const std::size_t n = b.model.size();
+    b.model_dist.resize(n * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j)
+        b.model_dist[i * n + j] = (b.model[i] - b.model[j]).norm();
+    bodies_.push_back(std::move(b));
+  }
+  rng_ = world_->rng("tracker");
+}
+
+SimTracker::~SimTracker() = default;
+
+int SimTracker::camera_count() const {
+  return static_cast<int>(cameras_.size());
+}
+
+std::vector<std::string> SimTracker::body_names() const {
+  std::vector<std::string> n;
+  for (const auto& b : bodies_) n.push_back(b.config.name);
+  return n;
+}
+
+MarkerView SimTracker::view(int ci, int g) const {
+  MarkerView out;
+  const mjModel* m = world_->model();
+  const mjData* d = world_->data();
+  const Camera& cam = cameras_[static_cast<std::size_t>(ci)];
+  const Eigen::Isometry3d& T = cam.T_world_cam;
+  const Eigen::Vector3d c = T.translation();
+  const Eigen::Vector3d x(d->geom_xpos[3 * g], d->geom_xpos[3 * g + 1], d->geom_xpos[3 * g + 2]);
+  const double r = m->geom_size[3 * g];
+  const Eigen::Vector3d pc = T.inverse() * x;
+  const double dist = (x - c).norm();
+  if (pc.z() <= 0.0 || dist < settings_.min_range_m || dist > settings_.max_range_m) return out;
+  const double cx = 0.5 * settings_.image_width - 0.5, cy = 0.5 * settings_.image_height - 0.5;
+  const Eigen::Vector2d px(focal_px_ * pc.x() / pc.z() + cx, focal_px_ * pc.y() / pc.z() + cy);
+  if (px.x() < 0 || px.y() < 0 || px.x() > settings_.image_width - 1 ||
+      px.y() > settings_.image_height - 1)
+    return out;
+  // A ray is blocked when it meets another geom before reaching the marker's sphere.
+  auto blocked = [&](const Eigen::Vector3d& target) {
+    Eigen::Vector3d dir = target - c;
+    const double len = dir.norm();
+    dir /= len;
+    int hit = -1;
+    const mjtNum dh = mj_ray(m, d, c.data(), dir.data(), kGroups, 1, cam.body, &hit);
+    return hit >= 0 && hit != g && dh >= 0.0 && dh < len - r;
+  };
+  if (blocked(x)) return out;  // the centre hidden: more than about half is gone
+  // The visible disk, facing the camera: rays to points on a ring just inside its rim.
+  const Eigen::Vector3d view_dir = (x - c).normalized();
+  Eigen::Vector3d e1 = view_dir.cross(Eigen::Vector3d::UnitZ());
+  if (e1.norm() < 1e-6) e1 = view_dir.cross(Eigen::Vector3d::UnitX());
+  e1.normalize();
+  const Eigen::Vector3d e2 = view_dir.cross(e1);
+  int hidden = 0;
+  Eigen::Vector3d toward = Eigen::Vector3d::Zero();
+  for (int k = 0; k < kRimRays; ++k) {
+    const double a = 2.0 * M_PI * k / kRimRays;
+    const Eigen::Vector3d dir = std::cos(a) * e1 + std::sin(a) * e2;
+    if (blocked(x + 0.9 * r * dir)) {
+      ++hidden;
+      toward += dir;
+    }
+  }
+  out.hidden_fraction = static_cast<double>(hidden) / kRimRays;
+  if (hidden > 0) {
+    // Hidden area fraction → chord distance s; the centroid of the rest moves away from the
+    // occluder by Δ = (2/3)(r² − s²)^{3/2} / (π r² − A_s) (REFERENCE.md §3).
+    const double frac = out.hidden_fraction;
+    if (frac > settings_.max_hidden_fraction) return out;
+    double lo = -r, hi = r;  // A_s(s)/(π r²) decreases from 1 to 0 as s goes −r → r
+    for (int it = 0; it < 40; ++it) {
+      const double s = 0.5 * (lo + hi);
+      (segment_area(r, s) / (M_PI * r * r) > frac ? lo : hi) = s;
+    }
+    const double s = 0.5 * (lo + hi);
+    const double As = segment_area(r, s);
+    const double delta =
+        (2.0 / 3.0) * std::pow(std::max(0.0, r * r - s * s), 1.5) / (M_PI * r * r - As);
+    if (toward.norm() > 1e-9) {
+      const Eigen::Vector3d biased = x - delta * toward.normalized();
+      const Eigen::Vector3d pb = T.inverse() * biased;
+      out.pixel =
+          Eigen::Vector2d(focal_px_ * pb.x() / pb.z() + cx, focal_px_ * pb.y() / pb.z() + cy);
+      out.visible = true;
+      return out;
+    }
+  }
+  out.pixel = px;
+  out.visible = true;
+  return out;
+}
+
+hal::TrackerFrame SimTracker::next_frame() {
+  // Frames on a fixed schedule (k / rate from the first call), each taken at the physics step
+  // nearest to its time, so the mean rate is exact whatever the step size.
+  const double period = 1.0 / settings_.rate_hz;
+  if (next_time_ < 0.0 || next_time_ < world_->time() - period) next_time_ = world_->time();
+  next_time_ += period;
+  world_->advance_to(next_time_);
+  return measure_now();
+}
+
+hal::TrackerFrame SimTracker::measure_now() {
+  const double t = world_->time();
+  // Camera poses, with the frame's vibration if any (thesis Fig. 4.1b).
+  Eigen::Isometry3d vib = Eigen::Isometry3d::Identity();
+  if (settings_.vibration_m > 0.0) {
+    const double w = 2.0 * M_PI * settings_.vibration_hz * t;
+    vib.translation() =
+        settings_.vibration_m * Eigen::Vector3d(std::sin(w), 0.6 * std::sin(1.37 * w + 1.0),
+                                                0.3 * std::sin(0.71 * w + 2.0));
+  }
+  for (auto& c : cameras_) c.T_world_cam = vib * world_->camera_pose(c.id);
+  const double cx = 0.5 * settings_.image_width - 0.5, cy = 0.5 * settings_.image_height - 0.5;
+  std::normal_distribution<double> noise(0.0, settings_.pixel_noise_px);
+
+  // Triangulate every marker seen by two or more cameras (DLT on all of them). The real
+  // system matches blobs across cameras by epipolar geometry; here that step is exact.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int> point_marker;
+  std::vector<int> all_markers;
+  for (const auto& b : bodies_)
+    all_markers.insert(all_markers.end(), b.marker_geoms.begin(), b.marker_geoms.end());
+  for (int g : all_markers) {
+    Eigen::Matrix<double, Eigen::Dynamic, 4> A(0, 4);
+    int seen = 0;
+    for (int ci = 0; ci < camera_count(); ++ci) {
+      const MarkerView v = view(ci, g);
+      if (!v.visible) continue;
+      const Eigen::Vector2d uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
+      const Eigen::Isometry3d Tcw = cameras_[static_cast<std::size_t>(ci)].T_world_cam.inverse();
+      Eigen::Matrix<double, 3, 4> P;
+      P.leftCols<3>() = Tcw.linear();
+      P.col(3) = Tcw.translation();
+      Eigen::Matrix3d K;
+      K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
+      P = K * P;
+      A.conservativeResize(A.rows() + 2, 4);
+      A.row(A.rows() - 2) = (uv.x() * P.row(2) - P.row(0)).normalized();
+      A.row(A.rows() - 1) = (uv.y() * P.row(2) - P.row(1)).normalized();
+      ++seen;
+    }
+    if (seen < 2) continue;
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+    const Eigen::Vector4d X = svd.matrixV().col(3);
+    if (std::abs(X[3]) < 1e-12) continue;
+    points.push_back(X.head<3>() / X[3]);
+    point_marker.push_back(g);
+  }
+  // Ghost markers: a reflection's blob matched with a real marker's blobs in other cameras
+  // triangulates near that marker. Half of the events add such a point beside the real one;
+  // the other half take the real blob's place (the reflection won the match), so the body is
+  // fitted to a point a few millimetres off and its pose jumps.
+  if (settings_.ghost_rate > 0.0 && !points.empty()) {
+    std::poisson_distribution<int> ghosts(settings_.ghost_rate);
+    std::uniform_int_distribution<std::size_t> pick(0, points.size() - 1);
+    std::normal_distribution<double> n(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.15, 1.0);
+    const int k = ghosts(rng_);
+    const std::size_t real = points.size();
+    for (int i = 0; i < k; ++i) {
+      const Eigen::Vector3d dir = Eigen::Vector3d(n(rng_), n(rng_), n(rng_)).normalized();
+      const std::size_t j = pick(rng_) % real;
+      const Eigen::Vector3d ghost = points[j] + settings_.ghost_offset_max_m * u(rng_) * dir;
+      if (u(rng_) < 0.575) {  // u is in [0.15, 1): an even split
+        points.push_back(ghost);
+        point_marker.push_back(-1);
+      } else {
+        points[j] = ghost;
+      }
+    }
+  }
+  // The solver sees an unlabelled cloud.
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng_);
+  std::vector<Eigen::Vector3d> cloud;
+  for (auto i : order) cloud.push_back(points[i]);
+
+  hal::TrackerFrame f;
+  f.frame_number = frame_++;
+  f.time_s = t;
+  const Eigen::Isometry3d T_tracker_world = world_->T_world_tracker().inverse();
+  const double tol = settings_.distance_tolerance_m;
+  for (std::size_t bi = 0; bi < bodies_.size(); ++bi) {
+    const Body& b = bodies_[bi];
+    hal::RigidBodySample s;
+    s.id = static_cast<int>(bi) + 1;
+    s.name = b.config.name;
+    s.time_s = t;
+    // Correspondence from distances alone: assign model markers to distinct points (or leave
+    // them unassigned) so that every assigned pair's distance matches the model's; keep the
+    // largest assignment, then the smallest distance mismatch.
+    const std::size_t n = b.model.size(), np = cloud.size();
+    std::vector<int> cur(n, -1), best(n, -1);
+    int best_count = 0;
+    double best_cost = std::numeric_limits<double>::infinity();
+    std::vector<char> used(np, 0);
+    std::function<void(std::size_t, int, double)> search = [&](std::size_t i, int count,
+                                                               double cost) {
+      if (count + static_cast<int>(n - i) < std::max(3, best_count)) return;  // cannot win
+      if (i == n) {
+        if (count > best_count || (count == best_count && cost < best_cost)) {
+          best = cur;
+          best_count = count;
+          best_cost = cost;
+        }
+        return;
+      }
+      for (std::size_t p = 0; p < np; ++p) {
+        if (used[p]) continue;
+        double add = 0.0;
+        bool ok = true;
+        for (std::size_t j = 0; j < i && ok; ++j) {
+          if (cur[j] < 0) continue;
+          const double e =
+              (cloud[p] - cloud[static_cast<std::size_t>(cur[j])]).norm() - b.model_dist[i * n + j];
+          ok = std::abs(e) < tol;
+          add += e * e;
+        }
+        if (!ok) continue;
+        cur[i] = static_cast<int>(p);
+        used[p] = 1;
+        search(i + 1, count + 1, cost + add);
+        used[p] = 0;
+        cur[i] = -1;
+      }
+      search(i + 1, count, cost);  // marker i not seen
+    };
+    search(0, 0, 0.0);
+    if (best_count >= 3) {
+      std::vector<Eigen::Vector3d> from, to;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (best[i] < 0) continue;
+        from.push_back(b.model[i]);
+        to.push_back(cloud[static_cast<std::size_t>(best[i])]);
+      }
+      const Eigen::Isometry3d T_world_body = hal::rigid_fit(from, to);
+      double err = 0.0;
+      for (std::size_t i = 0; i < from.size(); ++i) err += (T_world_body * from[i] - to[i]).norm();
+      s.pose = T_tracker_world * T_world_body;
+      s.valid = true;
+      s.markers_used = best_count;
+      s.mean_marker_error_m = err / static_cast<double>(from.size());
+    }
+    f.bodies.push_back(s);
+  }
+  return f;
+}
+
+}  // namespace tracetwin::sim

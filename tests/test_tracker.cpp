@@ -1,0 +1,255 @@
+// The simulated optical tracker and operator (REFERENCE.md §3–§4; thesis §2.1, §4, §8.1).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tracetwin/core/calibration.hpp"
+#include "tracetwin/core/geometry.hpp"
+#include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/sim/devices.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/operator.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
+
+using namespace tracetwin;
+
+namespace {
+std::shared_ptr<sim::World> scene(std::uint64_t seed = 1) {
+  sim::WorldConfig c;
+  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
+  c.seed = seed;
+  return std::make_shared<sim::World>(c);
+}
+
+sim::TrackerSettings scene_tracker() {
+  sim::TrackerSettings s;
+  s.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
+  return s;
+}
+
+Eigen::Isometry3d truth(const sim::World& w, const std::string& body) {
+  return w.T_world_tracker().inverse() * w.body_pose(w.body_id(body));
+}
+
+struct Stats {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  double sigma = 0.0;  // sqrt of the mean per-axis variance
+  int valid = 0;
+};
+Stats position_stats(const std::vector<hal::RigidBodySample>& s) {
+  Stats st;
+  for (const auto& x : s)
+    if (x.valid) st.mean += x.pose.translation(), ++st.valid;
+  st.mean /= std::max(1, st.valid);
+  double var = 0.0;
+  for (const auto& x : s)
+    if (x.valid) var += (x.pose.translation() - st.mean).squaredNorm();
+  st.sigma = std::sqrt(var / std::max(1, st.valid - 1) / 3.0);
+  return st;
+}
+
+std::vector<hal::RigidBodySample> record(sim::SimTracker& t, const std::string& body, int frames) {
+  std::vector<hal::RigidBodySample> out;
+  for (int i = 0; i < frames; ++i) out.push_back(t.next_frame().body(body));
+  return out;
+}
+}  // namespace
+
+TEST(SimTracker, StaticBodyNoiseAndAHundredMillimetreMove) {
+  // Thesis Table 4.1: σ 0.007–0.022 mm for a static body; a 100 mm move measured as
+  // 99.69–99.86 mm.
+  auto w = scene();
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::SimTracker tr(w, scene_tracker());
+  const Eigen::Vector3d x_tracker = w->T_world_tracker().linear().col(0);
+  const Eigen::Vector3d a(0.6, 0.1, 0.75), b = a + 0.1 * x_tracker;
+  op.hold(a);
+  const Stats sa = position_stats(record(tr, "pen", 240));
+  op.hold(b);
+  const Stats sb = position_stats(record(tr, "pen", 240));
+  const double moved = (sb.mean - sa.mean).norm();
+  const double dist = (a - w->camera_pose(w->camera_id("tracker_cam1")).translation()).norm();
+  std::cout << "static pen (" << dist << " m from camera 1): sigma " << sa.sigma * 1e3 << " / "
+            << sb.sigma * 1e3 << " mm, valid " << sa.valid << "/240; moved " << moved * 1e3
+            << " mm\n";
+  EXPECT_EQ(sa.valid, 240);
+  EXPECT_GE(sa.sigma, 0.005e-3);
+  EXPECT_LE(sa.sigma, 0.03e-3);
+  EXPECT_GE(sb.sigma, 0.005e-3);
+  EXPECT_LE(sb.sigma, 0.03e-3);
+  EXPECT_NEAR(moved, 0.1, 0.2e-3);
+  // And it is the pose of the pen, in the tracker frame.
+  EXPECT_LT((sb.mean - truth(*w, "pen").translation()).norm(), 0.2e-3);
+}
+
+TEST(SimTracker, OcclusionDropsMarkersAndInvalidatesTheBody) {
+  auto w = scene();
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::SimTracker tr(w, scene_tracker());
+  op.hold(Eigen::Vector3d(0.65, 0.2, 0.45));
+  ASSERT_TRUE(tr.next_frame().body("pen").valid);
+  // A plate 10 cm above the pen's top hides it from every camera.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.65, 0.2, 0.75);
+  w->set_mocap_pose(w->body_id("occluder"), T);
+  int seen = 0;
+  const int pen_m1 = w->geom_id("pen_m1");
+  for (int c = 0; c < tr.camera_count(); ++c) seen += tr.view(c, pen_m1).visible ? 1 : 0;
+  EXPECT_EQ(seen, 0);
+  for (const auto& s : record(tr, "pen", 20)) {
+    EXPECT_FALSE(s.valid);
+    EXPECT_TRUE(s.pose.isApprox(Eigen::Isometry3d::Identity())) << "never a made-up pose";
+    EXPECT_EQ(s.markers_used, 0);
+  }
+  // Half-hidden: the plate's edge over the pen hides some cameras only.
+  T.translation() = Eigen::Vector3d(0.65 + 0.4, 0.2, 0.75);
+  w->set_mocap_pose(w->body_id("occluder"), T);
+  seen = 0;
+  for (int c = 0; c < tr.camera_count(); ++c) seen += tr.view(c, pen_m1).visible ? 1 : 0;
+  std::cout << "with the plate's edge over the pen, marker 1 is seen by " << seen << " cameras\n";
+  EXPECT_GT(seen, 0);
+  EXPECT_LT(seen, tr.camera_count());
+}
+
+TEST(SimTracker, PartlyHiddenMarkerIsBiasedAwayFromTheOccluder) {
+  auto w = scene();
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::SimTracker tr(w, scene_tracker());
+  op.hold(Eigen::Vector3d(0.65, 0.2, 0.45));
+  w->forward();
+  const int g = w->geom_id("pen_m1");
+  tr.measure_now();  // sets the camera poses
+  const sim::MarkerView clear = tr.view(0, g);
+  ASSERT_TRUE(clear.visible);
+  EXPECT_EQ(clear.hidden_fraction, 0.0);
+  // Slide the plate's edge in across camera 1's view of the marker until part is hidden.
+  bool found = false;
+  for (double dx = -0.05; dx <= 0.05 && !found; dx += 0.0005) {
+    const Eigen::Vector3d m = w->geom_pose(g).translation();
+    const Eigen::Vector3d c = w->camera_pose(w->camera_id("tracker_cam1")).translation();
+    const Eigen::Vector3d mid = m + 0.2 * (c - m);  // a point on the line of sight
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = mid + Eigen::Vector3d(0.4 + dx, 0, 0);
+    w->set_mocap_pose(w->body_id("occluder"), T);
+    const sim::MarkerView v = tr.view(0, g);
+    if (v.visible && v.hidden_fraction > 0.0) {
+      found = true;
+      const double shift = (v.pixel - clear.pixel).norm();
+      std::cout << "hidden " << v.hidden_fraction * 100 << " %: centroid moved " << shift
+                << " px\n";
+      EXPECT_GT(shift, 0.05);
+      EXPECT_LT(shift, 5.0);
+    }
+  }
+  EXPECT_TRUE(found) << "no partial occlusion reached";
+}
+
+TEST(SimTracker, SymmetricMarkersFlipTheAsymmetricPenDoesNot) {
+  auto w = scene(3);
+  sim::SimTracker tr(w, scene_tracker());
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n(0.0, 0.3);
+  int flips_sym = 0, flips_pen = 0, valid_sym = 0, valid_pen = 0;
+  for (int k = 0; k < 200; ++k) {
+    // Random orientations near upright, both bodies side by side.
+    for (const char* b : {"pen", "sympen"}) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.translation() = Eigen::Vector3d(0.65, std::string(b) == "pen" ? 0.2 : -0.2, 0.6);
+      T.linear() = (Eigen::AngleAxisd(n(rng), Eigen::Vector3d::UnitX()) *
+                    Eigen::AngleAxisd(n(rng), Eigen::Vector3d::UnitY()) *
+                    Eigen::AngleAxisd(3 * n(rng), Eigen::Vector3d::UnitZ()))
+                       .toRotationMatrix();
+      w->set_mocap_pose(w->body_id(b), T);
+    }
+    const hal::TrackerFrame f = tr.next_frame();
+    for (const char* b : {"pen", "sympen"}) {
+      const auto& s = f.body(b);
+      if (!s.valid) continue;
+      const double err = hal::rotation_distance(s.pose, truth(*w, b));
+      const bool flip = err > 30.0 * M_PI / 180.0;
+      if (std::string(b) == "pen") {
+        ++valid_pen;
+        flips_pen += flip;
+      } else {
+        ++valid_sym;
+        flips_sym += flip;
+      }
+    }
+  }
+  std::cout << "orientation flips: symmetric " << flips_sym << "/" << valid_sym << ", pen "
+            << flips_pen << "/" << valid_pen << "\n";
+  EXPECT_GT(valid_sym, 150);
+  EXPECT_GT(valid_pen, 150);
+  EXPECT_GT(flips_sym, 0.1 * valid_sym);
+  EXPECT_EQ(flips_pen, 0);
+}
+
+TEST(SimTracker, GhostMarkersCanJumpABody) {
+  auto w = scene(5);
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::TrackerSettings s = scene_tracker();
+  s.ghost_rate = 3.0;
+  sim::SimTracker tr(w, s);
+  op.hold(Eigen::Vector3d(0.65, 0.2, 0.45));
+  int outliers = 0, valid = 0;
+  for (const auto& x : record(tr, "pen", 600)) {
+    if (!x.valid) continue;
+    ++valid;
+    outliers += (x.pose.translation() - truth(*w, "pen").translation()).norm() > 0.5e-3;
+  }
+  std::cout << "with 3 ghosts a frame: " << outliers << "/" << valid
+            << " samples off by > 0.5 mm\n";
+  EXPECT_GT(outliers, 0);
+  EXPECT_LT(outliers, valid / 2);
+}
+
+TEST(PivotCalibration, RecoversTheTipOffset) {
+  auto w = scene(7);
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::SimTracker tr(w, scene_tracker());
+  op.pivot(Eigen::Vector3d(0.65, 0.2, 0.3), 8.0, 30.0 * M_PI / 180.0);
+  std::vector<hal::RigidBodySample> pen;
+  while (!op.done()) pen.push_back(tr.next_frame().body("pen"));
+  const core::PivotCalibration c = core::pivot_calibrate(pen);
+  const Eigen::Vector3d truth_offset(0, 0, -0.15);
+  std::cout << "pivot: offset error " << (c.tip_offset - truth_offset).norm() * 1e3
+            << " mm, residual RMS " << c.rms_residual_m * 1e3 << " mm from " << c.samples
+            << " samples\n";
+  EXPECT_LT((c.tip_offset - truth_offset).norm(), 0.2e-3);
+  // The residual is the tip's scatter: marker noise and the hand's partial occlusions acting
+  // over the 150 mm lever.
+  EXPECT_LT(c.rms_residual_m, 1e-3);
+  std::vector<hal::RigidBodySample> still(20, pen.front());
+  EXPECT_THROW(core::pivot_calibrate(still), std::exception);
+}
+
+TEST(Operator, DemonstrationErrorsFallInTheThesisRanges) {
+  // Thesis §8.1: a hand-indicated edge has max error 2–5 mm and σ 0.5–1 mm.
+  sim::CellConfig c;
+  c.model = std::string(TRACETWIN_SOURCE_DIR) + "/models/cell.xml";
+  c.workpiece = std::string(TRACETWIN_SOURCE_DIR) + "/models/workpieces/box_250x120.xml";
+  c.task = "top_front_edge";
+  double max_sum = 0.0, rms_sum = 0.0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    auto w = sim::make_world(c, seed);
+    sim::Operator op(w, sim::OperatorSettings{});
+    const sim::GroundTruth gt(w);
+    const sim::TaskCurve curve = gt.curve(c.task, 0.5e-3);
+    op.start(curve);
+    while (!op.done()) w->advance(0.1);
+    core::Points tip;
+    const Eigen::Isometry3d T_tw = w->T_world_tracker().inverse();
+    for (const auto& p : op.demonstrated_tip()) tip.push_back(T_tw * p);
+    const auto d = core::distances_to_polyline(tip, curve.points);
+    std::cout << "seed " << seed << ": max " << d.max_m * 1e3 << " mm, rms " << d.rms_m * 1e3
+              << " mm over " << op.end_time() << " s\n";
+    EXPECT_GE(d.max_m, 1.5e-3);
+    EXPECT_LE(d.max_m, 6e-3);
+    max_sum += d.max_m;
+    rms_sum += d.rms_m;
+  }
+  EXPECT_GE(max_sum / 10, 2e-3);
+  EXPECT_LE(max_sum / 10, 5e-3);
+  EXPECT_GE(rms_sum / 10, 0.5e-3);
+  EXPECT_LE(rms_sum / 10, 1.0e-3);
+}
