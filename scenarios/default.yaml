@@ -29,5 +29,9 @@ devices:
       joint_zero_sigma_deg: 0.05
     e_joint_deg: 0        # the controller API drives 6 of 7 joints; E is held (§2.3)
 
+operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8.1)
+  speed_mm_s: 40
+  lateral_rms_mm: 0.8
+
 pipeline:
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
