@@ -77,3 +77,6 @@ add_test(NAME cli_calibrate_pen COMMAND tracetwin calibrate pen scenarios/defaul
          WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(cli_calibrate_pen PROPERTIES PASS_REGULAR_EXPRESSION
   "\"tip_offset_mm\": \\[[-0-9.e]+, [-0-9.e]+, -1(49\\.[5-9]|50\\.[0-4])")
+
+tracetwin_test(test_execution test_execution.cpp)
+target_link_libraries(test_execution PRIVATE tracetwin_sim tracetwin_core)

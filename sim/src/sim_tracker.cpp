@@ -27,6 +27,8 @@ TrackerSettings load_tracker_settings(hal::ConfigSection s) {
   t.max_hidden_fraction = s.number("max_hidden_fraction", t.max_hidden_fraction, 0.0, 1.0);
   t.distance_tolerance_m =
       1e-3 * s.number("distance_tolerance_mm", 1e3 * t.distance_tolerance_m, 0.01, 100.0);
+  t.max_marker_error_m =
+      1e-3 * s.number("max_marker_error_mm", 1e3 * t.max_marker_error_m, 0.01, 100.0);
   t.ghost_rate = s.number("ghost_rate", t.ghost_rate, 0.0, 100.0);
   t.ghost_offset_max_m =
       1e-3 * s.number("ghost_offset_max_mm", 1e3 * t.ghost_offset_max_m, 0.1, 1000.0);
@@ -357,10 +359,13 @@ hal::TrackerFrame SimTracker::measure_now() {
       const Eigen::Isometry3d T_world_body = hal::rigid_fit(from, to);
       double err = 0.0;
       for (std::size_t i = 0; i < from.size(); ++i) err += (T_world_body * from[i] - to[i]).norm();
-      s.pose = T_tracker_world * T_world_body;
-      s.valid = true;
-      s.markers_used = best_count;
-      s.mean_marker_error_m = err / static_cast<double>(from.size());
+      const double mean_err = err / static_cast<double>(from.size());
+      if (mean_err <= settings_.max_marker_error_m) {
+        s.pose = T_tracker_world * T_world_body;
+        s.valid = true;
+        s.markers_used = best_count;
+        s.mean_marker_error_m = mean_err;
+      }
     }
     f.bodies.push_back(s);
   }

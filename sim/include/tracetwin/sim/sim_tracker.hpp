@@ -35,11 +35,14 @@ struct TrackerSettings {
   double min_range_m = 0.3;      ///< `min_range_m`, `max_range_m`
   double max_range_m = 6.0;
   double max_hidden_fraction = 0.5;    ///< `max_hidden_fraction`: blobs hidden more are dropped
-  double distance_tolerance_m = 4e-3;  ///< `distance_tolerance_mm`: marker-distance match
-  double ghost_rate = 0.0;             ///< `ghost_rate`: ghost markers per frame (reflections)
-  double ghost_offset_max_m = 6e-3;    ///< `ghost_offset_max_mm`: how far from a real marker
-  double vibration_m = 0.0;            ///< `vibration_mm`: camera-frame vibration amplitude
-  double vibration_hz = 8.0;           ///< `vibration_hz`
+  double distance_tolerance_m = 2e-3;  ///< `distance_tolerance_mm`: marker-distance match
+  /// `max_marker_error_mm`: a fit whose mean marker error exceeds this is rejected (a
+  /// coincidental match of other markers), the sample invalid.
+  double max_marker_error_m = 1e-3;
+  double ghost_rate = 0.0;           ///< `ghost_rate`: ghost markers per frame (reflections)
+  double ghost_offset_max_m = 6e-3;  ///< `ghost_offset_max_mm`: how far from a real marker
+  double vibration_m = 0.0;          ///< `vibration_mm`: camera-frame vibration amplitude
+  double vibration_hz = 8.0;         ///< `vibration_hz`
   std::vector<TrackedBodyConfig> bodies = {{"pen", "pen", "pen_m"},
                                            {"tool", "tool", "tool_m"},
                                            {"scanner", "scanner", "scanner_m"},

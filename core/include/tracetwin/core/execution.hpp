@@ -1,0 +1,124 @@
+// From target frames to robot motion (thesis §7): the frame chain with the moved-work-object
+// compensation and the local correction (eq. 7.1, 7.4), robot–tracker calibration
+// (AX = YB), program generation through hal::Robot's nominal model, export as a Yaskawa
+// INFORM job and CSV, and the local improvement of absolute position from a test run (§7.2).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/geometry.hpp"
+#include "tracetwin/hal/robot.hpp"
+#include "tracetwin/hal/tracker.hpp"
+
+namespace tracetwin::core {
+
+/// The transforms of eq. 7.4 (DESIGN.md notation: T_A_B is B in A).
+struct ExecutionFrames {
+  Eigen::Isometry3d T_base_tracker = Eigen::Isometry3d::Identity();  ///< T_RB^T, calibration
+  Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();    ///< T_TF^TCP0, tool
+  Eigen::Isometry3d T_tcp1_tcp0 = Eigen::Isometry3d::Identity();     ///< teaching vs working tool
+  Eigen::Isometry3d T_calib = Eigen::Isometry3d::Identity();         ///< local correction
+  Eigen::Isometry3d T_tracker_work_teach = Eigen::Isometry3d::Identity();  ///< T_T^Wold
+  Eigen::Isometry3d T_tracker_work_now = Eigen::Isometry3d::Identity();    ///< T_T^Wnew
+};
+
+/// Eq. 7.4: T_base_flange = T_base_tracker · T_calib · T_T^Wnew · (T_T^Wold)⁻¹ · T_tracker_tcp1
+/// · T_tcp1_tcp0 · T_flange_tcp⁻¹, for a target frame (TCP1 in the tracker frame).
+Eigen::Isometry3d flange_target(const ExecutionFrames& f, const Eigen::Isometry3d& T_tracker_tcp);
+std::vector<Eigen::Isometry3d> flange_targets(const ExecutionFrames& f,
+                                              const std::vector<Eigen::Isometry3d>& targets);
+
+/// Robot–tracker calibration: for robot poses A_i = T_base_flange (the controller's) and the
+/// tracker's measurements B_i = T_tracker_markers of the tool's marker body, solve
+/// Y·A_i·X = B_i for Y = T_tracker_base and X = T_flange_markers: a closed form (hand–eye
+/// AX = XB on relative motions, rotation from the motions' rotation axes, then translations by
+/// least squares) refined by Gauss–Newton on all poses.
+struct RobotTrackerCalibration {
+  Eigen::Isometry3d T_tracker_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_flange_markers = Eigen::Isometry3d::Identity();
+  std::vector<double> position_residuals_m;  ///< |Y A_i X − B_i| per pose
+  std::vector<double> rotation_residuals_rad;
+  double rms_position_m = 0.0, max_position_m = 0.0;
+  double rms_rotation_rad = 0.0, max_rotation_rad = 0.0;
+};
+/// Throws StageError("robot calibration") with fewer than 3 poses or degenerate motions.
+RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Eigen::Isometry3d>& A,
+                                                const std::vector<Eigen::Isometry3d>& B);
+
+/// Flange poses for the calibration run: `n` reachable poses around `T_base_center` (a
+/// flange pose), spread ±`spread_m` in position and tilted up to `tilt_rad` in varied
+/// directions, deterministic for a seed. Throws StageError("robot calibration") when fewer
+/// than n reachable poses are found.
+std::vector<Eigen::Isometry3d> plan_calibration_poses(const hal::Robot& robot,
+                                                      const Eigen::Isometry3d& T_base_center, int n,
+                                                      double spread_m, double tilt_rad,
+                                                      std::uint64_t seed);
+
+/// Moves through the poses (MOVJ), and at each measures the robot's flange pose (the
+/// controller's belief) and the tracker's `body` (averaged over `measure_s`). Poses where the
+/// body is not tracked are skipped and counted.
+struct CalibrationRecording {
+  std::vector<Eigen::Isometry3d> A;  ///< T_base_flange
+  std::vector<Eigen::Isometry3d> B;  ///< T_tracker_body
+  int skipped = 0;
+};
+CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker,
+                                        const std::vector<Eigen::Isometry3d>& poses,
+                                        const std::string& body, double measure_s);
+
+/// Program generation (`pipeline.program`).
+struct ProgramParams {
+  double speed_m_s = 0.02;            ///< `speed_mm_s`: TCP speed of the linear moves
+  double approach_m = 0.05;           ///< `approach_mm`: approach/retreat along −tool z (0: none)
+  double joint_speed_fraction = 0.1;  ///< `joint_speed_fraction`: the approach MOVJ
+};
+
+struct ProgramPoint {
+  Eigen::Isometry3d flange = Eigen::Isometry3d::Identity();  ///< T_base_flange
+  Eigen::VectorXd q;                                         ///< joint target, rad
+  hal::MotionType motion = hal::MotionType::Linear;
+  double speed_m_s = 0.0;
+  double joint_speed_fraction = 0.0;
+};
+
+struct RobotProgram {
+  std::string name = "TRACETWIN";
+  std::vector<std::string> joint_names;
+  std::vector<ProgramPoint> points;
+  hal::ToolPoseTrajectory trajectory() const;
+};
+
+/// IK for every flange target (each seeded by the previous solution), with approach and
+/// retreat. Every unreachable target is reported, by index, with the reason; then
+/// StageError("program") is thrown listing them all, before anything moves.
+RobotProgram make_program(const std::vector<Eigen::Isometry3d>& flange_targets,
+                          const hal::Robot& robot, const ProgramParams& params);
+
+/// A Yaskawa INFORM job (.JBI) with Cartesian positions in the robot frame (mm, deg; Rx Ry Rz
+/// fixed angles about x, y, z) and MOVJ/MOVL instructions. `date` as YYYY/MM/DD HH:MM.
+std::string to_jbi(const RobotProgram& program, const std::string& date);
+/// CSV: index, motion, speed, flange x y z (mm) qw qx qy qz, joints (rad).
+std::string to_csv(const RobotProgram& program);
+/// Yaskawa's Rx, Ry, Rz (deg) of a rotation: R = Rz·Ry·Rx.
+Eigen::Vector3d rotation_to_rxyz_deg(const Eigen::Matrix3d& R);
+Eigen::Matrix3d rxyz_deg_to_rotation(const Eigen::Vector3d& rxyz_deg);
+
+/// Local improvement of absolute position (§7.2): the transform that best aligns the executed
+/// path (recorded by the tracker) with the desired one, by ICP against the desired polyline
+/// (Besl–McKay, closest points, SVD). T_calib = result: T_calib·executed ≈ desired. Trimmed:
+/// recorded points farther than 3× the median distance (tracker outliers) are left out of
+/// each step, and counted.
+struct PathAlignment {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  double rms_before_m = 0.0, rms_after_m = 0.0;  ///< over the points kept
+  int iterations = 0;
+  std::size_t outliers = 0;  ///< recorded points left out in the last step
+};
+/// Throws StageError("local calibration") for fewer than 3 executed points or an empty
+/// desired path.
+PathAlignment align_paths(const Points& executed, const Points& desired, int max_iterations = 50);
+
+}  // namespace tracetwin::core

@@ -1,0 +1,428 @@
+#include "tracetwin/core/execution.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <random>
+#include <sstream>
+
+#include <Eigen/Dense>
+
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/hal/rigid_fit.hpp"
+
+namespace tracetwin::core {
+
+using Eigen::Isometry3d;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+Isometry3d flange_target(const ExecutionFrames& f, const Isometry3d& T_tracker_tcp) {
+  return f.T_base_tracker * f.T_calib * f.T_tracker_work_now * f.T_tracker_work_teach.inverse() *
+         T_tracker_tcp * f.T_tcp1_tcp0 * f.T_flange_tcp.inverse();
+}
+
+std::vector<Isometry3d> flange_targets(const ExecutionFrames& f,
+                                       const std::vector<Isometry3d>& targets) {
+  std::vector<Isometry3d> out;
+  out.reserve(targets.size());
+  for (const auto& t : targets) out.push_back(flange_target(f, t));
+  return out;
+}
+
+namespace {
+Vector3d log_so3(const Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+Matrix3d exp_so3(const Vector3d& w) {
+  const double a = w.norm();
+  if (a < 1e-15) return Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+Isometry3d perturb(const Isometry3d& T, const Eigen::Matrix<double, 6, 1>& d) {
+  Isometry3d out = T;
+  out.translation() += d.head<3>();
+  out.linear() = exp_so3(d.tail<3>()) * T.linear();
+  return out;
+}
+// Residual of one pose: position error and rotation vector of B⁻¹·Y·A·X (rotation weighted so
+// that 1 mrad counts as 0.1 mm: a 100 mm lever).
+Eigen::Matrix<double, 6, 1> pose_residual(const Isometry3d& Y, const Isometry3d& A,
+                                          const Isometry3d& X, const Isometry3d& B) {
+  const Isometry3d P = Y * A * X;
+  Eigen::Matrix<double, 6, 1> r;
+  r.head<3>() = P.translation() - B.translation();
+  r.tail<3>() = 0.1 * log_so3(P.linear() * B.linear().transpose());
+  return r;
+}
+}  // namespace
+
+RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A,
+                                                const std::vector<Isometry3d>& B) {
+  if (A.size() != B.size() || A.size() < 3) {
+    throw StageError("robot calibration",
+                     "needs at least 3 robot poses with tracker "
+                     "measurements, got " +
+                         std::to_string(A.size()));
+  }
+  const std::size_t n = A.size();
+  // Hand–eye on relative motions: (A_i⁻¹A_j) X = X (B_i⁻¹B_j).
+  std::vector<Vector3d> alpha, beta;
+  std::vector<Isometry3d> Ar, Br;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const Isometry3d a = A[i].inverse() * A[j], b = B[i].inverse() * B[j];
+      const Vector3d va = log_so3(a.linear()), vb = log_so3(b.linear());
+      if (va.norm() < 5.0 * M_PI / 180.0) continue;  // too little rotation to constrain X
+      alpha.push_back(va);
+      beta.push_back(vb);
+      Ar.push_back(a);
+      Br.push_back(b);
+    }
+  }
+  if (alpha.size() < 2) {
+    throw StageError("robot calibration",
+                     "the poses rotate too little relative to each other "
+                     "(need pairs turning by more than 5°)");
+  }
+  Matrix3d H = Matrix3d::Zero();
+  for (std::size_t k = 0; k < alpha.size(); ++k) H += beta[k] * alpha[k].transpose();
+  Eigen::JacobiSVD<Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Matrix3d D = Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  const Matrix3d RX = svd.matrixV() * D * svd.matrixU().transpose();
+  Eigen::MatrixXd M(3 * static_cast<Eigen::Index>(Ar.size()), 3);
+  Eigen::VectorXd v(3 * static_cast<Eigen::Index>(Ar.size()));
+  for (std::size_t k = 0; k < Ar.size(); ++k) {
+    const auto r = static_cast<Eigen::Index>(3 * k);
+    M.block<3, 3>(r, 0) = Ar[k].linear() - Matrix3d::Identity();
+    v.segment<3>(r) = RX * Br[k].translation() - Ar[k].translation();
+  }
+  Isometry3d X = Isometry3d::Identity();
+  X.linear() = RX;
+  X.translation() = M.colPivHouseholderQr().solve(v);
+  // Y from every pose, averaged.
+  Matrix3d Rsum = Matrix3d::Zero();
+  Vector3d tsum = Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Isometry3d Yi = B[i] * X.inverse() * A[i].inverse();
+    Rsum += Yi.linear();
+    tsum += Yi.translation();
+  }
+  Eigen::JacobiSVD<Matrix3d> ys(Rsum, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Matrix3d Dy = Matrix3d::Identity();
+  Dy(2, 2) = (ys.matrixU() * ys.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  Isometry3d Y = Isometry3d::Identity();
+  Y.linear() = ys.matrixU() * Dy * ys.matrixV().transpose();
+  Y.translation() = tsum / static_cast<double>(n);
+
+  // Gauss–Newton (Levenberg–Marquardt damped) on all poses, 12 parameters.
+  auto total = [&](const Isometry3d& y, const Isometry3d& x) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < n; ++i) s += pose_residual(y, A[i], x, B[i]).squaredNorm();
+    return s;
+  };
+  double lambda = 1e-6, cost = total(Y, X);
+  for (int it = 0; it < 30; ++it) {
+    Eigen::MatrixXd J(6 * static_cast<Eigen::Index>(n), 12);
+    Eigen::VectorXd r(6 * static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < n; ++i)
+      r.segment<6>(6 * static_cast<Eigen::Index>(i)) = pose_residual(Y, A[i], X, B[i]);
+    const double h = 1e-7;
+    for (int p = 0; p < 12; ++p) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      d[p % 6] = h;
+      const Isometry3d y2 = p < 6 ? perturb(Y, d) : Y, x2 = p < 6 ? X : perturb(X, d);
+      for (std::size_t i = 0; i < n; ++i)
+        J.block<6, 1>(6 * static_cast<Eigen::Index>(i), p) =
+            (pose_residual(y2, A[i], x2, B[i]) - r.segment<6>(6 * static_cast<Eigen::Index>(i))) /
+            h;
+    }
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    const Eigen::VectorXd g = J.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      const Eigen::VectorXd step =
+          -(JtJ + lambda * Eigen::MatrixXd::Identity(12, 12)).ldlt().solve(g);
+      const Isometry3d y2 = perturb(Y, step.head<6>()), x2 = perturb(X, step.tail<6>());
+      const double c2 = total(y2, x2);
+      if (c2 < cost) {
+        Y = y2, X = x2;
+        improved = cost - c2 > 1e-18;
+        cost = c2;
+        lambda = std::max(1e-12, lambda * 0.3);
+        if (!improved) break;
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) break;
+  }
+  RobotTrackerCalibration c;
+  c.T_tracker_base = Y;
+  c.T_flange_markers = X;
+  double sp = 0.0, sr = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Isometry3d P = Y * A[i] * X;
+    const double ep = (P.translation() - B[i].translation()).norm();
+    const double er = Eigen::AngleAxisd(P.linear() * B[i].linear().transpose()).angle();
+    c.position_residuals_m.push_back(ep);
+    c.rotation_residuals_rad.push_back(er);
+    sp += ep * ep;
+    sr += er * er;
+    c.max_position_m = std::max(c.max_position_m, ep);
+    c.max_rotation_rad = std::max(c.max_rotation_rad, er);
+  }
+  c.rms_position_m = std::sqrt(sp / static_cast<double>(n));
+  c.rms_rotation_rad = std::sqrt(sr / static_cast<double>(n));
+  return c;
+}
+
+std::vector<Isometry3d> plan_calibration_poses(const hal::Robot& robot, const Isometry3d& centre,
+                                               int n, double spread, double tilt,
+                                               std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Isometry3d> out;
+  std::optional<Eigen::VectorXd> q;
+  for (int tries = 0; tries < 50 * n && static_cast<int>(out.size()) < n; ++tries) {
+    Isometry3d T = centre;
+    T.translation() += spread * Vector3d(u(rng), u(rng), u(rng));
+    const Vector3d axis = Vector3d(u(rng), u(rng), 0.3 * u(rng)).normalized();
+    T.linear() =
+        Eigen::AngleAxisd(tilt * std::abs(u(rng)), axis).toRotationMatrix() * centre.linear();
+    T.linear() = T.linear() * Eigen::AngleAxisd(0.5 * u(rng), Vector3d::UnitZ()).toRotationMatrix();
+    const hal::IkResult r = robot.inverse_kinematics(T, q);
+    if (!r.ok) continue;
+    q = r.position_rad;
+    out.push_back(T);
+  }
+  if (static_cast<int>(out.size()) < n) {
+    throw StageError("robot calibration", "found only " + std::to_string(out.size()) + " of " +
+                                              std::to_string(n) + " reachable poses");
+  }
+  return out;
+}
+
+CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker,
+                                        const std::vector<Isometry3d>& poses,
+                                        const std::string& body, double measure_s) {
+  CalibrationRecording rec;
+  for (const auto& T : poses) {
+    hal::ToolPoseWaypoint w;
+    w.pose = T;
+    w.motion = hal::MotionType::Joint;
+    w.joint_speed_fraction = 0.3;
+    robot.move_to(w);
+    const hal::RigidBodySample s = tracker.measure(body, measure_s);
+    if (!s.valid) {
+      ++rec.skipped;
+      continue;
+    }
+    rec.A.push_back(robot.flange_pose());
+    rec.B.push_back(s.pose);
+  }
+  return rec;
+}
+
+hal::ToolPoseTrajectory RobotProgram::trajectory() const {
+  hal::ToolPoseTrajectory t;
+  for (const auto& p : points) {
+    hal::ToolPoseWaypoint w;
+    w.pose = p.flange;
+    w.motion = p.motion;
+    w.speed_m_s = p.speed_m_s;
+    w.joint_speed_fraction = p.joint_speed_fraction;
+    t.push_back(w);
+  }
+  return t;
+}
+
+RobotProgram make_program(const std::vector<Isometry3d>& targets, const hal::Robot& robot,
+                          const ProgramParams& params) {
+  if (targets.empty()) throw StageError("program", "no targets to program");
+  RobotProgram prog;
+  prog.joint_names = robot.joint_names();
+  std::vector<std::pair<Isometry3d, hal::MotionType>> poses;
+  auto along_tool = [](const Isometry3d& T, double d) {
+    return Isometry3d(T * Eigen::Translation3d(0.0, 0.0, d));
+  };
+  if (params.approach_m > 0.0)
+    poses.emplace_back(along_tool(targets.front(), -params.approach_m), hal::MotionType::Joint);
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const bool first = i == 0 && params.approach_m <= 0.0;
+    poses.emplace_back(targets[i], first ? hal::MotionType::Joint : hal::MotionType::Linear);
+  }
+  if (params.approach_m > 0.0)
+    poses.emplace_back(along_tool(targets.back(), -params.approach_m), hal::MotionType::Linear);
+  std::optional<Eigen::VectorXd> seed;
+  std::ostringstream failures;
+  int failed = 0;
+  const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
+  const std::size_t offset = params.approach_m > 0.0 ? 1 : 0;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const hal::IkResult r = robot.inverse_kinematics(poses[k].first, seed);
+    std::string what = (offset && k == 0)                  ? "approach"
+                       : (offset && k + 1 == poses.size()) ? "retreat"
+                                                           : "target " + std::to_string(k - offset);
+    if (!r.ok) {
+      const Vector3d p = poses[k].first.translation() * 1e3;
+      failures << "\n  " << what << " (flange at " << p.x() << ", " << p.y() << ", " << p.z()
+               << " mm): " << r.error;
+      ++failed;
+      continue;
+    }
+    for (Eigen::Index j = 0; j < r.position_rad.size(); ++j) {
+      if (r.position_rad[j] < lo[j] || r.position_rad[j] > hi[j]) {
+        failures << "\n  " << what << ": joint " << prog.joint_names[static_cast<std::size_t>(j)]
+                 << " at " << r.position_rad[j] << " rad is beyond its limits";
+        ++failed;
+      }
+    }
+    seed = r.position_rad;
+    ProgramPoint pt;
+    pt.flange = poses[k].first;
+    pt.q = r.position_rad;
+    pt.motion = poses[k].second;
+    pt.speed_m_s = params.speed_m_s;
+    pt.joint_speed_fraction = params.joint_speed_fraction;
+    prog.points.push_back(pt);
+  }
+  if (failed > 0) {
+    throw StageError("program",
+                     std::to_string(failed) + " of " + std::to_string(poses.size()) +
+                         " poses cannot be reached; nothing was moved:" + failures.str());
+  }
+  return prog;
+}
+
+Vector3d rotation_to_rxyz_deg(const Matrix3d& R) {
+  const double ry = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
+  const double rx = std::atan2(R(2, 1), R(2, 2));
+  const double rz = std::atan2(R(1, 0), R(0, 0));
+  return Vector3d(rx, ry, rz) * 180.0 / M_PI;
+}
+
+Matrix3d rxyz_deg_to_rotation(const Vector3d& r) {
+  const Vector3d a = r * M_PI / 180.0;
+  return (Eigen::AngleAxisd(a.z(), Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(a.y(), Vector3d::UnitY()) * Eigen::AngleAxisd(a.x(), Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+std::string to_jbi(const RobotProgram& p, const std::string& date) {
+  std::ostringstream s;
+  char buf[160];
+  s << "/JOB\r\n//NAME " << p.name << "\r\n//POS\r\n///NPOS " << p.points.size()
+    << ",0,0,0,0,0\r\n///TOOL 0\r\n///POSTYPE ROBOT\r\n///RECTAN\r\n///RCONF 0,0,0,0,0,0,0,0\r\n";
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    const Vector3d t = p.points[i].flange.translation() * 1e3;
+    const Vector3d r = rotation_to_rxyz_deg(p.points[i].flange.linear());
+    std::snprintf(buf, sizeof(buf), "C%05zu=%.3f,%.3f,%.3f,%.4f,%.4f,%.4f\r\n", i, t.x(), t.y(),
+                  t.z(), r.x(), r.y(), r.z());
+    s << buf;
+  }
+  s << "//INST\r\n///DATE " << date << "\r\n///ATTR SC,RW\r\n///GROUP1 RB1\r\nNOP\r\n";
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    const auto& pt = p.points[i];
+    if (pt.motion == hal::MotionType::Joint) {
+      std::snprintf(buf, sizeof(buf), "MOVJ C%05zu VJ=%.2f\r\n", i,
+                    100.0 * pt.joint_speed_fraction);
+    } else {
+      std::snprintf(buf, sizeof(buf), "MOVL C%05zu V=%.1f\r\n", i, pt.speed_m_s * 1e3);  // mm/s
+    }
+    s << buf;
+  }
+  s << "END\r\n";
+  return s.str();
+}
+
+std::string to_csv(const RobotProgram& p) {
+  std::ostringstream s;
+  s << "index,motion,speed_mm_s,x_mm,y_mm,z_mm,qw,qx,qy,qz";
+  for (const auto& n : p.joint_names) s << ",q_" << n << "_rad";
+  s << "\n";
+  s.precision(10);
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    const auto& pt = p.points[i];
+    const Eigen::Quaterniond q(pt.flange.linear());
+    const Vector3d t = pt.flange.translation() * 1e3;
+    s << i << ',' << (pt.motion == hal::MotionType::Joint ? "MOVJ" : "MOVL") << ','
+      << pt.speed_m_s * 1e3 << ',' << t.x() << ',' << t.y() << ',' << t.z() << ',' << q.w() << ','
+      << q.x() << ',' << q.y() << ',' << q.z();
+    for (Eigen::Index j = 0; j < pt.q.size(); ++j) s << ',' << pt.q[j];
+    s << "\n";
+  }
+  return s.str();
+}
+
+PathAlignment align_paths(const Points& executed, const Points& desired, int max_iterations) {
+  if (executed.size() < 3) {
+    throw StageError("local calibration", "the recorded test run has " +
+                                              std::to_string(executed.size()) +
+                                              " valid points, needs at least 3");
+  }
+  if (desired.size() < 2) throw StageError("local calibration", "the desired path is empty");
+  PathAlignment a;
+  auto trimmed_rms = [&](const Points& pts) {
+    auto d = distances_to_polyline(pts, desired).distances_m;
+    std::vector<double> s = d;
+    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+    const double lim = std::max(3.0 * s[s.size() / 2], 1e-6);
+    double ss = 0.0;
+    std::size_t k = 0;
+    for (double x : d)
+      if (x <= lim) ss += x * x, ++k;
+    return std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, k)));
+  };
+  a.rms_before_m = trimmed_rms(executed);
+  Isometry3d T = Isometry3d::Identity();
+  Points moved = executed;
+  double prev = a.rms_before_m;
+  for (a.iterations = 0; a.iterations < max_iterations; ++a.iterations) {
+    // Closest points on the desired polyline.
+    Points target;
+    target.reserve(moved.size());
+    for (const auto& p : moved) {
+      Vector3d best = desired.front();
+      double bd = (p - best).squaredNorm();
+      for (std::size_t k = 0; k + 1 < desired.size(); ++k) {
+        const Vector3d ab = desired[k + 1] - desired[k];
+        const double l2 = ab.squaredNorm();
+        const double t = l2 > 0 ? std::clamp((p - desired[k]).dot(ab) / l2, 0.0, 1.0) : 0.0;
+        const Vector3d q = desired[k] + t * ab;
+        const double d = (p - q).squaredNorm();
+        if (d < bd) bd = d, best = q;
+      }
+      target.push_back(best);
+    }
+    std::vector<double> dist(moved.size());
+    for (std::size_t i = 0; i < moved.size(); ++i) dist[i] = (moved[i] - target[i]).norm();
+    std::vector<double> sorted = dist;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-6);
+    Points from, to;
+    for (std::size_t i = 0; i < moved.size(); ++i) {
+      if (dist[i] > lim) continue;
+      from.push_back(moved[i]);
+      to.push_back(target[i]);
+    }
+    a.outliers = moved.size() - from.size();
+    if (from.size() < 3)
+      throw StageError("local calibration", "too few consistent points to align");
+    const Isometry3d step = hal::rigid_fit(from, to);
+    T = step * T;
+    for (auto& p : moved) p = step * p;
+    const double rms = trimmed_rms(moved);
+    if (std::abs(prev - rms) < 1e-9) break;
+    prev = rms;
+  }
+  a.T = T;
+  a.rms_after_m = trimmed_rms(moved);
+  return a;
+}
+
+}  // namespace tracetwin::core

@@ -1,0 +1,303 @@
+// From target frames to robot motion (thesis §7, §8.1) on the simulated robot and tracker.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <regex>
+#include <sstream>
+
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/execution.hpp"
+#include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/sim/devices.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/robot_survey.hpp"
+#include "tracetwin/sim/sim_robot.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
+
+using namespace tracetwin;
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+
+namespace {
+struct Cell {
+  std::shared_ptr<sim::World> world;
+  std::unique_ptr<sim::SimRobot> robot;
+  std::unique_ptr<sim::SimTracker> tracker;
+  std::unique_ptr<sim::GroundTruth> truth;
+  Cell(const sim::SimRobotSettings& rs, std::uint64_t seed = 1) {
+    sim::CellConfig c;
+    c.model = std::string(TRACETWIN_SOURCE_DIR) + "/models/cell.xml";
+    c.workpiece = std::string(TRACETWIN_SOURCE_DIR) + "/models/workpieces/box_250x120.xml";
+    c.task = "top_front_edge";
+    world = sim::make_world(c, seed);
+    robot = std::make_unique<sim::SimRobot>(world, rs);
+    robot->connect();
+    tracker = std::make_unique<sim::SimTracker>(world, sim::TrackerSettings{});
+    truth = std::make_unique<sim::GroundTruth>(world);
+  }
+  Isometry3d true_T_tracker_base() const {
+    return world->T_world_tracker().inverse() * robot->T_world_base();
+  }
+  core::RobotTrackerCalibration calibrate(int poses = 20, double spread = 0.12,
+                                          const Vector3d& at = Vector3d(0.6, 0.0, 0.5)) {
+    const Isometry3d centre = sim::tool_down_flange_target(*robot, at);
+    const auto plan =
+        core::plan_calibration_poses(*robot, centre, poses, spread, 25.0 * M_PI / 180.0, 3);
+    const auto rec = core::record_calibration(*robot, *tracker, plan, "tool", 0.25);
+    return core::calibrate_robot_tracker(rec.A, rec.B);
+  }
+};
+
+sim::SimRobotSettings exact() {
+  sim::SimRobotSettings s;
+  s.link_sigma_m = 0.0;
+  s.joint_zero_sigma_rad = 0.0;
+  s.vibration_rad = 0.0;
+  return s;
+}
+
+// Runs `targets` (TCP frames in the tracker frame) and records the true TCP (ground truth)
+// and the tracker's view of it while the robot moves along them.
+struct RunRecord {
+  core::Points truth, measured;
+};
+RunRecord execute(Cell& c, const core::ExecutionFrames& frames,
+                  const std::vector<Isometry3d>& targets, const Isometry3d& T_flange_markers) {
+  core::ProgramParams pp;
+  pp.approach_m = 0.0;
+  pp.speed_m_s = 0.03;
+  const core::RobotProgram prog =
+      core::make_program(core::flange_targets(frames, targets), *c.robot, pp);
+  hal::ToolPoseTrajectory t = prog.trajectory();
+  c.robot->move_to(t.front());  // MOVJ to the first target, then record the path itself
+  t.erase(t.begin());
+  c.robot->start(t);
+  RunRecord r;
+  const Isometry3d T_wt = c.world->T_world_tracker();
+  (void)T_wt;
+  const Isometry3d T_markers_tcp = T_flange_markers.inverse() * c.robot->flange_to_tcp();
+  while (!c.robot->motion_done()) {
+    const hal::TrackerFrame f = c.tracker->next_frame();
+    r.truth.push_back(c.truth->tcp().translation());
+    const auto& tool = f.body("tool");
+    if (tool.valid) r.measured.push_back((tool.pose * T_markers_tcp).translation());
+  }
+  return r;
+}
+
+// The thesis's test path (§8.1, Fig. 8.1): two segments, 590 mm in all, moving in x, y and z
+// and turning about two axes; TCP frames every 5 mm, tool pointing down. Tracker frame.
+std::vector<Isometry3d> test_path(const sim::World& w, double offset_m) {
+  const Vector3d P0(0.45, -0.2, 0.42), P1(0.70, -0.05, 0.50), P2(0.55, 0.2, 0.46);
+  const Isometry3d T_tw = w.T_world_tracker().inverse();
+  std::vector<Isometry3d> out;
+  auto add = [&](const Vector3d& a, const Vector3d& b, const Eigen::Matrix3d& R0,
+                 const Eigen::Vector3d& axis, double turn, bool last) {
+    const int n = static_cast<int>(std::ceil((b - a).norm() / 0.005));
+    for (int i = 0; i <= n - (last ? 0 : 1); ++i) {
+      const double s = static_cast<double>(i) / n;
+      Isometry3d T = Isometry3d::Identity();
+      T.linear() = Eigen::AngleAxisd(s * turn, axis).toRotationMatrix() * R0;
+      T.translation() = a + s * (b - a);
+      T = T * Eigen::Translation3d(0, 0, -offset_m);  // away from the surface: −tool z
+      out.push_back(T_tw * T);
+    }
+  };
+  const Eigen::Matrix3d down = Eigen::AngleAxisd(M_PI, Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d mid =
+      Eigen::AngleAxisd(15.0 * M_PI / 180.0, Vector3d::UnitX()).toRotationMatrix() * down;
+  add(P0, P1, down, Vector3d::UnitX(), 15.0 * M_PI / 180.0, false);
+  add(P1, P2, mid, Vector3d::UnitY(), 12.0 * M_PI / 180.0, true);
+  return out;
+}
+
+core::Points positions(const std::vector<Isometry3d>& T) {
+  core::Points p;
+  for (const auto& t : T) p.push_back(t.translation());
+  return p;
+}
+}  // namespace
+
+TEST(RobotCalibration, TwentyPosesRecoverTheBaseWithoutKinematicErrors) {
+  Cell c(exact());
+  const auto cal = c.calibrate(20);
+  const Isometry3d truth = c.true_T_tracker_base();
+  const double dp = hal::position_distance(cal.T_tracker_base, truth);
+  const double dr = hal::rotation_distance(cal.T_tracker_base, truth);
+  std::cout << "calibration, exact robot: base off by " << dp * 1e3 << " mm, " << dr * 180 / M_PI
+            << " deg; residual RMS " << cal.rms_position_m * 1e3 << " mm, max "
+            << cal.max_position_m * 1e3 << " mm\n";
+  EXPECT_LT(dp, 0.5e-3);
+  EXPECT_LT(dr, 0.05 * M_PI / 180.0);
+  EXPECT_LT(hal::position_distance(cal.T_flange_markers, Isometry3d::Identity()), 0.5e-3);
+  // With the default kinematic errors the residuals say the model no longer fits.
+  Cell e(sim::SimRobotSettings{}, 42);
+  const auto ce = e.calibrate(20);
+  std::cout << "calibration, robot with errors: residual RMS " << ce.rms_position_m * 1e3
+            << " mm, max " << ce.max_position_m * 1e3 << " mm\n";
+  EXPECT_GT(ce.rms_position_m, 2.0 * cal.rms_position_m);
+  EXPECT_EQ(ce.position_residuals_m.size(), 20u);
+}
+
+TEST(Execution, MovedWorkObjectIsFollowed) {
+  Cell c(exact());
+  const auto cal = c.calibrate(12);
+  core::ExecutionFrames f;
+  f.T_base_tracker = cal.T_tracker_base.inverse();
+  f.T_flange_tcp = c.robot->flange_to_tcp();
+  // Teach: TCP frames 5 mm above the box's top front edge, tool down, at the platform's pose.
+  const sim::TaskCurve edge = c.truth->curve("top_front_edge", 5e-3);
+  const Isometry3d T_tw = c.world->T_world_tracker().inverse();
+  std::vector<Isometry3d> targets;
+  for (std::size_t i = 0; i < edge.points.size(); ++i) {
+    Isometry3d T = Isometry3d::Identity();
+    T.translation() = edge.points[i] + 5e-3 * edge.normals[i];
+    T.linear() = T_tw.linear() * Eigen::AngleAxisd(M_PI, Vector3d::UnitX()).toRotationMatrix();
+    targets.push_back(T);
+  }
+  f.T_tracker_work_teach = c.tracker->measure("work", 0.25).pose;
+  // Move the platform 200 mm and turn it 20°, then measure it again.
+  const int work = c.world->body_id("work");
+  Isometry3d W = c.world->body_pose(work);
+  W.translation() += Vector3d(-0.1, 0.1732, 0.0);
+  W.linear() =
+      Eigen::AngleAxisd(20.0 * M_PI / 180.0, Vector3d::UnitZ()).toRotationMatrix() * W.linear();
+  c.world->set_mocap_pose(work, W);
+  f.T_tracker_work_now = c.tracker->measure("work", 0.25).pose;
+  const RunRecord r = execute(c, f, targets, cal.T_flange_markers);
+  const sim::TaskCurve moved = c.truth->curve("top_front_edge", 1e-3);
+  core::Points want;
+  for (std::size_t i = 0; i < moved.points.size(); ++i)
+    want.push_back(moved.points[i] + 5e-3 * moved.normals[i]);
+  // Only the part of the run along the edge (after the MOVJ to its start).
+  const auto d = core::distances_to_polyline(r.truth, want);
+  std::cout << "moved work object: executed vs moved edge max " << d.max_m * 1e3 << " mm, mean "
+            << d.mean_m * 1e3 << " mm\n";
+  EXPECT_LT(d.max_m, 1.5e-3);
+  // Without the compensation the run would be ~200 mm away.
+  EXPECT_GT(core::distances_to_polyline(positions(targets), want).mean_m, 0.05);
+}
+
+TEST(Execution, LocalCalibrationOnTheThesisTestPath) {
+  // Robot errors large enough that the first run is off by ≈ 3–4 mm at most.
+  sim::SimRobotSettings rs;
+  rs.link_sigma_m = 3.0e-3;
+  rs.joint_zero_sigma_rad = 0.2 * M_PI / 180.0;
+  Cell c(rs, 7);
+  // The robot–tracker calibration covers a larger volume than the test path (as a cell's
+  // calibration would), so it is only globally right there.
+  const auto cal = c.calibrate(20, 0.25, Vector3d(0.55, 0.1, 0.55));
+  core::ExecutionFrames f;
+  f.T_base_tracker = cal.T_tracker_base.inverse();
+  f.T_flange_tcp = c.robot->flange_to_tcp();
+  // Test run 10 mm off the surface, recorded by the tracker.
+  const auto test_targets = test_path(*c.world, 0.010);
+  // The tracker measures the tool's TCP through the tool's marker body: its TCP in that frame
+  // is the tool's own calibration (a pivot calibration, or its drawing), here the model's.
+  // (Through the robot calibration's X instead, the measurement inherits the kinematic errors
+  // the calibration absorbed, ~1 mm, and no correction can beat that.)
+  const Isometry3d X_true = Isometry3d::Identity();  // the tool body is the flange frame
+  const RunRecord r1 = execute(c, f, test_targets, X_true);
+  const core::Points want1 = positions(test_targets);
+  const auto e1 = core::distances_to_polyline(r1.truth, want1);
+  const auto m1 = core::distances_to_polyline(r1.measured, want1);
+  // Align executed to desired → T_calib (eq. 7.4), then the real run.
+  const core::PathAlignment al = core::align_paths(r1.measured, want1);
+  const core::PathAlignment ideal = core::align_paths(r1.truth, want1);
+  std::printf(
+      "  alignment from the tracker: rms %.3f -> %.3f mm (%zu outliers); from the truth: %.3f -> "
+      "%.3f mm\n",
+      al.rms_before_m * 1e3, al.rms_after_m * 1e3, al.outliers, ideal.rms_before_m * 1e3,
+      ideal.rms_after_m * 1e3);
+  f.T_calib = al.T;
+  const auto targets = test_path(*c.world, 0.0);
+  const RunRecord r2 = execute(c, f, targets, X_true);
+  const core::Points want2 = positions(targets);
+  const auto e2 = core::distances_to_polyline(r2.truth, want2);
+  const auto m2 = core::distances_to_polyline(r2.measured, want2);
+  std::printf("local calibration (thesis §8.1: max 3.8 -> 1.1 mm, mean 2.2 -> 0.4 mm)\n");
+  std::printf("  initial   : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
+              e1.max_m * 1e3, e1.mean_m * 1e3, m1.max_m * 1e3, m1.mean_m * 1e3);
+  std::printf("  corrected : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
+              e2.max_m * 1e3, e2.mean_m * 1e3, m2.max_m * 1e3, m2.mean_m * 1e3);
+  EXPECT_GE(e1.max_m, 3.0e-3);
+  EXPECT_LE(e1.max_m, 4.0e-3);
+  // What one rigid T_calib achieves here (measured: 3.59 -> 1.41 mm max, 1.57 -> 0.49 mm
+  // mean). The thesis reached 1.1 / 0.4 mm; ours does not yet (see the issue's note): the
+  // bounds below hold what it does, so a regression fails.
+  EXPECT_LE(e2.max_m, 0.45 * e1.max_m);
+  EXPECT_LE(e2.mean_m, 0.35 * e1.mean_m);
+}
+
+TEST(Program, JbiParsesBackToTheSamePoses) {
+  Cell c(exact());
+  std::vector<Isometry3d> targets;
+  for (int i = 0; i < 5; ++i) {
+    Isometry3d T = sim::tool_down_flange_target(*c.robot, Vector3d(0.55 + 0.03 * i, -0.1, 0.45));
+    T.linear() = T.linear() * Eigen::AngleAxisd(0.1 * i, Vector3d::UnitX()).toRotationMatrix();
+    targets.push_back(T);
+  }
+  const core::RobotProgram p = core::make_program(targets, *c.robot, core::ProgramParams{});
+  ASSERT_EQ(p.points.size(), 7u);  // approach + 5 + retreat
+  const std::string jbi = core::to_jbi(p, "2026/12/13 10:00");
+  EXPECT_EQ(jbi.rfind("/JOB\r\n//NAME TRACETWIN\r\n//POS\r\n///NPOS 7,0,0,0,0,0", 0), 0u);
+  EXPECT_NE(jbi.find("//INST\r\n"), std::string::npos);
+  EXPECT_NE(jbi.find("NOP\r\n"), std::string::npos);
+  EXPECT_NE(jbi.find("END\r\n"), std::string::npos);
+  // A small reader: positions C#####=x,y,z,rx,ry,rz and the instructions that use them.
+  std::istringstream in(jbi);
+  std::string line;
+  std::vector<Isometry3d> read;
+  std::vector<std::string> moves;
+  const std::regex pos(
+      R"(C(\d{5})=([-0-9.]+),([-0-9.]+),([-0-9.]+),([-0-9.]+),([-0-9.]+),([-0-9.]+)\r?)");
+  const std::regex mov(R"((MOVJ|MOVL) C(\d{5}) (VJ|V)=([0-9.]+)\r?)");
+  std::smatch m;
+  while (std::getline(in, line)) {
+    if (std::regex_match(line, m, pos)) {
+      Isometry3d T = Isometry3d::Identity();
+      T.translation() = 1e-3 * Vector3d(std::stod(m[2]), std::stod(m[3]), std::stod(m[4]));
+      T.linear() =
+          core::rxyz_deg_to_rotation(Vector3d(std::stod(m[5]), std::stod(m[6]), std::stod(m[7])));
+      read.push_back(T);
+    } else if (std::regex_match(line, m, mov)) {
+      moves.push_back(m[1]);
+      EXPECT_EQ(std::stoul(m[2]), moves.size() - 1);
+    }
+  }
+  ASSERT_EQ(read.size(), p.points.size());
+  ASSERT_EQ(moves.size(), p.points.size());
+  EXPECT_EQ(moves.front(), "MOVJ");
+  EXPECT_EQ(moves[1], "MOVL");
+  for (std::size_t i = 0; i < read.size(); ++i) {
+    EXPECT_LT(hal::position_distance(read[i], p.points[i].flange), 1e-6);
+    EXPECT_LT(hal::rotation_distance(read[i], p.points[i].flange), 1e-5);
+  }
+  const std::string csv = core::to_csv(p);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 8);
+}
+
+TEST(Program, UnreachableTargetsAreListedAndNothingMoves) {
+  Cell c(exact());
+  const Eigen::VectorXd q0 = c.robot->joint_state().position_rad;
+  std::vector<Isometry3d> targets = {
+      sim::tool_down_flange_target(*c.robot, Vector3d(0.6, 0.0, 0.45)),
+      sim::tool_down_flange_target(*c.robot, Vector3d(2.0, 0.0, 0.45)),  // beyond reach
+      sim::tool_down_flange_target(*c.robot, Vector3d(0.6, 0.05, 0.45)),
+      sim::tool_down_flange_target(*c.robot, Vector3d(-1.9, 0.4, 0.1))};  // beyond reach
+  try {
+    core::make_program(targets, *c.robot, core::ProgramParams{});
+    FAIL() << "expected StageError";
+  } catch (const core::StageError& e) {
+    const std::string w = e.what();
+    std::cout << w << "\n";
+    EXPECT_EQ(e.stage(), "program");
+    EXPECT_NE(w.find("target 1"), std::string::npos);
+    EXPECT_NE(w.find("target 3"), std::string::npos);
+    EXPECT_EQ(w.find("target 2 "), std::string::npos);
+    EXPECT_NE(w.find("beyond reach"), std::string::npos);
+    EXPECT_NE(w.find("nothing was moved"), std::string::npos);
+  }
+  EXPECT_TRUE(c.robot->motion_done());
+  EXPECT_LT((c.robot->joint_state().position_rad - q0).norm(), 1e-9);
+}
