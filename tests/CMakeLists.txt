@@ -80,3 +80,8 @@ set_tests_properties(cli_calibrate_pen PROPERTIES PASS_REGULAR_EXPRESSION
 
 tracetwin_test(test_execution test_execution.cpp)
 target_link_libraries(test_execution PRIVATE tracetwin_sim tracetwin_core)
+add_test(NAME cli_calibrate_robot COMMAND tracetwin calibrate robot scenarios/default.yaml
+         --poses 12 --out ${CMAKE_CURRENT_BINARY_DIR}/calibrate_robot/robot_calibration.yaml
+         WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(cli_calibrate_robot PROPERTIES PASS_REGULAR_EXPRESSION
+  "tracker_base:.*quat_wxyz.*rms_position_mm: 0\\.[0-9]+.*measured 12")

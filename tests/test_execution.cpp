@@ -2,11 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <regex>
 #include <sstream>
 
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/core/execution.hpp"
+#include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
@@ -139,6 +141,30 @@ TEST(RobotCalibration, TwentyPosesRecoverTheBaseWithoutKinematicErrors) {
   EXPECT_EQ(ce.position_residuals_m.size(), 20u);
 }
 
+TEST(RobotCalibration, YamlRoundTrip) {
+  core::RobotTrackerCalibration c;
+  c.T_tracker_base =
+      Eigen::Translation3d(1.2, -0.4, 0.7) * Eigen::AngleAxisd(0.5, Vector3d(1, 2, 3).normalized());
+  c.T_flange_markers =
+      Eigen::Translation3d(0.001, 0.0, -0.002) * Eigen::AngleAxisd(0.01, Vector3d::UnitZ());
+  c.position_residuals_m = {1e-4, 2e-4};
+  c.rms_position_m = 1.5e-4;
+  const std::string file = ::testing::TempDir() + "/robot_calibration.yaml";
+  std::ofstream(file) << core::robot_calibration_yaml(c);
+  const auto r = core::read_robot_calibration(file);
+  EXPECT_LT(hal::position_distance(r.T_tracker_base, c.T_tracker_base), 1e-9);
+  EXPECT_LT(hal::rotation_distance(r.T_tracker_base, c.T_tracker_base), 1e-9);
+  EXPECT_LT(hal::position_distance(r.T_flange_markers, c.T_flange_markers), 1e-9);
+  EXPECT_NEAR(r.rms_position_m, 1.5e-4, 1e-12);
+  std::ofstream(file) << "tracker_base:\n  xyz_mm: [1, 2, 3]\n  quat_wxyz: [1, 1, 0, 0]\n";
+  try {
+    core::read_robot_calibration(file);
+    FAIL();
+  } catch (const hal::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("tracker_base.quat_wxyz"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Execution, MovedWorkObjectIsFollowed) {
   Cell c(exact());
   const auto cal = c.calibrate(12);
@@ -215,18 +241,29 @@ TEST(Execution, LocalCalibrationOnTheThesisTestPath) {
   const core::Points want2 = positions(targets);
   const auto e2 = core::distances_to_polyline(r2.truth, want2);
   const auto m2 = core::distances_to_polyline(r2.measured, want2);
+  // Per segment (the path's two straight segments, split at P1), Rodrigues for each line.
+  const auto per = core::align_path_segments(r1.measured, want1, {61});
+  std::vector<Isometry3d> seg_targets;
+  for (std::size_t i = 0; i < targets.size(); ++i) seg_targets.push_back(per[i] * targets[i]);
+  core::ExecutionFrames f0 = f;
+  f0.T_calib = Isometry3d::Identity();
+  const RunRecord r3 = execute(c, f0, seg_targets, X_true);
+  const auto e3 = core::distances_to_polyline(r3.truth, want2);
   std::printf("local calibration (thesis §8.1: max 3.8 -> 1.1 mm, mean 2.2 -> 0.4 mm)\n");
   std::printf("  initial   : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
               e1.max_m * 1e3, e1.mean_m * 1e3, m1.max_m * 1e3, m1.mean_m * 1e3);
   std::printf("  corrected : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
               e2.max_m * 1e3, e2.mean_m * 1e3, m2.max_m * 1e3, m2.mean_m * 1e3);
+  std::printf("  per segment: max %.2f mm, mean %.2f mm\n", e3.max_m * 1e3, e3.mean_m * 1e3);
   EXPECT_GE(e1.max_m, 3.0e-3);
   EXPECT_LE(e1.max_m, 4.0e-3);
-  // What one rigid T_calib achieves here (measured: 3.59 -> 1.41 mm max, 1.57 -> 0.49 mm
-  // mean). The thesis reached 1.1 / 0.4 mm; ours does not yet (see the note): the
-  // bounds below hold what it does, so a regression fails.
+  // Measured: one rigid T_calib 3.59 -> 1.41 mm max, 1.57 -> 0.49 mm mean; per segment
+  // (Rodrigues) 1.34 mm max, 0.16 mm mean. The thesis reached 1.1 / 0.4 mm: our mean is better,
+  // our max is not yet (it sits at the path's start). The bounds hold what it does.
   EXPECT_LE(e2.max_m, 0.45 * e1.max_m);
   EXPECT_LE(e2.mean_m, 0.35 * e1.mean_m);
+  EXPECT_LE(e3.max_m, 0.4 * e1.max_m);
+  EXPECT_LE(e3.mean_m, 0.4e-3);
 }
 
 TEST(Program, JbiParsesBackToTheSamePoses) {

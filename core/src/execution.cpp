@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "tracetwin/core/errors.hpp"
+#include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/rigid_fit.hpp"
 
 namespace tracetwin::core {
@@ -178,6 +179,61 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A
   }
   c.rms_position_m = std::sqrt(sp / static_cast<double>(n));
   c.rms_rotation_rad = std::sqrt(sr / static_cast<double>(n));
+  return c;
+}
+
+namespace {
+void write_pose(std::ostringstream& s, const char* key, const Isometry3d& T) {
+  const Eigen::Quaterniond q(T.linear());
+  const Vector3d t = T.translation() * 1e3;
+  s << key << ":\n  xyz_mm: [" << t.x() << ", " << t.y() << ", " << t.z() << "]\n"
+    << "  quat_wxyz: [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z() << "]\n";
+}
+Isometry3d read_pose(hal::ConfigSection s) {
+  const Vector3d t = 1e-3 * s.vector3("xyz_mm", Vector3d::Zero());
+  const std::vector<double> q = s.numbers("quat_wxyz", {1, 0, 0, 0});
+  Isometry3d T = Isometry3d::Identity();
+  if (q.size() != 4 || std::abs(Eigen::Vector4d(q[0], q[1], q[2], q[3]).norm() - 1.0) > 1e-6) {
+    s.error("quat_wxyz", "expected a unit quaternion [w, x, y, z]");
+  } else {
+    T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
+  }
+  T.translation() = t;
+  s.finish();
+  return T;
+}
+}  // namespace
+
+std::string robot_calibration_yaml(const RobotTrackerCalibration& c) {
+  std::ostringstream s;
+  s.precision(12);
+  s << "# Robot-tracker calibration (tracetwin calibrate robot): Y A_i X = B_i\n";
+  write_pose(s, "tracker_base", c.T_tracker_base);
+  write_pose(s, "flange_markers", c.T_flange_markers);
+  s << "residuals:\n  poses: " << c.position_residuals_m.size()
+    << "\n  rms_position_mm: " << c.rms_position_m * 1e3
+    << "\n  max_position_mm: " << c.max_position_m * 1e3
+    << "\n  rms_rotation_deg: " << c.rms_rotation_rad * 180.0 / M_PI
+    << "\n  max_rotation_deg: " << c.max_rotation_rad * 180.0 / M_PI << "\n";
+  return s.str();
+}
+
+RobotTrackerCalibration read_robot_calibration(const std::string& file) {
+  auto d = std::make_shared<hal::ConfigDiagnostics>();
+  hal::ConfigSection root = hal::ConfigSection::load_file(file, d);
+  RobotTrackerCalibration c;
+  if (!root.has("tracker_base")) root.error("tracker_base", "is required");
+  c.T_tracker_base = read_pose(root.section("tracker_base"));
+  c.T_flange_markers = read_pose(root.section("flange_markers"));
+  auto r = root.section("residuals");
+  r.unsigned_integer("poses", 0);
+  c.rms_position_m = 1e-3 * r.number("rms_position_mm", 0.0, 0.0, 1e6);
+  c.max_position_m = 1e-3 * r.number("max_position_mm", 0.0, 0.0, 1e6);
+  c.rms_rotation_rad = M_PI / 180.0 * r.number("rms_rotation_deg", 0.0, 0.0, 360.0);
+  c.max_rotation_rad = M_PI / 180.0 * r.number("max_rotation_deg", 0.0, 0.0, 360.0);
+  r.finish();
+  root.finish();
+  d->throw_if_any();
   return c;
 }
 
@@ -423,6 +479,65 @@ PathAlignment align_paths(const Points& executed, const Points& desired, int max
   a.T = T;
   a.rms_after_m = trimmed_rms(moved);
   return a;
+}
+
+PathAlignment align_line(const Points& executed, const Points& desired) {
+  if (executed.size() < 3 || desired.size() < 2) {
+    throw StageError("local calibration", "a straight run needs at least 3 recorded points");
+  }
+  const LineFit le = fit_line(executed), ld = fit_line(desired);
+  Vector3d de = le.direction, dd = ld.direction;
+  if (de.dot(dd) < 0) de = -de;
+  const Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(de, dd);  // Rodrigues
+  Isometry3d T = Isometry3d::Identity();
+  T.linear() = q.toRotationMatrix();
+  T.translation() = le.point - T.linear() * le.point;  // turn about the executed centroid
+  const Vector3d c = T * le.point;
+  Vector3d shift = ld.project(c) - c;  // onto the desired line, across it
+  shift -= dd * dd.dot(shift);
+  T.pretranslate(shift);
+  PathAlignment a;
+  a.T = T;
+  a.rms_before_m = distances_to_polyline(executed, desired).rms_m;
+  Points moved;
+  for (const auto& p : executed) moved.push_back(T * p);
+  a.rms_after_m = distances_to_polyline(moved, desired).rms_m;
+  return a;
+}
+
+std::vector<Isometry3d> align_path_segments(const Points& executed, const Points& desired,
+                                            const std::vector<std::size_t>& breaks) {
+  std::vector<std::size_t> ends{0};
+  for (auto b : breaks) {
+    if (b <= ends.back() || b + 1 >= desired.size()) {
+      throw StageError("local calibration", "segment breaks must increase inside the path");
+    }
+    ends.push_back(b);
+  }
+  ends.push_back(desired.size() - 1);
+  const std::size_t nseg = ends.size() - 1;
+  std::vector<Points> seg_desired(nseg), seg_exec(nseg);
+  for (std::size_t s = 0; s < nseg; ++s) {
+    seg_desired[s].assign(desired.begin() + static_cast<std::ptrdiff_t>(ends[s]),
+                          desired.begin() + static_cast<std::ptrdiff_t>(ends[s + 1]) + 1);
+  }
+  for (const auto& p : executed) {
+    std::size_t best = 0;
+    double bd = std::numeric_limits<double>::infinity();
+    for (std::size_t s = 0; s < nseg; ++s) {
+      const double d = distances_to_polyline({p}, seg_desired[s]).max_m;
+      if (d < bd) bd = d, best = s;
+    }
+    seg_exec[best].push_back(p);
+  }
+  std::vector<Isometry3d> per_point(desired.size());
+  for (std::size_t s = 0; s < nseg; ++s) {
+    const bool straight = fit_line(seg_desired[s]).rms_m < 0.1e-3;
+    const Isometry3d T = straight ? align_line(seg_exec[s], seg_desired[s]).T
+                                  : align_paths(seg_exec[s], seg_desired[s]).T;
+    for (std::size_t i = ends[s] + (s == 0 ? 0 : 1); i <= ends[s + 1]; ++i) per_point[i] = T;
+  }
+  return per_point;
 }
 
 }  // namespace tracetwin::core

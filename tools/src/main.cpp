@@ -41,6 +41,10 @@ Usage:
       rotation scatter, outliers (> 5 mm from the truth), real-time factor.
   tracetwin calibrate pen [SCENARIO]
       The operator pivots the pen about its tip; prints the tip offset and the residual.
+  tracetwin calibrate robot [SCENARIO] [--poses N] [--out FILE]
+      Robot-tracker calibration: N poses (default 20) through the robot and tracker drivers;
+      prints T_tracker_base, T_flange_markers and residuals, writes them as YAML
+      (default out/<scenario>/robot_calibration.yaml).
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -139,9 +143,26 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   if (a.size() < 3) throw std::invalid_argument("calibrate needs what: pen");
   const std::string what = a[2];
   std::vector<std::string> rest(a.begin(), a.begin() + 2);
-  rest.insert(rest.end(), a.begin() + 3, a.end());
+  int poses = 20;
+  std::string out_file;
+  for (std::size_t i = 3; i < a.size(); ++i) {
+    if (a[i] == "--poses" && i + 1 < a.size()) {
+      poses = std::stoi(a[++i]);
+    } else if (a[i] == "--out" && i + 1 < a.size()) {
+      out_file = a[++i];
+    } else {
+      rest.push_back(a[i]);
+    }
+  }
   const Args args = parse_scenario_args(rest, 2);
-  if (what == "robot") return not_built("calibrate robot", "the execution issue, 8");
+  if (what == "robot") {
+    if (poses < 3) throw std::invalid_argument("--poses must be at least 3");
+    const auto registry = tracetwin::tools::make_registry();
+    const auto loaded =
+        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/robot_calibration.yaml";
+    return tracetwin::tools::calibrate_robot(loaded, poses, out_file, std::cout);
+  }
   if (what == "scanner") return not_built("calibrate scanner", "the scan-fusion issue, 7");
   if (what != "pen")
     throw std::invalid_argument("unknown calibration '" + what + "': expected pen");

@@ -7,8 +7,10 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <fstream>
 #include "images.hpp"
 #include "tracetwin/core/calibration.hpp"
+#include "tracetwin/core/execution.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
@@ -240,6 +242,29 @@ int calibrate_pen(const LoadedScenario& ls, std::ostream& out) {
       << "  \"rms_residual_mm\": " << c.rms_residual_m * 1e3 << ",\n"
       << "  \"max_residual_mm\": " << c.max_residual_m * 1e3 << ",\n"
       << "  \"samples\": " << c.samples << ",\n  \"rejected\": " << c.rejected << "\n}\n";
+  return 0;
+}
+
+int calibrate_robot(const LoadedScenario& ls, int poses, const std::string& out_file,
+                    std::ostream& out) {
+  hal::SharedResources shared;
+  const auto registry = make_registry();
+  auto robot = registry.create_robot(ls.scenario, shared);
+  auto tracker = registry.create_tracker(ls.scenario, shared);
+  robot->connect();
+  // Poses around where the robot stands (its home pose, tool over the table), ±12 cm and up
+  // to 25° of tilt.
+  const Eigen::Isometry3d centre = robot->flange_pose();
+  const auto plan = core::plan_calibration_poses(*robot, centre, poses, 0.12, 25.0 * M_PI / 180.0,
+                                                 ls.scenario.seed);
+  const auto rec = core::record_calibration(*robot, *tracker, plan, "tool", 0.25);
+  const core::RobotTrackerCalibration c = core::calibrate_robot_tracker(rec.A, rec.B);
+  const std::string yaml = core::robot_calibration_yaml(c);
+  std::filesystem::create_directories(std::filesystem::path(out_file).parent_path());
+  std::ofstream f(out_file);
+  if (!(f << yaml)) throw std::runtime_error("cannot write " + out_file);
+  out << yaml << "# poses planned " << plan.size() << ", measured " << rec.A.size()
+      << ", skipped (tool not tracked) " << rec.skipped << "\n# written to " << out_file << "\n";
   return 0;
 }
 

@@ -21,4 +21,9 @@ int probe_tracker(const LoadedScenario& scenario, double seconds, bool still, st
 /// `tracetwin calibrate pen`: the operator pivots the pen; prints the tip offset and residual.
 int calibrate_pen(const LoadedScenario& scenario, std::ostream& out);
 
+/// `tracetwin calibrate robot`: plans `poses` robot poses, runs them through hal::Robot and
+/// hal::Tracker, solves T_tracker_base and T_flange_markers, prints and writes the YAML.
+int calibrate_robot(const LoadedScenario& scenario, int poses, const std::string& out_file,
+                    std::ostream& out);
+
 }  // namespace tracetwin::tools

@@ -48,6 +48,12 @@ struct RobotTrackerCalibration {
 RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Eigen::Isometry3d>& A,
                                                 const std::vector<Eigen::Isometry3d>& B);
 
+/// The calibration as a YAML document (`tracker_base`, `flange_markers`: {xyz_mm, quat_wxyz};
+/// residuals in mm/deg) and back. read_robot_calibration throws hal::ConfigError naming the
+/// file, line and field.
+std::string robot_calibration_yaml(const RobotTrackerCalibration& c);
+RobotTrackerCalibration read_robot_calibration(const std::string& file);
+
 /// Flange poses for the calibration run: `n` reachable poses around `T_base_center` (a
 /// flange pose), spread ±`spread_m` in position and tilted up to `tilt_rad` in varied
 /// directions, deterministic for a seed. Throws StageError("robot calibration") when fewer
@@ -120,5 +126,19 @@ struct PathAlignment {
 /// Throws StageError("local calibration") for fewer than 3 executed points or an empty
 /// desired path.
 PathAlignment align_paths(const Points& executed, const Points& desired, int max_iterations = 50);
+
+/// Rodrigues alignment of a straight run (thesis §6.4, §7.2): the smallest rotation that
+/// turns the executed line's direction into the desired one, about the executed points'
+/// centroid, then the shift across the line that puts it on the desired line (a shift along a
+/// line, or a turn about it, cannot be seen from points on it and is left at zero).
+PathAlignment align_line(const Points& executed, const Points& desired);
+
+/// Local correction per segment of the desired path (segments end at `breaks`, indices into
+/// `desired`): each recorded point goes to the segment it is nearest to; straight segments are
+/// aligned with align_line, others with align_paths; each desired point gets its segment's
+/// transform (a break point the earlier one's). One rigid T_calib is right only locally
+/// (§7.2); per segment it follows the robot's error field along a longer path.
+std::vector<Eigen::Isometry3d> align_path_segments(const Points& executed, const Points& desired,
+                                                   const std::vector<std::size_t>& breaks);
 
 }  // namespace tracetwin::core
