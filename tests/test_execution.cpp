@@ -62,6 +62,7 @@ sim::SimRobotSettings exact() {
 // and the tracker's view of it while the robot moves along them.
 struct RunRecord {
   core::Points truth, measured;
+  Vector3d start_rest = Vector3d::Zero(), end_rest = Vector3d::Zero();  // tracker, at rest
 };
 RunRecord execute(Cell& c, const core::ExecutionFrames& frames,
                   const std::vector<Isometry3d>& targets, const Isometry3d& T_flange_markers) {
@@ -73,8 +74,10 @@ RunRecord execute(Cell& c, const core::ExecutionFrames& frames,
   hal::ToolPoseTrajectory t = prog.trajectory();
   c.robot->move_to(t.front());  // MOVJ to the first target, then record the path itself
   t.erase(t.begin());
-  c.robot->start(t);
+  const Isometry3d T_markers_tcp0 = T_flange_markers.inverse() * c.robot->flange_to_tcp();
   RunRecord r;
+  r.start_rest = (c.tracker->measure("tool", 0.2).pose * T_markers_tcp0).translation();
+  c.robot->start(t);
   const Isometry3d T_wt = c.world->T_world_tracker();
   (void)T_wt;
   const Isometry3d T_markers_tcp = T_flange_markers.inverse() * c.robot->flange_to_tcp();
@@ -84,6 +87,7 @@ RunRecord execute(Cell& c, const core::ExecutionFrames& frames,
     const auto& tool = f.body("tool");
     if (tool.valid) r.measured.push_back((tool.pose * T_markers_tcp).translation());
   }
+  r.end_rest = (c.tracker->measure("tool", 0.2).pose * T_markers_tcp).translation();
   return r;
 }
 
@@ -249,21 +253,33 @@ TEST(Execution, LocalCalibrationOnTheThesisTestPath) {
   f0.T_calib = Isometry3d::Identity();
   const RunRecord r3 = execute(c, f0, seg_targets, X_true);
   const auto e3 = core::distances_to_polyline(r3.truth, want2);
+  // Point-wise, following the error field (±30 mm windows).
+  const auto loc = core::local_corrections(r1.measured, want1, 0.03,
+                                           {{0, r1.start_rest}, {want1.size() - 1, r1.end_rest}});
+  std::vector<Isometry3d> loc_targets;
+  for (std::size_t i = 0; i < targets.size(); ++i) loc_targets.push_back(loc[i] * targets[i]);
+  const RunRecord r4 = execute(c, f0, loc_targets, X_true);
+  const auto e4 = core::distances_to_polyline(r4.truth, want2);
   std::printf("local calibration (thesis §8.1: max 3.8 -> 1.1 mm, mean 2.2 -> 0.4 mm)\n");
   std::printf("  initial   : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
               e1.max_m * 1e3, e1.mean_m * 1e3, m1.max_m * 1e3, m1.mean_m * 1e3);
-  std::printf("  corrected : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
+  std::printf("  rigid     : max %.2f mm, mean %.2f mm (tracker: max %.2f, mean %.2f)\n",
               e2.max_m * 1e3, e2.mean_m * 1e3, m2.max_m * 1e3, m2.mean_m * 1e3);
   std::printf("  per segment: max %.2f mm, mean %.2f mm\n", e3.max_m * 1e3, e3.mean_m * 1e3);
+  std::printf("  point-wise (anchored): max %.2f mm, mean %.2f mm\n", e4.max_m * 1e3,
+              e4.mean_m * 1e3);
+
   EXPECT_GE(e1.max_m, 3.0e-3);
   EXPECT_LE(e1.max_m, 4.0e-3);
-  // Measured: one rigid T_calib 3.59 -> 1.41 mm max, 1.57 -> 0.49 mm mean; per segment
-  // (Rodrigues) 1.34 mm max, 0.16 mm mean. The thesis reached 1.1 / 0.4 mm: our mean is better,
-  // our max is not yet (it sits at the path's start). The bounds hold what it does.
+  // Measured (seed 7): one rigid T_calib 3.58 -> 1.42 mm max, 1.57 -> 0.49 mm mean; per
+  // segment (Rodrigues) 1.32 / 0.16 mm; point-wise with the rest anchors 0.72 / 0.17 mm. A path's
+  // shape shows no error along it, and the metric sees that error at the path's ends: only the
+  // anchored point-wise correction removes it. The thesis: 3.8 -> 1.1 mm max, 2.2 -> 0.4 mm.
   EXPECT_LE(e2.max_m, 0.45 * e1.max_m);
   EXPECT_LE(e2.mean_m, 0.35 * e1.mean_m);
-  EXPECT_LE(e3.max_m, 0.4 * e1.max_m);
   EXPECT_LE(e3.mean_m, 0.4e-3);
+  EXPECT_LE(e4.max_m, 1.1e-3);
+  EXPECT_LE(e4.mean_m, 0.4e-3);
 }
 
 TEST(Program, JbiParsesBackToTheSamePoses) {

@@ -540,4 +540,87 @@ std::vector<Isometry3d> align_path_segments(const Points& executed, const Points
   return per_point;
 }
 
+std::vector<Isometry3d> local_corrections(const Points& executed, const Points& desired,
+                                          double window_m, const std::vector<RestAnchor>& anchors) {
+  if (executed.size() < 3 || desired.size() < 2) {
+    throw StageError("local calibration", "needs a recorded run and a desired path");
+  }
+  if (!(window_m > 0.0)) throw StageError("local calibration", "the window must be > 0");
+  // Arc length of the desired polyline at its points.
+  std::vector<double> s(desired.size(), 0.0);
+  for (std::size_t i = 1; i < desired.size(); ++i)
+    s[i] = s[i - 1] + (desired[i] - desired[i - 1]).norm();
+  // Each recorded point: its closest point on the desired path, and that point's arc length.
+  struct Hit {
+    double s;
+    Vector3d offset;  // executed − closest desired
+  };
+  std::vector<Hit> hits;
+  std::vector<double> dist;
+  for (const auto& p : executed) {
+    double bd = std::numeric_limits<double>::infinity(), bs = 0.0;
+    Vector3d bq = desired.front();
+    for (std::size_t k = 0; k + 1 < desired.size(); ++k) {
+      const Vector3d ab = desired[k + 1] - desired[k];
+      const double l2 = ab.squaredNorm();
+      const double t = l2 > 0 ? std::clamp((p - desired[k]).dot(ab) / l2, 0.0, 1.0) : 0.0;
+      const Vector3d q = desired[k] + t * ab;
+      const double d = (p - q).squaredNorm();
+      if (d < bd) bd = d, bq = q, bs = s[k] + t * std::sqrt(l2);
+    }
+    hits.push_back({bs, p - bq});
+    dist.push_back(std::sqrt(bd));
+  }
+  // Tracker outliers (beyond 3× the median distance) are left out.
+  std::vector<double> sorted = dist;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-6);
+  auto tangent = [&](std::size_t i) {
+    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(desired.size() - 1, i + 1);
+    return (desired[b] - desired[a]).normalized();
+  };
+  // Along-path error at the anchors, interpolated by arc length (constant beyond them).
+  std::vector<std::pair<double, double>> along;  // (s, error along the tangent)
+  for (const auto& a : anchors) {
+    if (a.index >= desired.size()) throw StageError("local calibration", "anchor beyond the path");
+    along.emplace_back(s[a.index], (a.measured - desired[a.index]).dot(tangent(a.index)));
+  }
+  std::sort(along.begin(), along.end());
+  auto along_at = [&](double si) {
+    if (along.empty()) return 0.0;
+    if (si <= along.front().first) return along.front().second;
+    if (si >= along.back().first) return along.back().second;
+    for (std::size_t k = 0; k + 1 < along.size(); ++k) {
+      if (si <= along[k + 1].first) {
+        const double w =
+            (si - along[k].first) / std::max(1e-12, along[k + 1].first - along[k].first);
+        return (1 - w) * along[k].second + w * along[k + 1].second;
+      }
+    }
+    return along.back().second;
+  };
+  std::vector<Isometry3d> out(desired.size(), Isometry3d::Identity());
+  for (std::size_t i = 0; i < desired.size(); ++i) {
+    Vector3d sum = Vector3d::Zero();
+    int n = 0;
+    for (std::size_t k = 0; k < hits.size(); ++k) {
+      if (dist[k] > lim || std::abs(hits[k].s - s[i]) > window_m) continue;
+      sum += hits[k].offset;
+      ++n;
+    }
+    if (n == 0) {
+      throw StageError("local calibration", "no recorded point within " +
+                                                std::to_string(window_m * 1e3) +
+                                                " mm of desired point " + std::to_string(i));
+    }
+    Vector3d offset = sum / n;
+    if (!along.empty()) {
+      const Vector3d t = tangent(i);
+      offset += (along_at(s[i]) - offset.dot(t)) * t;  // along the path: from the anchors
+    }
+    out[i] = Isometry3d(Eigen::Translation3d(-offset));
+  }
+  return out;
+}
+
 }  // namespace tracetwin::core

@@ -141,4 +141,20 @@ PathAlignment align_line(const Points& executed, const Points& desired);
 std::vector<Eigen::Isometry3d> align_path_segments(const Points& executed, const Points& desired,
                                                    const std::vector<std::size_t>& breaks);
 
+/// Local correction that follows the error field continuously: for each desired point, the
+/// mean offset between the recorded points and their closest desired points within ±window_m
+/// of arc length around it; the correction shifts that point's target by minus that offset.
+/// A generalisation of §7.2's one rigid T_calib (equal to it when the error is a translation),
+/// for paths longer than the error field is rigid over. Returns one transform per point.
+/// A path's shape shows no error along it; `anchors` (desired index, where the tool was
+/// measured at rest there — the test run starts and ends at rest) give the along-path error,
+/// interpolated between them by arc length.
+struct RestAnchor {
+  std::size_t index = 0;
+  Eigen::Vector3d measured = Eigen::Vector3d::Zero();
+};
+std::vector<Eigen::Isometry3d> local_corrections(const Points& executed, const Points& desired,
+                                                 double window_m,
+                                                 const std::vector<RestAnchor>& anchors = {});
+
 }  // namespace tracetwin::core
