@@ -337,7 +337,10 @@ TEST(Program, UnreachableTargetsAreListedAndNothingMoves) {
       sim::tool_down_flange_target(*c.robot, Vector3d(0.6, 0.0, 0.45)),
       sim::tool_down_flange_target(*c.robot, Vector3d(2.0, 0.0, 0.45)),  // beyond reach
       sim::tool_down_flange_target(*c.robot, Vector3d(0.6, 0.05, 0.45)),
-      sim::tool_down_flange_target(*c.robot, Vector3d(-1.9, 0.4, 0.1))};  // beyond reach
+      sim::tool_down_flange_target(*c.robot, Vector3d(-1.9, 0.4, 0.1)),  // beyond reach
+      // In reach, but the tool pointing straight up just above the table: B cannot bend so far.
+      Isometry3d(sim::tool_down_flange_target(*c.robot, Vector3d(0.5, 0.0, 0.35)) *
+                 Eigen::AngleAxisd(M_PI, Vector3d::UnitX()))};
   try {
     core::make_program(targets, *c.robot, core::ProgramParams{});
     FAIL() << "expected StageError";
@@ -347,6 +350,7 @@ TEST(Program, UnreachableTargetsAreListedAndNothingMoves) {
     EXPECT_EQ(e.stage(), "program");
     EXPECT_NE(w.find("target 1"), std::string::npos);
     EXPECT_NE(w.find("target 3"), std::string::npos);
+    EXPECT_NE(w.find("target 4"), std::string::npos);
     EXPECT_EQ(w.find("target 2 "), std::string::npos);
     EXPECT_NE(w.find("beyond reach"), std::string::npos);
     EXPECT_NE(w.find("nothing was moved"), std::string::npos);

@@ -310,7 +310,8 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
       "  filter: {measurement_sigma_mm: 0.05, accel_sigma_mm_s2: 1500, gate_sigma: 5}\n"
       "  segment: {method: pca, fve_radius_mm: 12}\n"
       "  classify: {fve2_max: 0.003}\n"
-      "  reconstruct: {radius_mm: 15, degree: 3, beta: 0.5, circles: false}\n",
+      "  reconstruct: {radius_mm: 15, degree: 3, beta: 0.5, circles: false}\n"
+      "  program: {speed_mm_s: 25, approach_mm: 30}\n",
       "p.yaml", d);
   const auto p = core::load_pipeline_params(root.section("pipeline"));
   EXPECT_TRUE(d->empty()) << d->issues()[0].str();
@@ -321,6 +322,8 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
   EXPECT_DOUBLE_EQ(p.classify.fve2_max, 0.003);
   EXPECT_EQ(p.reconstruct.degree, 3);
   EXPECT_FALSE(p.reconstruct.circles);
+  EXPECT_DOUBLE_EQ(p.program.speed_m_s, 0.025);
+  EXPECT_DOUBLE_EQ(p.program.approach_m, 0.03);
 
   auto d2 = std::make_shared<hal::ConfigDiagnostics>();
   auto bad = hal::ConfigSection::load_string(

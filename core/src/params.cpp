@@ -51,6 +51,13 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.reconstruct.circles = r.boolean("circles", p.reconstruct.circles);
   r.finish();
 
+  auto g2 = s.section("program");
+  p.program.speed_m_s = mm(g2, "speed_mm_s", p.program.speed_m_s, 0.1, 2000.0);
+  p.program.approach_m = mm(g2, "approach_mm", p.program.approach_m, 0.0, 500.0);
+  p.program.joint_speed_fraction =
+      g2.number("joint_speed_fraction", p.program.joint_speed_fraction, 0.001, 1.0);
+  g2.finish();
+
   s.finish();
   return p;
 }

@@ -3,6 +3,7 @@
 // the structs hold SI units.
 #pragma once
 
+#include "tracetwin/core/execution.hpp"
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/path.hpp"
 #include "tracetwin/hal/config.hpp"
@@ -20,6 +21,7 @@ struct PipelineParams {
   SegmentParams segment;          ///< `pipeline.segment`
   ClassifyParams classify;        ///< `pipeline.classify`
   ReconstructParams reconstruct;  ///< `pipeline.reconstruct`
+  ProgramParams program;          ///< `pipeline.program`
 };
 
 /// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.
