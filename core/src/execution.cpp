@@ -442,19 +442,7 @@ PathAlignment align_paths(const Points& executed, const Points& desired, int max
     // Closest points on the desired polyline.
     Points target;
     target.reserve(moved.size());
-    for (const auto& p : moved) {
-      Vector3d best = desired.front();
-      double bd = (p - best).squaredNorm();
-      for (std::size_t k = 0; k + 1 < desired.size(); ++k) {
-        const Vector3d ab = desired[k + 1] - desired[k];
-        const double l2 = ab.squaredNorm();
-        const double t = l2 > 0 ? std::clamp((p - desired[k]).dot(ab) / l2, 0.0, 1.0) : 0.0;
-        const Vector3d q = desired[k] + t * ab;
-        const double d = (p - q).squaredNorm();
-        if (d < bd) bd = d, best = q;
-      }
-      target.push_back(best);
-    }
+    for (const auto& p : moved) target.push_back(closest_on_polyline(p, desired).point);
     std::vector<double> dist(moved.size());
     for (std::size_t i = 0; i < moved.size(); ++i) dist[i] = (moved[i] - target[i]).norm();
     std::vector<double> sorted = dist;
@@ -558,18 +546,9 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
   std::vector<Hit> hits;
   std::vector<double> dist;
   for (const auto& p : executed) {
-    double bd = std::numeric_limits<double>::infinity(), bs = 0.0;
-    Vector3d bq = desired.front();
-    for (std::size_t k = 0; k + 1 < desired.size(); ++k) {
-      const Vector3d ab = desired[k + 1] - desired[k];
-      const double l2 = ab.squaredNorm();
-      const double t = l2 > 0 ? std::clamp((p - desired[k]).dot(ab) / l2, 0.0, 1.0) : 0.0;
-      const Vector3d q = desired[k] + t * ab;
-      const double d = (p - q).squaredNorm();
-      if (d < bd) bd = d, bq = q, bs = s[k] + t * std::sqrt(l2);
-    }
-    hits.push_back({bs, p - bq});
-    dist.push_back(std::sqrt(bd));
+    const PolylinePoint c = closest_on_polyline(p, desired);
+    hits.push_back({c.arc_length_m, p - c.point});
+    dist.push_back(c.distance_m);
   }
   // Tracker outliers (beyond 3× the median distance) are left out.
   std::vector<double> sorted = dist;

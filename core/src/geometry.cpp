@@ -147,19 +147,34 @@ CircleFit fit_circle(const Points& points, std::size_t first, std::size_t last) 
   return c;
 }
 
+PolylinePoint closest_on_polyline(const Eigen::Vector3d& p, const Points& poly) {
+  if (poly.empty()) throw std::invalid_argument("closest_on_polyline: empty polyline");
+  PolylinePoint best{poly.front(), (p - poly.front()).norm(), 0.0};
+  double best2 = best.distance_m * best.distance_m, s = 0.0;
+  for (std::size_t k = 0; k + 1 < poly.size(); ++k) {
+    const Eigen::Vector3d a = poly[k], ab = poly[k + 1] - a;
+    const double l2 = ab.squaredNorm(), l = std::sqrt(l2);
+    const double t = l2 > 0.0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d q = a + t * ab;
+    const double d2 = (q - p).squaredNorm();
+    if (d2 < best2) {
+      best2 = d2;
+      best.point = q;
+      best.arc_length_m = s + t * l;
+    }
+    s += l;
+  }
+  best.distance_m = std::sqrt(best2);
+  return best;
+}
+
 DistanceStats distances_to_polyline(const Points& points, const Points& reference) {
   if (reference.empty()) throw std::invalid_argument("distances_to_polyline: empty reference");
   DistanceStats s;
   s.distances_m.reserve(points.size());
   double sum = 0.0, ss = 0.0;
   for (const auto& p : points) {
-    double best = (p - reference[0]).norm();
-    for (std::size_t k = 0; k + 1 < reference.size(); ++k) {
-      const Eigen::Vector3d a = reference[k], ab = reference[k + 1] - a;
-      const double l2 = ab.squaredNorm();
-      const double t = l2 > 0.0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-      best = std::min(best, (a + t * ab - p).norm());
-    }
+    const double best = closest_on_polyline(p, reference).distance_m;
     s.distances_m.push_back(best);
     s.max_m = std::max(s.max_m, best);
     sum += best;

@@ -64,6 +64,15 @@ inline CircleFit fit_circle(const Points& points) {
   return fit_circle(points, 0, points.size());
 }
 
+/// The point of the polyline closest to p, its distance, and its arc length from the start.
+struct PolylinePoint {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  double distance_m = 0.0;
+  double arc_length_m = 0.0;
+};
+/// Requires a non-empty polyline.
+PolylinePoint closest_on_polyline(const Eigen::Vector3d& p, const Points& polyline);
+
 /// Point-wise orthogonal distance from each point to the polyline `reference` (thesis §8.1).
 struct DistanceStats {
   std::vector<double> distances_m;
