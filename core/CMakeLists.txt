@@ -1,6 +1,7 @@
 # tracetwin_core: the pipeline. Sees devices only through hal/; never MuJoCo, EGL, sim/.
 add_library(tracetwin_core
   src/calibration.cpp
+  src/cloud.cpp
   src/execution.cpp
   src/geometry.cpp
   src/kalman.cpp
@@ -10,4 +11,10 @@ add_library(tracetwin_core
   src/segmentation.cpp
 )
 target_include_directories(tracetwin_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tracetwin_core PUBLIC tracetwin_hal PRIVATE tracetwin_warnings)
+# PCL only inside cloud.cpp (its headers are heavy): linked privately, through pkg-config.
+# (PCLConfig.cmake drags in Debian's VTK config, which fails on an MPI target it never finds;
+# the modules used here need no VTK.)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PCL REQUIRED IMPORTED_TARGET pcl_common pcl_kdtree pcl_search pcl_filters
+                  pcl_surface)
+target_link_libraries(tracetwin_core PUBLIC tracetwin_hal PRIVATE PkgConfig::PCL tracetwin_warnings)

@@ -85,3 +85,6 @@ add_test(NAME cli_calibrate_robot COMMAND tracetwin calibrate robot scenarios/de
          WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(cli_calibrate_robot PROPERTIES PASS_REGULAR_EXPRESSION
   "tracker_base:.*quat_wxyz.*rms_position_mm: 0\\.[0-9]+.*measured 12")
+
+tracetwin_test(test_cloud test_cloud.cpp)
+target_link_libraries(test_cloud PRIVATE tracetwin_core)

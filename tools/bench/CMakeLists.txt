@@ -19,3 +19,6 @@ target_compile_definitions(bench_kinect PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_
 add_executable(bench_tracker bench_tracker.cpp)
 target_link_libraries(bench_tracker PRIVATE tracetwin_sim benchmark::benchmark tracetwin_warnings)
 target_compile_definitions(bench_tracker PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_cloud bench_cloud.cpp)
+target_link_libraries(bench_cloud PRIVATE tracetwin_core benchmark::benchmark tracetwin_warnings)

@@ -1,0 +1,64 @@
+// Point-cloud processing of a scan (thesis §5.5, Alg. 6.4.1) and target frames (§6.6).
+// PCL stays inside cloud.cpp; the interface is plain Eigen.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/geometry.hpp"
+
+namespace tracetwin::core {
+
+/// Cloud processing parameters (`pipeline.cloud`).
+struct CloudParams {
+  double crop_radius_m = 25e-3;      ///< `crop_radius_mm`: keep points this close to the path
+  double outlier_radius_m = 5e-3;    ///< `outlier_radius_mm`: radius outlier removal ...
+  int outlier_min_neighbours = 5;    ///< `outlier_min_neighbours`: ... needs this many within it
+  int sor_neighbours = 20;           ///< `sor_neighbours`: statistical outlier removal, k
+  double sor_stddev = 2.0;           ///< `sor_stddev`: mean distance beyond μ + this·σ goes
+  double mls_radius_m = 10e-3;       ///< `mls_radius_mm`: moving least squares radius
+  int mls_order = 2;                 ///< `mls_order`: its polynomial order
+  double curvature_radius_m = 5e-3;  ///< `curvature_radius_mm`: PCA neighbourhood
+  double edge_fraction = 0.15;       ///< `edge_fraction`: top curvature share marked as edge
+};
+
+/// A processed scan in the tracker frame.
+struct SurfaceCloud {
+  Points points;
+  std::vector<Eigen::Vector3d> normals;  ///< unit, toward the scanner
+  std::vector<double> curvature;         ///< surface variation λ3 / (λ1 + λ2 + λ3)
+  std::vector<std::uint8_t> edge;        ///< 1 for the top `edge_fraction` by curvature
+  std::size_t input = 0, cropped = 0, after_radius = 0, after_statistical = 0;
+  Points edge_points() const;
+};
+
+/// Crop to the path's neighbourhood, radius then statistical outlier removal, MLS smoothing
+/// with normals, normals flipped toward `scanner_origin`, curvature by PCA, edge points.
+/// Throws StageError("cloud") when no point lies near the path or nothing survives.
+SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_origin,
+                           const Points& path, const CloudParams& params);
+
+/// Contact-task target frames (§6.6): z = −N (the tool presses against the surface),
+/// x = D (the path direction, kept), y = z × x; N is re-orthogonalised against D when they are
+/// not perpendicular. `flip_direction` uses −D (for reach). One frame per path point; `normals`
+/// are the surface normals at the points (pointing out of the surface).
+std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
+                                              const std::vector<Eigen::Vector3d>& normals,
+                                              bool flip_direction = false);
+/// Non-contact task (§6.6): z = −N, and the rotation about N chosen toward the robot:
+/// x = R0 × N with R0 = μ − p_robot (μ the path's centroid), y = z × x.
+std::vector<Eigen::Isometry3d> non_contact_frames(const Points& path,
+                                                  const std::vector<Eigen::Vector3d>& normals,
+                                                  const Eigen::Vector3d& robot_position);
+
+/// The normal at each path point from the processed cloud. Along an edge two faces meet: of the
+/// non-edge cloud points within `radius_m` (the nearest ones when none are), the two largest
+/// tight clusters of normals (flat faces) are candidates; of two comparable ones the one more
+/// aligned with `reference` (e.g. toward the scanner: the face it saw best) is averaged. Throws
+/// StageError("target frames") for an empty cloud.
+std::vector<Eigen::Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud,
+                                          double radius_m, const Eigen::Vector3d& reference);
+
+}  // namespace tracetwin::core

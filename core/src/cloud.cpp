@@ -1,0 +1,270 @@
+#include "tracetwin/core/cloud.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
+#include <Eigen/Eigenvalues>
+
+#include "tracetwin/core/errors.hpp"
+
+namespace tracetwin::core {
+
+using Eigen::Vector3d;
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+namespace {
+Cloud::Ptr to_pcl(const Points& p) {
+  Cloud::Ptr c(new Cloud);
+  c->reserve(p.size());
+  for (const auto& x : p)
+    c->push_back(pcl::PointXYZ(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                               static_cast<float>(x.z())));
+  return c;
+}
+}  // namespace
+
+Points SurfaceCloud::edge_points() const {
+  Points e;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (edge[i]) e.push_back(points[i]);
+  return e;
+}
+
+SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Points& path,
+                           const CloudParams& p) {
+  SurfaceCloud out;
+  out.input = cloud.size();
+  if (cloud.empty()) throw StageError("cloud", "the scan has no points");
+  if (path.empty()) throw StageError("cloud", "no path to crop the scan around");
+  // Crop: points within crop_radius of the path (a kd-tree over the path).
+  Cloud::Ptr path_pc = to_pcl(path);
+  pcl::KdTreeFLANN<pcl::PointXYZ> path_tree;
+  path_tree.setInputCloud(path_pc);
+  Cloud::Ptr c(new Cloud);
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  const double r2 = p.crop_radius_m * p.crop_radius_m;
+  // A box around the path first: most of a 300k-point frame is far from it.
+  Eigen::AlignedBox3d box;
+  for (const auto& x : path) box.extend(x);
+  box.min().array() -= p.crop_radius_m;
+  box.max().array() += p.crop_radius_m;
+  for (const auto& x : cloud) {
+    if (!box.contains(x)) continue;
+    const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                          static_cast<float>(x.z()));
+    if (path_tree.nearestKSearch(q, 1, idx, d2) == 1 && d2[0] <= r2) c->push_back(q);
+  }
+  out.cropped = c->size();
+  if (c->empty()) {
+    std::ostringstream m;
+    m << "no scan point lies within " << p.crop_radius_m * 1e3 << " mm of the path ("
+      << cloud.size() << " points scanned): is the scan of the right place, and the path in the "
+      << "same frame?";
+    throw StageError("cloud", m.str());
+  }
+  // Radius, then statistical outlier removal.
+  Cloud::Ptr c2(new Cloud);
+  pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+  ror.setInputCloud(c);
+  ror.setRadiusSearch(p.outlier_radius_m);
+  ror.setMinNeighborsInRadius(p.outlier_min_neighbours);
+  ror.filter(*c2);
+  out.after_radius = c2->size();
+  Cloud::Ptr c3(new Cloud);
+  if (c2->size() > static_cast<std::size_t>(p.sor_neighbours)) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(c2);
+    sor.setMeanK(p.sor_neighbours);
+    sor.setStddevMulThresh(p.sor_stddev);
+    sor.filter(*c3);
+  } else {
+    *c3 = *c2;
+  }
+  out.after_statistical = c3->size();
+  if (c3->size() < 10) {
+    throw StageError("cloud", "only " + std::to_string(c3->size()) +
+                                  " points survive outlier removal (of " +
+                                  std::to_string(out.cropped) + " near the path)");
+  }
+  // Moving least squares with normals.
+  pcl::PointCloud<pcl::PointNormal> mls_out;
+  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  mls.setInputCloud(c3);
+  mls.setSearchMethod(tree);
+  mls.setComputeNormals(true);
+  mls.setPolynomialOrder(p.mls_order);
+  mls.setSearchRadius(p.mls_radius_m);
+  mls.process(mls_out);
+  for (const auto& q : mls_out) {
+    const Vector3d x(q.x, q.y, q.z), n(q.normal_x, q.normal_y, q.normal_z);
+    if (!x.allFinite() || !n.allFinite() || n.norm() < 0.5) continue;  // MLS found no fit
+    out.points.push_back(x);
+    out.normals.push_back((origin - x).dot(n) < 0 ? -n.normalized() : n.normalized());
+  }
+  if (out.points.size() < 10) throw StageError("cloud", "moving least squares left too few points");
+  // Curvature (surface variation) by PCA of the neighbours; edges: the top fraction.
+  Cloud::Ptr s = to_pcl(out.points);
+  pcl::KdTreeFLANN<pcl::PointXYZ> st;
+  st.setInputCloud(s);
+  out.curvature.assign(out.points.size(), 0.0);
+  std::vector<int> nb;
+  std::vector<float> nd;
+  for (std::size_t i = 0; i < out.points.size(); ++i) {
+    if (st.radiusSearch((*s)[i], p.curvature_radius_m, nb, nd) < 5) continue;
+    Vector3d mean = Vector3d::Zero();
+    for (int k : nb) mean += out.points[static_cast<std::size_t>(k)];
+    mean /= static_cast<double>(nb.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int k : nb) {
+      const Vector3d d = out.points[static_cast<std::size_t>(k)] - mean;
+      cov += d * d.transpose();
+    }
+    const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvalues();
+    const double sum = ev.sum();
+    out.curvature[i] = sum > 0 ? std::max(0.0, ev[0]) / sum : 0.0;
+  }
+  std::vector<double> sorted = out.curvature;
+  const auto k = static_cast<std::size_t>(
+      std::floor((1.0 - p.edge_fraction) * static_cast<double>(sorted.size())));
+  std::nth_element(sorted.begin(),
+                   sorted.begin() + static_cast<std::ptrdiff_t>(std::min(k, sorted.size() - 1)),
+                   sorted.end());
+  const double threshold = sorted[std::min(k, sorted.size() - 1)];
+  out.edge.assign(out.points.size(), 0);
+  for (std::size_t i = 0; i < out.points.size(); ++i)
+    out.edge[i] = out.curvature[i] >= threshold && threshold > 0.0;
+  return out;
+}
+
+std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
+                                   const Vector3d& reference) {
+  if (cloud.points.empty()) throw StageError("target frames", "the processed cloud is empty");
+  Cloud::Ptr s = to_pcl(cloud.points);
+  pcl::KdTreeFLANN<pcl::PointXYZ> st;
+  st.setInputCloud(s);
+  std::vector<Vector3d> out;
+  std::vector<int> nb;
+  std::vector<float> nd;
+  for (const auto& x : path) {
+    const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                          static_cast<float>(x.z()));
+    if (st.radiusSearch(q, radius_m, nb, nd) == 0) st.nearestKSearch(q, 5, nb, nd);
+    std::vector<int> face;
+    for (int k : nb)
+      if (!cloud.edge[static_cast<std::size_t>(k)]) face.push_back(k);
+    if (face.empty()) face = nb;
+    // A flat face gives a large tight cluster of normals (within 8°). Take the largest
+    // cluster, then the largest among the normals left; if the second is at least half as big
+    // (two faces meet here), keep the one more aligned with the reference. The narrow band of
+    // blended normals MLS leaves along an edge is a small cluster and loses.
+    const double tight = std::cos(8.0 * M_PI / 180.0);
+    auto largest = [&](const std::vector<int>& pool, int& size) {
+      std::size_t best = 0;
+      size = -1;
+      for (std::size_t a = 0; a < pool.size(); ++a) {
+        const Vector3d& na = cloud.normals[static_cast<std::size_t>(pool[a])];
+        int sup = 0;
+        for (int k : pool) sup += na.dot(cloud.normals[static_cast<std::size_t>(k)]) > tight;
+        if (sup > size) size = sup, best = a;
+      }
+      return cloud.normals[static_cast<std::size_t>(pool[best])];
+    };
+    int s1 = 0, s2 = 0;
+    const Vector3d c1 = largest(face, s1);
+    std::vector<int> rest;
+    for (int k : face)
+      if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= tight) rest.push_back(k);
+    Vector3d ns = c1;
+    if (!rest.empty()) {
+      const Vector3d c2 = largest(rest, s2);
+      if (2 * s2 >= s1 && c2.dot(reference) > c1.dot(reference)) ns = c2;
+    }
+    // Average the cluster, then once more around its mean with a narrower cone (4°).
+    Vector3d n = Vector3d::Zero();
+    for (int pass = 0; pass < 2; ++pass) {
+      const double cone = pass == 0 ? tight : std::cos(4.0 * M_PI / 180.0);
+      Vector3d m = Vector3d::Zero();
+      for (int k : face)
+        if (cloud.normals[static_cast<std::size_t>(k)].dot(ns) > cone)
+          m += cloud.normals[static_cast<std::size_t>(k)];
+      if (m.norm() < 1e-9) break;
+      n = m;
+      ns = m.normalized();
+    }
+    if (n.norm() < 1e-9)
+      throw StageError("target frames", "the normals near a path point cancel out");
+    out.push_back(n.normalized());
+  }
+  return out;
+}
+
+namespace {
+Vector3d direction_at(const Points& p, std::size_t i) {
+  const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(p.size() - 1, i + 1);
+  const Vector3d d = p[b] - p[a];
+  if (d.norm() < 1e-12)
+    throw StageError("target frames", "two path points coincide at " + std::to_string(i));
+  return d.normalized();
+}
+}  // namespace
+
+std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
+                                              const std::vector<Vector3d>& normals, bool flip) {
+  if (path.size() < 2 || normals.size() != path.size()) {
+    throw StageError("target frames", "needs a path of at least 2 points and one normal per point");
+  }
+  std::vector<Eigen::Isometry3d> out;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    Vector3d D = direction_at(path, i);
+    if (flip) D = -D;
+    // D is kept; N is re-orthogonalised by a double cross product (§6.6).
+    const Vector3d side = normals[i].cross(D);
+    if (side.norm() < 1e-9)
+      throw StageError("target frames",
+                       "the normal is parallel to the path at " + std::to_string(i));
+    const Vector3d N = D.cross(side.normalized());
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const Vector3d z = -N, x = D, y = z.cross(x);
+    T.linear() << x, y, z;
+    T.translation() = path[i];
+    out.push_back(T);
+  }
+  return out;
+}
+
+std::vector<Eigen::Isometry3d> non_contact_frames(const Points& path,
+                                                  const std::vector<Vector3d>& normals,
+                                                  const Vector3d& robot) {
+  if (path.empty() || normals.size() != path.size()) {
+    throw StageError("target frames", "needs one normal per path point");
+  }
+  Vector3d mu = Vector3d::Zero();
+  for (const auto& p : path) mu += p;
+  mu /= static_cast<double>(path.size());
+  const Vector3d R0 = mu - robot;
+  std::vector<Eigen::Isometry3d> out;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const Vector3d N = normals[i].normalized();
+    Vector3d x = R0.cross(N);
+    if (x.norm() < 1e-9) x = N.unitOrthogonal();
+    x.normalize();
+    const Vector3d z = -N, y = z.cross(x);
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() << x, y, z;
+    T.translation() = path[i];
+    out.push_back(T);
+  }
+  return out;
+}
+
+}  // namespace tracetwin::core

@@ -1,0 +1,152 @@
+// Cloud processing and target frames (thesis §5.5, Alg. 6.4.1, §6.6) on a synthetic scan of a
+// 250 x 120 x 80 mm box with Kinect-like noise and outliers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/errors.hpp"
+
+using namespace tracetwin;
+using Eigen::Vector3d;
+
+namespace {
+const Vector3d kHalf(0.125, 0.06, 0.04), kCentre(0, 0, 0.04);
+const Vector3d kScanner(0.3, -0.4, 0.6);
+
+// Points on the box faces the scanner sees (top, front y−, right x+), 1.5 mm apart, with
+// σ 1 mm noise along the line of sight, and 1 % outliers.
+core::Points scan_box(std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1e-3);
+  std::uniform_real_distribution<double> u(-0.05, 0.05), pick(0, 1);
+  core::Points pts;
+  const double h = 1.5e-3;
+  auto add = [&](const Vector3d& p) {
+    pts.push_back(p + n(rng) * (p - kScanner).normalized());
+    if (pick(rng) < 0.01) pts.push_back(p + Vector3d(u(rng), u(rng), u(rng)));
+  };
+  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
+    for (double y = -kHalf.y(); y <= kHalf.y(); y += h) add(Vector3d(x, y, 0.08));
+  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
+    for (double z = 0; z <= 0.08; z += h) add(Vector3d(x, -kHalf.y(), z));
+  for (double y = -kHalf.y(); y <= kHalf.y(); y += h)
+    for (double z = 0; z <= 0.08; z += h) add(Vector3d(kHalf.x(), y, z));
+  return pts;
+}
+
+// Distance from p to the nearest of the box's 12 edges.
+double edge_distance(const Vector3d& p) {
+  double best = 1e9;
+  const double X[2] = {-kHalf.x(), kHalf.x()}, Y[2] = {-kHalf.y(), kHalf.y()}, Z[2] = {0.0, 0.08};
+  for (double a : Y)
+    for (double b : Z)
+      best = std::min(
+          best, std::hypot(p.y() - a, p.z() - b) + std::max(0.0, std::abs(p.x()) - kHalf.x()));
+  for (double a : X)
+    for (double b : Z)
+      best = std::min(
+          best, std::hypot(p.x() - a, p.z() - b) + std::max(0.0, std::abs(p.y()) - kHalf.y()));
+  for (double a : X)
+    for (double b : Y)
+      best = std::min(
+          best, std::hypot(p.x() - a, p.y() - b) + std::max(0.0, std::abs(p.z() - 0.04) - 0.04));
+  return best;
+}
+
+core::Points top_front_edge() {
+  core::Points p;
+  for (double x = -0.1; x <= 0.1 + 1e-9; x += 1.5e-3) p.emplace_back(x, -kHalf.y(), 0.08);
+  return p;
+}
+}  // namespace
+
+TEST(Cloud, NormalsOnANoisyFaceAndEdgesOfABox) {
+  std::mt19937_64 rng(1);
+  const core::Points scan = scan_box(rng);
+  const core::Points path = top_front_edge();
+  const core::CloudParams cp;  // the defaults
+  const core::SurfaceCloud c = core::process_cloud(scan, kScanner, path, cp);
+  std::cout << "cloud: " << c.input << " scanned, " << c.cropped << " near the path, "
+            << c.after_radius << " after radius, " << c.after_statistical
+            << " after statistical outlier removal, " << c.points.size() << " smoothed\n";
+  EXPECT_LT(c.cropped, c.input);
+  EXPECT_LT(c.after_statistical, c.cropped);
+  // Normals on the top face, away from its edges and from the crop's border (where the MLS
+  // neighbourhood is one-sided): a wider crop for this part.
+  core::CloudParams wide = cp;
+  wide.crop_radius_m = 0.06;
+  const core::SurfaceCloud cw = core::process_cloud(scan, kScanner, path, wide);
+  std::vector<double> ang;
+  for (std::size_t i = 0; i < cw.points.size(); ++i) {
+    const Vector3d& p = cw.points[i];
+    const double from_path = std::hypot(p.y() + kHalf.y(), p.z() - 0.08);
+    if (std::abs(p.z() - 0.08) > 3e-3 || edge_distance(p) < 12e-3 ||
+        from_path > wide.crop_radius_m - wide.mls_radius_m || std::abs(p.x()) > 0.1)
+      continue;
+    ang.push_back(std::acos(std::min(1.0, cw.normals[i].dot(Vector3d::UnitZ()))) * 180.0 / M_PI);
+  }
+  ASSERT_GT(ang.size(), 100u);
+  std::sort(ang.begin(), ang.end());
+  const double p95 = ang[ang.size() * 95 / 100];
+  std::cout << "top-face normals: median " << ang[ang.size() / 2] << "°, 95 % within " << p95
+            << "° (" << ang.size() << " points)\n";
+  EXPECT_LT(p95, 2.0);
+  // Edge points: the top 15 % by curvature, nearly all on a true edge.
+  const core::Points e = c.edge_points();
+  std::size_t near = 0;
+  for (const auto& p : e) near += edge_distance(p) <= 3e-3 ? 1 : 0;
+  std::cout << "edge points: " << e.size() << ", " << 100.0 * near / e.size()
+            << " % within 3 mm of a true edge\n";
+  EXPECT_GT(e.size(), 50u);
+  EXPECT_GE(static_cast<double>(near), 0.9 * static_cast<double>(e.size()));
+}
+
+TEST(TargetFrames, ContactFramesAlongABoxEdge) {
+  std::mt19937_64 rng(2);
+  const core::Points scan = scan_box(rng);
+  const core::Points path = top_front_edge();
+  const core::SurfaceCloud c = core::process_cloud(scan, kScanner, path, core::CloudParams{});
+  const Vector3d towards_scanner = (kScanner - Vector3d(0, -0.06, 0.08)).normalized();
+  const auto normals = core::path_normals(path, c, 20e-3, towards_scanner);
+  const auto frames = core::contact_frames(path, normals);
+  ASSERT_EQ(frames.size(), path.size());
+  double worst = 0.0;
+  for (const auto& T : frames) {
+    const Eigen::Matrix3d R = T.linear();
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-9);
+    EXPECT_GT(R.col(0).dot(Vector3d::UnitX()), 0.999) << "x along the path direction";
+    const double errd = std::acos(std::min(1.0, -R.col(2).dot(Vector3d::UnitZ()))) * 180 / M_PI;
+    worst = std::max(worst, errd);
+  }
+  std::cout << "contact frames: worst normal error " << worst << "°\n";
+  EXPECT_LT(worst, 2.0);
+  // Flipped direction for reach; non-contact frames turn x toward the robot side.
+  const auto flipped = core::contact_frames(path, normals, true);
+  EXPECT_LT(flipped[5].linear().col(0).dot(Vector3d::UnitX()), -0.999);
+  const auto nc = core::non_contact_frames(path, normals, Vector3d(-0.6, 0, 0));
+  EXPECT_NEAR(nc[0].linear().col(2).dot(-normals[0]), 1.0, 1e-12);
+  EXPECT_NEAR(nc[0].linear().determinant(), 1.0, 1e-9);
+}
+
+TEST(Cloud, BadInputIsAClearError) {
+  std::mt19937_64 rng(3);
+  const core::Points scan = scan_box(rng);
+  core::Points far_path = {Vector3d(2, 2, 2), Vector3d(2.1, 2, 2)};
+  try {
+    core::process_cloud(scan, kScanner, far_path, core::CloudParams{});
+    FAIL();
+  } catch (const core::StageError& e) {
+    EXPECT_EQ(e.stage(), "cloud");
+    EXPECT_NE(std::string(e.what()).find("no scan point lies within"), std::string::npos);
+  }
+  EXPECT_THROW(core::process_cloud({}, kScanner, top_front_edge(), {}), core::StageError);
+  // A degenerate path: two coincident points cannot give a direction.
+  const core::Points dup = {Vector3d(0, 0, 0), Vector3d(0, 0, 0)};
+  EXPECT_THROW(core::contact_frames(dup, {Vector3d::UnitZ(), Vector3d::UnitZ()}), core::StageError);
+  // A normal along the path direction cannot give a frame.
+  const core::Points line = {Vector3d(0, 0, 0), Vector3d(0.01, 0, 0)};
+  EXPECT_THROW(core::contact_frames(line, {Vector3d::UnitX(), Vector3d::UnitX()}),
+               core::StageError);
+}

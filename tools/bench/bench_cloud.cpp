@@ -1,0 +1,36 @@
+// The cloud chain on a full 640x480 frame (307 200 points: a plane with a box on it, Kinect-like
+// noise), cropped to a 20 cm path: crop, radius and statistical outlier removal, MLS normals,
+// curvature and edges (issue target: well under a second).
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "tracetwin/core/cloud.hpp"
+
+using namespace tracetwin;
+
+static void BM_CloudChain640x480(benchmark::State& state) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  core::Points cloud;
+  cloud.reserve(640 * 480);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const double x = (u - 319.5) / 580.0 * 0.65, y = (v - 239.5) / 580.0 * 0.65;
+      const bool on_box = std::abs(x) < 0.125 && std::abs(y) < 0.06;
+      cloud.emplace_back(x, y, (on_box ? 0.08 : 0.0) + n(rng));
+    }
+  core::Points path;
+  for (double x = -0.1; x <= 0.1; x += 1.5e-3) path.emplace_back(x, -0.06, 0.08);
+  std::size_t kept = 0;
+  for (auto _ : state) {
+    const auto c =
+        core::process_cloud(cloud, Eigen::Vector3d(0, 0, 0.65), path, core::CloudParams{});
+    kept = c.points.size();
+  }
+  state.counters["points_in"] = static_cast<double>(cloud.size());
+  state.counters["points_out"] = static_cast<double>(kept);
+}
+BENCHMARK(BM_CloudChain640x480)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+BENCHMARK_MAIN();
