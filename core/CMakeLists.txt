@@ -8,6 +8,7 @@ add_library(tracetwin_core
   src/params.cpp
   src/path.cpp
   src/reconstruction.cpp
+  src/registration.cpp
   src/segmentation.cpp
 )
 target_include_directories(tracetwin_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

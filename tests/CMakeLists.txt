@@ -88,3 +88,6 @@ set_tests_properties(cli_calibrate_robot PROPERTIES PASS_REGULAR_EXPRESSION
 
 tracetwin_test(test_cloud test_cloud.cpp)
 target_link_libraries(test_cloud PRIVATE tracetwin_core)
+
+tracetwin_test(test_fusion test_fusion.cpp)
+target_link_libraries(test_fusion PRIVATE tracetwin_core)

@@ -1,0 +1,57 @@
+// Path-to-surface registration (thesis §6.4) and surface-assisted reconstruction (eq. 6.13,
+// Alg. 6.5.1–6.5.2; paper §III). PCL stays in registration.cpp.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/geometry.hpp"
+
+namespace tracetwin::core {
+
+/// Horn's closed-form absolute orientation (unit quaternion: the eigenvector of the largest
+/// eigenvalue of his 4×4 matrix): T minimising Σ |T·from_i − to_i|². ≥ 3 pairs.
+Eigen::Isometry3d horn_fit(const Points& from, const Points& to);
+
+/// `pipeline.registration`.
+struct RegistrationParams {
+  int max_iterations = 60;
+  double initial_angle_rad = 5.0 * M_PI / 180.0;  ///< `initial_angle_deg`: the extra starts turn
+                                                  ///< the path by ± this about its axes
+  double max_pair_distance_m = 20e-3;  ///< `max_pair_distance_mm`: farther pairs are ignored
+};
+
+struct PathRegistration {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< T·path ≈ edge
+  double rms_m = 0.0;                                   ///< of the kept pairs at the end
+  int starts = 0;                                       ///< initial transforms tried
+  int best_start = 0;
+};
+
+/// ICP (Besl–McKay with Horn's quaternion) of the path to the edge points from several initial
+/// transforms (identity and ± initial_angle about the path's three principal axes through its
+/// centroid); the one with the lowest final RMS is kept. Throws StageError("registration")
+/// for fewer than 3 edge points or path points.
+PathRegistration register_path(const Points& path, const Points& edge_points,
+                               const RegistrationParams& params);
+
+/// `pipeline.reconstruct` for the surface-assisted variant.
+struct SurfaceReconstructParams {
+  double radius_m = 20e-3;  ///< r: N_P and N_S
+  int degree = 2;
+  double alpha = 0.5;  ///< 1: the path only; 0: the surface's structure only
+  double beta = 1.0;   ///< the amount of reconstruction (as in ReconstructParams)
+  int surface_k = 30;  ///< k nearest surface points when no edge is near
+};
+
+/// Eq. 6.13 for every path point: N_P the contiguous path points within r, N_S the edge points
+/// within r (else the k nearest surface points); separate PCAs; f_P fitted in the path's
+/// principal plane, f_S in the surface set's; p̃ = μ_P + C_Pˣ x̂ + C_Pʸ (α f_P(x̂) +
+/// (1 − α) f_S(x̂_S)), x̂_S the point's coordinate along the surface set's first axis.
+/// Throws StageError("reconstruct") when the path is shorter than r.
+Points reconstruct_with_surface(const Points& path, const Points& edge_points,
+                                const Points& surface_points,
+                                const SurfaceReconstructParams& params);
+
+}  // namespace tracetwin::core
