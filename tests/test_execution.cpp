@@ -6,6 +6,7 @@
 #include <regex>
 #include <sstream>
 
+#include "sim_fixtures.hpp"
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/hal/config.hpp"
@@ -51,11 +52,7 @@ struct Cell {
 };
 
 sim::SimRobotSettings exact() {
-  sim::SimRobotSettings s;
-  s.link_sigma_m = 0.0;
-  s.joint_zero_sigma_rad = 0.0;
-  s.vibration_rad = 0.0;
-  return s;
+  return tracetwin::testing::exact_robot();
 }
 
 // Runs `targets` (TCP frames in the tracker frame) and records the true TCP (ground truth)

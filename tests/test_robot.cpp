@@ -6,6 +6,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include "sim_fixtures.hpp"
 #include "tracetwin/core/geometry.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
@@ -30,11 +31,7 @@ std::shared_ptr<sim::World> make_world(const std::string& workpiece = "box_250x1
 }
 
 sim::SimRobotSettings exact() {
-  sim::SimRobotSettings s;
-  s.link_sigma_m = 0.0;
-  s.joint_zero_sigma_rad = 0.0;
-  s.vibration_rad = 0.0;
-  return s;
+  return tracetwin::testing::exact_robot();
 }
 
 Eigen::VectorXd random_q(std::mt19937_64& rng, const hal::SerialChain& c, double e_joint,

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 
 namespace tracetwin::core {
 
@@ -185,6 +186,27 @@ DistanceStats distances_to_polyline(const Points& points, const Points& referenc
     s.rms_m = std::sqrt(ss / static_cast<double>(points.size()));
   }
   return s;
+}
+
+Eigen::VectorXd fit_polynomial(const std::vector<Eigen::Vector2d>& q, int degree, double scale) {
+  Eigen::MatrixXd V(static_cast<Eigen::Index>(q.size()), degree + 1);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(q.size()));
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    double xp = 1.0;
+    const double x = q[i].x() / scale;
+    for (int j = 0; j <= degree; ++j) {
+      V(static_cast<Eigen::Index>(i), j) = xp;
+      xp *= x;
+    }
+    y(static_cast<Eigen::Index>(i)) = q[i].y();
+  }
+  return V.colPivHouseholderQr().solve(y);
+}
+
+double eval_polynomial(const Eigen::VectorXd& c, double x, double scale) {
+  double y = 0.0;
+  for (Eigen::Index j = c.size(); j-- > 0;) y = y * (x / scale) + c(j);
+  return y;
 }
 
 double polyline_length(const Points& points, std::size_t first, std::size_t last) {

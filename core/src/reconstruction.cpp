@@ -8,31 +8,6 @@
 
 namespace tracetwin::core {
 
-namespace {
-// Least-squares polynomial y = Σ c_j x^j of the given degree. x is scaled by `scale` for
-// conditioning.
-Eigen::VectorXd fit_polynomial(const std::vector<Eigen::Vector2d>& q, int degree, double scale) {
-  Eigen::MatrixXd V(static_cast<Eigen::Index>(q.size()), degree + 1);
-  Eigen::VectorXd y(static_cast<Eigen::Index>(q.size()));
-  for (std::size_t i = 0; i < q.size(); ++i) {
-    double xp = 1.0;
-    const double x = q[i].x() / scale;
-    for (int j = 0; j <= degree; ++j) {
-      V(static_cast<Eigen::Index>(i), j) = xp;
-      xp *= x;
-    }
-    y(static_cast<Eigen::Index>(i)) = q[i].y();
-  }
-  return V.colPivHouseholderQr().solve(y);
-}
-
-double eval_polynomial(const Eigen::VectorXd& c, double x, double scale) {
-  double y = 0.0;
-  for (Eigen::Index j = c.size(); j-- > 0;) y = y * (x / scale) + c(j);
-  return y;
-}
-}  // namespace
-
 Eigen::Vector3d reconstruct_point(const Points& nb, const Eigen::Vector3d& p, int degree,
                                   double beta) {
   if (nb.size() < static_cast<std::size_t>(degree) + 2) {

@@ -123,22 +123,6 @@ PathRegistration register_path(const Points& path, const Points& edge,
 }
 
 namespace {
-Eigen::VectorXd poly_fit(const std::vector<Eigen::Vector2d>& q, int degree, double scale) {
-  Eigen::MatrixXd V(static_cast<Eigen::Index>(q.size()), degree + 1);
-  Eigen::VectorXd y(static_cast<Eigen::Index>(q.size()));
-  for (std::size_t i = 0; i < q.size(); ++i) {
-    double xp = 1.0;
-    for (int j = 0; j <= degree; ++j)
-      V(static_cast<Eigen::Index>(i), j) = xp, xp *= q[i].x() / scale;
-    y(static_cast<Eigen::Index>(i)) = q[i].y();
-  }
-  return V.colPivHouseholderQr().solve(y);
-}
-double poly_eval(const Eigen::VectorXd& c, double x, double scale) {
-  double y = 0.0;
-  for (Eigen::Index j = c.size(); j-- > 0;) y = y * (x / scale) + c(j);
-  return y;
-}
 // PCA frame of a set, the in-plane coordinates of its points, and their polynomial.
 struct LocalFit {
   Pca frame;
@@ -156,7 +140,7 @@ LocalFit local_fit(const Points& nb, int degree) {
     scale = std::max(scale, std::abs(h.x()));
   }
   f.scale = scale > 0.0 ? scale : 1.0;
-  f.poly = poly_fit(q, degree, f.scale);
+  f.poly = fit_polynomial(q, degree, f.scale);
   return f;
 }
 }  // namespace
@@ -195,7 +179,7 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     }
     const LocalFit fp = local_fit(np, p.degree);
     const Vector3d h = fp.frame.axes.transpose() * (path[i] - fp.frame.mean);
-    double y = poly_eval(fp.poly, h.x(), fp.scale);
+    double y = eval_polynomial(fp.poly, h.x(), fp.scale);
     if (ns.size() >= need && p.alpha < 1.0) {
       const LocalFit fs = local_fit(ns, p.degree);
       // Orient the surface frame's first axis like the path's, so x̂_S runs the same way.
@@ -208,7 +192,7 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
         for (Eigen::Index j = 1; j < coeff.size(); j += 2) coeff(j) = -coeff(j);
         coeff = -coeff;
       }
-      const double ys = sign * poly_eval(coeff, xs, fs.scale);
+      const double ys = sign * eval_polynomial(coeff, xs, fs.scale);
       y = p.alpha * y + (1.0 - p.alpha) * ys;
     }
     const Vector3d full = fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;

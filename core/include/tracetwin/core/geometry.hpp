@@ -82,6 +82,11 @@ struct DistanceStats {
 };
 DistanceStats distances_to_polyline(const Points& points, const Points& reference);
 
+/// Least-squares polynomial y = Σ c_j (x/scale)^j of the given degree (x scaled for
+/// conditioning), and its value at x.
+Eigen::VectorXd fit_polynomial(const std::vector<Eigen::Vector2d>& xy, int degree, double scale);
+double eval_polynomial(const Eigen::VectorXd& c, double x, double scale);
+
 /// Total length of a polyline.
 double polyline_length(const Points& points, std::size_t first, std::size_t last);
 inline double polyline_length(const Points& p) {
