@@ -100,6 +100,18 @@ TEST(Cloud, NormalsOnANoisyFaceAndEdgesOfABox) {
             << " % within 3 mm of a true edge\n";
   EXPECT_GT(e.size(), 50u);
   EXPECT_GE(static_cast<double>(near), 0.9 * static_cast<double>(e.size()));
+  // Moved onto the corner (the two faces' planes meet there), they lie on the edges.
+  const core::Points corners = core::corner_points(c, 8e-3);
+  std::vector<double> cd;
+  for (const auto& p : corners) cd.push_back(edge_distance(p));
+  std::sort(cd.begin(), cd.end());
+  std::vector<double> raw;
+  for (const auto& p : e) raw.push_back(edge_distance(p));
+  std::sort(raw.begin(), raw.end());
+  std::cout << "edge points to the true edge, median: raw " << raw[raw.size() / 2] * 1e3
+            << " mm, on the corner " << cd[cd.size() / 2] * 1e3 << " mm\n";
+  EXPECT_LT(cd[cd.size() / 2], 0.5 * raw[raw.size() / 2]);
+  EXPECT_LT(cd[cd.size() / 2], 1e-3);
 }
 
 TEST(TargetFrames, ContactFramesAlongABoxEdge) {

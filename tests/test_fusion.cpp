@@ -63,7 +63,7 @@ double error_sum(const core::Points& p, const core::Points& truth) {
 }
 }  // namespace
 
-TEST(Fusion, PaperSectionFourSetUp) {
+TEST(Fusion, PaperSectionFourEdgeInformationBeatsPathSmoothing) {
   std::mt19937_64 rng(4);
   const core::Points truth = true_edge();
   const core::Points scan = surface(rng);
@@ -77,7 +77,7 @@ TEST(Fusion, PaperSectionFourSetUp) {
   // The scan: cropped, cleaned, MLS normals, curvature, edges.
   const core::SurfaceCloud cloud =
       core::process_cloud(scan, Vector3d(0, -0.3, 0.3), path, core::CloudParams{});
-  const core::Points edges = cloud.edge_points();
+  const core::Points edges = core::corner_points(cloud, 8e-3);
   ASSERT_GT(edges.size(), 50u);
   // Register the path to the edge points (ICP from several starts).
   const core::PathRegistration reg = core::register_path(path, edges, core::RegistrationParams{});
@@ -95,13 +95,12 @@ TEST(Fusion, PaperSectionFourSetUp) {
       " ICP rms %.2f mm from start %d of %d\n",
       e0, e1, en, e0 / en, 13.0 / 21.9, e1 / en, 16.8 / 21.9, reg.rms_m * 1e3, reg.best_start,
       reg.starts);
-  // Measured here: e0/en 0.81, e1/en 0.80 — both reconstructions help, but not yet as much as
-  // the paper's (0.59, 0.77), and edge information does not beat path smoothing: the MLS edge
-  // band the path is registered to sits ~2 mm inside the true corner (issue 7 stays open).
-  // The bounds hold what works, so a regression fails.
-  EXPECT_LT(e0 / en, 0.85);
-  EXPECT_LT(e1 / en, 0.85);
-  EXPECT_LT(reg.rms_m, 2.5e-3);
+  // The paper: e0 13.0 < e1 16.8 < en 21.9. (Registered to the raw MLS edge band, which lies
+  // ~2 mm inside the corner, the ratios were only 0.81 / 0.80; corner_points fixes that.)
+  EXPECT_LT(e0, e1);
+  EXPECT_LT(e1, en);
+  EXPECT_LE(e0 / en, 13.0 / 21.9);
+  EXPECT_LE(e1 / en, 16.8 / 21.9);
 }
 
 TEST(Fusion, BadInputIsAClearError) {

@@ -146,6 +146,75 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   return out;
 }
 
+Points corner_points(const SurfaceCloud& cloud, double radius_m) {
+  Cloud::Ptr s = to_pcl(cloud.points);
+  pcl::KdTreeFLANN<pcl::PointXYZ> st;
+  st.setInputCloud(s);
+  const double tight = std::cos(10.0 * M_PI / 180.0);
+  Points out;
+  std::vector<int> nb;
+  std::vector<float> nd;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (!cloud.edge[i]) continue;
+    const Vector3d& e = cloud.points[i];
+    if (st.radiusSearch((*s)[i], radius_m, nb, nd) < 10) {
+      out.push_back(e);
+      continue;
+    }
+    // The two largest clusters of normals among the non-edge neighbours.
+    std::vector<int> pool;
+    for (int k : nb)
+      if (!cloud.edge[static_cast<std::size_t>(k)]) pool.push_back(k);
+    auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
+      std::size_t best = 0;
+      int bs = -1;
+      for (std::size_t a = 0; a < set.size(); ++a) {
+        int sup = 0;
+        for (int k : set)
+          sup += cloud.normals[static_cast<std::size_t>(set[a])].dot(
+                     cloud.normals[static_cast<std::size_t>(k)]) > tight;
+        if (sup > bs) bs = sup, best = a;
+      }
+      members.clear();
+      if (set.empty()) return;
+      for (int k : set)
+        if (cloud.normals[static_cast<std::size_t>(set[best])].dot(
+                cloud.normals[static_cast<std::size_t>(k)]) > tight)
+          members.push_back(k);
+    };
+    std::vector<int> f1, f2, rest;
+    biggest(pool, f1);
+    for (int k : pool)
+      if (std::find(f1.begin(), f1.end(), k) == f1.end()) rest.push_back(k);
+    biggest(rest, f2);
+    if (f1.size() < 5 || f2.size() < 5) {
+      out.push_back(e);
+      continue;
+    }
+    auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
+      Points pts;
+      for (int k : m) pts.push_back(cloud.points[static_cast<std::size_t>(k)]);
+      const Pca c = pca(pts);
+      n = c.axes.col(2);
+      d = n.dot(c.mean);
+    };
+    Vector3d n1, n2;
+    double d1, d2;
+    plane(f1, n1, d1);
+    plane(f2, n2, d2);
+    const Vector3d dir = n1.cross(n2);
+    if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
+      out.push_back(e);
+      continue;
+    }
+    // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
+    Eigen::Matrix3d A;
+    A << n1.transpose(), n2.transpose(), dir.transpose();
+    out.push_back(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
+  }
+  return out;
+}
+
 std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
                                    const Vector3d& reference) {
   if (cloud.points.empty()) throw StageError("target frames", "the processed cloud is empty");

@@ -40,6 +40,13 @@ struct SurfaceCloud {
 SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_origin,
                            const Points& path, const CloudParams& params);
 
+/// Edge points moved onto the corner: around each edge point, the cloud's normals form two
+/// tight clusters (the two faces); a plane is fitted to each face's points within `radius_m`
+/// and the point is projected onto the planes' intersection line. Where no two faces are found
+/// (a crease too soft, a border) the point is kept as it is. MLS rounds an edge, so the raw
+/// edge band lies inside the corner; the projected points lie on it.
+Points corner_points(const SurfaceCloud& cloud, double radius_m);
+
 /// Contact-task target frames (§6.6): z = −N (the tool presses against the surface),
 /// x = D (the path direction, kept), y = z × x; N is re-orthogonalised against D when they are
 /// not perpendicular. `flip_direction` uses −D (for reach). One frame per path point; `normals`
