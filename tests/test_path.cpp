@@ -311,7 +311,10 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
       "  segment: {method: pca, fve_radius_mm: 12}\n"
       "  classify: {fve2_max: 0.003}\n"
       "  reconstruct: {radius_mm: 15, degree: 3, beta: 0.5, circles: false}\n"
-      "  program: {speed_mm_s: 25, approach_mm: 30}\n",
+      "  program: {speed_mm_s: 25, approach_mm: 30}\n"
+      "  cloud: {crop_radius_mm: 40, edge_fraction: 0.1}\n"
+      "  registration: {initial_angle_deg: 3}\n"
+      "  fusion: {alpha: 0.25, radius_mm: 15}\n",
       "p.yaml", d);
   const auto p = core::load_pipeline_params(root.section("pipeline"));
   EXPECT_TRUE(d->empty()) << d->issues()[0].str();
@@ -324,6 +327,11 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
   EXPECT_FALSE(p.reconstruct.circles);
   EXPECT_DOUBLE_EQ(p.program.speed_m_s, 0.025);
   EXPECT_DOUBLE_EQ(p.program.approach_m, 0.03);
+  EXPECT_DOUBLE_EQ(p.cloud.crop_radius_m, 0.04);
+  EXPECT_DOUBLE_EQ(p.cloud.edge_fraction, 0.1);
+  EXPECT_NEAR(p.registration.initial_angle_rad, 3.0 * M_PI / 180.0, 1e-15);
+  EXPECT_DOUBLE_EQ(p.fusion.alpha, 0.25);
+  EXPECT_DOUBLE_EQ(p.fusion.radius_m, 0.015);
 
   auto d2 = std::make_shared<hal::ConfigDiagnostics>();
   auto bad = hal::ConfigSection::load_string(

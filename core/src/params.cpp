@@ -1,5 +1,7 @@
 #include "tracetwin/core/params.hpp"
 
+#include <cmath>
+
 namespace tracetwin::core {
 
 namespace {
@@ -57,6 +59,39 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.program.joint_speed_fraction =
       g2.number("joint_speed_fraction", p.program.joint_speed_fraction, 0.001, 1.0);
   g2.finish();
+
+  auto cl = s.section("cloud");
+  p.cloud.crop_radius_m = mm(cl, "crop_radius_mm", p.cloud.crop_radius_m, 1.0, 1000.0);
+  p.cloud.outlier_radius_m = mm(cl, "outlier_radius_mm", p.cloud.outlier_radius_m, 0.1, 100.0);
+  p.cloud.outlier_min_neighbours = static_cast<int>(
+      cl.integer("outlier_min_neighbours", p.cloud.outlier_min_neighbours, 0, 1000));
+  p.cloud.sor_neighbours =
+      static_cast<int>(cl.integer("sor_neighbours", p.cloud.sor_neighbours, 2, 1000));
+  p.cloud.sor_stddev = cl.number("sor_stddev", p.cloud.sor_stddev, 0.1, 100.0);
+  p.cloud.mls_radius_m = mm(cl, "mls_radius_mm", p.cloud.mls_radius_m, 0.5, 200.0);
+  p.cloud.mls_order = static_cast<int>(cl.integer("mls_order", p.cloud.mls_order, 0, 4));
+  p.cloud.curvature_radius_m =
+      mm(cl, "curvature_radius_mm", p.cloud.curvature_radius_m, 0.5, 200.0);
+  p.cloud.edge_fraction = cl.number("edge_fraction", p.cloud.edge_fraction, 0.001, 1.0);
+  cl.finish();
+
+  auto rg = s.section("registration");
+  p.registration.max_iterations =
+      static_cast<int>(rg.integer("max_iterations", p.registration.max_iterations, 1, 10000));
+  p.registration.initial_angle_rad =
+      M_PI / 180.0 *
+      rg.number("initial_angle_deg", 180.0 / M_PI * p.registration.initial_angle_rad, 0.0, 90.0);
+  p.registration.max_pair_distance_m =
+      mm(rg, "max_pair_distance_mm", p.registration.max_pair_distance_m, 0.1, 1000.0);
+  rg.finish();
+
+  auto fu = s.section("fusion");
+  p.fusion.radius_m = mm(fu, "radius_mm", p.fusion.radius_m, 0.5, 1e4);
+  p.fusion.degree = static_cast<int>(fu.integer("degree", p.fusion.degree, 1, 6));
+  p.fusion.alpha = fu.number("alpha", p.fusion.alpha, 0.0, 1.0);
+  p.fusion.beta = fu.number("beta", p.fusion.beta, 0.0, 1.0);
+  p.fusion.surface_k = static_cast<int>(fu.integer("surface_k", p.fusion.surface_k, 3, 10000));
+  fu.finish();
 
   s.finish();
   return p;

@@ -3,9 +3,11 @@
 // the structs hold SI units.
 #pragma once
 
+#include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/path.hpp"
+#include "tracetwin/core/registration.hpp"
 #include "tracetwin/hal/config.hpp"
 
 namespace tracetwin::core {
@@ -16,12 +18,15 @@ struct ResampleParams {
 };
 
 struct PipelineParams {
-  FilterParams filter;            ///< `pipeline.filter`
-  ResampleParams resample;        ///< `pipeline.resample_mm`
-  SegmentParams segment;          ///< `pipeline.segment`
-  ClassifyParams classify;        ///< `pipeline.classify`
-  ReconstructParams reconstruct;  ///< `pipeline.reconstruct`
-  ProgramParams program;          ///< `pipeline.program`
+  FilterParams filter;              ///< `pipeline.filter`
+  ResampleParams resample;          ///< `pipeline.resample_mm`
+  SegmentParams segment;            ///< `pipeline.segment`
+  ClassifyParams classify;          ///< `pipeline.classify`
+  ReconstructParams reconstruct;    ///< `pipeline.reconstruct`
+  ProgramParams program;            ///< `pipeline.program`
+  CloudParams cloud;                ///< `pipeline.cloud`
+  RegistrationParams registration;  ///< `pipeline.registration`
+  SurfaceReconstructParams fusion;  ///< `pipeline.fusion`: surface-assisted reconstruction
 };
 
 /// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.
