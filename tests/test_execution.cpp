@@ -75,8 +75,6 @@ RunRecord execute(Cell& c, const core::ExecutionFrames& frames,
   RunRecord r;
   r.start_rest = (c.tracker->measure("tool", 0.2).pose * T_markers_tcp0).translation();
   c.robot->start(t);
-  const Isometry3d T_wt = c.world->T_world_tracker();
-  (void)T_wt;
   const Isometry3d T_markers_tcp = T_flange_markers.inverse() * c.robot->flange_to_tcp();
   while (!c.robot->motion_done()) {
     const hal::TrackerFrame f = c.tracker->next_frame();

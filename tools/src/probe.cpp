@@ -44,9 +44,7 @@ int probe_robot(const LoadedScenario& ls, std::ostream& out) {
   // Absolute accuracy over the reachable part of the table (tool down, 1 cm grid, 5-25 cm
   // above the 0.30 m table top).
   const Eigen::Vector3d lo(0.40, -0.25, 0.35), hi(0.80, 0.25, 0.55);
-  const auto t_ik = Clock::now();
   const sim::RobotSurvey s = sim::survey_robot(robot, lo, hi, 0.01);
-  const double ik_seconds = seconds_since(t_ik);
   // IK alone, timed on the surveyed targets from their neighbours' solutions.
   int solves = 0;
   const auto t_solve = Clock::now();
@@ -58,7 +56,6 @@ int probe_robot(const LoadedScenario& ls, std::ostream& out) {
     ++solves;
   }
   const double solve_seconds = seconds_since(t_solve);
-  (void)ik_seconds;
 
   // Real-time factor while moving: a MOVJ to the table and a 300 mm MOVL at 50 mm/s.
   const double sim_t0 = world->time();
@@ -114,7 +111,9 @@ int probe_camera(const LoadedScenario& ls, const std::string& out_dir, std::ostr
   const int captures = 30;
   std::vector<float> depths;
   std::size_t valid = 0, pixels = 0;
-  hal::DepthFrame last;
+  // One capture first, untimed: the renderer's first frame and the noise tables are one-off
+  // costs; the figure is the steady rate.
+  hal::DepthFrame last = kinect.capture();
   const auto t0 = Clock::now();
   for (int i = 0; i < captures; ++i) {
     last = kinect.capture();
