@@ -9,6 +9,7 @@ add_library(tracetwin_core
   src/path.cpp
   src/reconstruction.cpp
   src/registration.cpp
+  src/scanning.cpp
   src/segmentation.cpp
 )
 target_include_directories(tracetwin_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -91,3 +91,6 @@ target_link_libraries(test_cloud PRIVATE tracetwin_core)
 
 tracetwin_test(test_fusion test_fusion.cpp)
 target_link_libraries(test_fusion PRIVATE tracetwin_core)
+
+tracetwin_test(test_scanning test_scanning.cpp)
+target_link_libraries(test_scanning PRIVATE tracetwin_core)

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include "path_curves.hpp"
 #include "tracetwin/core/cloud.hpp"
@@ -77,7 +78,7 @@ TEST(Fusion, PaperSectionFourEdgeInformationBeatsPathSmoothing) {
   // The scan: cropped, cleaned, MLS normals, curvature, edges.
   const core::SurfaceCloud cloud =
       core::process_cloud(scan, Vector3d(0, -0.3, 0.3), path, core::CloudParams{});
-  const core::Points edges = core::corner_points(cloud, 8e-3);
+  const core::Points edges = core::corner_points(cloud, core::CloudParams{}.corner_radius_m);
   ASSERT_GT(edges.size(), 50u);
   // Register the path to the edge points (ICP from several starts).
   const core::PathRegistration reg = core::register_path(path, edges, core::RegistrationParams{});
@@ -110,4 +111,112 @@ TEST(Fusion, BadInputIsAClearError) {
       core::register_path(path, {Vector3d(5, 5, 5), Vector3d(5, 5, 6), Vector3d(6, 5, 5)}, {}),
       core::StageError);
   EXPECT_THROW(core::reconstruct_with_surface(path, {}, {}, {}), core::StageError);
+}
+
+namespace {
+// Thesis Table 6.1's data sets, model scale L = 100 mm: a surface with Gaussian white noise of
+// the given share of L, a path along its edge with coloured noise of 1 % of L (hand-like),
+// turned 6° about (1, 1, 1) and shifted (4, −3, 2) mm off. MSE (mm²) of the registered path
+// against the same noisy path put back exactly (the registration's own error).
+struct DataSet {
+  const char* name;
+  double noise;  // share of L
+  double thesis_d, thesis_l;
+  core::Points surface, edge;
+};
+constexpr double kL = 0.1;
+void add(core::Points& s, const Vector3d& p, double sigma, std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, sigma);
+  s.push_back(p + Vector3d(n(rng), n(rng), n(rng)));
+}
+DataSet cylinder(std::mt19937_64& rng) {  // the top rim of a Ø100 mm cylinder, 270° of it
+  DataSet d{"Cylinder", 0.01, 0.57, 0.59, {}, {}};
+  const double R = 0.05, h = 1.5e-3, sg = d.noise * kL;
+  for (double x = -R; x <= R; x += h)
+    for (double y = -R; y <= R; y += h)
+      if (x * x + y * y <= R * R) add(d.surface, Vector3d(x, y, 0), sg, rng);
+  for (double a = 0; a < 2 * M_PI; a += h / R)
+    for (double z = -h; z >= -0.04; z -= h)
+      add(d.surface, Vector3d(R * std::cos(a), R * std::sin(a), z), sg, rng);
+  for (double a = 0; a <= 1.5 * M_PI; a += 1.5e-3 / R)
+    d.edge.emplace_back(R * std::cos(a), R * std::sin(a), 0.0);
+  return d;
+}
+DataSet cube(std::mt19937_64& rng) {  // two perpendicular top edges of a 100 mm cube
+  DataSet d{"Cube", 0.01, 0.26, 1.57, {}, {}};
+  const double a = 0.05, h = 1.5e-3, sg = d.noise * kL;
+  for (double x = -a; x <= a; x += h)
+    for (double y = -a; y <= a; y += h) add(d.surface, Vector3d(x, y, a), sg, rng);
+  for (double x = -a; x <= a; x += h)
+    for (double z = -a; z < a; z += h) add(d.surface, Vector3d(x, -a, z), sg, rng);
+  for (double y = -a; y <= a; y += h)
+    for (double z = -a; z < a; z += h) add(d.surface, Vector3d(a, y, z), sg, rng);
+  for (double x = -a + 5e-3; x < a; x += 1.5e-3) d.edge.emplace_back(x, -a, a);
+  for (double y = -a; y <= a - 5e-3; y += 1.5e-3) d.edge.emplace_back(a, y, a);
+  return d;
+}
+// A wavy top z = f(x, y) over y < g(x), a side face below the edge y = g(x).
+double ff(double x, double y) {
+  return 0.008 * std::sin(2 * M_PI * x / 0.15) * std::cos(2 * M_PI * y / 0.2);
+}
+double fg(double x) {
+  return 0.015 * std::sin(2 * M_PI * x / 0.12);
+}
+DataSet freeform(double noise, double thesis_d, double thesis_l, std::mt19937_64& rng) {
+  DataSet d{"Free form surface", noise, thesis_d, thesis_l, {}, {}};
+  const double h = 1.5e-3, sg = noise * kL;
+  for (double x = -0.06; x <= 0.06; x += h) {
+    for (double y = fg(x); y >= fg(x) - 0.06; y -= h) add(d.surface, Vector3d(x, y, ff(x, y)), sg, rng);
+    for (double z = ff(x, fg(x)) - h; z >= ff(x, fg(x)) - 0.04; z -= h)
+      add(d.surface, Vector3d(x, fg(x), z), sg, rng);
+  }
+  for (double x = -0.05; x <= 0.05; x += 0.5e-3) d.edge.emplace_back(x, fg(x), ff(x, fg(x)));
+  d.edge = core::resample(d.edge, 1.5e-3);
+  return d;
+}
+}  // namespace
+
+TEST(Fusion, ThesisTableSixOneDirectionAndLocationSpace) {
+  std::mt19937_64 rng(61);
+  std::vector<DataSet> sets;
+  sets.push_back(cylinder(rng));
+  sets.push_back(cube(rng));
+  sets.push_back(freeform(0.02, 0.45, 1.22, rng));
+  sets.push_back(freeform(0.05, 1.18, 2.17, rng));
+  std::printf("thesis Table 6.1 (MSE; thesis units unstated, ours mm² at L = 100 mm):\n"
+              "  %-18s %5s | %7s %7s | %9s %9s %9s\n",
+              "data set", "noise", "MSE_d", "MSE_l", "ours MSE0", "ours MSE_d", "ours MSE_l");
+  for (auto& d : sets) {
+    const core::Points noisy = add_hand_noise(d.edge, 0.01 * kL, 0.0, rng, 40e-3, 200e-3);
+    const Vector3d c = core::pca(noisy).mean;
+    const Eigen::Isometry3d off = Eigen::Translation3d(0.004, -0.003, 0.002) * Eigen::Translation3d(c) *
+                                  Eigen::AngleAxisd(6.0 * M_PI / 180, Vector3d(1, 1, 1).normalized()) *
+                                  Eigen::Translation3d(-c);
+    core::Points path;
+    for (const auto& p : noisy) path.push_back(off * p);
+    core::CloudParams cp;
+    cp.crop_radius_m = 0.04;
+    const core::SurfaceCloud cloud = core::process_cloud(d.surface, Vector3d(0.3, -0.4, 0.6), path, cp);
+    const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
+    const auto dirs = core::edge_directions(cloud, 8e-3);
+    auto mse = [&](const Eigen::Isometry3d& T) {
+      double s = 0.0;
+      for (std::size_t i = 0; i < path.size(); ++i) s += (T * path[i] - noisy[i]).squaredNorm();
+      return s / static_cast<double>(path.size()) * 1e6;
+    };
+    core::RegistrationParams rp;
+    const auto loc = core::register_path(path, edges, rp);
+    const auto dir = core::register_path_directions(path, edges, dirs, rp);
+    rp.direction_polish = false;
+    const auto raw = core::register_path_directions(path, edges, dirs, rp);
+    const double m0 = mse(Eigen::Isometry3d::Identity()), ml = mse(loc.T), md = mse(dir.T);
+    std::printf("  %-18s %4.0f%% | %7.2f %7.2f | %9.2f %9.2f %9.2f  (direction only %.2f)\n", d.name, d.noise * 100,
+                d.thesis_d, d.thesis_l, m0, md, ml, mse(raw.T));
+    // Location space (multi-start ICP) registers every set. Direction space registers the cube
+    // and the free-form edges; on the cylinder's rim it does not (it makes the MSE worse here,
+    // where the thesis had 0.57): the rim's directions repeat all around it, and the rotation
+    // about the axis that the directions cannot fix is not recovered by the polish either.
+    EXPECT_LT(ml, 0.2 * m0) << d.name;
+    if (std::string(d.name) != "Cylinder") EXPECT_LT(md, 0.2 * m0) << d.name;
+  }
 }

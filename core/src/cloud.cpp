@@ -277,6 +277,41 @@ std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud
   return out;
 }
 
+std::vector<Vector3d> edge_directions(const SurfaceCloud& cloud, double radius_m) {
+  std::vector<Vector3d> out;
+  if (cloud.points.empty()) return out;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl(cloud.points));
+  std::vector<int> idx;
+  std::vector<float> d2;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (!cloud.edge[i]) continue;
+    const Vector3d& x = cloud.points[i];
+    const Vector3d& n = cloud.normals[i];
+    const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                          static_cast<float>(x.z()));
+    if (tree.radiusSearch(q, radius_m, idx, d2) < 5) {
+      out.emplace_back(Vector3d::Zero());
+      continue;
+    }
+    // Covariance of the neighbours' normals projected onto the tangent plane.
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - n * n.transpose();
+    Vector3d mean = Vector3d::Zero();
+    for (int k : idx) mean += P * cloud.normals[static_cast<std::size_t>(k)];
+    mean /= static_cast<double>(idx.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (int k : idx) {
+      const Vector3d v = P * cloud.normals[static_cast<std::size_t>(k)] - mean;
+      C += v * v.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    const Vector3d c = es.eigenvectors().col(2);  // principal curvature direction
+    const Vector3d d = n.cross(c);
+    out.push_back(d.norm() > 1e-9 ? Vector3d(d.normalized()) : Vector3d::Zero());
+  }
+  return out;
+}
+
 namespace {
 Vector3d direction_at(const Points& p, std::size_t i) {
   const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(p.size() - 1, i + 1);

@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "tracetwin/core/errors.hpp"
+#include "pose_yaml.hpp"
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/rigid_fit.hpp"
 
@@ -182,27 +183,8 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A
   return c;
 }
 
-namespace {
-void write_pose(std::ostringstream& s, const char* key, const Isometry3d& T) {
-  const Eigen::Quaterniond q(T.linear());
-  const Vector3d t = T.translation() * 1e3;
-  s << key << ":\n  xyz_mm: [" << t.x() << ", " << t.y() << ", " << t.z() << "]\n"
-    << "  quat_wxyz: [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z() << "]\n";
-}
-Isometry3d read_pose(hal::ConfigSection s) {
-  const Vector3d t = 1e-3 * s.vector3("xyz_mm", Vector3d::Zero());
-  const std::vector<double> q = s.numbers("quat_wxyz", {1, 0, 0, 0});
-  Isometry3d T = Isometry3d::Identity();
-  if (q.size() != 4 || std::abs(Eigen::Vector4d(q[0], q[1], q[2], q[3]).norm() - 1.0) > 1e-6) {
-    s.error("quat_wxyz", "expected a unit quaternion [w, x, y, z]");
-  } else {
-    T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
-  }
-  T.translation() = t;
-  s.finish();
-  return T;
-}
-}  // namespace
+using detail::read_pose;
+using detail::write_pose;
 
 std::string robot_calibration_yaml(const RobotTrackerCalibration& c) {
   std::ostringstream s;

@@ -73,6 +73,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.cloud.curvature_radius_m =
       mm(cl, "curvature_radius_mm", p.cloud.curvature_radius_m, 0.5, 200.0);
   p.cloud.edge_fraction = cl.number("edge_fraction", p.cloud.edge_fraction, 0.001, 1.0);
+  p.cloud.corner_radius_m = mm(cl, "corner_radius_mm", p.cloud.corner_radius_m, 0.5, 200.0);
   cl.finish();
 
   auto rg = s.section("registration");
@@ -83,7 +84,25 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       rg.number("initial_angle_deg", 180.0 / M_PI * p.registration.initial_angle_rad, 0.0, 90.0);
   p.registration.max_pair_distance_m =
       mm(rg, "max_pair_distance_mm", p.registration.max_pair_distance_m, 0.1, 1000.0);
+  p.registration.direction_space =
+      rg.choice("method", p.registration.direction_space ? "direction" : "location",
+                {"location", "direction"}) == "direction";
+  p.registration.direction_window_m =
+      mm(rg, "direction_window_mm", p.registration.direction_window_m, 0.1, 1000.0);
+  p.registration.direction_polish =
+      rg.boolean("direction_polish", p.registration.direction_polish);
   rg.finish();
+
+  auto sc = s.section("scan");
+  p.scan.standoff_m = mm(sc, "standoff_mm", p.scan.standoff_m, 100.0, 5000.0);
+  p.scan.max_span_m = mm(sc, "max_span_mm", p.scan.max_span_m, 10.0, 5000.0);
+  p.scan.joint_speed_fraction =
+      sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
+  p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);
+  p.scan.measure_s = sc.number("measure_s", p.scan.measure_s, 0.001, 60.0);
+  p.scan.merge_icp = sc.boolean("merge_icp", p.scan.merge_icp);
+  p.scan.merge_max_pair_m = mm(sc, "merge_max_pair_mm", p.scan.merge_max_pair_m, 0.1, 1000.0);
+  sc.finish();
 
   auto fu = s.section("fusion");
   p.fusion.radius_m = mm(fu, "radius_mm", p.fusion.radius_m, 0.5, 1e4);

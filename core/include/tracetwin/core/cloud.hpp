@@ -22,6 +22,10 @@ struct CloudParams {
   int mls_order = 2;                 ///< `mls_order`: its polynomial order
   double curvature_radius_m = 5e-3;  ///< `curvature_radius_mm`: PCA neighbourhood
   double edge_fraction = 0.15;       ///< `edge_fraction`: top curvature share marked as edge
+  /// `corner_radius_mm`: corner_points' face-plane neighbourhood. MLS rounds the faces within
+  /// about its radius of an edge; planes fitted closer than that tilt (at 8 mm with a 10 mm MLS
+  /// radius the corner sat 4.5 mm inside a face seen at 63°; at 20 mm, 0.2 mm: test_scanning).
+  double corner_radius_m = 20e-3;
 };
 
 /// A processed scan in the tracker frame.
@@ -46,6 +50,13 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// (a crease too soft, a border) the point is kept as it is. MLS rounds an edge, so the raw
 /// edge band lies inside the corner; the projected points lie on it.
 Points corner_points(const SurfaceCloud& cloud, double radius_m);
+
+/// Edge directions (thesis §6.4, "direction space"): at every edge point (in the order of
+/// edge_points()), d_s = n × c, c the principal curvature direction, taken as the direction
+/// in the tangent plane along which the normals of the cloud points within `radius_m` vary
+/// most (largest eigenvector of their projected covariance). Unit vectors; the sign is
+/// arbitrary. Points with fewer than 5 neighbours get the zero vector (callers skip them).
+std::vector<Eigen::Vector3d> edge_directions(const SurfaceCloud& cloud, double radius_m);
 
 /// Contact-task target frames (§6.6): z = −N (the tool presses against the surface),
 /// x = D (the path direction, kept), y = z × x; N is re-orthogonalised against D when they are

@@ -8,6 +8,7 @@
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/path.hpp"
 #include "tracetwin/core/registration.hpp"
+#include "tracetwin/core/scanning.hpp"
 #include "tracetwin/hal/config.hpp"
 
 namespace tracetwin::core {
@@ -27,6 +28,7 @@ struct PipelineParams {
   CloudParams cloud;                ///< `pipeline.cloud`
   RegistrationParams registration;  ///< `pipeline.registration`
   SurfaceReconstructParams fusion;  ///< `pipeline.fusion`: surface-assisted reconstruction
+  ScanParams scan;                  ///< `pipeline.scan`: poses, acquisition, merge
 };
 
 /// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.

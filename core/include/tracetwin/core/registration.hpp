@@ -20,6 +20,9 @@ struct RegistrationParams {
   double initial_angle_rad = 5.0 * M_PI / 180.0;  ///< `initial_angle_deg`: the extra starts turn
                                                   ///< the path by ± this about its axes
   double max_pair_distance_m = 20e-3;  ///< `max_pair_distance_mm`: farther pairs are ignored
+  bool direction_space = false;  ///< `method: direction`: rotation in direction space (§6.4)
+  double direction_window_m = 4e-3;  ///< `direction_window_mm`: ± arc length for path tangents
+  bool direction_polish = true;  ///< `direction_polish`: a location-space ICP from the result
 };
 
 struct PathRegistration {
@@ -35,6 +38,29 @@ struct PathRegistration {
 /// for fewer than 3 edge points or path points.
 PathRegistration register_path(const Points& path, const Points& edge_points,
                                const RegistrationParams& params);
+/// The same with every start composed after `initial` (a coarse alignment found otherwise).
+PathRegistration register_path(const Points& path, const Points& edge_points,
+                               const RegistrationParams& params, const Eigen::Isometry3d& initial);
+
+/// Unit tangent at every path point: the chord between the points ±`half_window_m` of arc
+/// length away (clipped at the ends). Throws StageError("registration") for < 2 points.
+std::vector<Eigen::Vector3d> path_directions(const Points& path, double half_window_m);
+
+/// The direction-space registration (thesis §6.4, Fig. 6.7): the path's tangents and the
+/// surface's edge directions (d_s = n × c, cloud.hpp edge_directions) are points on the unit
+/// sphere (a direction and its opposite are the same line, so both signs of d_s are used);
+/// outliers among the surface directions are removed (fewer than 5 neighbours within c·σ of
+/// the 5th-neighbour distances, c = 2); a rotation-only ICP on the sphere (Kabsch, no
+/// centring) from the same starts as register_path gives R, turning the path about its
+/// centroid; the translation then comes from a translation-only ICP to the edge points. The
+/// rotation is invariant to any offset between the sets, so a large shift does not trap it.
+/// With direction_polish, register_path (all its starts) refines the result from there.
+/// A straight path (tangents in one cluster) cannot fix a turn about itself: the smallest
+/// rotation between the mean directions is used (Rodrigues), as for straight lines. Throws
+/// StageError("registration") for fewer than 3 edge points / directions or a size mismatch.
+PathRegistration register_path_directions(const Points& path, const Points& edge_points,
+                                          const std::vector<Eigen::Vector3d>& edge_directions,
+                                          const RegistrationParams& params);
 
 /// `pipeline.reconstruct` for the surface-assisted variant.
 struct SurfaceReconstructParams {

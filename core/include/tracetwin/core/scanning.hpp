@@ -1,0 +1,115 @@
+// Scanning the workpiece (thesis §5.2–§5.4): scan poses from the path (eq. 5.1–5.3),
+// acquisition with the scanner measured by the tracker (eq. 5.4/5.5), merging later scans into
+// the first one's frame, and the refinement of the scanner's calibration from indicated
+// features (eq. 5.6–5.8). Devices only through hal::.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/geometry.hpp"
+#include "tracetwin/core/registration.hpp"
+#include "tracetwin/hal/depth_camera.hpp"
+#include "tracetwin/hal/robot.hpp"
+#include "tracetwin/hal/tracker.hpp"
+
+namespace tracetwin::core {
+
+/// `pipeline.scan`.
+struct ScanParams {
+  double standoff_m = 0.55;  ///< `standoff_mm`: scanner to path (Kinect ≈ 50–55 cm, §5.2)
+  double max_span_m = 0.30;  ///< `max_span_mm`: the longest stretch of path one scan covers
+  double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
+  double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
+  double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
+  bool merge_icp = true;  ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
+  double merge_max_pair_m = 10e-3;  ///< `merge_max_pair_mm`: pairs farther apart are ignored
+};
+
+/// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
+/// the tracked body that carries it (T_TF^S of §5.4 with TF the tracked body).
+struct ScannerCalibration {
+  std::string body = "scanner";  ///< the tracker's rigid body on the scanner
+  Eigen::Isometry3d T_body_scanner = Eigen::Isometry3d::Identity();
+};
+
+/// Eq. 5.1–5.2: the scanner target frame (in the tracker frame) for path point `p` with
+/// normal `N` (out of the surface): R_b = robot − p, made perpendicular to N; axes
+/// (−R_b × N, R_b, −N), origin p + standoff·N. The image's y axis points toward the robot.
+/// Throws StageError("scan planning") when R_b is parallel to N.
+Eigen::Isometry3d scanner_target(const Eigen::Vector3d& p, const Eigen::Vector3d& N,
+                                 const Eigen::Vector3d& robot_position, double standoff_m);
+
+/// Scan targets for a path: the path is cut into stretches of at most max_span (by arc
+/// length), one target at each stretch's centre of mass. N is `normal` when given (from a
+/// previous scan), else the path's third principal component with the sign of `up` (the robot
+/// base's z axis in the tracker frame); a straight path has no third component (its second
+/// and third eigenvalues are alike) and uses `up` made perpendicular to the path. Throws
+/// StageError("scan planning") for fewer than 2 path points.
+std::vector<Eigen::Isometry3d> plan_scans(const Points& path, const Eigen::Vector3d& robot_position,
+                                          const Eigen::Vector3d& up, const ScanParams& params,
+                                          const std::optional<Eigen::Vector3d>& normal = {});
+
+/// Eq. 5.3: T_base_flange = T_base_tracker · T_tracker_scanner · (T_flange_scanner)⁻¹.
+Eigen::Isometry3d scan_flange_target(const Eigen::Isometry3d& T_base_tracker,
+                                     const Eigen::Isometry3d& T_tracker_scanner,
+                                     const Eigen::Isometry3d& T_flange_scanner);
+
+/// One acquired scan.
+struct Scan {
+  hal::DepthFrame frame;  ///< as captured (camera frame)
+  Eigen::Isometry3d T_tracker_body = Eigen::Isometry3d::Identity();  ///< measured (T_T^TF)
+  Eigen::Isometry3d T_tracker_scanner =
+      Eigen::Isometry3d::Identity();  ///< T_tracker_body · T_body_scanner (eq. 5.5)
+  Eigen::Isometry3d merge = Eigen::Isometry3d::Identity();  ///< later scans: ICP to the first
+  double merge_rms_m = 0.0;
+  Points points;  ///< in the tracker frame, merge applied
+};
+
+/// Moves to each flange target (MOVJ), waits settle_s, measures the scanner's body with the
+/// tracker (not the robot's belief, §5.3), captures one depth frame and transforms it into the
+/// tracker frame. Throws StageError("scan") naming the pose when the body is not tracked
+/// there or the frame has no valid pixel.
+std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
+                                const std::vector<Eigen::Isometry3d>& flange_targets,
+                                const ScannerCalibration& calibration, const ScanParams& params);
+
+/// §5.3: scans after the first are aligned to it by ICP on their overlap (point to point,
+/// pairs within merge_max_pair_m; a scan with fewer than 100 overlapping points is left as
+/// measured), then all points are concatenated.
+Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
+
+/// `tracetwin calibrate scanner` (§5.4).
+struct ScannerRefineParams {
+  double search_m = 30e-3;      ///< the coarse translation search spans ± this per axis
+  double search_step_m = 3e-3;  ///< its grid step
+  RegistrationParams icp;       ///< the fine alignment
+};
+struct ScannerRefinement {
+  Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();  ///< moves the scan onto the features
+  Eigen::Isometry3d T_B = Eigen::Isometry3d::Identity();    ///< eq. 5.7
+  ScannerCalibration calibration;                           ///< eq. 5.8: T_B · T_TF^S
+  double coarse_shift_m = 0.0;                              ///< the coarse search's result
+  double rms_m = 0.0;                                       ///< features to scan after ICP
+};
+/// Eq. 5.6–5.8: `indicated` are feature points the operator traced (tracker frame), `scan_edges`
+/// the scan's edge (corner) points in the tracker frame as transformed with `T_tracker_body`
+/// and the current calibration. A coarse translation search (a grid over ± search_m, scored by
+/// the mean distance capped at one step) finds where the features lie in the scan; ICP then
+/// gives T_ICP (T_ICP · scan ≈ features), T_B = (T_T^TF)⁻¹ T_ICP T_T^TF and the new calibration
+/// T_B · T_TF^S. The features must fix all six degrees of freedom (e.g. three edges meeting at a
+/// corner). Throws StageError("scanner calibration") for too few points.
+ScannerRefinement refine_scanner_calibration(const Points& indicated, const Points& scan_edges,
+                                             const Eigen::Isometry3d& T_tracker_body,
+                                             const ScannerCalibration& current,
+                                             const ScannerRefineParams& params);
+
+/// The scanner calibration as YAML (`body`, `body_scanner`: {xyz_mm, quat_wxyz}) and back;
+/// reading throws hal::ConfigError naming the file, line and field.
+std::string scanner_calibration_yaml(const ScannerCalibration& c);
+ScannerCalibration read_scanner_calibration(const std::string& file);
+
+}  // namespace tracetwin::core

@@ -1,0 +1,249 @@
+#include "tracetwin/core/scanning.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <Eigen/Eigenvalues>
+
+#include "pose_yaml.hpp"
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/hal/config.hpp"
+
+namespace tracetwin::core {
+
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+
+Isometry3d scanner_target(const Vector3d& p, const Vector3d& N_in, const Vector3d& robot,
+                          double standoff) {
+  const Vector3d N = N_in.normalized();
+  Vector3d Rb = robot - p;  // eq. 5.1
+  Rb -= Rb.dot(N) * N;
+  if (Rb.norm() < 1e-6) {
+    throw StageError("scan planning",
+                     "the direction to the robot is parallel to the path's normal: no image "
+                     "orientation toward the robot");
+  }
+  Rb.normalize();
+  Isometry3d T = Isometry3d::Identity();  // eq. 5.2
+  T.linear().col(0) = -Rb.cross(N);
+  T.linear().col(1) = Rb;
+  T.linear().col(2) = -N;
+  T.translation() = p + standoff * N;
+  return T;
+}
+
+std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, const Vector3d& up,
+                                   const ScanParams& params,
+                                   const std::optional<Vector3d>& normal) {
+  if (path.size() < 2) throw StageError("scan planning", "the path has fewer than 2 points");
+  const Pca pc = pca(path);
+  Vector3d N;
+  if (normal) {
+    N = normal->normalized();
+  } else {
+    const Vector3d a = pc.axes.col(0);
+    const double l2 = pc.variances(1), l3 = pc.variances(2);
+    if (l2 < 1e-4 * pc.variances(0) || l3 > 0.25 * l2) {  // no distinct third component: a (nearly) straight path
+      N = up - up.dot(a) * a;
+    } else {
+      N = pc.axes.col(2);
+    }
+    if (N.norm() < 1e-9) {
+      throw StageError("scan planning", "the path runs along the robot's up axis: no normal");
+    }
+    N.normalize();
+    if (N.dot(up) < 0) N = -N;
+  }
+  // Stretches of at most max_span of arc length.
+  const double length = polyline_length(path);
+  const int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+  std::vector<Isometry3d> out;
+  double s = 0.0;
+  std::size_t i = 0;
+  for (int k = 0; k < n; ++k) {
+    const double end = length * (k + 1) / n;
+    Vector3d sum = path[i];
+    int count = 1;
+    while (i + 1 < path.size() && s + (path[i + 1] - path[i]).norm() <= end + 1e-12) {
+      s += (path[i + 1] - path[i]).norm();
+      ++i;
+      sum += path[i];
+      ++count;
+    }
+    out.push_back(scanner_target(sum / count, N, robot, params.standoff_m));
+  }
+  return out;
+}
+
+Isometry3d scan_flange_target(const Isometry3d& T_base_tracker, const Isometry3d& T_tracker_scanner,
+                              const Isometry3d& T_flange_scanner) {
+  return T_base_tracker * T_tracker_scanner * T_flange_scanner.inverse();  // eq. 5.3
+}
+
+std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
+                                const std::vector<Isometry3d>& targets,
+                                const ScannerCalibration& cal, const ScanParams& params) {
+  if (targets.empty()) throw StageError("scan", "no scan poses");
+  std::vector<Scan> scans;
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    hal::ToolPoseWaypoint w;
+    w.pose = targets[k];
+    w.motion = hal::MotionType::Joint;
+    w.joint_speed_fraction = params.joint_speed_fraction;
+    robot.move_to(w);
+    if (params.settle_s > 0.0) tracker.measure(cal.body, params.settle_s);  // lets time pass
+    const hal::RigidBodySample s = tracker.measure(cal.body, params.measure_s);
+    if (!s.valid) {
+      throw StageError("scan", "the tracker does not see the scanner's body '" + cal.body +
+                                   "' at scan pose " + std::to_string(k));
+    }
+    Scan scan;
+    scan.frame = camera.capture();
+    if (scan.frame.points.empty()) {
+      throw StageError("scan", "the depth frame at scan pose " + std::to_string(k) +
+                                   " has no valid pixel (nothing within the camera's range)");
+    }
+    scan.T_tracker_body = s.pose;
+    scan.T_tracker_scanner = s.pose * cal.T_body_scanner;  // eq. 5.5
+    scan.points.reserve(scan.frame.points.size());
+    for (const auto& p : scan.frame.points) scan.points.push_back(scan.T_tracker_scanner * p);
+    scans.push_back(std::move(scan));
+  }
+  return scans;
+}
+
+namespace {
+Points every_nth(const Points& p, std::size_t target) {
+  const std::size_t step = std::max<std::size_t>(1, p.size() / std::max<std::size_t>(1, target));
+  Points out;
+  for (std::size_t i = 0; i < p.size(); i += step) out.push_back(p[i]);
+  return out;
+}
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Points& p) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
+  c->reserve(p.size());
+  for (const auto& x : p)
+    c->push_back(pcl::PointXYZ(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                               static_cast<float>(x.z())));
+  return c;
+}
+pcl::PointXYZ pt(const Vector3d& x) {
+  return {static_cast<float>(x.x()), static_cast<float>(x.y()), static_cast<float>(x.z())};
+}
+}  // namespace
+
+Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
+  if (scans.empty()) throw StageError("scan", "no scans to merge");
+  Points all = scans[0].points;
+  if (params.merge_icp && scans.size() > 1) {
+    const Points reference = every_nth(scans[0].points, 20000);
+    for (std::size_t k = 1; k < scans.size(); ++k) {
+      const Points moving = every_nth(scans[k].points, 3000);
+      RegistrationParams rp;
+      rp.max_pair_distance_m = params.merge_max_pair_m;
+      rp.initial_angle_rad = 0.5 * M_PI / 180.0;
+      // Overlap: moving points with a reference point within the pair limit.
+      pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+      tree.setInputCloud(to_pcl(reference));
+      std::vector<int> idx(1);
+      std::vector<float> d2(1);
+      Points overlap;
+      for (const auto& x : moving)
+        if (tree.nearestKSearch(pt(x), 1, idx, d2) == 1 &&
+            d2[0] <= rp.max_pair_distance_m * rp.max_pair_distance_m)
+          overlap.push_back(x);
+      if (overlap.size() < 100) continue;
+      const PathRegistration r = register_path(overlap, reference, rp);
+      scans[k].merge = r.T;
+      scans[k].merge_rms_m = r.rms_m;
+      for (auto& p : scans[k].points) p = r.T * p;
+    }
+  }
+  for (std::size_t k = 1; k < scans.size(); ++k)
+    all.insert(all.end(), scans[k].points.begin(), scans[k].points.end());
+  return all;
+}
+
+ScannerRefinement refine_scanner_calibration(const Points& indicated, const Points& scan_edges,
+                                             const Isometry3d& T_tracker_body,
+                                             const ScannerCalibration& current,
+                                             const ScannerRefineParams& p) {
+  if (indicated.size() < 3) {
+    throw StageError("scanner calibration", "fewer than 3 indicated feature points");
+  }
+  if (scan_edges.size() < 3) {
+    throw StageError("scanner calibration", "fewer than 3 edge points in the scan");
+  }
+  if (p.search_step_m <= 0.0 || p.search_m < 0.0) {
+    throw StageError("scanner calibration", "the coarse search needs a positive step");
+  }
+  // Coarse: the translation of the features that best meets the scan's edges.
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_pcl(scan_edges));
+  const Points feat = every_nth(indicated, 150);
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  // Coarse to fine: a grid with twice the step over the whole span, then the step around it.
+  auto search = [&](const Vector3d& centre, double span, double step) {
+    const int n = static_cast<int>(std::floor(span / step + 1e-9));
+    const double cap2 = step * step;
+    double best = std::numeric_limits<double>::infinity();
+    Vector3d at = centre;
+    for (int i = -n; i <= n; ++i)
+      for (int j = -n; j <= n; ++j)
+        for (int k = -n; k <= n; ++k) {
+          const Vector3d t = centre + step * Vector3d(i, j, k);
+          double score = 0.0;
+          for (const auto& x : feat) {
+            tree.nearestKSearch(pt(x + t), 1, idx, d2);
+            score += std::min(static_cast<double>(d2[0]), cap2);
+          }
+          if (score < best - 1e-15) best = score, at = t;
+        }
+    return at;
+  };
+  const Vector3d coarse = search(Vector3d::Zero(), p.search_m, 2.0 * p.search_step_m);
+  const Vector3d shift = search(coarse, 2.0 * p.search_step_m, p.search_step_m);
+  Isometry3d initial = Isometry3d::Identity();
+  initial.translation() = shift;
+  const PathRegistration reg = register_path(indicated, scan_edges, p.icp, initial);
+  ScannerRefinement out;
+  out.coarse_shift_m = shift.norm();
+  out.rms_m = reg.rms_m;
+  out.T_icp = reg.T.inverse();  // moves the scan onto the features
+  out.T_B = T_tracker_body.inverse() * out.T_icp * T_tracker_body;  // eq. 5.7
+  out.calibration.body = current.body;
+  out.calibration.T_body_scanner = out.T_B * current.T_body_scanner;  // eq. 5.8
+  return out;
+}
+
+std::string scanner_calibration_yaml(const ScannerCalibration& c) {
+  std::ostringstream s;
+  s.precision(12);
+  s << "# Scanner calibration (tracetwin calibrate scanner): the Kinect's optical frame\n"
+       "# (x right, y down, z forward) in the tracked body's frame, eq. 5.8\n"
+    << "body: " << c.body << "\n";
+  detail::write_pose(s, "body_scanner", c.T_body_scanner);
+  return s.str();
+}
+
+ScannerCalibration read_scanner_calibration(const std::string& file) {
+  auto d = std::make_shared<hal::ConfigDiagnostics>();
+  hal::ConfigSection root = hal::ConfigSection::load_file(file, d);
+  ScannerCalibration c;
+  c.body = root.text("body", "scanner");
+  if (!root.has("body_scanner")) root.error("body_scanner", "is required");
+  c.T_body_scanner = detail::read_pose(root.section("body_scanner"));
+  root.finish();
+  d->throw_if_any();
+  return c;
+}
+
+}  // namespace tracetwin::core

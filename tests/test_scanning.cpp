@@ -1,0 +1,168 @@
+// Scan planning (eq. 5.1–5.3) and the scanner calibration refinement (eq. 5.6–5.8) on a
+// synthetic box scan.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+
+#include "path_curves.hpp"
+#include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/scanning.hpp"
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/kinematics.hpp"
+
+using namespace tracetwin;
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+
+TEST(ScanPlanning, TargetFrameFollowsEquationFiveTwo) {
+  const Vector3d p(0.6, 0.1, 0.3), N = Vector3d(0.1, 0.0, 1.0).normalized(), robot(0, 0, 0.4);
+  const Isometry3d T = core::scanner_target(p, N, robot, 0.55);
+  const Eigen::Matrix3d R = T.linear();
+  EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+  EXPECT_LT((R.col(2) + N).norm(), 1e-12);                        // looks against the normal
+  EXPECT_LT((T.translation() - (p + 0.55 * N)).norm(), 1e-12);    // at the stand-off
+  EXPECT_GT(R.col(1).dot((robot - p).normalized()), 0.9);          // image y toward the robot
+  // The path point is on the optical axis.
+  const Vector3d in_cam = T.inverse() * p;
+  EXPECT_NEAR(in_cam.x(), 0.0, 1e-12);
+  EXPECT_NEAR(in_cam.y(), 0.0, 1e-12);
+  EXPECT_NEAR(in_cam.z(), 0.55, 1e-12);
+  EXPECT_THROW(core::scanner_target(p, Vector3d::UnitZ(), p + Vector3d(0, 0, 1), 0.55),
+               core::StageError);
+}
+
+TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
+  const Vector3d up = Vector3d::UnitZ(), robot(0, 0, 0.4);
+  core::ScanParams sp;
+  // A straight 0.7 m line: three stretches of ≤ 0.3 m, normal = up.
+  core::Points line;
+  for (double x = 0.3; x <= 1.0 + 1e-9; x += 1e-3) line.emplace_back(x, 0.2, 0.35);
+  const auto t = core::plan_scans(line, robot, up, sp);
+  ASSERT_EQ(t.size(), 3u);
+  for (const auto& T : t) {
+    EXPECT_LT((T.linear().col(2) + up).norm(), 1e-9);
+    EXPECT_NEAR(T.translation().z(), 0.35 + 0.55, 1e-9);
+  }
+  EXPECT_NEAR(t[0].translation().x(), 0.3 + 0.7 / 6, 2e-3);
+  EXPECT_NEAR(t[2].translation().x(), 1.0 - 0.7 / 6, 2e-3);
+  // An arc in a tilted plane: the normal is its plane's, signed up.
+  const Isometry3d tilt(Eigen::AngleAxisd(0.3, Vector3d::UnitX()));
+  core::Points arc;
+  for (double a = 0; a <= M_PI / 2; a += 0.01)
+    arc.push_back(tilt * Vector3d(0.1 * std::cos(a), 0.1 * std::sin(a), 0.0) +
+                  Vector3d(0.6, 0, 0.3));
+  const auto ta = core::plan_scans(arc, robot, up, sp);
+  ASSERT_EQ(ta.size(), 1u);
+  EXPECT_LT((ta[0].linear().col(2) + tilt.linear().col(2)).norm(), 1e-6);
+  // A given normal (from a previous scan) wins.
+  const auto tn = core::plan_scans(arc, robot, up, sp, Vector3d(0, 0, 1));
+  EXPECT_LT((tn[0].linear().col(2) + up).norm(), 1e-12);
+  EXPECT_THROW(core::plan_scans({Vector3d::Zero()}, robot, up, sp), core::StageError);
+  // Eq. 5.3 puts the scanner where eq. 5.2 wants it.
+  const Isometry3d T_base_tracker(Eigen::Translation3d(0.1, 0.2, 0.3) *
+                                  Eigen::AngleAxisd(0.4, Vector3d::UnitZ()));
+  const Isometry3d T_flange_scanner(Eigen::Translation3d(0.0375, -0.1, 0.081));
+  const Isometry3d F = core::scan_flange_target(T_base_tracker, ta[0], T_flange_scanner);
+  EXPECT_LT(hal::position_distance(T_base_tracker.inverse() * F * T_flange_scanner, ta[0]), 1e-12);
+}
+
+namespace {
+// A 250 × 120 × 80 mm box (bottom centre at the origin) as a Kinect-like scanner at `eye`
+// sees it: top, front (y−) and right (x+) faces, 1.5 mm apart, σ 1.3 mm along the line of
+// sight (Kinect v1 at ≈ 0.6 m, REFERENCE.md §2).
+const Vector3d kHalf(0.125, 0.06, 0.04);
+core::Points box_scan(const Vector3d& eye, std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1.3e-3);
+  core::Points pts;
+  const double h = 1.5e-3;
+  auto add = [&](const Vector3d& p) { pts.push_back(p + n(rng) * (p - eye).normalized()); };
+  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
+    for (double y = -kHalf.y(); y <= kHalf.y(); y += h) add(Vector3d(x, y, 0.08));
+  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
+    for (double z = 0; z <= 0.08; z += h) add(Vector3d(x, -kHalf.y(), z));
+  for (double y = -kHalf.y(); y <= kHalf.y(); y += h)
+    for (double z = 0; z <= 0.08; z += h) add(Vector3d(kHalf.x(), y, z));
+  return pts;
+}
+// What the operator indicates with the pen: the three edges that meet at the top front right
+// corner, each but its last 5 mm, traced slowly (0.1 mm noise; the tracker's static σ is
+// 0.024 mm).
+core::Points corner_edges(std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 0.1e-3);
+  const Vector3d c(kHalf.x(), -kHalf.y(), 0.08);
+  core::Points p;
+  for (const auto& [d, len] : {std::pair{Vector3d(-1, 0, 0), 0.25}, std::pair{Vector3d(0, 1, 0), 0.12},
+                               std::pair{Vector3d(0, 0, -1), 0.08}})
+    for (double s = 2e-3; s <= len - 5e-3; s += 1.5e-3)
+      p.push_back(c + s * d + Vector3d(n(rng), n(rng), n(rng)));
+  return p;
+}
+}  // namespace
+
+TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
+  std::mt19937_64 rng(11);
+  // The scanner 0.55 m from the corner, looking at it from above the front right.
+  const Vector3d corner(kHalf.x(), -kHalf.y(), 0.08);
+  const Vector3d eye = corner + 0.55 * Vector3d(0.35, -0.45, 0.82).normalized();
+  const Vector3d z = (corner - eye).normalized();
+  const Vector3d x = z.cross(Vector3d::UnitZ()).normalized();
+  Isometry3d T_tracker_scanner = Isometry3d::Identity();
+  T_tracker_scanner.linear() << x, z.cross(x), z;
+  T_tracker_scanner.translation() = eye;
+  const Isometry3d T_body_scanner_true(Eigen::Translation3d(0.0375, 0.0, 0.021));
+  const Isometry3d T_tracker_body = T_tracker_scanner * T_body_scanner_true.inverse();
+  // The calibration in hand is off by 2° and 5 mm.
+  core::ScannerCalibration guess;
+  guess.T_body_scanner =
+      T_body_scanner_true * Eigen::Translation3d(Vector3d(3, -4, 0).normalized() * 5e-3) *
+      Eigen::AngleAxisd(2.0 * M_PI / 180.0, Vector3d(1, 2, -1).normalized());
+  // The scan in the camera frame, transformed with the measured body pose and the guess.
+  const core::Points world = box_scan(eye, rng);
+  core::Points scan;
+  for (const auto& p : world)
+    scan.push_back(T_tracker_body * guess.T_body_scanner * T_tracker_scanner.inverse() * p);
+  const core::Points indicated = corner_edges(rng);
+  core::CloudParams cp;
+  cp.crop_radius_m = 0.05;  // the scan can be ~25 mm off before the refinement
+  const core::SurfaceCloud cloud =
+      core::process_cloud(scan, T_tracker_body * guess.T_body_scanner.translation(), indicated,
+                          cp);
+  const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
+  const double before_mm =
+      hal::position_distance(guess.T_body_scanner, T_body_scanner_true) * 1e3;
+  const double before_deg =
+      hal::rotation_distance(guess.T_body_scanner, T_body_scanner_true) * 180 / M_PI;
+  const core::ScannerRefinement r =
+      core::refine_scanner_calibration(indicated, edges, T_tracker_body, guess, {});
+  const double after_mm =
+      hal::position_distance(r.calibration.T_body_scanner, T_body_scanner_true) * 1e3;
+  const double after_deg =
+      hal::rotation_distance(r.calibration.T_body_scanner, T_body_scanner_true) * 180 / M_PI;
+  std::printf(
+      "scanner calibration: before %.2f mm / %.2f deg, after %.3f mm / %.3f deg (coarse shift "
+      "%.1f mm, ICP rms %.2f mm, %zu edge points)\n",
+      before_mm, before_deg, after_mm, after_deg, r.coarse_shift_m * 1e3, r.rms_m * 1e3,
+      edges.size());
+  EXPECT_LT(after_deg, 0.2);
+  EXPECT_LT(after_mm, 0.5);
+  // The YAML round trip keeps it.
+  const std::string file = ::testing::TempDir() + "scanner_calibration.yaml";
+  std::ofstream(file) << core::scanner_calibration_yaml(r.calibration);
+  const core::ScannerCalibration back = core::read_scanner_calibration(file);
+  EXPECT_EQ(back.body, "scanner");
+  EXPECT_LT(hal::position_distance(back.T_body_scanner, r.calibration.T_body_scanner), 1e-9);
+  std::ofstream(file) << "body: scanner\nbody_scanner:\n  xyz_mm: [1, 2]\n";
+  try {
+    core::read_scanner_calibration(file);
+    ADD_FAILURE() << "a two-element xyz_mm was accepted";
+  } catch (const hal::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("xyz_mm"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(core::refine_scanner_calibration({}, edges, T_tracker_body, guess, {}),
+               core::StageError);
+}
