@@ -6,11 +6,12 @@
 #include <random>
 
 #include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/registration.hpp"
 
 using namespace tracetwin;
 
-static void BM_CloudChain640x480(benchmark::State& state) {
-  std::mt19937_64 rng(1);
+namespace {
+core::Points frame_640x480(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1e-3);
   core::Points cloud;
   cloud.reserve(640 * 480);
@@ -20,6 +21,13 @@ static void BM_CloudChain640x480(benchmark::State& state) {
       const bool on_box = std::abs(x) < 0.125 && std::abs(y) < 0.06;
       cloud.emplace_back(x, y, (on_box ? 0.08 : 0.0) + n(rng));
     }
+  return cloud;
+}
+}  // namespace
+
+static void BM_CloudChain640x480(benchmark::State& state) {
+  std::mt19937_64 rng(1);
+  const core::Points cloud = frame_640x480(rng);
   core::Points path;
   for (double x = -0.1; x <= 0.1; x += 1.5e-3) path.emplace_back(x, -0.06, 0.08);
   std::size_t kept = 0;
@@ -32,5 +40,31 @@ static void BM_CloudChain640x480(benchmark::State& state) {
   state.counters["points_out"] = static_cast<double>(kept);
 }
 BENCHMARK(BM_CloudChain640x480)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The fusion of a 20 cm path with that frame: the cloud chain, corner points, ICP of the
+// path to them, surface-assisted reconstruction, path normals and contact frames.
+static void BM_Fusion20cm(benchmark::State& state) {
+  std::mt19937_64 rng(2);
+  const core::Points cloud = frame_640x480(rng);
+  std::normal_distribution<double> n(0.0, 0.7e-3);
+  core::Points path;
+  for (double x = -0.1; x <= 0.1; x += 1.5e-3)
+    path.emplace_back(x + n(rng), -0.06 + 0.002 + n(rng), 0.08 + 0.001 + n(rng));
+  std::size_t frames = 0;
+  for (auto _ : state) {
+    const core::CloudParams cp;
+    const auto c = core::process_cloud(cloud, Eigen::Vector3d(0, 0, 0.65), path, cp);
+    const auto edges = core::corner_points(c, cp.corner_radius_m);
+    const auto reg = core::register_path(path, edges, core::RegistrationParams{});
+    core::Points aligned;
+    for (const auto& p : path) aligned.push_back(reg.T * p);
+    const auto rec = core::reconstruct_with_surface(aligned, edges, c.points, {});
+    const auto normals = core::path_normals(rec, c, 5e-3, Eigen::Vector3d::UnitZ());
+    frames = core::contact_frames(rec, normals).size();
+  }
+  state.counters["path_points"] = static_cast<double>(path.size());
+  state.counters["frames"] = static_cast<double>(frames);
+}
+BENCHMARK(BM_Fusion20cm)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 BENCHMARK_MAIN();
