@@ -7,6 +7,7 @@ add_library(tracetwin_core
   src/kalman.cpp
   src/params.cpp
   src/path.cpp
+  src/pipeline.cpp
   src/reconstruction.cpp
   src/registration.cpp
   src/scanning.cpp

@@ -88,4 +88,10 @@
     </body>
 
   </worldbody>
+  <contact>
+    <!-- The contact tool is taken as ideally compliant along its axis (a spring-loaded tip, or
+         force control on a real cell): it does not push the workpiece, so a contact task's
+         final run measures the robot's positioning, not a collision. -->
+    <exclude body1="tool" body2="workpiece"/>
+  </contact>
 </mujoco>

@@ -39,6 +39,7 @@ TEST(ScanPlanning, TargetFrameFollowsEquationFiveTwo) {
 TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
   const Vector3d up = Vector3d::UnitZ(), robot(0, 0, 0.4);
   core::ScanParams sp;
+  sp.side_tilt_rad = 0.0;
   // A straight 0.7 m line: three stretches of ≤ 0.3 m, normal = up.
   core::Points line;
   for (double x = 0.3; x <= 1.0 + 1e-9; x += 1e-3) line.emplace_back(x, 0.2, 0.35);
@@ -63,6 +64,16 @@ TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
   const auto tn = core::plan_scans(arc, robot, up, sp, Vector3d(0, 0, 1));
   EXPECT_LT((tn[0].linear().col(2) + up).norm(), 1e-12);
   EXPECT_THROW(core::plan_scans({Vector3d::Zero()}, robot, up, sp), core::StageError);
+  // Side views: two per stretch, ± the tilt about the path direction, both at the stand-off.
+  core::ScanParams side = sp;
+  side.side_tilt_rad = 25.0 * M_PI / 180.0;
+  const auto ts = core::plan_scans(line, robot, up, side);
+  ASSERT_EQ(ts.size(), 6u);
+  for (const auto& T : ts) {
+    EXPECT_NEAR(std::acos(-T.linear().col(2).dot(up)), side.side_tilt_rad, 1e-9);
+    EXPECT_NEAR(std::abs(T.linear().col(2).x()), 0.0, 1e-9);  // turned about the path (x)
+  }
+  EXPECT_GT(ts[0].translation().y() * ts[1].translation().y() < 0.2 * 0.2 ? 1 : 0, 0);
   // Eq. 5.3 puts the scanner where eq. 5.2 wants it.
   const Isometry3d T_base_tracker(Eigen::Translation3d(0.1, 0.2, 0.3) *
                                   Eigen::AngleAxisd(0.4, Vector3d::UnitZ()));

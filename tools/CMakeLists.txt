@@ -1,12 +1,21 @@
 # The tracetwin command line (a library, so its pieces are testable), and the benchmarks.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
+# plotly.js from Debian's python3-plotly (tools/bootstrap), inlined into every report.html.
+find_file(TRACETWIN_PLOTLY_JS plotly.js PATHS /usr/share/python3-plotly NO_DEFAULT_PATH)
+if(NOT TRACETWIN_PLOTLY_JS)
+  message(FATAL_ERROR "plotly.js not found in /usr/share/python3-plotly: run tools/bootstrap")
+endif()
+
 add_library(tracetwin_cli STATIC
+  src/evaluate.cpp
+  src/run.cpp
   src/images.cpp
   src/probe.cpp
   src/wiring.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_hal
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs tracetwin_warnings)

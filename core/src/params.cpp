@@ -96,6 +96,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   auto sc = s.section("scan");
   p.scan.standoff_m = mm(sc, "standoff_mm", p.scan.standoff_m, 100.0, 5000.0);
   p.scan.max_span_m = mm(sc, "max_span_mm", p.scan.max_span_m, 10.0, 5000.0);
+  p.scan.side_tilt_rad =
+      M_PI / 180.0 * sc.number("side_tilt_deg", 180.0 / M_PI * p.scan.side_tilt_rad, 0.0, 60.0);
   p.scan.joint_speed_fraction =
       sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);

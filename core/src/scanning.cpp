@@ -69,6 +69,7 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
   std::size_t i = 0;
   for (int k = 0; k < n; ++k) {
     const double end = length * (k + 1) / n;
+    const std::size_t first = i;
     Vector3d sum = path[i];
     int count = 1;
     while (i + 1 < path.size() && s + (path[i + 1] - path[i]).norm() <= end + 1e-12) {
@@ -77,7 +78,17 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
       sum += path[i];
       ++count;
     }
-    out.push_back(scanner_target(sum / count, N, robot, params.standoff_m));
+    const Vector3d centre = sum / count;
+    if (params.side_tilt_rad <= 0.0 || i <= first) {
+      out.push_back(scanner_target(centre, N, robot, params.standoff_m));
+      continue;
+    }
+    Vector3d d = pca(path, first, i + 1).axes.col(0);
+    d = (d - d.dot(N) * N).normalized();
+    for (double sign : {1.0, -1.0}) {
+      const Vector3d Nk = Eigen::AngleAxisd(sign * params.side_tilt_rad, d) * N;
+      out.push_back(scanner_target(centre, Nk, robot, params.standoff_m));
+    }
   }
   return out;
 }

@@ -34,6 +34,7 @@ Scenario load_scenario(const std::string& file, const std::vector<std::string>& 
   s.operator_ = root.section("operator");
   s.pipeline = root.section("pipeline");
   s.expect = root.section("expect");
+  s.calibration = root.section("calibration");
   ConfigSection devices = root.section("devices");
   if (!root.has("devices")) root.error("devices", "is required: expected tracker, camera, robot");
   s.tracker = read_device(devices, "tracker");

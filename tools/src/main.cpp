@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "probe.hpp"
+#include "run.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -28,7 +29,11 @@ Usage:
       Validate a scenario or hardware config: prints "ok" (exit 0) or every problem with
       file, line, field and what was expected (exit 2).
   tracetwin run [SCENARIO] [--out DIR] [--seed N] [--set KEY=VALUE ...]
-      Run the pipeline headless and write a report.               (not built yet)
+      Run the pipeline headless (teach, filter, segment, scan, fuse, program, test run,
+      local correction, final run); progress per stage on stderr; writes DIR/report.json,
+      report.html, the programs (.JBI, .csv) and depth PNGs (default DIR out/<scenario>).
+      Exit 0: completed within the scenario's expect: bounds; 1: completed, a bound missed;
+      2: an error (the report names the stage).
   tracetwin probe robot [SCENARIO] --json
       Measure the simulated robot: absolute accuracy over the table (nominal vs actual
       kinematics), IK success and rate, real-time factor; prints one JSON object.
@@ -98,6 +103,24 @@ int cmd_check(const std::vector<std::string>& a) {
 }
 
 int not_built(const std::string& what, const std::string& issue);
+
+int cmd_run(const std::vector<std::string>& a) {
+  std::vector<std::string> rest{a[0], a[1]};
+  std::string out_dir;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    if (a[i] == "--out") {
+      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
+      out_dir = a[++i];
+      continue;
+    }
+    rest.push_back(a[i]);
+  }
+  const Args args = parse_scenario_args(rest, 2);
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
+  return tracetwin::tools::run_scenario(loaded, out_dir);
+}
 
 int cmd_probe(const std::vector<std::string>& a) {
   if (a.size() < 3) throw std::invalid_argument("probe needs a device: robot, camera or tracker");
@@ -191,7 +214,7 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (cmd == "check") return cmd_check(a);
-    if (cmd == "run") return not_built("run", "the end-to-end pipeline, issue 9");
+    if (cmd == "run") return cmd_run(a);
     if (cmd == "probe") return cmd_probe(a);
     if (cmd == "calibrate") return cmd_calibrate(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";

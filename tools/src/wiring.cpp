@@ -11,13 +11,12 @@ hal::DeviceRegistry make_registry() {
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
                                  const hal::DeviceRegistry& registry) {
   hal::Scenario s = hal::load_scenario(file, overrides);
-  LoadedScenario out{s, {}, {}, {}};
+  LoadedScenario out{s, {}, {}, {}, {}, {}};
   out.cell = sim::load_cell(s.cell);
   out.pipeline = core::load_pipeline_params(s.pipeline);
   out.operator_settings = sim::load_operator_settings(s.operator_);
-  // `expect:` is read by the evaluator (the pipeline issue); until then any key in it is
-  // reported as unknown rather than silently ignored.
-  s.expect.finish();
+  out.setup = core::load_pipeline_setup(s.calibration, s.seed);
+  out.expect = load_expectations(s.expect);
   registry.validate(s);
   s.diagnostics()->throw_if_any();
   // The model must load and the task curve must exist on the workpiece.

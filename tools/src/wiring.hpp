@@ -4,7 +4,9 @@
 #include <string>
 #include <vector>
 
+#include "evaluate.hpp"
 #include "tracetwin/core/params.hpp"
+#include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/hal/registry.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/operator.hpp"
@@ -20,6 +22,8 @@ struct LoadedScenario {
   sim::CellConfig cell;
   sim::OperatorSettings operator_settings;
   core::PipelineParams pipeline;
+  core::PipelineSetup setup;  ///< `calibration:`
+  Expectations expect;        ///< `expect:`
 };
 
 /// Loads and validates the whole scenario; throws hal::ConfigError listing every problem.

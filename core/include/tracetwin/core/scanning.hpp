@@ -22,6 +22,10 @@ namespace tracetwin::core {
 struct ScanParams {
   double standoff_m = 0.55;  ///< `standoff_mm`: scanner to path (Kinect ≈ 50–55 cm, §5.2)
   double max_span_m = 0.30;  ///< `max_span_mm`: the longest stretch of path one scan covers
+  /// `side_tilt_deg`: each stretch is scanned twice, from N turned ± this about the stretch's
+  /// direction, so both faces of an edge are seen (looking straight down at an edge, the side
+  /// face is at grazing incidence and the Kinect returns nothing from it). 0: one view along N.
+  double side_tilt_rad = 25.0 * M_PI / 180.0;
   double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
@@ -48,7 +52,8 @@ Eigen::Isometry3d scanner_target(const Eigen::Vector3d& p, const Eigen::Vector3d
 /// previous scan), else the path's third principal component with the sign of `up` (the robot
 /// base's z axis in the tracker frame); a straight path has no third component (its second
 /// and third eigenvalues are alike) and uses `up` made perpendicular to the path. Throws
-/// StageError("scan planning") for fewer than 2 path points.
+/// StageError("scan planning") for fewer than 2 path points. With side_tilt each stretch gets
+/// two targets, N turned ± side_tilt about the stretch's principal direction.
 std::vector<Eigen::Isometry3d> plan_scans(const Points& path, const Eigen::Vector3d& robot_position,
                                           const Eigen::Vector3d& up, const ScanParams& params,
                                           const std::optional<Eigen::Vector3d>& normal = {});

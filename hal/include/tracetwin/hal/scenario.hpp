@@ -29,6 +29,7 @@ struct Scenario {
   ConfigSection operator_;  ///< `operator:` (sim only): the demonstrating hand
   ConfigSection pipeline;   ///< `pipeline:`: parameters of the core stages
   ConfigSection expect;     ///< `expect:`: bounds the report must meet
+  ConfigSection calibration;  ///< `calibration:`: the cell's calibrations (core::PipelineSetup)
   DeviceConfig tracker;
   DeviceConfig camera;
   DeviceConfig robot;

@@ -1,0 +1,123 @@
+// The whole method end to end (thesis §4 overview, §5–§7): teach → filter → resample /
+// segment / classify / reconstruct → scan planning → scans → cloud processing → registration →
+// surface-assisted reconstruction → target frames → program → test run → local correction →
+// final run. Talks only to hal:: devices; every stage is timed and a failing stage stops the
+// run with StageError naming it, the results up to it kept in the PipelineResult.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/execution.hpp"
+#include "tracetwin/core/kalman.hpp"
+#include "tracetwin/core/params.hpp"
+#include "tracetwin/core/path.hpp"
+#include "tracetwin/core/registration.hpp"
+#include "tracetwin/core/scanning.hpp"
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/depth_camera.hpp"
+#include "tracetwin/hal/robot.hpp"
+#include "tracetwin/hal/tracker.hpp"
+
+namespace tracetwin::core {
+
+/// The cell's fixed facts and calibrations (the scenario's `calibration:` section).
+struct PipelineSetup {
+  std::string pen_body = "pen";
+  Eigen::Vector3d pen_tip_offset = Eigen::Vector3d(0, 0, -0.15);  ///< pen frame (pivot cal.)
+  std::string tool_body = "tool";  ///< the tracked body on the robot's tool
+  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();  ///< the tool's own cal.
+  Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();    ///< the program's tool
+  /// Robot–tracker calibration from a file; when empty the pipeline calibrates first.
+  std::optional<RobotTrackerCalibration> robot_calibration;
+  int calibration_poses = 20;
+  double calibration_spread_m = 0.12, calibration_tilt_rad = 25.0 * M_PI / 180.0;
+  std::uint64_t seed = 1;  ///< calibration pose draw
+  ScannerCalibration scanner;
+  bool contact_task = true;      ///< contact frames (§6.6) or non-contact
+  double test_offset_m = 10e-3;  ///< the test run this far back along the tool axis (§8.1)
+  double correction_window_m = 30e-3;  ///< local_corrections' ± arc-length window
+  bool surface_fusion = true;          ///< false: the path-only reconstruction is the path
+};
+
+/// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`):
+/// pen {body, tip_mm}, tool {body, body_tcp_xyz_mm, flange_tcp_xyz_mm}, robot {file | poses,
+/// spread_mm, tilt_deg}, scanner {file | body, body_scanner_xyz_mm, body_scanner_rpy_deg},
+/// task (contact | non_contact), test_offset_mm, correction_window_mm, surface_fusion. Files
+/// resolve against the scenario's directory. Problems go to the section's diagnostics; a
+/// calibration file that does not parse throws hal::ConfigError naming it.
+PipelineSetup load_pipeline_setup(hal::ConfigSection calibration, std::uint64_t seed);
+
+/// Follows the run: progress and, for the evaluator, when the robot is on the path itself.
+class PipelineObserver {
+ public:
+  virtual ~PipelineObserver() = default;
+  virtual void stage_started(const std::string& /*stage*/) {}
+  virtual void stage_finished(const std::string& /*stage*/, double /*seconds*/) {}
+  /// `run` is "test run" or "final run"; active while the robot moves along the path targets.
+  virtual void on_path(const std::string& /*run*/, bool /*active*/) {}
+};
+
+struct StageTime {
+  std::string name;
+  double seconds = 0.0;
+  bool compute = true;  ///< false for stages that wait on motion or the operator
+};
+
+/// One execution of the program, as the tracker saw it.
+struct ExecutionRecord {
+  RobotProgram program;
+  std::vector<Eigen::Isometry3d> targets;  ///< TCP targets, tracker frame
+  Points measured;                         ///< TCP from the tool body while on the path
+  Eigen::Vector3d start_rest = Eigen::Vector3d::Zero(), end_rest = Eigen::Vector3d::Zero();
+};
+
+struct PipelineResult {
+  std::vector<StageTime> stages;
+  double compute_seconds = 0.0;    ///< the pipeline's own computation
+  double simulated_seconds = 0.0;  ///< device time from the first to the last tracker frame
+  std::string failed_stage, error;  ///< set when a stage threw
+
+  RobotTrackerCalibration robot_calibration;
+  std::vector<hal::RigidBodySample> pen;
+  std::vector<TipSample> demonstrated;
+  FilteredPath filtered;
+  Points resampled;
+  std::vector<Segment> segments;
+  Points path_reconstructed;  ///< path-only (eq. 6.10)
+  std::vector<Eigen::Isometry3d> scan_targets;  ///< scanner frames, tracker frame
+  std::vector<Scan> scans;
+  SurfaceCloud cloud;
+  Points edges;  ///< corner points
+  PathRegistration registration;
+  Points registered;     ///< the path after registration
+  Points reconstructed;  ///< the final path
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<Eigen::Isometry3d> targets;  ///< TCP target frames, tracker frame
+  ExecutionRecord test_run, final_run;
+  std::vector<Eigen::Isometry3d> corrections;  ///< per target, local calibration
+};
+
+class Pipeline {
+ public:
+  Pipeline(hal::Tracker& tracker, hal::DepthCamera& camera, hal::Robot& robot,
+           const PipelineParams& params, const PipelineSetup& setup);
+  /// Runs every stage. `demonstration_done` tells the teach stage when the operator has
+  /// finished. Never throws a StageError: it is recorded in the result (failed_stage, error).
+  PipelineResult run(const std::function<bool()>& demonstration_done,
+                     PipelineObserver* observer = nullptr);
+
+ private:
+  hal::Tracker& tracker_;
+  hal::DepthCamera& camera_;
+  hal::Robot& robot_;
+  PipelineParams params_;
+  PipelineSetup setup_;
+};
+
+}  // namespace tracetwin::core

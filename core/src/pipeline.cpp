@@ -1,0 +1,282 @@
+#include "tracetwin/core/pipeline.hpp"
+
+#include <chrono>
+#include <exception>
+
+#include "tracetwin/core/errors.hpp"
+
+namespace tracetwin::core {
+
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+
+Pipeline::Pipeline(hal::Tracker& tracker, hal::DepthCamera& camera, hal::Robot& robot,
+                   const PipelineParams& params, const PipelineSetup& setup)
+    : tracker_(tracker), camera_(camera), robot_(robot), params_(params), setup_(setup) {}
+
+namespace {
+Points positions(const std::vector<Isometry3d>& T) {
+  Points p;
+  p.reserve(T.size());
+  for (const auto& t : T) p.push_back(t.translation());
+  return p;
+}
+Isometry3d pose_xyz_rpy(hal::ConfigSection& s, const std::string& xyz_key,
+                        const std::string& rpy_key, const Vector3d& xyz_mm, const Vector3d& rpy_deg) {
+  const Vector3d t = 1e-3 * s.vector3(xyz_key, xyz_mm);
+  const Vector3d a = M_PI / 180.0 * s.vector3(rpy_key, rpy_deg);
+  return Eigen::Translation3d(t) * Eigen::AngleAxisd(a.z(), Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(a.y(), Vector3d::UnitY()) * Eigen::AngleAxisd(a.x(), Vector3d::UnitX());
+}
+}  // namespace
+
+PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
+  PipelineSetup s;
+  s.seed = seed;
+  auto pen = c.section("pen");
+  s.pen_body = pen.text("body", s.pen_body);
+  s.pen_tip_offset = 1e-3 * pen.vector3("tip_mm", 1e3 * s.pen_tip_offset);
+  pen.finish();
+  auto tool = c.section("tool");
+  s.tool_body = tool.text("body", s.tool_body);
+  s.T_toolbody_tcp = pose_xyz_rpy(tool, "body_tcp_xyz_mm", "body_tcp_rpy_deg", Vector3d(0, 0, 200),
+                                  Vector3d::Zero());
+  s.T_flange_tcp = pose_xyz_rpy(tool, "flange_tcp_xyz_mm", "flange_tcp_rpy_deg",
+                                Vector3d(0, 0, 200), Vector3d::Zero());
+  tool.finish();
+  auto robot = c.section("robot");
+  const std::string file = robot.has("file") ? robot.existing_file("file", "") : "";
+  if (!file.empty()) s.robot_calibration = read_robot_calibration(file);
+  s.calibration_poses = static_cast<int>(robot.integer("poses", s.calibration_poses, 3, 1000));
+  s.calibration_spread_m = 1e-3 * robot.number("spread_mm", 1e3 * s.calibration_spread_m, 1.0, 2000.0);
+  s.calibration_tilt_rad =
+      M_PI / 180.0 * robot.number("tilt_deg", 180.0 / M_PI * s.calibration_tilt_rad, 0.0, 90.0);
+  robot.finish();
+  auto sc = c.section("scanner");
+  const std::string sfile = sc.has("file") ? sc.existing_file("file", "") : "";
+  if (!sfile.empty()) {
+    s.scanner = read_scanner_calibration(sfile);
+  } else {
+    s.scanner.body = sc.text("body", s.scanner.body);
+    // The default is the CAD value of the model's Kinect mount (models/ia20/ia20.xml).
+    s.scanner.T_body_scanner = pose_xyz_rpy(sc, "body_scanner_xyz_mm", "body_scanner_rpy_deg",
+                                            Vector3d(37.5, 0, 21), Vector3d::Zero());
+  }
+  sc.finish();
+  s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
+  s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);
+  s.correction_window_m =
+      1e-3 * c.number("correction_window_mm", 1e3 * s.correction_window_m, 1.0, 5000.0);
+  s.surface_fusion = c.boolean("surface_fusion", s.surface_fusion);
+  c.finish();
+  return s;
+}
+
+PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
+                             PipelineObserver* observer) {
+  PipelineResult r;
+  PipelineObserver none;
+  PipelineObserver& obs = observer ? *observer : none;
+  std::string current;
+  double first_time = -1.0, last_time = 0.0;
+  auto note_time = [&](double t) {
+    if (first_time < 0.0) first_time = t;
+    last_time = std::max(last_time, t);
+  };
+  // Runs one stage, timed.
+  auto stage = [&](const std::string& name, bool compute, const std::function<void()>& body) {
+    current = name;
+    obs.stage_started(name);
+    const auto t0 = std::chrono::steady_clock::now();
+    body();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.stages.push_back({name, s, compute});
+    if (compute) r.compute_seconds += s;
+    obs.stage_finished(name, s);
+  };
+  ExecutionFrames frames;
+  frames.T_flange_tcp = setup_.T_flange_tcp;
+  const Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
+
+  // Executes targets (TCP frames, tracker frame): approach, the path recorded by the tracker
+  // while the robot is on it, rest measurements at both ends, retreat.
+  auto execute = [&](const std::string& run, const std::vector<Isometry3d>& targets,
+                     ExecutionRecord& rec) {
+    rec.targets = targets;
+    rec.program = make_program(flange_targets(frames, targets), robot_, params_.program);
+    hal::ToolPoseTrajectory t = rec.program.trajectory();
+    const bool approach = params_.program.approach_m > 0.0;
+    const std::size_t first = approach ? 1 : 0;  // index of the first path target
+    const std::size_t last = t.size() - (approach ? 2 : 1);
+    robot_.start(hal::ToolPoseTrajectory(t.begin(), t.begin() + static_cast<long>(first) + 1));
+    robot_.wait_motion_done();
+    auto rest = [&]() -> Vector3d {
+      const hal::RigidBodySample s = tracker_.measure(setup_.tool_body, 0.2);
+      note_time(s.time_s);
+      if (!s.valid) {
+        throw StageError(run, "the tracker does not see the tool body '" + setup_.tool_body +
+                                  "' at rest on the path");
+      }
+      return (s.pose * T_body_tcp).translation();
+    };
+    rec.start_rest = rest();
+    robot_.start(hal::ToolPoseTrajectory(t.begin() + static_cast<long>(first) + 1,
+                                         t.begin() + static_cast<long>(last) + 1));
+    obs.on_path(run, true);
+    // A stalled motion must not hang the run: allow ten times the path at the programmed
+    // speed (turns of the tool slow a linear move down), plus 30 s.
+    double length = 0.0;
+    for (std::size_t i = 1; i < targets.size(); ++i)
+      length += (targets[i].translation() - targets[i - 1].translation()).norm();
+    const double budget = 10.0 * length / params_.program.speed_m_s + 30.0;
+    double started = -1.0;
+    while (!robot_.motion_done()) {
+      const hal::TrackerFrame f = tracker_.next_frame();
+      note_time(f.time_s);
+      if (started < 0.0) started = f.time_s;
+      if (f.time_s - started > budget) {
+        throw StageError(run, "the robot has not finished the path after " +
+                                  std::to_string(f.time_s - started) + " s (" +
+                                  std::to_string(budget) + " s allowed): stalled");
+      }
+      const auto& tool = f.body(setup_.tool_body);
+      if (tool.valid) rec.measured.push_back((tool.pose * T_body_tcp).translation());
+    }
+    obs.on_path(run, false);
+    rec.end_rest = rest();
+    if (approach) {
+      robot_.start(hal::ToolPoseTrajectory(t.end() - 1, t.end()));
+      robot_.wait_motion_done();
+    }
+    if (rec.measured.size() < 3) {
+      throw StageError(run, "the tracker saw the tool on only " +
+                                std::to_string(rec.measured.size()) + " frames of the path");
+    }
+  };
+
+  try {
+    robot_.connect();
+    if (!robot_.servo_on()) robot_.set_servo(true);
+    if (setup_.robot_calibration) {
+      r.robot_calibration = *setup_.robot_calibration;
+    } else {
+      stage("robot calibration", false, [&] {
+        const auto plan = plan_calibration_poses(robot_, robot_.flange_pose(),
+                                                 setup_.calibration_poses,
+                                                 setup_.calibration_spread_m,
+                                                 setup_.calibration_tilt_rad, setup_.seed);
+        const Isometry3d home = robot_.flange_pose();
+        const auto rec = record_calibration(robot_, tracker_, plan, setup_.tool_body, 0.25);
+        r.robot_calibration = calibrate_robot_tracker(rec.A, rec.B);
+        hal::ToolPoseWaypoint w;
+        w.pose = home;
+        w.motion = hal::MotionType::Joint;
+        w.joint_speed_fraction = 0.3;
+        robot_.move_to(w);
+      });
+    }
+    frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
+    const Isometry3d& T_tracker_base = r.robot_calibration.T_tracker_base;
+
+    stage("teach", false, [&] {
+      while (!demonstration_done()) {
+        const hal::TrackerFrame f = tracker_.next_frame();
+        note_time(f.time_s);
+        r.pen.push_back(f.body(setup_.pen_body));
+      }
+      if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
+    });
+    stage("filter", true, [&] {
+      r.demonstrated = tip_path(r.pen, setup_.pen_tip_offset);
+      r.filtered = smooth_path(r.demonstrated, params_.filter);
+    });
+    stage("segment", true, [&] {
+      r.resampled = resample(r.filtered.positions, params_.resample.spacing_m);
+      r.segments = segment_and_classify(r.resampled, params_.segment, params_.classify);
+    });
+    stage("reconstruct path", true, [&] {
+      r.path_reconstructed = reconstruct_path(r.resampled, r.segments, params_.reconstruct);
+    });
+    stage("scan planning", true, [&] {
+      r.scan_targets = plan_scans(r.path_reconstructed, T_tracker_base.translation(),
+                                  T_tracker_base.linear().col(2), params_.scan);
+    });
+    Points merged;
+    stage("scan", false, [&] {
+      // Where the scanner sits on the flange, as the tracker sees it now (eq. 5.3 needs it
+      // only to aim; the scans themselves use the tracker's measurement, §5.3).
+      const hal::RigidBodySample s = tracker_.measure(setup_.scanner.body, 0.2);
+      note_time(s.time_s);
+      if (!s.valid) {
+        throw StageError("scan", "the tracker does not see the scanner's body '" +
+                                     setup_.scanner.body + "' at the start");
+      }
+      const Isometry3d T_flange_scanner = (T_tracker_base * robot_.flange_pose()).inverse() *
+                                          s.pose * setup_.scanner.T_body_scanner;
+      std::vector<Isometry3d> flange;
+      for (const auto& T : r.scan_targets)
+        flange.push_back(scan_flange_target(frames.T_base_tracker, T, T_flange_scanner));
+      r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
+      merged = merge_scans(r.scans, params_.scan);
+    });
+    const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
+    stage("cloud", true, [&] {
+      r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, params_.cloud);
+    });
+    stage("registration", true, [&] {
+      r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
+      if (params_.registration.direction_space) {
+        r.registration =
+            register_path_directions(r.path_reconstructed, r.edges,
+                                     edge_directions(r.cloud, params_.cloud.curvature_radius_m),
+                                     params_.registration);
+      } else {
+        r.registration = register_path(r.path_reconstructed, r.edges, params_.registration);
+      }
+      for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
+    });
+    stage("reconstruct", true, [&] {
+      r.reconstructed = setup_.surface_fusion
+                            ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points,
+                                                       params_.fusion)
+                            : r.registered;
+    });
+    stage("target frames", true, [&] {
+      r.normals = path_normals(r.reconstructed, r.cloud, params_.fusion.radius_m,
+                               (scanner_origin - pca(r.reconstructed).mean).normalized());
+      r.targets = setup_.contact_task
+                      ? contact_frames(r.reconstructed, r.normals)
+                      : non_contact_frames(r.reconstructed, r.normals,
+                                           T_tracker_base.translation());
+    });
+    std::vector<Isometry3d> test_targets;
+    stage("program", true, [&] {
+      for (const auto& T : r.targets)
+        test_targets.push_back(T * Eigen::Translation3d(0, 0, -setup_.test_offset_m));
+      // Every target must be reachable before anything moves: the final ones too.
+      make_program(flange_targets(frames, r.targets), robot_, params_.program);
+      make_program(flange_targets(frames, test_targets), robot_, params_.program);
+    });
+    stage("test run", false, [&] { execute("test run", test_targets, r.test_run); });
+    std::vector<Isometry3d> final_targets;
+    stage("local correction", true, [&] {
+      const Points want = positions(test_targets);
+      r.corrections =
+          local_corrections(r.test_run.measured, want, setup_.correction_window_m,
+                            {{0, r.test_run.start_rest}, {want.size() - 1, r.test_run.end_rest}});
+      for (std::size_t i = 0; i < r.targets.size(); ++i)
+        final_targets.push_back(r.corrections[i] * r.targets[i]);
+    });
+    stage("final run", false, [&] { execute("final run", final_targets, r.final_run); });
+  } catch (const StageError& e) {
+    r.failed_stage = e.stage();
+    r.error = e.what();
+  } catch (const std::exception& e) {
+    r.failed_stage = current;
+    r.error = e.what();
+  }
+  r.simulated_seconds = first_time < 0.0 ? 0.0 : last_time - first_time;
+  return r;
+}
+
+}  // namespace tracetwin::core

@@ -1,0 +1,162 @@
+#include "evaluate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+#include "tracetwin/core/geometry.hpp"
+
+namespace tracetwin::tools {
+
+ErrorStats error_stats(const core::Points& points, const core::Points& reference) {
+  ErrorStats e;
+  if (points.empty() || reference.size() < 2) return e;
+  const core::DistanceStats d = core::distances_to_polyline(points, reference);
+  e.present = true;
+  e.points = points.size();
+  e.max_mm = d.max_m * 1e3;
+  e.mean_mm = d.mean_m * 1e3;
+  double ss = 0.0, s = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (i > 0) s += (points[i] - points[i - 1]).norm();
+    ss += d.distances_m[i] * d.distances_m[i];
+    e.arc_mm.push_back(s * 1e3);
+    e.error_mm.push_back(d.distances_m[i] * 1e3);
+  }
+  e.rms_mm = std::sqrt(ss / static_cast<double>(points.size())) * 1e3;
+  return e;
+}
+
+std::vector<std::string> expectation_keys() {
+  std::vector<std::string> k;
+  for (const char* m : {"demonstrated", "reconstructed", "executed_initial", "executed_corrected",
+                        "self_consistency_initial", "self_consistency_corrected"})
+    for (const char* s : {"max_mm", "mean_mm", "rms_mm"}) k.push_back(std::string(m) + "_" + s);
+  for (const char* x : {"orientation_max_deg", "orientation_mean_deg", "compute_seconds",
+                        "registration_rms_mm", "calibration_rms_mm"})
+    k.emplace_back(x);
+  return k;
+}
+
+Expectations load_expectations(hal::ConfigSection s) {
+  Expectations e;
+  for (const auto& k : expectation_keys())
+    if (s.has(k)) e.max[k] = s.number(k, 0.0, 0.0, 1e9);
+  s.finish();  // anything else is an unknown key
+  return e;
+}
+
+TruthRecorder::TruthRecorder(std::shared_ptr<sim::World> world)
+    : world_(std::move(world)), truth_(std::make_shared<sim::GroundTruth>(world_)) {
+  std::weak_ptr<sim::GroundTruth> t = truth_;
+  std::weak_ptr<State> st = state_;
+  // Samples the true TCP every physics step while a run is on the path.
+  world_->add_hook([t, st](sim::World&) {
+    const auto s = st.lock();
+    const auto g = t.lock();
+    if (!s || !g || s->active.empty()) return;
+    s->tcp[s->active].push_back(g->tcp().translation());
+  });
+}
+void TruthRecorder::stage_started(const std::string& stage) {
+  if (progress) std::cerr << "tracetwin: " << stage << " ..." << std::flush;
+  if (on_stage) on_stage(stage, true);
+}
+void TruthRecorder::stage_finished(const std::string& stage, double seconds) {
+  if (progress) {
+    std::cerr.precision(3);
+    std::cerr << " " << std::fixed << seconds << " s\n" << std::defaultfloat;
+  }
+  if (on_stage) on_stage(stage, false);
+}
+void TruthRecorder::on_path(const std::string& run, bool active) {
+  state_->active = active ? run : std::string();
+}
+
+namespace {
+void put(std::map<std::string, double>& f, const std::string& name, const ErrorStats& e) {
+  if (!e.present) return;
+  f[name + "_max_mm"] = e.max_mm;
+  f[name + "_mean_mm"] = e.mean_mm;
+  f[name + "_rms_mm"] = e.rms_mm;
+}
+core::Points valid_tips(const std::vector<core::TipSample>& s) {
+  core::Points p;
+  for (const auto& x : s)
+    if (x.valid) p.push_back(x.position);
+  return p;
+}
+core::Points positions(const std::vector<Eigen::Isometry3d>& T) {
+  core::Points p;
+  for (const auto& t : T) p.push_back(t.translation());
+  return p;
+}
+}  // namespace
+
+Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
+                    const TruthRecorder& rec, double test_offset_m, const Expectations& expect) {
+  Evaluation ev;
+  core::Points offset_truth;
+  for (std::size_t i = 0; i < truth.points.size(); ++i)
+    offset_truth.push_back(truth.points[i] + test_offset_m * truth.normals[i]);
+  ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
+  ev.reconstructed = error_stats(r.reconstructed, truth.points);
+  if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
+    ev.executed_initial = error_stats(it->second, offset_truth);
+  if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())
+    ev.executed_corrected = error_stats(it->second, truth.points);
+  if (!r.test_run.measured.empty())
+    ev.self_initial = error_stats(r.test_run.measured, positions(r.test_run.targets));
+  if (!r.final_run.measured.empty())
+    ev.self_corrected = error_stats(r.final_run.measured, positions(r.final_run.targets));
+  // Orientation: the assigned normal (−z of each target frame) against the true normal at the
+  // nearest true point.
+  if (!r.targets.empty() && truth.points.size() >= 2) {
+    double sum = 0.0;
+    for (const auto& T : r.targets) {
+      std::size_t best = 0;
+      double bd = 1e18;
+      for (std::size_t i = 0; i < truth.points.size(); ++i) {
+        const double d = (truth.points[i] - T.translation()).squaredNorm();
+        if (d < bd) bd = d, best = i;
+      }
+      const Eigen::Vector3d n = -T.linear().col(2);
+      const double a =
+          std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
+      ev.orientation_max_deg = std::max(ev.orientation_max_deg, a);
+      sum += a;
+    }
+    ev.orientation_mean_deg = sum / static_cast<double>(r.targets.size());
+    ev.orientation_present = true;
+  }
+  auto& f = ev.figures;
+  put(f, "demonstrated", ev.demonstrated);
+  put(f, "reconstructed", ev.reconstructed);
+  put(f, "executed_initial", ev.executed_initial);
+  put(f, "executed_corrected", ev.executed_corrected);
+  put(f, "self_consistency_initial", ev.self_initial);
+  put(f, "self_consistency_corrected", ev.self_corrected);
+  if (ev.orientation_present) {
+    f["orientation_max_deg"] = ev.orientation_max_deg;
+    f["orientation_mean_deg"] = ev.orientation_mean_deg;
+  }
+  f["compute_seconds"] = r.compute_seconds;
+  if (std::isfinite(r.registration.rms_m) && r.registration.starts > 0)
+    f["registration_rms_mm"] = r.registration.rms_m * 1e3;
+  f["calibration_rms_mm"] = r.robot_calibration.rms_position_m * 1e3;
+  ev.pass = r.failed_stage.empty();
+  for (const auto& [key, bound] : expect.max) {
+    const auto it = f.find(key);
+    if (it == f.end()) {
+      ev.misses.push_back(key + ": not measured (the run stopped before it)");
+      ev.pass = false;
+    } else if (!(it->second <= bound)) {
+      ev.misses.push_back(key + ": " + std::to_string(it->second) + " > " +
+                          std::to_string(bound));
+      ev.pass = false;
+    }
+  }
+  return ev;
+}
+
+}  // namespace tracetwin::tools

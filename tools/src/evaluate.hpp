@@ -1,0 +1,70 @@
+// The evaluator: the pipeline's results against the simulator's ground truth. Only tools/
+// sees both (DESIGN.md): core never learns the truth.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tracetwin/core/pipeline.hpp"
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+
+namespace tracetwin::tools {
+
+/// Distances of a point set to a reference curve (mm), with the arc length of each point.
+struct ErrorStats {
+  bool present = false;
+  double max_mm = 0.0, mean_mm = 0.0, rms_mm = 0.0;
+  std::size_t points = 0;
+  std::vector<double> arc_mm, error_mm;  ///< per point, for the report's plots
+};
+ErrorStats error_stats(const core::Points& points, const core::Points& reference);
+
+/// `expect:`: upper bounds on report figures, keys like `reconstructed_max_mm`,
+/// `orientation_mean_deg`, `compute_seconds`. Unknown keys are errors.
+struct Expectations {
+  std::map<std::string, double> max;
+};
+Expectations load_expectations(hal::ConfigSection expect);
+/// The figure names `expect:` accepts.
+std::vector<std::string> expectation_keys();
+
+/// The truth TCP while the robot is on the path (recorded by a world hook).
+struct TruthRecorder : core::PipelineObserver {
+  explicit TruthRecorder(std::shared_ptr<sim::World> world);
+  void stage_started(const std::string& stage) override;
+  void stage_finished(const std::string& stage, double seconds) override;
+  void on_path(const std::string& run, bool active) override;
+  const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run
+  /// Extra actions of the CLI at a stage's start (true) and end (false).
+  std::function<void(const std::string&, bool)> on_stage;
+  bool progress = true;                                       ///< to stderr
+
+ private:
+  std::shared_ptr<sim::World> world_;
+  std::shared_ptr<sim::GroundTruth> truth_;
+  struct State {
+    std::string active;
+    std::map<std::string, core::Points> tcp;
+  };
+  std::shared_ptr<State> state_ = std::make_shared<State>();  // the world hook holds it weakly
+};
+
+struct Evaluation {
+  ErrorStats demonstrated, reconstructed, executed_initial, executed_corrected;
+  ErrorStats self_initial, self_corrected;  ///< tracker-measured TCP vs the desired targets
+  double orientation_max_deg = 0.0, orientation_mean_deg = 0.0;
+  bool orientation_present = false;
+  std::map<std::string, double> figures;  ///< flattened, for `expect:`
+  std::vector<std::string> misses;        ///< "key: value > bound"
+  bool pass = false;
+};
+/// `truth` is the task curve (tracker frame); the test run is compared with it moved
+/// `test_offset_m` along its normals (where the test run is meant to be).
+Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
+                    const TruthRecorder& rec, double test_offset_m, const Expectations& expect);
+
+}  // namespace tracetwin::tools

@@ -1,0 +1,355 @@
+// `tracetwin run`: wires the scenario's devices, runs core::Pipeline headless, evaluates it
+// against the ground truth and writes the report, the programs and the depth images.
+#include "run.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "evaluate.hpp"
+#include "images.hpp"
+#include "tracetwin/core/pipeline.hpp"
+#include "tracetwin/sim/operator.hpp"
+
+#ifndef TRACETWIN_PLOTLY_JS
+#define TRACETWIN_PLOTLY_JS ""
+#endif
+
+namespace tracetwin::tools {
+
+namespace {
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+std::string str(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\', o += c;
+    else if (c == '\n') o += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20) o += ' ';
+    else o += c;
+  }
+  return o + "\"";
+}
+std::string stats_json(const ErrorStats& e) {
+  if (!e.present) return "null";
+  return "{\"max_mm\": " + num(e.max_mm) + ", \"mean_mm\": " + num(e.mean_mm) +
+         ", \"rms_mm\": " + num(e.rms_mm) + ", \"points\": " + std::to_string(e.points) + "}";
+}
+std::string vec_mm(const Eigen::Vector3d& v) {
+  return "[" + num(v.x() * 1e3) + ", " + num(v.y() * 1e3) + ", " + num(v.z() * 1e3) + "]";
+}
+
+// Every resolved parameter, in the file's units.
+std::string parameters_json(const core::PipelineParams& p, const core::PipelineSetup& s) {
+  std::ostringstream o;
+  const double deg = 180.0 / M_PI;
+  o << "{\"resample_mm\": " << num(p.resample.spacing_m * 1e3)
+    << ", \"filter\": {\"measurement_sigma_mm\": " << num(p.filter.measurement_sigma_m * 1e3)
+    << ", \"accel_sigma_mm_s2\": " << num(p.filter.accel_sigma_m_s2 * 1e3)
+    << ", \"gate_sigma\": " << num(p.filter.gate_sigma) << "}"
+    << ", \"segment\": {\"baseline_mm\": " << num(p.segment.baseline_m * 1e3)
+    << ", \"min_dot\": " << num(p.segment.min_dot)
+    << ", \"fve_radius_mm\": " << num(p.segment.fve_radius_m * 1e3)
+    << ", \"fve_threshold\": " << num(p.segment.fve_threshold)
+    << ", \"min_segment_mm\": " << num(p.segment.min_segment_m * 1e3)
+    << ", \"refine_window_mm\": " << num(p.segment.refine_window_m * 1e3) << "}"
+    << ", \"classify\": {\"fve2_max\": " << num(p.classify.fve2_max)
+    << ", \"line_circle_ratio\": " << num(p.classify.line_circle_ratio)
+    << ", \"line_fit_max_mm\": " << num(p.classify.line_fit_max_m * 1e3)
+    << ", \"circle_rms_max_mm\": " << num(p.classify.circle_rms_max_m * 1e3)
+    << ", \"circle_rms_ratio\": " << num(p.classify.circle_rms_ratio) << "}"
+    << ", \"reconstruct\": {\"radius_mm\": " << num(p.reconstruct.radius_m * 1e3)
+    << ", \"degree\": " << p.reconstruct.degree << ", \"beta\": " << num(p.reconstruct.beta)
+    << ", \"lines\": " << (p.reconstruct.lines ? "true" : "false")
+    << ", \"circles\": " << (p.reconstruct.circles ? "true" : "false") << "}"
+    << ", \"scan\": {\"standoff_mm\": " << num(p.scan.standoff_m * 1e3)
+    << ", \"max_span_mm\": " << num(p.scan.max_span_m * 1e3)
+    << ", \"merge_icp\": " << (p.scan.merge_icp ? "true" : "false") << "}"
+    << ", \"cloud\": {\"crop_radius_mm\": " << num(p.cloud.crop_radius_m * 1e3)
+    << ", \"outlier_radius_mm\": " << num(p.cloud.outlier_radius_m * 1e3)
+    << ", \"outlier_min_neighbours\": " << p.cloud.outlier_min_neighbours
+    << ", \"sor_neighbours\": " << p.cloud.sor_neighbours
+    << ", \"sor_stddev\": " << num(p.cloud.sor_stddev)
+    << ", \"mls_radius_mm\": " << num(p.cloud.mls_radius_m * 1e3)
+    << ", \"mls_order\": " << p.cloud.mls_order
+    << ", \"curvature_radius_mm\": " << num(p.cloud.curvature_radius_m * 1e3)
+    << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
+    << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3) << "}"
+    << ", \"registration\": {\"method\": "
+    << (p.registration.direction_space ? "\"direction\"" : "\"location\"")
+    << ", \"max_iterations\": " << p.registration.max_iterations
+    << ", \"initial_angle_deg\": " << num(p.registration.initial_angle_rad * deg)
+    << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3) << "}"
+    << ", \"fusion\": {\"radius_mm\": " << num(p.fusion.radius_m * 1e3)
+    << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
+    << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k << "}"
+    << ", \"program\": {\"speed_mm_s\": " << num(p.program.speed_m_s * 1e3)
+    << ", \"approach_mm\": " << num(p.program.approach_m * 1e3)
+    << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction) << "}"
+    << ", \"calibration\": {\"pen_tip_mm\": " << vec_mm(s.pen_tip_offset)
+    << ", \"tool_body_tcp_mm\": " << vec_mm(s.T_toolbody_tcp.translation())
+    << ", \"flange_tcp_mm\": " << vec_mm(s.T_flange_tcp.translation())
+    << ", \"robot\": " << (s.robot_calibration ? "\"file\"" : "\"calibrated in the run\"")
+    << ", \"scanner_body_scanner_mm\": " << vec_mm(s.scanner.T_body_scanner.translation())
+    << ", \"task\": " << (s.contact_task ? "\"contact\"" : "\"non_contact\"")
+    << ", \"test_offset_mm\": " << num(s.test_offset_m * 1e3)
+    << ", \"correction_window_mm\": " << num(s.correction_window_m * 1e3)
+    << ", \"surface_fusion\": " << (s.surface_fusion ? "true" : "false") << "}}";
+  return o.str();
+}
+
+double correction_max_mm(const core::PipelineResult& r) {
+  double m = 0.0;
+  for (const auto& c : r.corrections) m = std::max(m, c.translation().norm() * 1e3);
+  return m;
+}
+
+std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
+                        const Evaluation& ev, const Expectations& ex) {
+  std::ostringstream o;
+  o << "{\n  \"scenario\": " << str(ls.scenario.name) << ",\n  \"seed\": " << ls.scenario.seed
+    << ",\n  \"parameters\": " << parameters_json(ls.pipeline, ls.setup) << ",\n  \"stages\": [";
+  for (std::size_t i = 0; i < r.stages.size(); ++i)
+    o << (i ? ", " : "") << "{\"name\": " << str(r.stages[i].name)
+      << ", \"seconds\": " << num(r.stages[i].seconds)
+      << ", \"compute\": " << (r.stages[i].compute ? "true" : "false") << "}";
+  o << "],\n  \"compute_seconds\": " << num(r.compute_seconds)
+    << ",\n  \"simulated_seconds\": " << num(r.simulated_seconds)
+    << ",\n  \"error\": " << (r.error.empty() ? "null" : str(r.error))
+    << ",\n  \"failed_stage\": " << (r.failed_stage.empty() ? "null" : str(r.failed_stage))
+    << ",\n  \"metrics\": {\n    \"demonstrated\": " << stats_json(ev.demonstrated)
+    << ",\n    \"reconstructed\": " << stats_json(ev.reconstructed)
+    << ",\n    \"executed_initial\": " << stats_json(ev.executed_initial)
+    << ",\n    \"executed_corrected\": " << stats_json(ev.executed_corrected)
+    << ",\n    \"orientation\": "
+    << (ev.orientation_present ? "{\"max_deg\": " + num(ev.orientation_max_deg) +
+                                     ", \"mean_deg\": " + num(ev.orientation_mean_deg) + "}"
+                               : std::string("null"))
+    << ",\n    \"self_consistency\": {\"initial\": " << stats_json(ev.self_initial)
+    << ", \"corrected\": " << stats_json(ev.self_corrected) << "}"
+    << ",\n    \"registration\": {\"rms_mm\": " << num(r.registration.rms_m * 1e3)
+    << ", \"starts\": " << r.registration.starts << ", \"best_start\": "
+    << r.registration.best_start << ", \"shift_mm\": "
+    << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
+    << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
+    << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
+    << ", \"scans\": " << r.scans.size() << "}"
+    << ",\n    \"calibration\": {\"robot_rms_mm\": "
+    << num(r.robot_calibration.rms_position_m * 1e3) << ", \"robot_max_mm\": "
+    << num(r.robot_calibration.max_position_m * 1e3) << ", \"robot_rms_deg\": "
+    << num(r.robot_calibration.rms_rotation_rad * 180.0 / M_PI) << ", \"correction_max_mm\": "
+    << num(correction_max_mm(r)) << "}\n  },\n  \"expect\": {";
+  bool first = true;
+  for (const auto& [k, v] : ex.max) o << (first ? "" : ", ") << str(k) << ": " << num(v), first = false;
+  o << "},\n  \"misses\": [";
+  for (std::size_t i = 0; i < ev.misses.size(); ++i) o << (i ? ", " : "") << str(ev.misses[i]);
+  o << "],\n  \"pass\": " << (ev.pass ? "true" : "false") << "\n}\n";
+  return o.str();
+}
+
+std::string xyz_arrays(const core::Points& p, std::size_t max_points = 1u << 30) {
+  const std::size_t step = std::max<std::size_t>(1, p.size() / max_points + (p.size() % max_points != 0));
+  std::string x, y, z;
+  for (std::size_t i = 0; i < p.size(); i += step) {
+    char b[24];
+    for (int a = 0; a < 3; ++a) {
+      std::string& out = a == 0 ? x : a == 1 ? y : z;
+      if (!out.empty()) out.push_back(',');
+      std::snprintf(b, sizeof b, "%.2f", p[i][a] * 1e3);
+      out.append(b);
+    }
+  }
+  return "x:[" + x + "],y:[" + y + "],z:[" + z + "]";
+}
+std::string series(const std::vector<double>& v) {
+  std::string s;
+  for (double d : v) {
+    if (!s.empty()) s.push_back(',');
+    s.append(num(d));
+  }
+  return "[" + s + "]";
+}
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  std::size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
+                       (static_cast<unsigned char>(in[i + 1]) << 8) |
+                       static_cast<unsigned char>(in[i + 2]);
+    out += t[v >> 18], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += t[v & 63];
+  }
+  if (i < in.size()) {
+    unsigned v = static_cast<unsigned char>(in[i]) << 16;
+    if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
+    out += t[v >> 18], out += t[(v >> 12) & 63];
+    out += i + 1 < in.size() ? t[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+std::string slurp(const std::string& file) {
+  std::ifstream f(file, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + file);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
+                        const Evaluation& ev, const sim::TaskCurve& truth,
+                        const TruthRecorder& rec, const std::vector<std::string>& pngs) {
+  std::ostringstream h;
+  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: "
+    << ls.scenario.name << "</title><style>body{font-family:sans-serif;margin:1em}"
+    << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
+    << "text-align:right}.plot{width:100%;height:600px}</style><script>"
+    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << ls.scenario.name
+    << "</h1><p>" << ls.scenario.description << " — seed " << ls.scenario.seed << ", "
+    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
+    << (r.error.empty() ? "" : " — error: " + r.error) << "</p>";
+  h << "<h2>Metrics (mm, distances to the true curve)</h2><table><tr><th>path</th><th>max</th>"
+       "<th>mean</th><th>rms</th><th>points</th></tr>";
+  auto row = [&](const char* n, const ErrorStats& e) {
+    if (!e.present) return;
+    h << "<tr><td>" << n << "</td><td>" << num(e.max_mm) << "</td><td>" << num(e.mean_mm)
+      << "</td><td>" << num(e.rms_mm) << "</td><td>" << e.points << "</td></tr>";
+  };
+  row("demonstrated", ev.demonstrated);
+  row("reconstructed", ev.reconstructed);
+  row("executed initial (test run, vs the offset curve)", ev.executed_initial);
+  row("executed corrected", ev.executed_corrected);
+  row("self-consistency initial (tracker vs targets)", ev.self_initial);
+  row("self-consistency corrected (tracker vs targets)", ev.self_corrected);
+  h << "</table><p>orientation: max " << num(ev.orientation_max_deg) << "°, mean "
+    << num(ev.orientation_mean_deg) << "°; compute " << num(r.compute_seconds)
+    << " s; simulated " << num(r.simulated_seconds) << " s</p>";
+  for (const auto& m : ev.misses) h << "<p>missed: " << m << "</p>";
+  h << "<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th><th>kind</th></tr>";
+  for (const auto& s : r.stages)
+    h << "<tr><td>" << s.name << "</td><td>" << num(s.seconds) << "</td><td>"
+      << (s.compute ? "compute" : "motion / operator") << "</td></tr>";
+  h << "</table><h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
+    << "<h2>Error along the path</h2><div id=\"err\" class=\"plot\"></div>";
+  h << "<h2>Depth images</h2>";
+  for (const auto& p : pngs)
+    h << "<img alt=\"depth\" src=\"data:image/png;base64," << base64(slurp(p)) << "\"> ";
+  // Target frame normals as short segments (every 5th).
+  std::string fx, fy, fz;
+  for (std::size_t i = 0; i < r.targets.size(); i += 5) {
+    const Eigen::Vector3d a = r.targets[i].translation() * 1e3;
+    const Eigen::Vector3d b = a - 15.0 * r.targets[i].linear().col(2);
+    for (const auto& [s, v] : {std::pair{&fx, Eigen::Vector2d(a.x(), b.x())},
+                               std::pair{&fy, Eigen::Vector2d(a.y(), b.y())},
+                               std::pair{&fz, Eigen::Vector2d(a.z(), b.z())}})
+      *s += num(v[0]) + "," + num(v[1]) + ",null,";
+  }
+  core::Points demo;
+  for (const auto& t : r.demonstrated)
+    if (t.valid) demo.push_back(t.position);
+  auto tcp = [&](const char* run) {
+    const auto it = rec.tcp().find(run);
+    return it == rec.tcp().end() ? core::Points{} : it->second;
+  };
+  h << "<script>\nconst L=(n,p,c,m)=>Object.assign({type:'scatter3d',mode:m||'lines',name:n,"
+       "line:{color:c,width:4},marker:{size:1.5,color:c}},p);\nPlotly.newPlot('v3d',[L('cloud',{"
+    << xyz_arrays(r.cloud.points, 20000) << "},'#bbb','markers'),L('true curve',{"
+    << xyz_arrays(truth.points) << "},'black'),L('demonstrated',{" << xyz_arrays(demo, 4000)
+    << "},'orange'),L('reconstructed',{" << xyz_arrays(r.reconstructed) << "},'blue'),"
+    << "L('executed initial (test run)',{" << xyz_arrays(tcp("test run"), 4000)
+    << "},'red'),L('executed corrected',{" << xyz_arrays(tcp("final run"), 4000)
+    << "},'green'),L('target normals',{x:[" << fx << "],y:[" << fy << "],z:[" << fz
+    << "]},'purple')],{scene:{aspectmode:'data'},margin:{l:0,r:0,t:0,b:0}});\n";
+  h << "const E=(n,e)=>({type:'scatter',mode:'lines',name:n,x:e[0],y:e[1]});\n"
+       "Plotly.newPlot('err',[";
+  auto err = [&](const char* n, const ErrorStats& e) {
+    if (e.present) h << "E('" << n << "',[" << series(e.arc_mm) << "," << series(e.error_mm) << "]),";
+  };
+  err("demonstrated", ev.demonstrated);
+  err("reconstructed", ev.reconstructed);
+  err("executed initial", ev.executed_initial);
+  err("executed corrected", ev.executed_corrected);
+  h << "],{xaxis:{title:'arc length (mm)'},yaxis:{title:'distance to the true curve (mm)'}});\n"
+       "</script></body></html>\n";
+  return h.str();
+}
+
+void write_file(const std::string& file, const std::string& text) {
+  std::ofstream f(file, std::ios::binary);
+  if (!(f << text)) throw std::runtime_error("cannot write " + file);
+}
+
+}  // namespace
+
+int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool progress) {
+  namespace fs = std::filesystem;
+  fs::create_directories(out_dir);
+  hal::SharedResources shared;
+  auto world = shared.get_or_create<sim::World>(
+      "sim.world", [&] { return sim::make_world(ls.cell, ls.scenario.seed); });
+  const auto registry = make_registry();
+  auto robot = registry.create_robot(ls.scenario, shared);
+  auto tracker = registry.create_tracker(ls.scenario, shared);
+  auto camera = registry.create_camera(ls.scenario, shared);
+  const sim::GroundTruth truth(world);
+  const sim::TaskCurve curve = truth.curve(ls.cell.task);
+  sim::Operator op(world, ls.operator_settings);
+  // The pen lies beside the table until the operator picks it up to teach.
+  const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
+  op.hold(pen_away);
+  TruthRecorder rec(world);
+  rec.progress = progress;
+  rec.on_stage = [&](const std::string& stage, bool started) {
+    if (stage != "teach") return;
+    if (started) op.start(curve);
+    else op.hold(pen_away);
+  };
+  core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
+  const core::PipelineResult r = pipeline.run([&] { return op.done(); }, &rec);
+  const Evaluation ev = evaluate(r, curve, rec, ls.setup.test_offset_m, ls.expect);
+
+  std::vector<std::string> pngs;
+  for (std::size_t k = 0; k < r.scans.size(); ++k) {
+    const std::string base = (fs::path(out_dir) / ("scan" + std::to_string(k))).string();
+    write_depth_png16(r.scans[k].frame, base + "_depth_mm.png");
+    write_depth_preview(r.scans[k].frame, base + "_preview.png");
+    pngs.push_back(base + "_preview.png");
+  }
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y/%m/%d %H:%M", std::gmtime(&now));
+  for (const auto& [name, run] : {std::pair{"TEST", &r.test_run}, std::pair{"FINAL", &r.final_run}}) {
+    if (run->program.points.empty()) continue;
+    core::RobotProgram p = run->program;
+    p.name = std::string("TT_") + name;
+    write_file((fs::path(out_dir) / (p.name + ".JBI")).string(), core::to_jbi(p, date));
+    write_file((fs::path(out_dir) / (p.name + ".csv")).string(), core::to_csv(p));
+  }
+  write_file((fs::path(out_dir) / "report.json").string(), report_json(ls, r, ev, ls.expect));
+  write_file((fs::path(out_dir) / "report.html").string(),
+             report_html(ls, r, ev, curve, rec, pngs));
+  std::cerr << "tracetwin: report written to " << out_dir << "/report.json and report.html\n";
+  if (!r.failed_stage.empty()) {
+    std::cerr << "tracetwin: run stopped in stage '" << r.failed_stage << "': " << r.error << "\n";
+    return 2;
+  }
+  for (const auto& m : ev.misses) std::cerr << "tracetwin: expectation missed: " << m << "\n";
+  std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL") << " (reconstructed max "
+            << num(ev.reconstructed.max_mm) << " mm, executed corrected max "
+            << num(ev.executed_corrected.max_mm) << " mm / mean "
+            << num(ev.executed_corrected.mean_mm) << " mm, orientation mean "
+            << num(ev.orientation_mean_deg) << " deg, compute " << num(r.compute_seconds)
+            << " s)\n";
+  return ev.pass ? 0 : 1;
+}
+
+}  // namespace tracetwin::tools
