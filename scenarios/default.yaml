@@ -1,6 +1,6 @@
 # The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a); the task is
 # its top front edge.
-name: default
+name: box_edge
 description: IA20 cell, simulated tracker, Kinect and robot; box top edge
 seed: 42
 
@@ -35,3 +35,15 @@ operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8
 
 pipeline:
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
+
+calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker
+  robot:                  # calibration runs as the first stage when no `file:` is given
+    poses: 20
+  test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
+
+expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+  reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
+  executed_corrected_max_mm: 1.0
+  executed_corrected_mean_mm: 0.4
+  orientation_mean_deg: 2.0
+  compute_seconds: 3.0

@@ -39,9 +39,22 @@ add_test(NAME cli_check_bad_override
                  -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/valid.yaml\;--set\;pipeline.resample_mm=abc
                  -DEXPECT_RC=2 -DEXPECT_OUT=--set: pipeline.resample_mm: expected a number
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
-add_test(NAME cli_run_not_built
-         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DARGS=run
-                 -DEXPECT_RC=2 -DEXPECT_OUT=not built yet
+# The main job on the default scenario: completes, writes the report, same seed = same metrics.
+add_test(NAME scenario_default_runs_and_repeats
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
+# A bad value and a missing workpiece file: exit 2 naming the cause, before anything runs.
+add_test(NAME cli_run_bad_value
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;pipeline.scan.standoff_mm=-5\;--out\;${CMAKE_CURRENT_BINARY_DIR}/bad
+                 -DEXPECT_RC=2 -DEXPECT_OUT=pipeline.scan.standoff_mm
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_run_missing_workpiece
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;cell.workpiece=nothere.xml\;--out\;${CMAKE_CURRENT_BINARY_DIR}/bad
+                 -DEXPECT_RC=2 -DEXPECT_OUT=cell.workpiece
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 
 tracetwin_test(test_path test_kalman.cpp test_path.cpp)
