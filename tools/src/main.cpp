@@ -186,7 +186,11 @@ int cmd_calibrate(const std::vector<std::string>& a) {
     if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/robot_calibration.yaml";
     return tracetwin::tools::calibrate_robot(loaded, poses, out_file, std::cout);
   }
-  if (what == "scanner") return not_built("calibrate scanner", "the scan-fusion issue, 7");
+  if (what == "scanner") {
+    return not_built("calibrate scanner",
+                     "core::refine_scanner_calibration exists; the command that has the operator "
+                     "trace a corner's edges and writes the YAML does not");
+  }
   if (what != "pen")
     throw std::invalid_argument("unknown calibration '" + what + "': expected pen");
   const auto registry = tracetwin::tools::make_registry();
