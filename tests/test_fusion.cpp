@@ -166,7 +166,8 @@ DataSet freeform(double noise, double thesis_d, double thesis_l, std::mt19937_64
   DataSet d{"Free form surface", noise, thesis_d, thesis_l, {}, {}};
   const double h = 1.5e-3, sg = noise * kL;
   for (double x = -0.06; x <= 0.06; x += h) {
-    for (double y = fg(x); y >= fg(x) - 0.06; y -= h) add(d.surface, Vector3d(x, y, ff(x, y)), sg, rng);
+    for (double y = fg(x); y >= fg(x) - 0.06; y -= h)
+      add(d.surface, Vector3d(x, y, ff(x, y)), sg, rng);
     for (double z = ff(x, fg(x)) - h; z >= ff(x, fg(x)) - 0.04; z -= h)
       add(d.surface, Vector3d(x, fg(x), z), sg, rng);
   }
@@ -183,20 +184,23 @@ TEST(Fusion, ThesisTableSixOneDirectionAndLocationSpace) {
   sets.push_back(cube(rng));
   sets.push_back(freeform(0.02, 0.45, 1.22, rng));
   sets.push_back(freeform(0.05, 1.18, 2.17, rng));
-  std::printf("thesis Table 6.1 (MSE; thesis units unstated, ours mm² at L = 100 mm):\n"
-              "  %-18s %5s | %7s %7s | %9s %9s %9s\n",
-              "data set", "noise", "MSE_d", "MSE_l", "ours MSE0", "ours MSE_d", "ours MSE_l");
+  std::printf(
+      "thesis Table 6.1 (MSE; thesis units unstated, ours mm² at L = 100 mm):\n"
+      "  %-18s %5s | %7s %7s | %9s %9s %9s\n",
+      "data set", "noise", "MSE_d", "MSE_l", "ours MSE0", "ours MSE_d", "ours MSE_l");
   for (auto& d : sets) {
     const core::Points noisy = add_hand_noise(d.edge, 0.01 * kL, 0.0, rng, 40e-3, 200e-3);
     const Vector3d c = core::pca(noisy).mean;
-    const Eigen::Isometry3d off = Eigen::Translation3d(0.004, -0.003, 0.002) * Eigen::Translation3d(c) *
-                                  Eigen::AngleAxisd(6.0 * M_PI / 180, Vector3d(1, 1, 1).normalized()) *
-                                  Eigen::Translation3d(-c);
+    const Eigen::Isometry3d off =
+        Eigen::Translation3d(0.004, -0.003, 0.002) * Eigen::Translation3d(c) *
+        Eigen::AngleAxisd(6.0 * M_PI / 180, Vector3d(1, 1, 1).normalized()) *
+        Eigen::Translation3d(-c);
     core::Points path;
     for (const auto& p : noisy) path.push_back(off * p);
     core::CloudParams cp;
     cp.crop_radius_m = 0.04;
-    const core::SurfaceCloud cloud = core::process_cloud(d.surface, Vector3d(0.3, -0.4, 0.6), path, cp);
+    const core::SurfaceCloud cloud =
+        core::process_cloud(d.surface, Vector3d(0.3, -0.4, 0.6), path, cp);
     const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
     const auto dirs = core::edge_directions(cloud, 8e-3);
     auto mse = [&](const Eigen::Isometry3d& T) {
@@ -210,13 +214,15 @@ TEST(Fusion, ThesisTableSixOneDirectionAndLocationSpace) {
     rp.direction_polish = false;
     const auto raw = core::register_path_directions(path, edges, dirs, rp);
     const double m0 = mse(Eigen::Isometry3d::Identity()), ml = mse(loc.T), md = mse(dir.T);
-    std::printf("  %-18s %4.0f%% | %7.2f %7.2f | %9.2f %9.2f %9.2f  (direction only %.2f)\n", d.name, d.noise * 100,
-                d.thesis_d, d.thesis_l, m0, md, ml, mse(raw.T));
+    std::printf("  %-18s %4.0f%% | %7.2f %7.2f | %9.2f %9.2f %9.2f  (direction only %.2f)\n",
+                d.name, d.noise * 100, d.thesis_d, d.thesis_l, m0, md, ml, mse(raw.T));
     // Location space (multi-start ICP) registers every set. Direction space registers the cube
     // and the free-form edges; on the cylinder's rim it does not (it makes the MSE worse here,
     // where the thesis had 0.57): the rim's directions repeat all around it, and the rotation
     // about the axis that the directions cannot fix is not recovered by the polish either.
     EXPECT_LT(ml, 0.2 * m0) << d.name;
-    if (std::string(d.name) != "Cylinder") EXPECT_LT(md, 0.2 * m0) << d.name;
+    if (std::string(d.name) != "Cylinder") {
+      EXPECT_LT(md, 0.2 * m0) << d.name;
+    }
   }
 }

@@ -24,9 +24,9 @@ TEST(ScanPlanning, TargetFrameFollowsEquationFiveTwo) {
   const Eigen::Matrix3d R = T.linear();
   EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
   EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
-  EXPECT_LT((R.col(2) + N).norm(), 1e-12);                        // looks against the normal
-  EXPECT_LT((T.translation() - (p + 0.55 * N)).norm(), 1e-12);    // at the stand-off
-  EXPECT_GT(R.col(1).dot((robot - p).normalized()), 0.9);          // image y toward the robot
+  EXPECT_LT((R.col(2) + N).norm(), 1e-12);                      // looks against the normal
+  EXPECT_LT((T.translation() - (p + 0.55 * N)).norm(), 1e-12);  // at the stand-off
+  EXPECT_GT(R.col(1).dot((robot - p).normalized()), 0.9);       // image y toward the robot
   // The path point is on the optical axis.
   const Vector3d in_cam = T.inverse() * p;
   EXPECT_NEAR(in_cam.x(), 0.0, 1e-12);
@@ -73,7 +73,8 @@ TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
     EXPECT_NEAR(std::acos(-T.linear().col(2).dot(up)), side.side_tilt_rad, 1e-9);
     EXPECT_NEAR(std::abs(T.linear().col(2).x()), 0.0, 1e-9);  // turned about the path (x)
   }
-  EXPECT_GT(ts[0].translation().y() * ts[1].translation().y() < 0.2 * 0.2 ? 1 : 0, 0);
+  // The two views of a stretch look from opposite sides of the path (it runs along y = 0.2).
+  EXPECT_LT((ts[0].translation().y() - 0.2) * (ts[1].translation().y() - 0.2), 0.0);
   // Eq. 5.3 puts the scanner where eq. 5.2 wants it.
   const Isometry3d T_base_tracker(Eigen::Translation3d(0.1, 0.2, 0.3) *
                                   Eigen::AngleAxisd(0.4, Vector3d::UnitZ()));
@@ -107,8 +108,9 @@ core::Points corner_edges(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 0.1e-3);
   const Vector3d c(kHalf.x(), -kHalf.y(), 0.08);
   core::Points p;
-  for (const auto& [d, len] : {std::pair{Vector3d(-1, 0, 0), 0.25}, std::pair{Vector3d(0, 1, 0), 0.12},
-                               std::pair{Vector3d(0, 0, -1), 0.08}})
+  for (const auto& [d, len] :
+       {std::pair{Vector3d(-1, 0, 0), 0.25}, std::pair{Vector3d(0, 1, 0), 0.12},
+        std::pair{Vector3d(0, 0, -1), 0.08}})
     for (double s = 2e-3; s <= len - 5e-3; s += 1.5e-3)
       p.push_back(c + s * d + Vector3d(n(rng), n(rng), n(rng)));
   return p;
@@ -129,9 +131,9 @@ TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
   const Isometry3d T_tracker_body = T_tracker_scanner * T_body_scanner_true.inverse();
   // The calibration in hand is off by 2° and 5 mm.
   core::ScannerCalibration guess;
-  guess.T_body_scanner =
-      T_body_scanner_true * Eigen::Translation3d(Vector3d(3, -4, 0).normalized() * 5e-3) *
-      Eigen::AngleAxisd(2.0 * M_PI / 180.0, Vector3d(1, 2, -1).normalized());
+  guess.T_body_scanner = T_body_scanner_true *
+                         Eigen::Translation3d(Vector3d(3, -4, 0).normalized() * 5e-3) *
+                         Eigen::AngleAxisd(2.0 * M_PI / 180.0, Vector3d(1, 2, -1).normalized());
   // The scan in the camera frame, transformed with the measured body pose and the guess.
   const core::Points world = box_scan(eye, rng);
   core::Points scan;
@@ -141,11 +143,9 @@ TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
   core::CloudParams cp;
   cp.crop_radius_m = 0.05;  // the scan can be ~25 mm off before the refinement
   const core::SurfaceCloud cloud =
-      core::process_cloud(scan, T_tracker_body * guess.T_body_scanner.translation(), indicated,
-                          cp);
+      core::process_cloud(scan, T_tracker_body * guess.T_body_scanner.translation(), indicated, cp);
   const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
-  const double before_mm =
-      hal::position_distance(guess.T_body_scanner, T_body_scanner_true) * 1e3;
+  const double before_mm = hal::position_distance(guess.T_body_scanner, T_body_scanner_true) * 1e3;
   const double before_deg =
       hal::rotation_distance(guess.T_body_scanner, T_body_scanner_true) * 180 / M_PI;
   const core::ScannerRefinement r =

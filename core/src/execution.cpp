@@ -10,8 +10,8 @@
 
 #include <Eigen/Dense>
 
-#include "tracetwin/core/errors.hpp"
 #include "pose_yaml.hpp"
+#include "tracetwin/core/errors.hpp"
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/rigid_fit.hpp"
 

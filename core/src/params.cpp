@@ -89,8 +89,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
                 {"location", "direction"}) == "direction";
   p.registration.direction_window_m =
       mm(rg, "direction_window_mm", p.registration.direction_window_m, 0.1, 1000.0);
-  p.registration.direction_polish =
-      rg.boolean("direction_polish", p.registration.direction_polish);
+  p.registration.direction_polish = rg.boolean("direction_polish", p.registration.direction_polish);
   rg.finish();
 
   auto sc = s.section("scan");

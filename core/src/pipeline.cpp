@@ -22,7 +22,8 @@ Points positions(const std::vector<Isometry3d>& T) {
   return p;
 }
 Isometry3d pose_xyz_rpy(hal::ConfigSection& s, const std::string& xyz_key,
-                        const std::string& rpy_key, const Vector3d& xyz_mm, const Vector3d& rpy_deg) {
+                        const std::string& rpy_key, const Vector3d& xyz_mm,
+                        const Vector3d& rpy_deg) {
   const Vector3d t = 1e-3 * s.vector3(xyz_key, xyz_mm);
   const Vector3d a = M_PI / 180.0 * s.vector3(rpy_key, rpy_deg);
   return Eigen::Translation3d(t) * Eigen::AngleAxisd(a.z(), Vector3d::UnitZ()) *
@@ -48,7 +49,8 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   const std::string file = robot.has("file") ? robot.existing_file("file", "") : "";
   if (!file.empty()) s.robot_calibration = read_robot_calibration(file);
   s.calibration_poses = static_cast<int>(robot.integer("poses", s.calibration_poses, 3, 1000));
-  s.calibration_spread_m = 1e-3 * robot.number("spread_mm", 1e3 * s.calibration_spread_m, 1.0, 2000.0);
+  s.calibration_spread_m =
+      1e-3 * robot.number("spread_mm", 1e3 * s.calibration_spread_m, 1.0, 2000.0);
   s.calibration_tilt_rad =
       M_PI / 180.0 * robot.number("tilt_deg", 180.0 / M_PI * s.calibration_tilt_rad, 0.0, 90.0);
   robot.finish();
@@ -161,10 +163,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       r.robot_calibration = *setup_.robot_calibration;
     } else {
       stage("robot calibration", false, [&] {
-        const auto plan = plan_calibration_poses(robot_, robot_.flange_pose(),
-                                                 setup_.calibration_poses,
-                                                 setup_.calibration_spread_m,
-                                                 setup_.calibration_tilt_rad, setup_.seed);
+        const auto plan = plan_calibration_poses(
+            robot_, robot_.flange_pose(), setup_.calibration_poses, setup_.calibration_spread_m,
+            setup_.calibration_tilt_rad, setup_.seed);
         const Isometry3d home = robot_.flange_pose();
         const auto rec = record_calibration(robot_, tracker_, plan, setup_.tool_body, 0.25);
         r.robot_calibration = calibrate_robot_tracker(rec.A, rec.B);
@@ -226,28 +227,26 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     stage("registration", true, [&] {
       r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
       if (params_.registration.direction_space) {
-        r.registration =
-            register_path_directions(r.path_reconstructed, r.edges,
-                                     edge_directions(r.cloud, params_.cloud.curvature_radius_m),
-                                     params_.registration);
+        r.registration = register_path_directions(
+            r.path_reconstructed, r.edges,
+            edge_directions(r.cloud, params_.cloud.curvature_radius_m), params_.registration);
       } else {
         r.registration = register_path(r.path_reconstructed, r.edges, params_.registration);
       }
       for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
     });
     stage("reconstruct", true, [&] {
-      r.reconstructed = setup_.surface_fusion
-                            ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points,
-                                                       params_.fusion)
-                            : r.registered;
+      r.reconstructed =
+          setup_.surface_fusion
+              ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points, params_.fusion)
+              : r.registered;
     });
     stage("target frames", true, [&] {
       r.normals = path_normals(r.reconstructed, r.cloud, params_.fusion.radius_m,
                                (scanner_origin - pca(r.reconstructed).mean).normalized());
-      r.targets = setup_.contact_task
-                      ? contact_frames(r.reconstructed, r.normals)
-                      : non_contact_frames(r.reconstructed, r.normals,
-                                           T_tracker_base.translation());
+      r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals)
+                                      : non_contact_frames(r.reconstructed, r.normals,
+                                                           T_tracker_base.translation());
     });
     std::vector<Isometry3d> test_targets;
     stage("program", true, [&] {

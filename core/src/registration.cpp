@@ -186,7 +186,9 @@ std::pair<Matrix3d, double> sphere_icp(const Points& t, const std::vector<Vector
       Vector3d s = Vector3d::Zero();
       for (int j : cand[i]) {
         const double c = y.dot(dirs[static_cast<std::size_t>(j)]);
-        if (std::abs(c) > best) best = std::abs(c), s = c < 0 ? -dirs[static_cast<std::size_t>(j)] : dirs[static_cast<std::size_t>(j)];
+        if (std::abs(c) > best)
+          best = std::abs(c),
+          s = c < 0 ? -dirs[static_cast<std::size_t>(j)] : dirs[static_cast<std::size_t>(j)];
       }
       H += y * s.transpose();
       ss += (y - s).squaredNorm();

@@ -50,7 +50,8 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
   } else {
     const Vector3d a = pc.axes.col(0);
     const double l2 = pc.variances(1), l3 = pc.variances(2);
-    if (l2 < 1e-4 * pc.variances(0) || l3 > 0.25 * l2) {  // no distinct third component: a (nearly) straight path
+    if (l2 < 1e-4 * pc.variances(0) ||
+        l3 > 0.25 * l2) {  // no distinct third component: a (nearly) straight path
       N = up - up.dot(a) * a;
     } else {
       N = pc.axes.col(2);

@@ -121,8 +121,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
         if (d < bd) bd = d, best = i;
       }
       const Eigen::Vector3d n = -T.linear().col(2);
-      const double a =
-          std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
+      const double a = std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
       ev.orientation_max_deg = std::max(ev.orientation_max_deg, a);
       sum += a;
     }
@@ -151,8 +150,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
       ev.misses.push_back(key + ": not measured (the run stopped before it)");
       ev.pass = false;
     } else if (!(it->second <= bound)) {
-      ev.misses.push_back(key + ": " + std::to_string(it->second) + " > " +
-                          std::to_string(bound));
+      ev.misses.push_back(key + ": " + std::to_string(it->second) + " > " + std::to_string(bound));
       ev.pass = false;
     }
   }

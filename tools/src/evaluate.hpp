@@ -41,7 +41,7 @@ struct TruthRecorder : core::PipelineObserver {
   const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run
   /// Extra actions of the CLI at a stage's start (true) and end (false).
   std::function<void(const std::string&, bool)> on_stage;
-  bool progress = true;                                       ///< to stderr
+  bool progress = true;  ///< to stderr
 
  private:
   std::shared_ptr<sim::World> world_;

@@ -32,10 +32,14 @@ std::string num(double v) {
 std::string str(const std::string& s) {
   std::string o = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += c;
-    else if (c == '\n') o += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20) o += ' ';
-    else o += c;
+    if (c == '"' || c == '\\')
+      o += '\\', o += c;
+    else if (c == '\n')
+      o += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20)
+      o += ' ';
+    else
+      o += c;
   }
   return o + "\"";
 }
@@ -137,19 +141,20 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n    \"self_consistency\": {\"initial\": " << stats_json(ev.self_initial)
     << ", \"corrected\": " << stats_json(ev.self_corrected) << "}"
     << ",\n    \"registration\": {\"rms_mm\": " << num(r.registration.rms_m * 1e3)
-    << ", \"starts\": " << r.registration.starts << ", \"best_start\": "
-    << r.registration.best_start << ", \"shift_mm\": "
-    << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
+    << ", \"starts\": " << r.registration.starts
+    << ", \"best_start\": " << r.registration.best_start
+    << ", \"shift_mm\": " << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
     << ", \"scans\": " << r.scans.size() << "}"
     << ",\n    \"calibration\": {\"robot_rms_mm\": "
-    << num(r.robot_calibration.rms_position_m * 1e3) << ", \"robot_max_mm\": "
-    << num(r.robot_calibration.max_position_m * 1e3) << ", \"robot_rms_deg\": "
-    << num(r.robot_calibration.rms_rotation_rad * 180.0 / M_PI) << ", \"correction_max_mm\": "
-    << num(correction_max_mm(r)) << "}\n  },\n  \"expect\": {";
+    << num(r.robot_calibration.rms_position_m * 1e3)
+    << ", \"robot_max_mm\": " << num(r.robot_calibration.max_position_m * 1e3)
+    << ", \"robot_rms_deg\": " << num(r.robot_calibration.rms_rotation_rad * 180.0 / M_PI)
+    << ", \"correction_max_mm\": " << num(correction_max_mm(r)) << "}\n  },\n  \"expect\": {";
   bool first = true;
-  for (const auto& [k, v] : ex.max) o << (first ? "" : ", ") << str(k) << ": " << num(v), first = false;
+  for (const auto& [k, v] : ex.max)
+    o << (first ? "" : ", ") << str(k) << ": " << num(v), first = false;
   o << "},\n  \"misses\": [";
   for (std::size_t i = 0; i < ev.misses.size(); ++i) o << (i ? ", " : "") << str(ev.misses[i]);
   o << "],\n  \"pass\": " << (ev.pass ? "true" : "false") << "\n}\n";
@@ -157,7 +162,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
 }
 
 std::string xyz_arrays(const core::Points& p, std::size_t max_points = 1u << 30) {
-  const std::size_t step = std::max<std::size_t>(1, p.size() / max_points + (p.size() % max_points != 0));
+  const std::size_t step =
+      std::max<std::size_t>(1, p.size() / max_points + (p.size() % max_points != 0));
   std::string x, y, z;
   for (std::size_t i = 0; i < p.size(); i += step) {
     char b[24];
@@ -206,17 +212,17 @@ std::string slurp(const std::string& file) {
 }
 
 std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
-                        const Evaluation& ev, const sim::TaskCurve& truth,
-                        const TruthRecorder& rec, const std::vector<std::string>& pngs) {
+                        const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
+                        const std::vector<std::string>& pngs) {
   std::ostringstream h;
-  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: "
-    << ls.scenario.name << "</title><style>body{font-family:sans-serif;margin:1em}"
+  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: " << ls.scenario.name
+    << "</title><style>body{font-family:sans-serif;margin:1em}"
     << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
     << "text-align:right}.plot{width:100%;height:600px}</style><script>"
-    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << ls.scenario.name
-    << "</h1><p>" << ls.scenario.description << " — seed " << ls.scenario.seed << ", "
-    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
-    << (r.error.empty() ? "" : " — error: " + r.error) << "</p>";
+    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << ls.scenario.name << "</h1><p>"
+    << ls.scenario.description << " — seed " << ls.scenario.seed << ", "
+    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>") << (r.error.empty() ? "" : " — error: " + r.error)
+    << "</p>";
   h << "<h2>Metrics (mm, distances to the true curve)</h2><table><tr><th>path</th><th>max</th>"
        "<th>mean</th><th>rms</th><th>points</th></tr>";
   auto row = [&](const char* n, const ErrorStats& e) {
@@ -231,8 +237,8 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   row("self-consistency initial (tracker vs targets)", ev.self_initial);
   row("self-consistency corrected (tracker vs targets)", ev.self_corrected);
   h << "</table><p>orientation: max " << num(ev.orientation_max_deg) << "°, mean "
-    << num(ev.orientation_mean_deg) << "°; compute " << num(r.compute_seconds)
-    << " s; simulated " << num(r.simulated_seconds) << " s</p>";
+    << num(ev.orientation_mean_deg) << "°; compute " << num(r.compute_seconds) << " s; simulated "
+    << num(r.simulated_seconds) << " s</p>";
   for (const auto& m : ev.misses) h << "<p>missed: " << m << "</p>";
   h << "<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th><th>kind</th></tr>";
   for (const auto& s : r.stages)
@@ -272,7 +278,8 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   h << "const E=(n,e)=>({type:'scatter',mode:'lines',name:n,x:e[0],y:e[1]});\n"
        "Plotly.newPlot('err',[";
   auto err = [&](const char* n, const ErrorStats& e) {
-    if (e.present) h << "E('" << n << "',[" << series(e.arc_mm) << "," << series(e.error_mm) << "]),";
+    if (e.present)
+      h << "E('" << n << "',[" << series(e.arc_mm) << "," << series(e.error_mm) << "]),";
   };
   err("demonstrated", ev.demonstrated);
   err("reconstructed", ev.reconstructed);
@@ -310,8 +317,10 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool prog
   rec.progress = progress;
   rec.on_stage = [&](const std::string& stage, bool started) {
     if (stage != "teach") return;
-    if (started) op.start(curve);
-    else op.hold(pen_away);
+    if (started)
+      op.start(curve);
+    else
+      op.hold(pen_away);
   };
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
   const core::PipelineResult r = pipeline.run([&] { return op.done(); }, &rec);
@@ -327,7 +336,8 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool prog
   const std::time_t now = std::time(nullptr);
   char date[32];
   std::strftime(date, sizeof date, "%Y/%m/%d %H:%M", std::gmtime(&now));
-  for (const auto& [name, run] : {std::pair{"TEST", &r.test_run}, std::pair{"FINAL", &r.final_run}}) {
+  for (const auto& [name, run] :
+       {std::pair{"TEST", &r.test_run}, std::pair{"FINAL", &r.final_run}}) {
     if (run->program.points.empty()) continue;
     core::RobotProgram p = run->program;
     p.name = std::string("TT_") + name;

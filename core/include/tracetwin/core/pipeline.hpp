@@ -39,8 +39,8 @@ struct PipelineSetup {
   double calibration_spread_m = 0.12, calibration_tilt_rad = 25.0 * M_PI / 180.0;
   std::uint64_t seed = 1;  ///< calibration pose draw
   ScannerCalibration scanner;
-  bool contact_task = true;      ///< contact frames (§6.6) or non-contact
-  double test_offset_m = 10e-3;  ///< the test run this far back along the tool axis (§8.1)
+  bool contact_task = true;            ///< contact frames (§6.6) or non-contact
+  double test_offset_m = 10e-3;        ///< the test run this far back along the tool axis (§8.1)
   double correction_window_m = 30e-3;  ///< local_corrections' ± arc-length window
   bool surface_fusion = true;          ///< false: the path-only reconstruction is the path
 };
@@ -79,8 +79,8 @@ struct ExecutionRecord {
 
 struct PipelineResult {
   std::vector<StageTime> stages;
-  double compute_seconds = 0.0;    ///< the pipeline's own computation
-  double simulated_seconds = 0.0;  ///< device time from the first to the last tracker frame
+  double compute_seconds = 0.0;     ///< the pipeline's own computation
+  double simulated_seconds = 0.0;   ///< device time from the first to the last tracker frame
   std::string failed_stage, error;  ///< set when a stage threw
 
   RobotTrackerCalibration robot_calibration;
@@ -89,7 +89,7 @@ struct PipelineResult {
   FilteredPath filtered;
   Points resampled;
   std::vector<Segment> segments;
-  Points path_reconstructed;  ///< path-only (eq. 6.10)
+  Points path_reconstructed;                    ///< path-only (eq. 6.10)
   std::vector<Eigen::Isometry3d> scan_targets;  ///< scanner frames, tracker frame
   std::vector<Scan> scans;
   SurfaceCloud cloud;

@@ -29,8 +29,8 @@ struct ScanParams {
   double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
-  bool merge_icp = true;  ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
-  double merge_max_pair_m = 10e-3;  ///< `merge_max_pair_mm`: pairs farther apart are ignored
+  bool merge_icp = true;              ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
+  double merge_max_pair_m = 10e-3;    ///< `merge_max_pair_mm`: pairs farther apart are ignored
 };
 
 /// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
@@ -65,7 +65,7 @@ Eigen::Isometry3d scan_flange_target(const Eigen::Isometry3d& T_base_tracker,
 
 /// One acquired scan.
 struct Scan {
-  hal::DepthFrame frame;  ///< as captured (camera frame)
+  hal::DepthFrame frame;                                             ///< as captured (camera frame)
   Eigen::Isometry3d T_tracker_body = Eigen::Isometry3d::Identity();  ///< measured (T_T^TF)
   Eigen::Isometry3d T_tracker_scanner =
       Eigen::Isometry3d::Identity();  ///< T_tracker_body · T_body_scanner (eq. 5.5)

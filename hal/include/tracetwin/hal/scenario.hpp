@@ -25,10 +25,10 @@ struct Scenario {
   std::uint64_t seed = 1;   ///< `seed:`; every random draw derives from it
   std::string description;  ///< `description:`, free text
   ConfigSection root;
-  ConfigSection cell;       ///< `cell:` (sim only): model, workpiece, ...
-  ConfigSection operator_;  ///< `operator:` (sim only): the demonstrating hand
-  ConfigSection pipeline;   ///< `pipeline:`: parameters of the core stages
-  ConfigSection expect;     ///< `expect:`: bounds the report must meet
+  ConfigSection cell;         ///< `cell:` (sim only): model, workpiece, ...
+  ConfigSection operator_;    ///< `operator:` (sim only): the demonstrating hand
+  ConfigSection pipeline;     ///< `pipeline:`: parameters of the core stages
+  ConfigSection expect;       ///< `expect:`: bounds the report must meet
   ConfigSection calibration;  ///< `calibration:`: the cell's calibrations (core::PipelineSetup)
   DeviceConfig tracker;
   DeviceConfig camera;
