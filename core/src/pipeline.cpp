@@ -250,11 +250,39 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     });
     std::vector<Isometry3d> test_targets;
     stage("program", true, [&] {
-      for (const auto& T : r.targets)
-        test_targets.push_back(T * Eigen::Translation3d(0, 0, -setup_.test_offset_m));
-      // Every target must be reachable before anything moves: the final ones too.
-      make_program(flange_targets(frames, r.targets), robot_, params_.program);
-      make_program(flange_targets(frames, test_targets), robot_, params_.program);
+      // Every target must be reachable before anything moves, the final ones too. The contact
+      // tool is symmetric about its axis, so the turn about it is free: of 0°, 90°, 180°
+      // (x = −D, §6.6) and 270°, the one keeping the joints farthest from their limits is
+      // used (a wrist joint near a limit cannot follow the small turns along a real path).
+      const Eigen::VectorXd lo = robot_.lower_limits_rad(), hi = robot_.upper_limits_rad();
+      auto margin = [&](const RobotProgram& p) {
+        double m = 1e9;
+        for (const auto& pt : p.points)
+          for (Eigen::Index k = 0; k < pt.q.size(); ++k)
+            if (hi[k] > lo[k]) m = std::min({m, pt.q[k] - lo[k], hi[k] - pt.q[k]});
+        return m;
+      };
+      const std::vector<Isometry3d> base = r.targets;
+      double best = -1.0;
+      std::string first_error;
+      for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
+        std::vector<Isometry3d> finals, tests;
+        for (const auto& T : base) {
+          finals.push_back(T * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ()));
+          tests.push_back(finals.back() * Eigen::Translation3d(0, 0, -setup_.test_offset_m));
+        }
+        try {
+          const double m =
+              std::min(margin(make_program(flange_targets(frames, finals), robot_, params_.program)),
+                       margin(make_program(flange_targets(frames, tests), robot_, params_.program)));
+          if (m > best) best = m, r.targets = finals, test_targets = tests, r.tool_spin_deg = spin_deg;
+        } catch (const StageError& e) {
+          if (first_error.empty()) first_error = e.what();
+        }
+        if (!setup_.contact_task) break;  // a non-contact frame's turn is chosen by §6.6
+      }
+      if (best < 0.0) throw StageError("program", first_error.substr(first_error.find(':') + 2));
+      r.joint_margin_rad = best;
     });
     stage("test run", false, [&] { execute("test run", test_targets, r.test_run); });
     std::vector<Isometry3d> final_targets;

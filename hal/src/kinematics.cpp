@@ -152,6 +152,21 @@ IkSolution SerialChain::inverse(const Eigen::Isometry3d& target, const Eigen::Ve
   s.ok = s.position_error_m <= opt.position_tolerance_m * 10 &&
          s.rotation_error_rad <= opt.rotation_tolerance_rad * 10;
   if (s.ok) return s;
+  // A joint whose range spans a full turn (the IA20's T, ±180°) that stopped at one limit may
+  // reach the same pose from the other end of its range: retry once from there.
+  if (!opt.wrapped) {
+    for (int k : free) {
+      if (hi[k] - lo[k] < 2.0 * M_PI - 1e-3) continue;
+      const bool at_hi = q[k] >= hi[k] - 1e-9, at_lo = q[k] <= lo[k] + 1e-9;
+      if (!at_hi && !at_lo) continue;
+      Eigen::VectorXd seed2 = q;
+      seed2[k] = at_hi ? q[k] - 2.0 * M_PI : q[k] + 2.0 * M_PI;
+      IkOptions o2 = opt;
+      o2.wrapped = true;
+      IkSolution s2 = inverse(target, seed2.cwiseMax(lo).cwiseMin(hi), o2);
+      if (s2.ok) return s2;
+    }
+  }
   // Why not: beyond reach, a joint stopped at its limit, a singularity, or no convergence.
   std::ostringstream why;
   const Eigen::Vector3d shoulder = frames(q).front().translation();

@@ -98,11 +98,20 @@
                         <camera name="kinect_depth" pos="0.0375 0 0.021" xyaxes="1 0 0 0 -1 0" fovy="44.96"/>
                         <site name="kinect_projector" pos="-0.0375 0 0.021" size="0.003"/>
                         <site name="scanner_frame" pos="0 0 0" size="0.005"/>
-                        <!-- Tracker markers on top of the Kinect: distances 66.7 ... 230.0 mm, all different. -->
-                        <geom name="scanner_m1" class="marker" pos="0.12 0 -0.04"/>
-                        <geom name="scanner_m2" class="marker" pos="-0.11 0 -0.04"/>
-                        <geom name="scanner_m3" class="marker" pos="0.03 -0.045 -0.025"/>
-                        <geom name="scanner_m4" class="marker" pos="-0.05 0.025 -0.025"/>
+                        <!-- Tracker markers on a frame behind the Kinect (ESTIMATE). The thesis (§5.1)
+                             asks for marker separation of the order of the scan distance and
+                             redundancy: a lever of 0.55 m turns 0.1 deg into 1 mm on the
+                             workpiece. Five markers spanning 320 x 160 mm; pairwise distances
+                             86-320 mm, all at least 4.3 mm apart (distance-only matching).
+                             (An earlier 230 x 70 mm layout left 0.5 deg of partial-occlusion
+                             bias in a tilted scan pose.) -->
+                        <geom class="visual" type="capsule" size="0.004" fromto="0.17 0 -0.05 -0.15 0 -0.05" rgba="0.3 0.3 0.3 1"/>
+                        <geom class="visual" type="capsule" size="0.004" fromto="0.06 -0.1 -0.06 0.09 0.06 -0.055" rgba="0.3 0.3 0.3 1"/>
+                        <geom name="scanner_m1" class="marker" pos="0.17 0 -0.05"/>
+                        <geom name="scanner_m2" class="marker" pos="-0.15 0 -0.05"/>
+                        <geom name="scanner_m3" class="marker" pos="0.06 -0.1 -0.06"/>
+                        <geom name="scanner_m4" class="marker" pos="-0.09 -0.07 -0.07"/>
+                        <geom name="scanner_m5" class="marker" pos="0.09 0.06 -0.055"/>
                       </body>
                     </body>
                   </body>

@@ -101,6 +101,16 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
     offset_truth.push_back(truth.points[i] + test_offset_m * truth.normals[i]);
   ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
   ev.reconstructed = error_stats(r.reconstructed, truth.points);
+  ev.filtered = error_stats(r.filtered.positions, truth.points);
+  ev.path_only = error_stats(r.path_reconstructed, truth.points);
+  ev.registered = error_stats(r.registered, truth.points);
+  // The scan's corner points within 5 mm of the truth's span (the edge the path follows).
+  core::Points near;
+  for (const auto& e : r.edges) {
+    const core::PolylinePoint c = core::closest_on_polyline(e, truth.points);
+    if (c.distance_m < 5e-3) near.push_back(e);
+  }
+  ev.scan_edges = error_stats(near, truth.points);
   if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
     ev.executed_initial = error_stats(it->second, offset_truth);
   if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())

@@ -55,6 +55,7 @@ struct TruthRecorder : core::PipelineObserver {
 
 struct Evaluation {
   ErrorStats demonstrated, reconstructed, executed_initial, executed_corrected;
+  ErrorStats filtered, path_only, registered, scan_edges;  ///< intermediate stages
   ErrorStats self_initial, self_corrected;  ///< tracker-measured TCP vs the desired targets
   double orientation_max_deg = 0.0, orientation_mean_deg = 0.0;
   bool orientation_present = false;

@@ -33,6 +33,7 @@ struct IkOptions {
   /// Null-space motion toward the joint-range centres when the chain is redundant (nothing
   /// held); 0 disables it.
   double null_space_gain = 0.0;
+  bool wrapped = false;  ///< internal: this attempt is already the full-turn retry
 };
 
 struct IkSolution {
