@@ -168,7 +168,9 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m) {
     auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
       std::size_t best = 0;
       int bs = -1;
-      for (std::size_t a = 0; a < set.size(); ++a) {
+      // Candidate centres: at most 48 of the set (evenly spread); support over all of it.
+      const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
+      for (std::size_t a = 0; a < set.size(); a += stride) {
         int sup = 0;
         for (int k : set)
           sup += cloud.normals[static_cast<std::size_t>(set[a])].dot(

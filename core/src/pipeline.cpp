@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <exception>
+#include <optional>
 
 #include "tracetwin/core/errors.hpp"
 
@@ -214,9 +215,47 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       }
       const Isometry3d T_flange_scanner = (T_tracker_base * robot_.flange_pose()).inverse() *
                                           s.pose * setup_.scanner.T_body_scanner;
+      // A planned pose the arm cannot reach (a wrist limit) is turned about the optical axis
+      // (the image's orientation is free), then tilted less toward the path's normal, until
+      // IK finds it; the path point stays on the optical axis at the stand-off.
       std::vector<Isometry3d> flange;
-      for (const auto& T : r.scan_targets)
-        flange.push_back(scan_flange_target(frames.T_base_tracker, T, T_flange_scanner));
+      std::optional<Eigen::VectorXd> seed;
+      for (std::size_t k = 0; k < r.scan_targets.size(); ++k) {
+        const Isometry3d planned = r.scan_targets[k];
+        const Vector3d p = planned * Vector3d(0, 0, params_.scan.standoff_m);  // path point
+        bool found = false;
+        for (const double tilt_scale : {1.0, 0.5, 0.0}) {
+          for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
+            Isometry3d T = planned;
+            if (tilt_scale < 1.0) {
+              // Turn the view axis toward the plan's reference normal (−z of a 0-tilt plan is
+              // the path normal; here: the plan's own axis scaled back toward "up").
+              const Vector3d up = T_tracker_base.linear().col(2);
+              const Vector3d a = -planned.linear().col(2);
+              const Vector3d axis = a.cross(up);
+              const double ang = std::asin(std::min(1.0, axis.norm()));
+              if (axis.norm() > 1e-9)
+                T.linear() = Eigen::AngleAxisd((1.0 - tilt_scale) * ang, axis.normalized()) *
+                             planned.linear();
+            }
+            T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
+            T.translation() = p - params_.scan.standoff_m * T.linear().col(2);
+            const Isometry3d F = scan_flange_target(frames.T_base_tracker, T, T_flange_scanner);
+            const hal::IkResult ik = robot_.inverse_kinematics(F, seed);
+            if (!ik.ok) continue;
+            seed = ik.position_rad;
+            r.scan_targets[k] = T;
+            flange.push_back(F);
+            found = true;
+            break;
+          }
+          if (found) break;
+        }
+        if (!found) {
+          throw StageError("scan planning", "scan pose " + std::to_string(k) +
+                                                " cannot be reached, turned or tilted back");
+        }
+      }
       r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
       merged = merge_scans(r.scans, params_.scan);
     });
@@ -233,6 +272,11 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       } else {
         r.registration = register_path(r.path_reconstructed, r.edges, params_.registration);
       }
+      // The scan must confirm the path: an ICP that ends far from the edge points (a wrong
+      // edge, a scan the corner projection does not fit) is not applied, and the path-only
+      // reconstruction goes on unfused.
+      r.registration_accepted = r.registration.rms_m <= params_.registration.accept_rms_m;
+      if (!r.registration_accepted) r.registration.T = Isometry3d::Identity();
       for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
     });
     stage("reconstruct", true, [&] {
@@ -255,6 +299,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       // (x = −D, §6.6) and 270°, the one keeping the joints farthest from their limits is
       // used (a wrist joint near a limit cannot follow the small turns along a real path).
       const Eigen::VectorXd lo = robot_.lower_limits_rad(), hi = robot_.upper_limits_rad();
+      // The smallest distance to a joint limit over the program's joint targets.
       auto margin = [&](const RobotProgram& p) {
         double m = 1e9;
         for (const auto& pt : p.points)
@@ -272,10 +317,11 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           tests.push_back(finals.back() * Eigen::Translation3d(0, 0, -setup_.test_offset_m));
         }
         try {
-          const double m =
-              std::min(margin(make_program(flange_targets(frames, finals), robot_, params_.program)),
-                       margin(make_program(flange_targets(frames, tests), robot_, params_.program)));
-          if (m > best) best = m, r.targets = finals, test_targets = tests, r.tool_spin_deg = spin_deg;
+          const double m = std::min(
+              margin(make_program(flange_targets(frames, finals), robot_, params_.program)),
+              margin(make_program(flange_targets(frames, tests), robot_, params_.program)));
+          if (m > best)
+            best = m, r.targets = finals, test_targets = tests, r.tool_spin_deg = spin_deg;
         } catch (const StageError& e) {
           if (first_error.empty()) first_error = e.what();
         }

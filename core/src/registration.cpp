@@ -1,5 +1,6 @@
 #include "tracetwin/core/registration.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -61,7 +62,11 @@ bool tree_nearest(pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Vector3d& y, std:
   return tree.nearestKSearch(pt(y), 1, idx, d2) == 1;
 }
 
-// ICP from one start; returns the final transform and RMS.
+// ICP from one start; returns the final transform and RMS. Each path point is paired with the
+// mean of the edge points within `match_radius_m` of it (the edge's local centre line: a noisy
+// band of corner points averaged, not its single nearest point), or with the nearest one when
+// none is that close; pairs beyond 3× the median pair distance (another edge near a corner,
+// an outlier) are left out of each step.
 std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
                                   pcl::KdTreeFLANN<pcl::PointXYZ>& tree, Isometry3d T,
                                   const RegistrationParams& p) {
@@ -69,19 +74,34 @@ std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
   std::vector<float> d2(1);
   double rms = std::numeric_limits<double>::infinity();
   const double max2 = p.max_pair_distance_m * p.max_pair_distance_m;
+  std::vector<double> dist;
   for (int it = 0; it < p.max_iterations; ++it) {
     Points from, to;
-    double ss = 0.0;
+    dist.clear();
     for (const auto& x : path) {
       const Vector3d y = T * x;
       if (tree.nearestKSearch(pt(y), 1, idx, d2) != 1 || d2[0] > max2) continue;
+      Vector3d target = edge[static_cast<std::size_t>(idx[0])];
+      if (p.match_radius_m > 0.0 && tree.radiusSearch(pt(y), p.match_radius_m, idx, d2) > 0) {
+        target.setZero();
+        for (int k : idx) target += edge[static_cast<std::size_t>(k)];
+        target /= static_cast<double>(idx.size());
+      }
       from.push_back(y);
-      to.push_back(edge[static_cast<std::size_t>(idx[0])]);
-      ss += d2[0];
+      to.push_back(target);
+      dist.push_back((target - y).norm());
     }
     if (from.size() < 3) return {T, std::numeric_limits<double>::infinity()};
-    const double now = std::sqrt(ss / static_cast<double>(from.size()));
-    T = horn_fit(from, to) * T;
+    std::vector<double> sorted = dist;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-4);
+    Points f2, t2;
+    double ss = 0.0;
+    for (std::size_t k = 0; k < from.size(); ++k)
+      if (dist[k] <= lim) f2.push_back(from[k]), t2.push_back(to[k]), ss += dist[k] * dist[k];
+    if (f2.size() < 3) return {T, std::numeric_limits<double>::infinity()};
+    const double now = std::sqrt(ss / static_cast<double>(f2.size()));
+    T = horn_fit(f2, t2) * T;
     if (std::abs(rms - now) < 1e-9) {
       rms = now;
       break;

@@ -118,7 +118,8 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
   if (!r.test_run.measured.empty())
     ev.self_initial = error_stats(r.test_run.measured, positions(r.test_run.targets));
   if (!r.final_run.measured.empty())
-    ev.self_corrected = error_stats(r.final_run.measured, positions(r.final_run.targets));
+    ev.self_corrected =
+        error_stats(r.final_run.measured, positions(r.targets));  // the desired path
   // Orientation: the assigned normal (−z of each target frame) against the true normal at the
   // nearest true point.
   if (!r.targets.empty() && truth.points.size() >= 2) {

@@ -3,7 +3,6 @@
 #include "run.hpp"
 
 #include <chrono>
-#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -150,6 +149,7 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"best_start\": " << r.registration.best_start
     << ", \"shift_mm\": " << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
+    << ", \"accepted\": " << (r.registration_accepted ? "true" : "false")
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
     << ", \"scans\": " << r.scans.size() << "}"
     << ",\n    \"calibration\": {\"robot_rms_mm\": "
@@ -327,58 +327,17 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool prog
   op.hold(pen_away);
   TruthRecorder rec(world);
   rec.progress = progress;
-  std::vector<std::pair<double, Eigen::Isometry3d>> scanner_truth;
-  bool scanning = false;
-  auto gt = std::make_shared<sim::GroundTruth>(world);
-  if (std::getenv("TT_DEBUG"))
-    world->add_hook([&](sim::World& w) {
-      if (scanning) scanner_truth.emplace_back(w.time(), gt->scanner());
-    });
   rec.on_stage = [&](const std::string& stage, bool started) {
-    if (stage == "scan") scanning = started;
     if (stage != "teach") return;
-    if (started) op.start(curve);
-    else op.hold(pen_away);
+    if (started)
+      op.start(curve);
+    else
+      op.hold(pen_away);
   };
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
   const core::PipelineResult r = pipeline.run([&] { return op.done(); }, &rec);
   const Evaluation ev = evaluate(r, curve, rec, ls.setup.test_offset_m, ls.expect);
 
-  if (std::getenv("TT_DEBUG")) {
-    for (const char* b : {"scanner", "tool"}) {
-      const auto smp = tracker->measure(b, 0.5);
-      const Eigen::Isometry3d truth_pose =
-          std::string(b) == "tool" ? gt->flange() : gt->scanner() * ls.setup.scanner.T_body_scanner.inverse();
-      const Eigen::Isometry3d D = truth_pose.inverse() * smp.pose;
-      std::fprintf(stderr, "%s at rest: %.3f mm, %.4f deg, markers %d, error %.3f mm\n", b,
-                   D.translation().norm() * 1e3, Eigen::AngleAxisd(D.linear()).angle() * 180 / M_PI,
-                   smp.markers_used, smp.mean_marker_error_m * 1e3);
-    }
-    // Scan points against the truth's faces at the edge: top (normal = curve normal) and side.
-    const Eigen::Vector3d n_top = curve.normals[curve.normals.size() / 2];
-    const Eigen::Vector3d p0 = curve.points[curve.points.size() / 2];
-    const Eigen::Vector3d dir = (curve.points.back() - curve.points.front()).normalized();
-    for (std::size_t k = 0; k < r.scans.size(); ++k) {
-      double st = 0, ss = 0; int nt = 0, ns = 0;
-      const Eigen::Vector3d side = dir.cross(n_top);  // one of the two side normals
-      for (const auto& q : r.scans[k].points) {
-        const Eigen::Vector3d d = q - p0;
-        if (std::abs(d.dot(dir)) > 0.08) continue;
-        const double h = d.dot(n_top), w = d.dot(side);
-        if (std::abs(h) < 0.01 && std::abs(w) > 0.005 && std::abs(w) < 0.03) st += h, ++nt;
-        if (std::abs(w) < 0.01 && h < -0.005 && h > -0.03) ss += w, ++ns;
-      }
-      for (const auto& [t, T] : scanner_truth)
-        if (std::abs(t - r.scans[k].frame.time_s) < 1.5e-3) {
-          const Eigen::Isometry3d D = T.inverse() * r.scans[k].T_tracker_scanner;
-          std::fprintf(stderr, "  scanner measured vs true: %.3f %.3f %.3f mm, %.4f deg\n",
-                       D.translation().x() * 1e3, D.translation().y() * 1e3, D.translation().z() * 1e3,
-                       Eigen::AngleAxisd(D.linear()).angle() * 180 / M_PI);
-          break;
-        }
-      std::fprintf(stderr, "scan %zu: top-plane offset %.3f mm (%d), side-plane offset %.3f mm (%d)\n", k, st / std::max(nt, 1) * 1e3, nt, ss / std::max(ns, 1) * 1e3, ns);
-    }
-  }
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {
     const std::string base = (fs::path(out_dir) / ("scan" + std::to_string(k))).string();

@@ -95,12 +95,13 @@ struct PipelineResult {
   SurfaceCloud cloud;
   Points edges;  ///< corner points
   PathRegistration registration;
-  Points registered;     ///< the path after registration
-  Points reconstructed;  ///< the final path
+  bool registration_accepted = false;  ///< ICP rms within registration.accept_rms_mm
+  Points registered;                   ///< the path after registration
+  Points reconstructed;                ///< the final path
   std::vector<Eigen::Vector3d> normals;
   std::vector<Eigen::Isometry3d> targets;  ///< TCP target frames, tracker frame
-  double tool_spin_deg = 0.0;     ///< the turn about the tool axis the program uses
-  double joint_margin_rad = 0.0;  ///< the program's smallest distance to a joint limit
+  double tool_spin_deg = 0.0;              ///< the turn about the tool axis the program uses
+  double joint_margin_rad = 0.0;           ///< the program's smallest distance to a joint limit
   ExecutionRecord test_run, final_run;
   std::vector<Eigen::Isometry3d> corrections;  ///< per target, local calibration
 };

@@ -1,0 +1,51 @@
+# STATUS (session 2): does not complete yet — see issue 9's note (stops in 'program': a wrist limit
+# or turn-over along the path). box_edge (default.yaml) is the scenario that runs through.
+# freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
+# (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
+name: freeform_edge
+description: IA20 cell; the curved 3D front top edge of the wave slab
+seed: 42
+
+cell:
+  model: ../models/cell.xml
+  workpiece: ../models/workpieces/freeform_wave.xml
+  task: front_top_edge
+  work_pose:              # the work-object platform on the table
+    xyz_mm: [650, 0, 300]
+    rpy_deg: [0, 0, 0]
+
+devices:
+  tracker:
+    driver: sim
+    rate_hz: 120          # thesis §2.1: Flex 13 at 120 FPS
+  camera:
+    driver: sim           # Kinect v1 defaults, REFERENCE.md §2
+    width: 640
+    height: 480
+    fx: 580
+    fy: 580
+  robot:
+    driver: sim
+    kinematic_errors:     # the real arm differs from the controller's nominal model (§3.4)
+      link_sigma_mm: 0.5
+      joint_zero_sigma_deg: 0.05
+    e_joint_deg: 0        # the controller API drives 6 of 7 joints; E is held (§2.3)
+
+operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8.1)
+  speed_mm_s: 40
+  lateral_rms_mm: 0.8
+
+pipeline:
+  resample_mm: 1.5        # thesis §6.2, Fig. 6.2
+
+calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker
+  robot:                  # calibration runs as the first stage when no `file:` is given
+    poses: 20
+  test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
+
+expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+  reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
+  executed_corrected_max_mm: 1.0
+  executed_corrected_mean_mm: 0.4
+  orientation_mean_deg: 2.0
+  compute_seconds: 3.0
