@@ -51,6 +51,19 @@ add_test(NAME cli_run_bad_value
                  -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;pipeline.scan.standoff_mm=-5\;--out\;${CMAKE_CURRENT_BINARY_DIR}/bad
                  -DEXPECT_RC=2 -DEXPECT_OUT=pipeline.scan.standoff_mm
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# An unreachable path (the work object moved out of the arm's reach) and a scan with no point
+# near the path (the Kinect 0.35 m from the workpiece sees only the far table): exit 2 naming
+# the stage and the cause, after a report that says so.
+add_test(NAME cli_run_unreachable
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;cell.work_pose.xyz_mm=[1400,0,300]\;--out\;${CMAKE_CURRENT_BINARY_DIR}/unreachable
+                 -DEXPECT_RC=2 -DEXPECT_OUT=cannot be reached
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_run_no_scan_points
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;pipeline.scan.standoff_mm=350\;--out\;${CMAKE_CURRENT_BINARY_DIR}/no_scan_points
+                 -DEXPECT_RC=2 -DEXPECT_OUT=no scan point lies within
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME cli_run_missing_workpiece
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;cell.workpiece=nothere.xml\;--out\;${CMAKE_CURRENT_BINARY_DIR}/bad

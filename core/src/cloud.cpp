@@ -226,13 +226,26 @@ std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud
   std::vector<Vector3d> out;
   std::vector<int> nb;
   std::vector<float> nd;
-  for (const auto& x : path) {
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const Vector3d& x = path[i];
     const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
                           static_cast<float>(x.z()));
     if (st.radiusSearch(q, radius_m, nb, nd) == 0) st.nearestKSearch(q, 5, nb, nd);
-    std::vector<int> face;
-    for (int k : nb)
-      if (!cloud.edge[static_cast<std::size_t>(k)]) face.push_back(k);
+    // The surface the tool follows contains the path's direction: faces whose normals are
+    // not nearly perpendicular to it (the end face of a box at the end of an edge) are left
+    // out when enough others remain.
+    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(path.size() - 1, i + 1);
+    const Vector3d t = (path[b] - path[a]).norm() > 1e-12
+                           ? Vector3d((path[b] - path[a]).normalized())
+                           : Vector3d::Zero();
+    const double across = std::sin(25.0 * M_PI / 180.0);
+    std::vector<int> face, along;
+    for (int k : nb) {
+      if (cloud.edge[static_cast<std::size_t>(k)]) continue;
+      face.push_back(k);
+      if (std::abs(cloud.normals[static_cast<std::size_t>(k)].dot(t)) < across) along.push_back(k);
+    }
+    if (along.size() >= 5) face = along;
     if (face.empty()) face = nb;
     // A flat face gives a large tight cluster of normals (within 8°). Take the largest
     // cluster, then the largest among the normals left; if the second is at least half as big
@@ -310,6 +323,37 @@ std::vector<Vector3d> edge_directions(const SurfaceCloud& cloud, double radius_m
     const Vector3d c = es.eigenvectors().col(2);  // principal curvature direction
     const Vector3d d = n.cross(c);
     out.push_back(d.norm() > 1e-9 ? Vector3d(d.normalized()) : Vector3d::Zero());
+  }
+  return out;
+}
+
+std::vector<Vector3d> smooth_normals(const Points& path, const std::vector<Vector3d>& normals,
+                                     double half_window_m) {
+  if (normals.size() != path.size()) {
+    throw StageError("target frames", "got " + std::to_string(normals.size()) + " normals for " +
+                                          std::to_string(path.size()) + " path points");
+  }
+  if (half_window_m <= 0.0) return normals;
+  std::vector<double> s(path.size(), 0.0);
+  for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
+  std::vector<Vector3d> out(normals.size());
+  std::size_t lo = 0, hi = 0;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    while (s[i] - s[lo] > half_window_m) ++lo;
+    while (hi + 1 < path.size() && s[hi + 1] - s[i] <= half_window_m) ++hi;
+    Vector3d m = Vector3d::Zero();
+    for (std::size_t k = lo; k <= hi; ++k) m += normals[k];
+    if (m.norm() < 1e-9) {
+      out[i] = normals[i];
+      continue;
+    }
+    // Once more without the normals more than 5° from that mean (a few wrong ones near a
+    // corner or the path's end would otherwise pull it).
+    const Vector3d first = m.normalized();
+    Vector3d m2 = Vector3d::Zero();
+    for (std::size_t k = lo; k <= hi; ++k)
+      if (normals[k].dot(first) > std::cos(5.0 * M_PI / 180.0)) m2 += normals[k];
+    out[i] = m2.norm() > 1e-9 ? Vector3d(m2.normalized()) : first;
   }
   return out;
 }

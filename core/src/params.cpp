@@ -95,6 +95,11 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.registration.direction_polish = rg.boolean("direction_polish", p.registration.direction_polish);
   rg.finish();
 
+  auto fr = s.section("frames");
+  p.frames.normal_radius_m = mm(fr, "normal_radius_mm", p.frames.normal_radius_m, 0.5, 1000.0);
+  p.frames.smoothing_m = mm(fr, "smoothing_mm", p.frames.smoothing_m, 0.0, 1000.0);
+  fr.finish();
+
   auto sc = s.section("scan");
   p.scan.standoff_m = mm(sc, "standoff_mm", p.scan.standoff_m, 100.0, 5000.0);
   p.scan.max_span_m = mm(sc, "max_span_mm", p.scan.max_span_m, 10.0, 5000.0);

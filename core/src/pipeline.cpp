@@ -215,47 +215,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       }
       const Isometry3d T_flange_scanner = (T_tracker_base * robot_.flange_pose()).inverse() *
                                           s.pose * setup_.scanner.T_body_scanner;
-      // A planned pose the arm cannot reach (a wrist limit) is turned about the optical axis
-      // (the image's orientation is free), then tilted less toward the path's normal, until
-      // IK finds it; the path point stays on the optical axis at the stand-off.
       std::vector<Isometry3d> flange;
-      std::optional<Eigen::VectorXd> seed;
-      for (std::size_t k = 0; k < r.scan_targets.size(); ++k) {
-        const Isometry3d planned = r.scan_targets[k];
-        const Vector3d p = planned * Vector3d(0, 0, params_.scan.standoff_m);  // path point
-        bool found = false;
-        for (const double tilt_scale : {1.0, 0.5, 0.0}) {
-          for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
-            Isometry3d T = planned;
-            if (tilt_scale < 1.0) {
-              // Turn the view axis toward the plan's reference normal (−z of a 0-tilt plan is
-              // the path normal; here: the plan's own axis scaled back toward "up").
-              const Vector3d up = T_tracker_base.linear().col(2);
-              const Vector3d a = -planned.linear().col(2);
-              const Vector3d axis = a.cross(up);
-              const double ang = std::asin(std::min(1.0, axis.norm()));
-              if (axis.norm() > 1e-9)
-                T.linear() = Eigen::AngleAxisd((1.0 - tilt_scale) * ang, axis.normalized()) *
-                             planned.linear();
-            }
-            T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
-            T.translation() = p - params_.scan.standoff_m * T.linear().col(2);
-            const Isometry3d F = scan_flange_target(frames.T_base_tracker, T, T_flange_scanner);
-            const hal::IkResult ik = robot_.inverse_kinematics(F, seed);
-            if (!ik.ok) continue;
-            seed = ik.position_rad;
-            r.scan_targets[k] = T;
-            flange.push_back(F);
-            found = true;
-            break;
-          }
-          if (found) break;
-        }
-        if (!found) {
-          throw StageError("scan planning", "scan pose " + std::to_string(k) +
-                                                " cannot be reached, turned or tilted back");
-        }
-      }
+      reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
+                           params_.scan.standoff_m, flange);
       r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
       merged = merge_scans(r.scans, params_.scan);
     });
@@ -286,8 +248,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
               : r.registered;
     });
     stage("target frames", true, [&] {
-      r.normals = path_normals(r.reconstructed, r.cloud, params_.fusion.radius_m,
+      r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
                                (scanner_origin - pca(r.reconstructed).mean).normalized());
+      r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
       r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals)
                                       : non_contact_frames(r.reconstructed, r.normals,
                                                            T_tracker_base.translation());

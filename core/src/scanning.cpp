@@ -138,6 +138,46 @@ std::vector<std::size_t> points_away_from_jumps(const hal::DepthFrame& f, double
   return keep;
 }
 
+void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
+                          const Isometry3d& T_base_tracker, const Isometry3d& T_flange_scanner,
+                          double standoff, std::vector<Isometry3d>& flange) {
+  flange.clear();
+  std::optional<Eigen::VectorXd> seed;
+  const Vector3d up = T_base_tracker.linear().transpose().col(2);  // base z in the tracker
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    const Isometry3d planned = targets[k];
+    const Vector3d p = planned * Vector3d(0, 0, standoff);  // the path point on the axis
+    bool found = false;
+    for (const double tilt_scale : {1.0, 0.5, 0.0}) {
+      for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
+        Isometry3d T = planned;
+        const Vector3d a = -planned.linear().col(2);  // from the path toward the scanner
+        const Vector3d axis = a.cross(up);
+        if (tilt_scale < 1.0 && axis.norm() > 1e-9) {
+          const double ang = std::atan2(axis.norm(), a.dot(up));
+          T.linear() =
+              Eigen::AngleAxisd((1.0 - tilt_scale) * ang, axis.normalized()) * planned.linear();
+        }
+        T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
+        T.translation() = p - standoff * T.linear().col(2);
+        const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
+        const hal::IkResult ik = robot.inverse_kinematics(F, seed);
+        if (!ik.ok) continue;
+        seed = ik.position_rad;
+        targets[k] = T;
+        flange.push_back(F);
+        found = true;
+        break;
+      }
+      if (found) break;
+    }
+    if (!found) {
+      throw StageError("scan planning", "scan pose " + std::to_string(k) +
+                                            " cannot be reached, turned or tilted back");
+    }
+  }
+}
+
 std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
                                 const std::vector<Isometry3d>& targets,
                                 const ScannerCalibration& cal, const ScanParams& params) {

@@ -133,10 +133,13 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
       }
       const Eigen::Vector3d n = -T.linear().col(2);
       const double a = std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
+      if (a > ev.orientation_max_deg)
+        ev.orientation_worst = static_cast<std::size_t>(&T - &r.targets[0]);
       ev.orientation_max_deg = std::max(ev.orientation_max_deg, a);
       sum += a;
     }
     ev.orientation_mean_deg = sum / static_cast<double>(r.targets.size());
+    ev.targets = r.targets.size();
     ev.orientation_present = true;
   }
   auto& f = ev.figures;

@@ -59,6 +59,8 @@ struct Evaluation {
   ErrorStats self_initial, self_corrected;  ///< tracker-measured TCP vs the desired targets
   double orientation_max_deg = 0.0, orientation_mean_deg = 0.0;
   bool orientation_present = false;
+  std::size_t orientation_worst = 0;  ///< target index of the max
+  std::size_t targets = 0;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

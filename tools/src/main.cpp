@@ -50,6 +50,11 @@ Usage:
       Robot-tracker calibration: N poses (default 20) through the robot and tracker drivers;
       prints T_tracker_base, T_flange_markers and residuals, writes them as YAML
       (default out/<scenario>/robot_calibration.yaml).
+  tracetwin calibrate scanner [SCENARIO] [--curve NAME] [--out FILE]
+      Scanner calibration refinement (eq. 5.6-5.8): the operator traces the edges of a corner
+      (default curve top_corner), the Kinect scans it with calibration.scanner, ICP refines
+      the mount; writes YAML (default out/<scenario>/scanner_calibration.yaml) and prints the
+      change and, in the twin, the error against the model's true mount before and after.
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -167,12 +172,14 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   const std::string what = a[2];
   std::vector<std::string> rest(a.begin(), a.begin() + 2);
   int poses = 20;
-  std::string out_file;
+  std::string out_file, curve;
   for (std::size_t i = 3; i < a.size(); ++i) {
     if (a[i] == "--poses" && i + 1 < a.size()) {
       poses = std::stoi(a[++i]);
     } else if (a[i] == "--out" && i + 1 < a.size()) {
       out_file = a[++i];
+    } else if (a[i] == "--curve" && i + 1 < a.size()) {
+      curve = a[++i];
     } else {
       rest.push_back(a[i]);
     }
@@ -187,12 +194,16 @@ int cmd_calibrate(const std::vector<std::string>& a) {
     return tracetwin::tools::calibrate_robot(loaded, poses, out_file, std::cout);
   }
   if (what == "scanner") {
-    return not_built("calibrate scanner",
-                     "core::refine_scanner_calibration exists; the command that has the operator "
-                     "trace a corner's edges and writes the YAML does not");
+    const auto registry = tracetwin::tools::make_registry();
+    const auto loaded =
+        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/scanner_calibration.yaml";
+    return tracetwin::tools::calibrate_scanner(loaded, curve.empty() ? "top_corner" : curve,
+                                               out_file, std::cout);
   }
   if (what != "pen")
-    throw std::invalid_argument("unknown calibration '" + what + "': expected pen");
+    throw std::invalid_argument("unknown calibration '" + what +
+                                "': expected pen, robot or scanner");
   const auto registry = tracetwin::tools::make_registry();
   const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
   return tracetwin::tools::calibrate_pen(loaded, std::cout);

@@ -11,6 +11,8 @@
 #include "images.hpp"
 #include "tracetwin/core/calibration.hpp"
 #include "tracetwin/core/execution.hpp"
+#include "tracetwin/core/pipeline.hpp"
+#include "tracetwin/core/scanning.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
@@ -264,6 +266,94 @@ int calibrate_robot(const LoadedScenario& ls, int poses, const std::string& out_
   if (!(f << yaml)) throw std::runtime_error("cannot write " + out_file);
   out << yaml << "# poses planned " << plan.size() << ", measured " << rec.A.size()
       << ", skipped (tool not tracked) " << rec.skipped << "\n# written to " << out_file << "\n";
+  return 0;
+}
+
+}  // namespace tracetwin::tools
+
+namespace tracetwin::tools {
+
+int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
+                      const std::string& out_file, std::ostream& out) {
+  hal::SharedResources shared;
+  auto world = shared.get_or_create<sim::World>(
+      "sim.world", [&] { return sim::make_world(ls.cell, ls.scenario.seed); });
+  const auto registry = make_registry();
+  auto robot = registry.create_robot(ls.scenario, shared);
+  auto tracker = registry.create_tracker(ls.scenario, shared);
+  auto camera = registry.create_camera(ls.scenario, shared);
+  robot->connect();
+  const core::PipelineSetup& setup = ls.setup;
+  const core::PipelineParams& params = ls.pipeline;
+  // The robot–tracker calibration: from its file, else measured now.
+  core::RobotTrackerCalibration cal;
+  if (setup.robot_calibration) {
+    cal = *setup.robot_calibration;
+  } else {
+    const Eigen::Isometry3d home = robot->flange_pose();
+    const auto plan = core::plan_calibration_poses(*robot, home, setup.calibration_poses,
+                                                   setup.calibration_spread_m,
+                                                   setup.calibration_tilt_rad, setup.seed);
+    const auto rec = core::record_calibration(*robot, *tracker, plan, setup.tool_body, 0.25);
+    cal = core::calibrate_robot_tracker(rec.A, rec.B);
+    hal::ToolPoseWaypoint w;
+    w.pose = home;
+    w.motion = hal::MotionType::Joint;
+    w.joint_speed_fraction = 0.3;
+    robot->move_to(w);
+  }
+  // The operator indicates the features: traces the corner's edges with the pen.
+  const sim::GroundTruth truth(world);
+  sim::Operator op(world, ls.operator_settings);
+  op.start(truth.curve(curve_name));
+  std::vector<hal::RigidBodySample> pen;
+  while (!op.done()) pen.push_back(tracker->next_frame().body(setup.pen_body));
+  op.hold(Eigen::Vector3d(0.35, 0.75, 0.45));  // and puts the pen down
+  const auto filtered = core::smooth_path(core::tip_path(pen, setup.pen_tip_offset), params.filter);
+  const core::Points indicated = core::resample(filtered.positions, params.resample.spacing_m);
+  // Scan it (as the pipeline does), with the current calibration.
+  const Eigen::Isometry3d T_base_tracker = cal.T_tracker_base.inverse();
+  const hal::RigidBodySample s = tracker->measure(setup.scanner.body, 0.2);
+  if (!s.valid) throw std::runtime_error("the tracker does not see the scanner's body");
+  const Eigen::Isometry3d T_flange_scanner =
+      (cal.T_tracker_base * robot->flange_pose()).inverse() * s.pose * setup.scanner.T_body_scanner;
+  auto targets = core::plan_scans(indicated, cal.T_tracker_base.translation(),
+                                  cal.T_tracker_base.linear().col(2), params.scan);
+  std::vector<Eigen::Isometry3d> flange;
+  core::reachable_scan_poses(*robot, targets, T_base_tracker, T_flange_scanner,
+                             params.scan.standoff_m, flange);
+  auto scans = core::acquire_scans(*robot, *tracker, *camera, flange, setup.scanner, params.scan);
+  const core::Points merged = core::merge_scans(scans, params.scan);
+  core::CloudParams cp = params.cloud;
+  cp.crop_radius_m = std::max(cp.crop_radius_m, 0.05);  // the scan may be ~25 mm off before
+  const core::SurfaceCloud cloud =
+      core::process_cloud(merged, scans.front().T_tracker_scanner.translation(), indicated, cp);
+  const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
+  const core::ScannerRefinement r = core::refine_scanner_calibration(
+      indicated, edges, scans.front().T_tracker_body, setup.scanner, {});
+  // Only the twin knows the mount's true value: the model's camera in the scanner body.
+  const Eigen::Isometry3d T_true = world->body_pose(world->body_id(setup.scanner.body)).inverse() *
+                                   world->camera_pose(world->camera_id("kinect_depth"));
+  const std::string yaml = core::scanner_calibration_yaml(r.calibration);
+  if (!std::filesystem::path(out_file).parent_path().empty())
+    std::filesystem::create_directories(std::filesystem::path(out_file).parent_path());
+  std::ofstream f(out_file);
+  if (!(f << yaml)) throw std::runtime_error("cannot write " + out_file);
+  auto mm = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+    return hal::position_distance(a, b) * 1e3;
+  };
+  auto deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+    return hal::rotation_distance(a, b) * 180.0 / M_PI;
+  };
+  out << yaml << std::setprecision(4) << "# indicated points " << indicated.size() << ", scans "
+      << scans.size() << ", corner points " << edges.size() << "; coarse shift "
+      << r.coarse_shift_m * 1e3 << " mm, ICP rms " << r.rms_m * 1e3
+      << " mm\n# change: " << mm(r.calibration.T_body_scanner, setup.scanner.T_body_scanner)
+      << " mm, " << deg(r.calibration.T_body_scanner, setup.scanner.T_body_scanner) << " deg\n"
+      << "# vs the model's true mount: before " << mm(setup.scanner.T_body_scanner, T_true)
+      << " mm / " << deg(setup.scanner.T_body_scanner, T_true) << " deg, after "
+      << mm(r.calibration.T_body_scanner, T_true) << " mm / "
+      << deg(r.calibration.T_body_scanner, T_true) << " deg\n# written to " << out_file << "\n";
   return 0;
 }
 

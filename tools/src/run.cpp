@@ -140,7 +140,9 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n    \"executed_corrected\": " << stats_json(ev.executed_corrected)
     << ",\n    \"orientation\": "
     << (ev.orientation_present ? "{\"max_deg\": " + num(ev.orientation_max_deg) +
-                                     ", \"mean_deg\": " + num(ev.orientation_mean_deg) + "}"
+                                     ", \"mean_deg\": " + num(ev.orientation_mean_deg) +
+                                     ", \"worst_target\": " + std::to_string(ev.orientation_worst) +
+                                     ", \"targets\": " + std::to_string(ev.targets) + "}"
                                : std::string("null"))
     << ",\n    \"self_consistency\": {\"initial\": " << stats_json(ev.self_initial)
     << ", \"corrected\": " << stats_json(ev.self_corrected) << "}"

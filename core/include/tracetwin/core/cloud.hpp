@@ -58,6 +58,19 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m);
 /// arbitrary. Points with fewer than 5 neighbours get the zero vector (callers skip them).
 std::vector<Eigen::Vector3d> edge_directions(const SurfaceCloud& cloud, double radius_m);
 
+/// `pipeline.frames`: how target frames get their normals.
+struct FrameParams {
+  double normal_radius_m = 20e-3;  ///< `normal_radius_mm`: path_normals' neighbourhood
+  double smoothing_m = 15e-3;      ///< `smoothing_mm`: normals averaged over ± this arc length
+};
+
+/// Each normal replaced by the normalised mean of the normals within ± `half_window_m` of arc
+/// length along `path`, then the mean again of those within 5° of it (0: unchanged). Noise in the
+/// per-point normals otherwise turns the tool back and forth along the path.
+std::vector<Eigen::Vector3d> smooth_normals(const Points& path,
+                                            const std::vector<Eigen::Vector3d>& normals,
+                                            double half_window_m);
+
 /// Contact-task target frames (§6.6): z = −N (the tool presses against the surface),
 /// x = D (the path direction, kept), y = z × x; N is re-orthogonalised against D when they are
 /// not perpendicular. `flip_direction` uses −D (for reach). One frame per path point; `normals`

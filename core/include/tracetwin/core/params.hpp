@@ -29,6 +29,7 @@ struct PipelineParams {
   RegistrationParams registration;  ///< `pipeline.registration`
   SurfaceReconstructParams fusion;  ///< `pipeline.fusion`: surface-assisted reconstruction
   ScanParams scan;                  ///< `pipeline.scan`: poses, acquisition, merge
+  FrameParams frames;               ///< `pipeline.frames`: target frame normals
 };
 
 /// Reads `pipeline:`; problems (wrong type, out of range, unknown key) go to its diagnostics.

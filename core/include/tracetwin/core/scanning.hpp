@@ -69,6 +69,17 @@ Eigen::Isometry3d scan_flange_target(const Eigen::Isometry3d& T_base_tracker,
                                      const Eigen::Isometry3d& T_tracker_scanner,
                                      const Eigen::Isometry3d& T_flange_scanner);
 
+/// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
+/// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free), then
+/// its view axis tilted halfway and then fully back toward the robot base's "up", keeping the
+/// path point on the optical axis at the stand-off; `targets` are updated and `flange` gets
+/// their flange poses (eq. 5.3). Throws StageError("scan planning") naming a pose none of these
+/// reach.
+void reachable_scan_poses(const hal::Robot& robot, std::vector<Eigen::Isometry3d>& targets,
+                          const Eigen::Isometry3d& T_base_tracker,
+                          const Eigen::Isometry3d& T_flange_scanner, double standoff_m,
+                          std::vector<Eigen::Isometry3d>& flange);
+
 /// One acquired scan.
 struct Scan {
   hal::DepthFrame frame;                                             ///< as captured (camera frame)
