@@ -370,22 +370,57 @@ Vector3d direction_at(const Points& p, std::size_t i) {
 
 std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
                                               const std::vector<Vector3d>& normals, bool flip) {
+  ContactFrameOptions o;
+  o.flip_direction = flip;
+  return contact_frames(path, normals, o);
+}
+
+std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
+                                              const std::vector<Vector3d>& normals,
+                                              const ContactFrameOptions& o) {
   if (path.size() < 2 || normals.size() != path.size()) {
     throw StageError("target frames", "needs a path of at least 2 points and one normal per point");
   }
+  std::vector<double> s(path.size(), 0.0);
+  for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
   std::vector<Eigen::Isometry3d> out;
+  std::size_t lo = 0, hi = 0;
   for (std::size_t i = 0; i < path.size(); ++i) {
-    Vector3d D = direction_at(path, i);
-    if (flip) D = -D;
-    // D is kept; N is re-orthogonalised by a double cross product (§6.6).
-    const Vector3d side = normals[i].cross(D);
-    if (side.norm() < 1e-9)
-      throw StageError("target frames",
-                       "the normal is parallel to the path at " + std::to_string(i));
-    const Vector3d N = D.cross(side.normalized());
+    Vector3d D;
+    if (o.direction_window_m > 0.0) {
+      while (s[i] - s[lo] > o.direction_window_m) ++lo;
+      while (hi + 1 < path.size() && s[hi + 1] - s[i] <= o.direction_window_m) ++hi;
+      D = path[std::max(hi, std::min(i + 1, path.size() - 1))] -
+          path[std::min(lo, i == 0 ? 0 : i - 1)];
+      if (D.norm() < 1e-12)
+        throw StageError("target frames", "two path points coincide at " + std::to_string(i));
+      D.normalize();
+    } else {
+      D = direction_at(path, i);
+    }
+    if (o.flip_direction) D = -D;
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    const Vector3d z = -N, x = D, y = z.cross(x);
-    T.linear() << x, y, z;
+    if (o.fixed_x) {
+      // N kept; x the fixed direction made perpendicular to it.
+      const Vector3d N = normals[i].normalized();
+      Vector3d x = *o.fixed_x - o.fixed_x->dot(N) * N;
+      if (x.norm() < 1e-6) x = D - D.dot(N) * N;
+      if (x.norm() < 1e-9)
+        throw StageError("target frames",
+                         "the normal is parallel to the path at " + std::to_string(i));
+      x.normalize();
+      const Vector3d z = -N, y = z.cross(x);
+      T.linear() << x, y, z;
+    } else {
+      // D is kept; N is re-orthogonalised by a double cross product (§6.6).
+      const Vector3d side = normals[i].cross(D);
+      if (side.norm() < 1e-9)
+        throw StageError("target frames",
+                         "the normal is parallel to the path at " + std::to_string(i));
+      const Vector3d N = D.cross(side.normalized());
+      const Vector3d z = -N, x = D, y = z.cross(x);
+      T.linear() << x, y, z;
+    }
     T.translation() = path[i];
     out.push_back(T);
   }

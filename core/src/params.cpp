@@ -98,6 +98,9 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   auto fr = s.section("frames");
   p.frames.normal_radius_m = mm(fr, "normal_radius_mm", p.frames.normal_radius_m, 0.5, 1000.0);
   p.frames.smoothing_m = mm(fr, "smoothing_mm", p.frames.smoothing_m, 0.0, 1000.0);
+  p.frames.direction_window_m =
+      mm(fr, "direction_window_mm", p.frames.direction_window_m, 0.0, 1000.0);
+  p.frames.symmetric_tool = fr.boolean("symmetric_tool", p.frames.symmetric_tool);
   fr.finish();
 
   auto sc = s.section("scan");

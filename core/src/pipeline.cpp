@@ -251,7 +251,10 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
                                (scanner_origin - pca(r.reconstructed).mean).normalized());
       r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
-      r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals)
+      ContactFrameOptions co;
+      co.direction_window_m = params_.frames.direction_window_m;
+      if (params_.frames.symmetric_tool) co.fixed_x = pca(r.reconstructed).axes.col(0);
+      r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals, co)
                                       : non_contact_frames(r.reconstructed, r.normals,
                                                            T_tracker_base.translation());
     });

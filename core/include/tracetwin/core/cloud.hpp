@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -60,8 +61,12 @@ std::vector<Eigen::Vector3d> edge_directions(const SurfaceCloud& cloud, double r
 
 /// `pipeline.frames`: how target frames get their normals.
 struct FrameParams {
-  double normal_radius_m = 20e-3;  ///< `normal_radius_mm`: path_normals' neighbourhood
-  double smoothing_m = 15e-3;      ///< `smoothing_mm`: normals averaged over ± this arc length
+  double normal_radius_m = 20e-3;     ///< `normal_radius_mm`: path_normals' neighbourhood
+  double smoothing_m = 15e-3;         ///< `smoothing_mm`: normals averaged over ± this arc length
+  double direction_window_m = 10e-3;  ///< `direction_window_mm`: D as the chord over ± this
+  /// `symmetric_tool`: the tool is symmetric about its axis, so x is kept along the path's
+  /// principal direction (made ⊥ N) rather than turning with D along curves.
+  bool symmetric_tool = false;
 };
 
 /// Each normal replaced by the normalised mean of the normals within ± `half_window_m` of arc
@@ -78,6 +83,18 @@ std::vector<Eigen::Vector3d> smooth_normals(const Points& path,
 std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
                                               const std::vector<Eigen::Vector3d>& normals,
                                               bool flip_direction = false);
+/// The same with D the chord over ± `direction_window_m` of arc length (clipped at the ends;
+/// 0: the neighbours), and, for a tool symmetric about its axis, `fixed_x`: x is then that
+/// direction made perpendicular to N (the tool does not turn about its axis along a curve)
+/// instead of D, and N is kept.
+struct ContactFrameOptions {
+  bool flip_direction = false;
+  double direction_window_m = 0.0;
+  std::optional<Eigen::Vector3d> fixed_x;
+};
+std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
+                                              const std::vector<Eigen::Vector3d>& normals,
+                                              const ContactFrameOptions& options);
 /// Non-contact task (§6.6): z = −N, and the rotation about N chosen toward the robot:
 /// x = R0 × N with R0 = μ − p_robot (μ the path's centroid), y = z × x.
 std::vector<Eigen::Isometry3d> non_contact_frames(const Points& path,
