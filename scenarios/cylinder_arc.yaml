@@ -1,5 +1,4 @@
-# STATUS (session 2): does not complete yet — see issue 9's note (stops in 'program': a wrist limit
-# or turn-over along the path). box_edge (default.yaml) is the scenario that runs through.
+# STATUS (session 2): completes; misses the issue's execution bounds (see issue 9's note).
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc
@@ -36,6 +35,8 @@ operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8
   lateral_rms_mm: 0.8
 
 pipeline:
+  frames:
+    symmetric_tool: true  # the contact tool is round: x need not turn with the path
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
 
 calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker

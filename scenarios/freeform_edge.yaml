@@ -1,5 +1,5 @@
-# STATUS (session 2): does not complete yet — see issue 9's note (stops in 'program': a wrist limit
-# or turn-over along the path). box_edge (default.yaml) is the scenario that runs through.
+# STATUS (session 2): does not complete yet: a final target beyond joint B's limit (program
+# stage). box_edge (default.yaml), cylinder_arc, cube_corner and occluded_teaching run through.
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge
@@ -36,6 +36,8 @@ operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8
   lateral_rms_mm: 0.8
 
 pipeline:
+  frames:
+    symmetric_tool: true  # the contact tool is round: x need not turn with the path
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
 
 calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker

@@ -45,6 +45,14 @@ add_test(NAME scenario_default_runs_and_repeats
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
+# The rest of the library that runs through: each completes and writes its report.
+foreach(scenario cylinder_arc cube_corner occluded_teaching)
+  add_test(NAME scenario_${scenario}_completes
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                   -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_${scenario} -DONCE=1
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
+endforeach()
 # A bad value and a missing workpiece file: exit 2 naming the cause, before anything runs.
 add_test(NAME cli_run_bad_value
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>

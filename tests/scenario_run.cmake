@@ -1,7 +1,12 @@
 # Runs `tracetwin run SCENARIO` twice into OUT/a and OUT/b and checks: the run completes
 # (exit 0 or 1: 2 is an error), report.json has every required field, and both reports'
-# metrics are identical (same scenario, same seed). EXPECT_PASS=1 also requires exit 0.
-foreach(run a b)
+# metrics are identical (same scenario, same seed). EXPECT_PASS=1 also requires exit 0;
+# ONCE=1 runs it once (no repeat check).
+set(runs a b)
+if(ONCE)
+  set(runs a)
+endif()
+foreach(run ${runs})
   execute_process(COMMAND ${EXE} run ${SCENARIO} --out ${OUT}/${run}
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   message("${out}${err}")
@@ -29,6 +34,9 @@ foreach(run a b)
   endforeach()
   string(JSON metrics_${run} GET "${json_${run}}" metrics)
 endforeach()
+if(ONCE)
+  return()
+endif()
 if(NOT metrics_a STREQUAL metrics_b)
   message(FATAL_ERROR "same seed, different metrics:\n${metrics_a}\n---\n${metrics_b}")
 endif()

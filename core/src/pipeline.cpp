@@ -242,8 +242,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
     });
     stage("reconstruct", true, [&] {
+      // Unfused when the registration was not accepted: the scan did not confirm the path.
       r.reconstructed =
-          setup_.surface_fusion
+          setup_.surface_fusion && r.registration_accepted
               ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points, params_.fusion)
               : r.registered;
     });
