@@ -71,6 +71,7 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.correction_window_m =
       1e-3 * c.number("correction_window_mm", 1e3 * s.correction_window_m, 1.0, 5000.0);
   s.surface_fusion = c.boolean("surface_fusion", s.surface_fusion);
+  s.work_body = c.text("work_body", s.work_body);
   c.finish();
   return s;
 }
@@ -100,6 +101,15 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   ExecutionFrames frames;
   frames.T_flange_tcp = setup_.T_flange_tcp;
   const Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
+  auto measure_work = [&](const std::string& stage_name) -> Isometry3d {
+    const hal::RigidBodySample s = tracker_.measure(setup_.work_body, 0.3);
+    note_time(s.time_s);
+    if (!s.valid) {
+      throw StageError(stage_name,
+                       "the tracker does not see the work body '" + setup_.work_body + "'");
+    }
+    return s.pose;
+  };
 
   // Executes targets (TCP frames, tracker frame): approach, the path recorded by the tracker
   // while the robot is on it, rest measurements at both ends, retreat.
@@ -187,6 +197,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         r.pen.push_back(f.body(setup_.pen_body));
       }
       if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
+      if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
     });
     stage("filter", true, [&] {
       r.demonstrated = tip_path(r.pen, setup_.pen_tip_offset);
@@ -297,15 +308,33 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       if (best < 0.0) throw StageError("program", first_error.substr(first_error.find(':') + 2));
       r.joint_margin_rad = best;
     });
-    stage("test run", false, [&] { execute("test run", test_targets, r.test_run); });
+    stage("test run", false, [&] {
+      // The work object may have moved since teaching: the program follows it (eq. 7.4's
+      // T_T^Wnew (T_T^Wold)⁻¹), applied here to the targets so that the test run, the local
+      // correction and the final run all work where the object is now.
+      Isometry3d M = Isometry3d::Identity();
+      if (!setup_.work_body.empty()) {
+        r.T_tracker_work_now = measure_work("test run");
+        M = r.T_tracker_work_now * r.T_tracker_work_teach.inverse();
+      }
+      r.execution_targets.clear();
+      for (const auto& T : r.targets) r.execution_targets.push_back(M * T);
+      for (auto& T : test_targets) T = M * T;
+      try {
+        make_program(flange_targets(frames, r.execution_targets), robot_, params_.program);
+      } catch (const StageError& e) {
+        throw StageError("test run", std::string("the moved work object: ") + e.what());
+      }
+      execute("test run", test_targets, r.test_run);
+    });
     std::vector<Isometry3d> final_targets;
     stage("local correction", true, [&] {
       const Points want = positions(test_targets);
       r.corrections =
           local_corrections(r.test_run.measured, want, setup_.correction_window_m,
                             {{0, r.test_run.start_rest}, {want.size() - 1, r.test_run.end_rest}});
-      for (std::size_t i = 0; i < r.targets.size(); ++i)
-        final_targets.push_back(r.corrections[i] * r.targets[i]);
+      for (std::size_t i = 0; i < r.execution_targets.size(); ++i)
+        final_targets.push_back(r.corrections[i] * r.execution_targets[i]);
     });
     stage("final run", false, [&] { execute("final run", final_targets, r.final_run); });
   } catch (const StageError& e) {

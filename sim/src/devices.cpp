@@ -25,6 +25,16 @@ CellConfig load_cell(hal::ConfigSection cell) {
                      Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
                      Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX());
   }
+  if (cell.has("work_pose_after_programming")) {
+    auto p = cell.section("work_pose_after_programming");
+    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
+    const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
+    p.finish();
+    c.T_world_work_moved = Eigen::Translation3d(xyz) *
+                           Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX());
+  }
   cell.finish();
   return c;
 }

@@ -94,11 +94,12 @@ core::Points positions(const std::vector<Eigen::Isometry3d>& T) {
 }  // namespace
 
 Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
-                    const TruthRecorder& rec, double test_offset_m, const Expectations& expect) {
+                    const sim::TaskCurve& truth_now, const TruthRecorder& rec, double test_offset_m,
+                    const Expectations& expect) {
   Evaluation ev;
   core::Points offset_truth;
-  for (std::size_t i = 0; i < truth.points.size(); ++i)
-    offset_truth.push_back(truth.points[i] + test_offset_m * truth.normals[i]);
+  for (std::size_t i = 0; i < truth_now.points.size(); ++i)
+    offset_truth.push_back(truth_now.points[i] + test_offset_m * truth_now.normals[i]);
   ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
   ev.reconstructed = error_stats(r.reconstructed, truth.points);
   ev.filtered = error_stats(r.filtered.positions, truth.points);
@@ -114,12 +115,12 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
   if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
     ev.executed_initial = error_stats(it->second, offset_truth);
   if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())
-    ev.executed_corrected = error_stats(it->second, truth.points);
+    ev.executed_corrected = error_stats(it->second, truth_now.points);
   if (!r.test_run.measured.empty())
     ev.self_initial = error_stats(r.test_run.measured, positions(r.test_run.targets));
   if (!r.final_run.measured.empty())
     ev.self_corrected =
-        error_stats(r.final_run.measured, positions(r.targets));  // the desired path
+        error_stats(r.final_run.measured, positions(r.execution_targets));  // the desired path
   // Orientation: the assigned normal (−z of each target frame) against the true normal at the
   // nearest true point.
   if (!r.targets.empty() && truth.points.size() >= 2) {

@@ -67,7 +67,10 @@ struct Evaluation {
 };
 /// `truth` is the task curve (tracker frame); the test run is compared with it moved
 /// `test_offset_m` along its normals (where the test run is meant to be).
+/// `truth_now` is the curve where the work object is at execution (the same curve unless the
+/// scenario moves it after programming).
 Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
-                    const TruthRecorder& rec, double test_offset_m, const Expectations& expect);
+                    const sim::TaskCurve& truth_now, const TruthRecorder& rec, double test_offset_m,
+                    const Expectations& expect);
 
 }  // namespace tracetwin::tools

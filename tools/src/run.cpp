@@ -330,6 +330,10 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool prog
   TruthRecorder rec(world);
   rec.progress = progress;
   rec.on_stage = [&](const std::string& stage, bool started) {
+    if (stage == "test run" && started && ls.cell.T_world_work_moved) {
+      world->set_mocap_pose(world->body_id("work"), *ls.cell.T_world_work_moved);
+      world->advance(0.05);  // let the platform settle where the operator put it
+    }
     if (stage != "teach") return;
     if (started)
       op.start(curve);
@@ -338,7 +342,8 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool prog
   };
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
   const core::PipelineResult r = pipeline.run([&] { return op.done(); }, &rec);
-  const Evaluation ev = evaluate(r, curve, rec, ls.setup.test_offset_m, ls.expect);
+  const sim::TaskCurve curve_now = truth.curve(ls.cell.task);  // where the object is now
+  const Evaluation ev = evaluate(r, curve, curve_now, rec, ls.setup.test_offset_m, ls.expect);
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {

@@ -43,6 +43,9 @@ struct PipelineSetup {
   double test_offset_m = 10e-3;        ///< the test run this far back along the tool axis (§8.1)
   double correction_window_m = 30e-3;  ///< local_corrections' ± arc-length window
   bool surface_fusion = true;          ///< false: the path-only reconstruction is the path
+  /// `work_body`: the tracked work object (eq. 7.1/7.4: T_T^Wnew (T_T^Wold)⁻¹ moves the program
+  /// with it). Measured at the end of teaching and again before the test run; empty: not used.
+  std::string work_body = "work";
 };
 
 /// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`):
@@ -102,6 +105,9 @@ struct PipelineResult {
   std::vector<Eigen::Isometry3d> targets;  ///< TCP target frames, tracker frame
   double tool_spin_deg = 0.0;              ///< the turn about the tool axis the program uses
   double joint_margin_rad = 0.0;           ///< the program's smallest distance to a joint limit
+  Eigen::Isometry3d T_tracker_work_teach = Eigen::Isometry3d::Identity();  ///< T_T^Wold
+  Eigen::Isometry3d T_tracker_work_now = Eigen::Isometry3d::Identity();    ///< T_T^Wnew
+  std::vector<Eigen::Isometry3d> execution_targets;  ///< targets moved with the work object
   ExecutionRecord test_run, final_run;
   std::vector<Eigen::Isometry3d> corrections;  ///< per target, local calibration
 };

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "tracetwin/hal/registry.hpp"
@@ -16,6 +17,9 @@ struct CellConfig {
   std::string task;       ///< `task`: the task curve on the workpiece (sim::GroundTruth)
   bool work_pose_set = false;
   Eigen::Isometry3d T_world_work = Eigen::Isometry3d::Identity();  ///< `work_pose`
+  /// `work_pose_after_programming`: where the operator moves the work object once the
+  /// program is made (before the test run); the pipeline follows it through the work body.
+  std::optional<Eigen::Isometry3d> T_world_work_moved;
 };
 /// Reads and validates `cell:` (files must exist); problems go to its diagnostics.
 CellConfig load_cell(hal::ConfigSection cell);

@@ -1,0 +1,54 @@
+# STATUS (session 2): completes; misses the issue's execution bounds (see issue 9's note).
+# moved_workpiece: box_edge, but once the program is made the operator moves the work object
+# (80 mm and 12 degrees on the table) before the test run: exercises the work body's tracking
+# and eq. 7.4's T_T^Wnew (T_T^Wold)^-1 (thesis §7.1).
+name: moved_workpiece
+description: IA20 cell; box top edge, work object moved after programming
+seed: 42
+
+cell:
+  model: ../models/cell.xml
+  workpiece: ../models/workpieces/box_250x120.xml
+  task: top_front_edge
+  work_pose:              # the work-object platform on the table
+    xyz_mm: [650, 0, 300]
+    rpy_deg: [0, 0, 0]
+  work_pose_after_programming:
+    xyz_mm: [630, 80, 300]
+    rpy_deg: [0, 0, 12]
+
+devices:
+  tracker:
+    driver: sim
+    rate_hz: 120          # thesis §2.1: Flex 13 at 120 FPS
+  camera:
+    driver: sim           # Kinect v1 defaults, REFERENCE.md §2
+    width: 640
+    height: 480
+    fx: 580
+    fy: 580
+  robot:
+    driver: sim
+    kinematic_errors:     # the real arm differs from the controller's nominal model (§3.4)
+      link_sigma_mm: 0.5
+      joint_zero_sigma_deg: 0.05
+    e_joint_deg: 0        # the controller API drives 6 of 7 joints; E is held (§2.3)
+
+operator:                 # the demonstrating hand (REFERENCE.md §4, thesis §8.1)
+  speed_mm_s: 40
+  lateral_rms_mm: 0.8
+
+pipeline:
+  resample_mm: 1.5        # thesis §6.2, Fig. 6.2
+
+calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker
+  robot:                  # calibration runs as the first stage when no `file:` is given
+    poses: 20
+  test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
+
+expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+  reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
+  executed_corrected_max_mm: 1.0
+  executed_corrected_mean_mm: 0.4
+  orientation_mean_deg: 2.0
+  compute_seconds: 3.0
