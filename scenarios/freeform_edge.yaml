@@ -1,5 +1,5 @@
-# STATUS (session 2): does not complete yet: a final target beyond joint B's limit (program
-# stage). box_edge (default.yaml), cylinder_arc, cube_corner and occluded_teaching run through.
+# STATUS (session 2): completes; misses the issue's execution and orientation bounds (see
+# issue 9's note).
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge
@@ -10,8 +10,8 @@ cell:
   model: ../models/cell.xml
   workpiece: ../models/workpieces/freeform_wave.xml
   task: front_top_edge
-  work_pose:              # the work-object platform on the table
-    xyz_mm: [650, 0, 300]
+  work_pose:              # the platform where the arm reaches the whole edge (at [650, 0]
+    xyz_mm: [600, -60, 300]  # the last target is beyond joint B's limit)
     rpy_deg: [0, 0, 0]
 
 devices:
