@@ -49,7 +49,9 @@ std::string stats_json(const ErrorStats& e) {
          ", \"rms_mm\": " + num(e.rms_mm) + ", \"points\": " + std::to_string(e.points) + "}";
 }
 std::string vec_mm(const Eigen::Vector3d& v) {
-  return "[" + num(v.x() * 1e3) + ", " + num(v.y() * 1e3) + ", " + num(v.z() * 1e3) + "]";
+  std::ostringstream o;
+  o << '[' << num(v.x() * 1e3) << ", " << num(v.y() * 1e3) << ", " << num(v.z() * 1e3) << ']';
+  return o.str();
 }
 
 // Every resolved parameter, in the file's units.
