@@ -13,6 +13,7 @@
 #include <pcl/surface/mls.h>
 #include <Eigen/Eigenvalues>
 
+#include "pcl_points.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -20,16 +21,7 @@ namespace tracetwin::core {
 using Eigen::Vector3d;
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
-namespace {
-Cloud::Ptr to_pcl(const Points& p) {
-  Cloud::Ptr c(new Cloud);
-  c->reserve(p.size());
-  for (const auto& x : p)
-    c->push_back(pcl::PointXYZ(static_cast<float>(x.x()), static_cast<float>(x.y()),
-                               static_cast<float>(x.z())));
-  return c;
-}
-}  // namespace
+using detail::to_pcl;
 
 Points SurfaceCloud::edge_points() const {
   Points e;

@@ -12,6 +12,7 @@
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
+#include "pcl_points.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -46,17 +47,10 @@ Isometry3d horn_fit(const Points& from, const Points& to) {
 }
 
 namespace {
-pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Points& p) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
-  for (const auto& x : p)
-    c->push_back(pcl::PointXYZ(static_cast<float>(x.x()), static_cast<float>(x.y()),
-                               static_cast<float>(x.z())));
-  return c;
-}
+using detail::to_pcl;
 pcl::PointXYZ pt(const Vector3d& x) {
-  return {static_cast<float>(x.x()), static_cast<float>(x.y()), static_cast<float>(x.z())};
+  return detail::to_pcl_point(x);
 }
-
 bool tree_nearest(pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Vector3d& y, std::vector<int>& idx,
                   std::vector<float>& d2) {
   return tree.nearestKSearch(pt(y), 1, idx, d2) == 1;

@@ -12,6 +12,7 @@
 #include <pcl/point_types.h>
 #include <Eigen/Eigenvalues>
 
+#include "pcl_points.hpp"
 #include "pose_yaml.hpp"
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/hal/config.hpp"
@@ -219,16 +220,9 @@ Points every_nth(const Points& p, std::size_t target) {
   for (std::size_t i = 0; i < p.size(); i += step) out.push_back(p[i]);
   return out;
 }
-pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Points& p) {
-  pcl::PointCloud<pcl::PointXYZ>::Ptr c(new pcl::PointCloud<pcl::PointXYZ>);
-  c->reserve(p.size());
-  for (const auto& x : p)
-    c->push_back(pcl::PointXYZ(static_cast<float>(x.x()), static_cast<float>(x.y()),
-                               static_cast<float>(x.z())));
-  return c;
-}
+using detail::to_pcl;
 pcl::PointXYZ pt(const Vector3d& x) {
-  return {static_cast<float>(x.x()), static_cast<float>(x.y()), static_cast<float>(x.z())};
+  return detail::to_pcl_point(x);
 }
 }  // namespace
 

@@ -14,27 +14,23 @@ CellConfig load_cell(hal::ConfigSection cell) {
   c.model = cell.existing_file("model", "../models/cell.xml");
   c.workpiece = cell.existing_file("workpiece", "../models/workpieces/box_250x120.xml");
   c.task = cell.text("task", "top_front_edge");
+  // A platform pose: xyz_mm and rpy_deg (fixed-axis roll, pitch, yaw).
+  auto platform_pose = [&](const char* key) {
+    auto p = cell.section(key);
+    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
+    const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
+    p.finish();
+    return Eigen::Isometry3d(Eigen::Translation3d(xyz) *
+                             Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()));
+  };
   if (cell.has("work_pose")) {
-    auto p = cell.section("work_pose");
-    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
-    const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
-    p.finish();
     c.work_pose_set = true;
-    c.T_world_work = Eigen::Translation3d(xyz) *
-                     Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
-                     Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-                     Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX());
+    c.T_world_work = platform_pose("work_pose");
   }
-  if (cell.has("work_pose_after_programming")) {
-    auto p = cell.section("work_pose_after_programming");
-    const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
-    const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
-    p.finish();
-    c.T_world_work_moved = Eigen::Translation3d(xyz) *
-                           Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
-                           Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-                           Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX());
-  }
+  if (cell.has("work_pose_after_programming"))
+    c.T_world_work_moved = platform_pose("work_pose_after_programming");
   cell.finish();
   return c;
 }

@@ -275,13 +275,11 @@ namespace tracetwin::tools {
 
 int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
                       const std::string& out_file, std::ostream& out) {
-  hal::SharedResources shared;
-  auto world = shared.get_or_create<sim::World>(
-      "sim.world", [&] { return sim::make_world(ls.cell, ls.scenario.seed); });
-  const auto registry = make_registry();
-  auto robot = registry.create_robot(ls.scenario, shared);
-  auto tracker = registry.create_tracker(ls.scenario, shared);
-  auto camera = registry.create_camera(ls.scenario, shared);
+  const auto devices = make_devices(ls);
+  const auto& world = devices->world;
+  auto& robot = devices->robot;
+  auto& tracker = devices->tracker;
+  auto& camera = devices->camera;
   robot->connect();
   const core::PipelineSetup& setup = ls.setup;
   const core::PipelineParams& params = ls.pipeline;

@@ -316,13 +316,11 @@ void write_file(const std::string& file, const std::string& text) {
 int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool progress) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
-  hal::SharedResources shared;
-  auto world = shared.get_or_create<sim::World>(
-      "sim.world", [&] { return sim::make_world(ls.cell, ls.scenario.seed); });
-  const auto registry = make_registry();
-  auto robot = registry.create_robot(ls.scenario, shared);
-  auto tracker = registry.create_tracker(ls.scenario, shared);
-  auto camera = registry.create_camera(ls.scenario, shared);
+  const auto devices = make_devices(ls);
+  const auto& world = devices->world;
+  auto& robot = devices->robot;
+  auto& tracker = devices->tracker;
+  auto& camera = devices->camera;
   const sim::GroundTruth truth(world);
   const sim::TaskCurve curve = truth.curve(ls.cell.task);
   sim::Operator op(world, ls.operator_settings);

@@ -8,6 +8,17 @@ hal::DeviceRegistry make_registry() {
   return r;
 }
 
+std::unique_ptr<Devices> make_devices(const LoadedScenario& ls) {
+  auto d = std::make_unique<Devices>();
+  d->world = d->shared.get_or_create<sim::World>(
+      "sim.world", [&] { return sim::make_world(ls.cell, ls.scenario.seed); });
+  const auto registry = make_registry();
+  d->robot = registry.create_robot(ls.scenario, d->shared);
+  d->tracker = registry.create_tracker(ls.scenario, d->shared);
+  d->camera = registry.create_camera(ls.scenario, d->shared);
+  return d;
+}
+
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
                                  const hal::DeviceRegistry& registry) {
   hal::Scenario s = hal::load_scenario(file, overrides);

@@ -26,6 +26,17 @@ struct LoadedScenario {
   Expectations expect;        ///< `expect:`
 };
 
+/// The scenario's tracker, camera and robot, created through the registry and sharing one twin
+/// world (made here from the cell, so the caller can reach it for the operator and the truth).
+struct Devices {
+  hal::SharedResources shared;
+  std::shared_ptr<sim::World> world;
+  std::unique_ptr<hal::Robot> robot;
+  std::unique_ptr<hal::Tracker> tracker;
+  std::unique_ptr<hal::DepthCamera> camera;
+};
+std::unique_ptr<Devices> make_devices(const LoadedScenario& scenario);
+
 /// Loads and validates the whole scenario; throws hal::ConfigError listing every problem.
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
                                  const hal::DeviceRegistry& registry);
