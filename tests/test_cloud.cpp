@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "box_scan.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
 
@@ -12,27 +13,12 @@ using namespace tracetwin;
 using Eigen::Vector3d;
 
 namespace {
-const Vector3d kHalf(0.125, 0.06, 0.04), kCentre(0, 0, 0.04);
+const Vector3d kHalf = tracetwin::testing::kBoxHalf;
 const Vector3d kScanner(0.3, -0.4, 0.6);
 
-// Points on the box faces the scanner sees (top, front y−, right x+), 1.5 mm apart, with
-// σ 1 mm noise along the line of sight, and 1 % outliers.
+// Points on the box faces the scanner sees, σ 1 mm along the line of sight, 1 % outliers.
 core::Points scan_box(std::mt19937_64& rng) {
-  std::normal_distribution<double> n(0.0, 1e-3);
-  std::uniform_real_distribution<double> u(-0.05, 0.05), pick(0, 1);
-  core::Points pts;
-  const double h = 1.5e-3;
-  auto add = [&](const Vector3d& p) {
-    pts.push_back(p + n(rng) * (p - kScanner).normalized());
-    if (pick(rng) < 0.01) pts.push_back(p + Vector3d(u(rng), u(rng), u(rng)));
-  };
-  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
-    for (double y = -kHalf.y(); y <= kHalf.y(); y += h) add(Vector3d(x, y, 0.08));
-  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
-    for (double z = 0; z <= 0.08; z += h) add(Vector3d(x, -kHalf.y(), z));
-  for (double y = -kHalf.y(); y <= kHalf.y(); y += h)
-    for (double z = 0; z <= 0.08; z += h) add(Vector3d(kHalf.x(), y, z));
-  return pts;
+  return tracetwin::testing::box_scan(kScanner, 1e-3, 0.01, rng);
 }
 
 // Distance from p to the nearest of the box's 12 edges.

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <random>
 
+#include "box_scan.hpp"
 #include "path_curves.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
@@ -87,19 +88,9 @@ namespace {
 // A 250 × 120 × 80 mm box (bottom centre at the origin) as a Kinect-like scanner at `eye`
 // sees it: top, front (y−) and right (x+) faces, 1.5 mm apart, σ 1.3 mm along the line of
 // sight (Kinect v1 at ≈ 0.6 m, REFERENCE.md §2).
-const Vector3d kHalf(0.125, 0.06, 0.04);
+const Vector3d kHalf = tracetwin::testing::kBoxHalf;
 core::Points box_scan(const Vector3d& eye, std::mt19937_64& rng) {
-  std::normal_distribution<double> n(0.0, 1.3e-3);
-  core::Points pts;
-  const double h = 1.5e-3;
-  auto add = [&](const Vector3d& p) { pts.push_back(p + n(rng) * (p - eye).normalized()); };
-  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
-    for (double y = -kHalf.y(); y <= kHalf.y(); y += h) add(Vector3d(x, y, 0.08));
-  for (double x = -kHalf.x(); x <= kHalf.x(); x += h)
-    for (double z = 0; z <= 0.08; z += h) add(Vector3d(x, -kHalf.y(), z));
-  for (double y = -kHalf.y(); y <= kHalf.y(); y += h)
-    for (double z = 0; z <= 0.08; z += h) add(Vector3d(kHalf.x(), y, z));
-  return pts;
+  return tracetwin::testing::box_scan(eye, 1.3e-3, 0.0, rng);
 }
 // What the operator indicates with the pen: the three edges that meet at the top front right
 // corner, each but its last 5 mm, traced slowly (0.1 mm noise; the tracker's static σ is

@@ -266,6 +266,21 @@ CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker
   return rec;
 }
 
+RobotTrackerCalibration calibrate_robot_in_place(hal::Robot& robot, hal::Tracker& tracker,
+                                                 const std::string& body, int n, double spread_m,
+                                                 double tilt_rad, std::uint64_t seed) {
+  const Isometry3d home = robot.flange_pose();
+  const auto plan = plan_calibration_poses(robot, home, n, spread_m, tilt_rad, seed);
+  const auto rec = record_calibration(robot, tracker, plan, body, 0.25);
+  const RobotTrackerCalibration c = calibrate_robot_tracker(rec.A, rec.B);
+  hal::ToolPoseWaypoint w;
+  w.pose = home;
+  w.motion = hal::MotionType::Joint;
+  w.joint_speed_fraction = 0.3;
+  robot.move_to(w);
+  return c;
+}
+
 hal::ToolPoseTrajectory RobotProgram::trajectory() const {
   hal::ToolPoseTrajectory t;
   for (const auto& p : points) {

@@ -89,8 +89,6 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
                 {"location", "direction"}) == "direction";
   p.registration.direction_window_m =
       mm(rg, "direction_window_mm", p.registration.direction_window_m, 0.1, 1000.0);
-  p.registration.match_radius_m =
-      mm(rg, "match_radius_mm", p.registration.match_radius_m, 0.0, 1000.0);
   p.registration.accept_rms_m = mm(rg, "accept_rms_mm", p.registration.accept_rms_m, 0.01, 1000.0);
   p.registration.direction_polish = rg.boolean("direction_polish", p.registration.direction_polish);
   rg.finish();
@@ -113,9 +111,6 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);
   p.scan.measure_s = sc.number("measure_s", p.scan.measure_s, 0.001, 60.0);
   p.scan.merge_icp = sc.boolean("merge_icp", p.scan.merge_icp);
-  p.scan.jump_m = mm(sc, "jump_mm", p.scan.jump_m, 0.0, 1000.0);
-  p.scan.jump_margin_px =
-      static_cast<int>(sc.integer("jump_margin_px", p.scan.jump_margin_px, 0, 50));
   p.scan.merge_max_pair_m = mm(sc, "merge_max_pair_mm", p.scan.merge_max_pair_m, 0.1, 1000.0);
   sc.finish();
 

@@ -174,17 +174,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       r.robot_calibration = *setup_.robot_calibration;
     } else {
       stage("robot calibration", false, [&] {
-        const auto plan = plan_calibration_poses(
-            robot_, robot_.flange_pose(), setup_.calibration_poses, setup_.calibration_spread_m,
-            setup_.calibration_tilt_rad, setup_.seed);
-        const Isometry3d home = robot_.flange_pose();
-        const auto rec = record_calibration(robot_, tracker_, plan, setup_.tool_body, 0.25);
-        r.robot_calibration = calibrate_robot_tracker(rec.A, rec.B);
-        hal::ToolPoseWaypoint w;
-        w.pose = home;
-        w.motion = hal::MotionType::Joint;
-        w.joint_speed_fraction = 0.3;
-        robot_.move_to(w);
+        r.robot_calibration = calibrate_robot_in_place(
+            robot_, tracker_, setup_.tool_body, setup_.calibration_poses,
+            setup_.calibration_spread_m, setup_.calibration_tilt_rad, setup_.seed);
       });
     }
     frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
@@ -216,16 +208,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     });
     Points merged;
     stage("scan", false, [&] {
-      // Where the scanner sits on the flange, as the tracker sees it now (eq. 5.3 needs it
-      // only to aim; the scans themselves use the tracker's measurement, §5.3).
-      const hal::RigidBodySample s = tracker_.measure(setup_.scanner.body, 0.2);
-      note_time(s.time_s);
-      if (!s.valid) {
-        throw StageError("scan", "the tracker does not see the scanner's body '" +
-                                     setup_.scanner.body + "' at the start");
-      }
-      const Isometry3d T_flange_scanner = (T_tracker_base * robot_.flange_pose()).inverse() *
-                                          s.pose * setup_.scanner.T_body_scanner;
+      const Isometry3d T_flange_scanner =
+          measure_flange_scanner(robot_, tracker_, T_tracker_base, setup_.scanner);
       std::vector<Isometry3d> flange;
       reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
                            params_.scan.standoff_m, flange);

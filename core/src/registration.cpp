@@ -56,11 +56,8 @@ bool tree_nearest(pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Vector3d& y, std:
   return tree.nearestKSearch(pt(y), 1, idx, d2) == 1;
 }
 
-// ICP from one start; returns the final transform and RMS. Each path point is paired with the
-// mean of the edge points within `match_radius_m` of it (the edge's local centre line: a noisy
-// band of corner points averaged, not its single nearest point), or with the nearest one when
-// none is that close; pairs beyond 3× the median pair distance (another edge near a corner,
-// an outlier) are left out of each step.
+// ICP from one start; returns the final transform and RMS. Pairs beyond 3× the median pair
+// distance (another edge near a corner, an outlier) are left out of each step.
 std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
                                   pcl::KdTreeFLANN<pcl::PointXYZ>& tree, Isometry3d T,
                                   const RegistrationParams& p) {
@@ -75,12 +72,7 @@ std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
     for (const auto& x : path) {
       const Vector3d y = T * x;
       if (tree.nearestKSearch(pt(y), 1, idx, d2) != 1 || d2[0] > max2) continue;
-      Vector3d target = edge[static_cast<std::size_t>(idx[0])];
-      if (p.match_radius_m > 0.0 && tree.radiusSearch(pt(y), p.match_radius_m, idx, d2) > 0) {
-        target.setZero();
-        for (int k : idx) target += edge[static_cast<std::size_t>(k)];
-        target /= static_cast<double>(idx.size());
-      }
+      const Vector3d& target = edge[static_cast<std::size_t>(idx[0])];
       from.push_back(y);
       to.push_back(target);
       dist.push_back((target - y).norm());

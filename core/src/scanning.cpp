@@ -101,42 +101,13 @@ Isometry3d scan_flange_target(const Isometry3d& T_base_tracker, const Isometry3d
   return T_base_tracker * T_tracker_scanner * T_flange_scanner.inverse();  // eq. 5.3
 }
 
-std::vector<std::size_t> points_away_from_jumps(const hal::DepthFrame& f, double jump_m,
-                                                int margin) {
-  std::vector<std::size_t> keep;
-  const int w = f.intrinsics.width, h = f.intrinsics.height;
-  if (jump_m <= 0.0 || margin <= 0) {
-    for (std::size_t i = 0; i < f.points.size(); ++i) keep.push_back(i);
-    return keep;
+Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracker,
+                                  const Isometry3d& T_tracker_base, const ScannerCalibration& cal) {
+  const hal::RigidBodySample s = tracker.measure(cal.body, 0.2);
+  if (!s.valid) {
+    throw StageError("scan", "the tracker does not see the scanner's body '" + cal.body + "'");
   }
-  // Pixels at a jump: a 4-neighbour invalid or differing by more than jump_m.
-  std::vector<std::uint8_t> bad(f.pixel_count(), 0);
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * w + u;
-      if (!f.valid[i]) continue;
-      auto jump = [&](int uu, int vv) {
-        if (uu < 0 || vv < 0 || uu >= w || vv >= h) return false;
-        const std::size_t j = static_cast<std::size_t>(vv) * w + uu;
-        return !f.valid[j] || std::abs(f.depth_m[j] - f.depth_m[i]) > jump_m;
-      };
-      if (jump(u + 1, v) || jump(u - 1, v) || jump(u, v + 1) || jump(u, v - 1)) bad[i] = 1;
-    }
-  // Grow by the margin (a box), then keep the rest.
-  std::vector<std::uint8_t> near(bad.size(), 0);
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      if (!bad[static_cast<std::size_t>(v) * w + u]) continue;
-      for (int dv = -margin + 1; dv < margin; ++dv)
-        for (int du = -margin + 1; du < margin; ++du) {
-          const int uu = u + du, vv = v + dv;
-          if (uu >= 0 && vv >= 0 && uu < w && vv < h)
-            near[static_cast<std::size_t>(vv) * w + uu] = 1;
-        }
-    }
-  for (std::size_t k = 0; k < f.points.size(); ++k)
-    if (!near[static_cast<std::size_t>(f.point_pixel[k])]) keep.push_back(k);
-  return keep;
+  return (T_tracker_base * robot.flange_pose()).inverse() * s.pose * cal.T_body_scanner;
 }
 
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
@@ -204,10 +175,8 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
     }
     scan.T_tracker_body = s.pose;
     scan.T_tracker_scanner = s.pose * cal.T_body_scanner;  // eq. 5.5
-    const std::vector<std::size_t> keep =
-        points_away_from_jumps(scan.frame, params.jump_m, params.jump_margin_px);
-    scan.points.reserve(keep.size());
-    for (std::size_t k : keep) scan.points.push_back(scan.T_tracker_scanner * scan.frame.points[k]);
+    scan.points.reserve(scan.frame.points.size());
+    for (const auto& p : scan.frame.points) scan.points.push_back(scan.T_tracker_scanner * p);
     scans.push_back(std::move(scan));
   }
   return scans;

@@ -125,7 +125,8 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
   // nearest true point.
   if (!r.targets.empty() && truth.points.size() >= 2) {
     double sum = 0.0;
-    for (const auto& T : r.targets) {
+    for (std::size_t t = 0; t < r.targets.size(); ++t) {
+      const Eigen::Isometry3d& T = r.targets[t];
       std::size_t best = 0;
       double bd = 1e18;
       for (std::size_t i = 0; i < truth.points.size(); ++i) {
@@ -134,8 +135,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
       }
       const Eigen::Vector3d n = -T.linear().col(2);
       const double a = std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
-      if (a > ev.orientation_max_deg)
-        ev.orientation_worst = static_cast<std::size_t>(&T - &r.targets[0]);
+      if (a > ev.orientation_max_deg) ev.orientation_worst = t;
       ev.orientation_max_deg = std::max(ev.orientation_max_deg, a);
       sum += a;
     }

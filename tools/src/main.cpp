@@ -107,7 +107,6 @@ int cmd_check(const std::vector<std::string>& a) {
   return kExitOk;
 }
 
-int not_built(const std::string& what, const std::string& issue);
 
 int cmd_run(const std::vector<std::string>& a) {
   std::vector<std::string> rest{a[0], a[1]};
@@ -209,10 +208,6 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   return tracetwin::tools::calibrate_pen(loaded, std::cout);
 }
 
-int not_built(const std::string& what, const std::string& issue) {
-  std::cerr << "tracetwin " << what << ": not built yet (" << issue << "). Nothing was run.\n";
-  return kExitError;
-}
 
 }  // namespace
 

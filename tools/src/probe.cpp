@@ -288,17 +288,9 @@ int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
   if (setup.robot_calibration) {
     cal = *setup.robot_calibration;
   } else {
-    const Eigen::Isometry3d home = robot->flange_pose();
-    const auto plan = core::plan_calibration_poses(*robot, home, setup.calibration_poses,
-                                                   setup.calibration_spread_m,
-                                                   setup.calibration_tilt_rad, setup.seed);
-    const auto rec = core::record_calibration(*robot, *tracker, plan, setup.tool_body, 0.25);
-    cal = core::calibrate_robot_tracker(rec.A, rec.B);
-    hal::ToolPoseWaypoint w;
-    w.pose = home;
-    w.motion = hal::MotionType::Joint;
-    w.joint_speed_fraction = 0.3;
-    robot->move_to(w);
+    cal = core::calibrate_robot_in_place(*robot, *tracker, setup.tool_body, setup.calibration_poses,
+                                         setup.calibration_spread_m, setup.calibration_tilt_rad,
+                                         setup.seed);
   }
   // The operator indicates the features: traces the corner's edges with the pen.
   const sim::GroundTruth truth(world);
@@ -311,10 +303,8 @@ int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
   const core::Points indicated = core::resample(filtered.positions, params.resample.spacing_m);
   // Scan it (as the pipeline does), with the current calibration.
   const Eigen::Isometry3d T_base_tracker = cal.T_tracker_base.inverse();
-  const hal::RigidBodySample s = tracker->measure(setup.scanner.body, 0.2);
-  if (!s.valid) throw std::runtime_error("the tracker does not see the scanner's body");
   const Eigen::Isometry3d T_flange_scanner =
-      (cal.T_tracker_base * robot->flange_pose()).inverse() * s.pose * setup.scanner.T_body_scanner;
+      core::measure_flange_scanner(*robot, *tracker, cal.T_tracker_base, setup.scanner);
   auto targets = core::plan_scans(indicated, cal.T_tracker_base.translation(),
                                   cal.T_tracker_base.linear().col(2), params.scan);
   std::vector<Eigen::Isometry3d> flange;

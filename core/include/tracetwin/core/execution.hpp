@@ -75,6 +75,13 @@ CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker
                                         const std::vector<Eigen::Isometry3d>& poses,
                                         const std::string& body, double measure_s);
 
+/// The whole calibration run from where the robot stands: `n` poses planned around its current
+/// flange pose (plan_calibration_poses), recorded (record_calibration, 0.25 s per pose),
+/// solved (calibrate_robot_tracker), and a MOVJ back to the start.
+RobotTrackerCalibration calibrate_robot_in_place(hal::Robot& robot, hal::Tracker& tracker,
+                                                 const std::string& body, int n, double spread_m,
+                                                 double tilt_rad, std::uint64_t seed);
+
 /// Program generation (`pipeline.program`).
 struct ProgramParams {
   double speed_m_s = 0.02;            ///< `speed_mm_s`: TCP speed of the linear moves

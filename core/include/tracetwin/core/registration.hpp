@@ -20,9 +20,6 @@ struct RegistrationParams {
   double initial_angle_rad = 5.0 * M_PI / 180.0;  ///< `initial_angle_deg`: the extra starts turn
                                                   ///< the path by ± this about its axes
   double max_pair_distance_m = 20e-3;  ///< `max_pair_distance_mm`: farther pairs are ignored
-  /// `match_radius_mm`: a path point pairs with the mean of the edge points this close (the
-  /// edge's local centre line); 0: with the nearest edge point (plain Besl–McKay).
-  double match_radius_m = 0.0;
   /// `accept_rms_mm` (pipeline): a registration ending with a larger RMS is not applied.
   double accept_rms_m = 1.5e-3;
   bool direction_space = false;      ///< `method: direction`: rotation in direction space (§6.4)

@@ -30,13 +30,7 @@ struct ScanParams {
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
   bool merge_icp = true;              ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
-  /// `jump_mm` / `jump_margin_px`: pixels within the margin of a depth jump larger than this
-  /// (or of an invalid pixel) are dropped before the scan is used: at a depth discontinuity a
-  /// structured-light camera's depth mixes both sides (lateral error), and those points lie
-  /// off both surfaces. 0 keeps every pixel.
-  double jump_m = 0.0;  // tried at 10 mm on box_edge: no change to the corner bias
-  int jump_margin_px = 2;
-  double merge_max_pair_m = 10e-3;  ///< `merge_max_pair_mm`: pairs farther apart are ignored
+  double merge_max_pair_m = 10e-3;    ///< `merge_max_pair_mm`: pairs farther apart are ignored
 };
 
 /// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
@@ -69,6 +63,14 @@ Eigen::Isometry3d scan_flange_target(const Eigen::Isometry3d& T_base_tracker,
                                      const Eigen::Isometry3d& T_tracker_scanner,
                                      const Eigen::Isometry3d& T_flange_scanner);
 
+/// Where the scanner sits on the flange now, as the tracker sees it: (T_tracker_base ·
+/// T_base_flange)⁻¹ · T_tracker_body · T_body_scanner (eq. 5.3 needs it only to aim; the scans
+/// themselves use the tracker's measurement, §5.3). Throws StageError("scan") when the body is
+/// not tracked.
+Eigen::Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracker,
+                                         const Eigen::Isometry3d& T_tracker_base,
+                                         const ScannerCalibration& calibration);
+
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
 /// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free), then
 /// its view axis tilted halfway and then fully back toward the robot base's "up", keeping the
@@ -91,14 +93,9 @@ struct Scan {
   Points points;  ///< in the tracker frame, merge applied
 };
 
-/// The points of `frame` that are not within `margin_px` of a depth jump > `jump_m` or of an
-/// invalid pixel (the jump filter of ScanParams). Returns indices into frame.points.
-std::vector<std::size_t> points_away_from_jumps(const hal::DepthFrame& frame, double jump_m,
-                                                int margin_px);
-
 /// Moves to each flange target (MOVJ), waits settle_s, measures the scanner's body with the
 /// tracker (not the robot's belief, §5.3), captures one depth frame and transforms it into the
-/// tracker frame, less the points near depth jumps. Throws StageError("scan") naming the pose when
+/// tracker frame. Throws StageError("scan") naming the pose when
 /// the body is not tracked there or the frame has no valid pixel.
 std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
                                 const std::vector<Eigen::Isometry3d>& flange_targets,
