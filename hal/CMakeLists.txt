@@ -12,3 +12,4 @@ target_include_directories(tracetwin_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(tracetwin_hal
   PUBLIC Eigen3::Eigen
   PRIVATE yaml-cpp tracetwin_warnings)
+add_subdirectory(drivers)

@@ -128,3 +128,9 @@ target_link_libraries(test_fusion PRIVATE tracetwin_core)
 
 tracetwin_test(test_scanning test_scanning.cpp)
 target_link_libraries(test_scanning PRIVATE tracetwin_core)
+
+tracetwin_test(test_natnet test_natnet.cpp)
+target_link_libraries(test_natnet PRIVATE tracetwin_drivers tracetwin_sim)
+# The NatNet decoder under AddressSanitizer, briefly (a fixed seed: the same inputs each run).
+add_test(NAME fuzz_natnet_brief COMMAND fuzz_natnet --iterations 50000 --seed 1)
+set_tests_properties(fuzz_natnet_brief PROPERTIES PASS_REGULAR_EXPRESSION "no crash")

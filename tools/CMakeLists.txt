@@ -26,6 +26,8 @@ target_compile_definitions(tracetwin PRIVATE
   TRACETWIN_VERSION="${PROJECT_VERSION}"
   TRACETWIN_DEFAULT_SCENARIO="scenarios/default.yaml")
 
+add_subdirectory(fuzz)
+
 if(TRACETWIN_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

@@ -28,6 +28,9 @@ struct RigidBodySample {
 struct TrackerFrame {
   std::uint64_t frame_number = 0;
   double time_s = 0.0;  ///< device time, seconds
+  /// The tracking system is recording a take (NatNet frame params bit 0; the twin's operator
+  /// demonstrating). A pipeline without another end-of-demonstration signal teaches while set.
+  bool recording = false;
   std::vector<RigidBodySample> bodies;
 
   /// The sample of the body called `name`; throws std::out_of_range naming it if absent.

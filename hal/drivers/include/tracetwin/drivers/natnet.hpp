@@ -1,0 +1,132 @@
+// OptiTrack over NatNet: the tracker driver (a client of Motive's stream) and the server side
+// the twin's emulator (`tracetwin serve natnet`) uses. Protocol facts: REFERENCE.md §5.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "tracetwin/drivers/natnet_protocol.hpp"
+#include "tracetwin/drivers/net.hpp"
+#include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/tracker.hpp"
+
+namespace tracetwin::drivers {
+
+struct NatNetBody {
+  std::string name;   ///< the pipeline's name: pen, tool, scanner, work
+  std::string asset;  ///< the rigid body's name in Motive (default: name)
+};
+
+struct NatNetSettings {
+  std::string server = "127.0.0.1";         ///< `server`: Motive's address
+  std::string local = "127.0.0.1";          ///< `local`: this machine's interface toward it
+  int command_port = natnet::kCommandPort;  ///< `command_port`
+  int data_port = natnet::kDataPort;        ///< `data_port` (multicast)
+  bool multicast = false;                   ///< `multicast`: else unicast (frames to us)
+  std::string multicast_group = natnet::kMulticastGroup;  ///< `multicast_group`
+  natnet::Version request{4, 1, 0, 0};                    ///< `request_version` "4.1"
+  double rate_hz = 120.0;    ///< `rate_hz`: the frame rate Motive is set to
+  double timeout_s = 2.0;    ///< `timeout_s`: no frame for this long is an error
+  double keepalive_s = 1.0;  ///< `keepalive_s`: unicast keep-alive period
+  /// `left_handed`: the stream is left-handed (old Tracking Tools, thesis §4.1): z and the
+  /// quaternion's z and w are negated on the way in.
+  bool left_handed = false;
+  std::vector<NatNetBody> bodies = {
+      {"pen", "pen"}, {"tool", "tool"}, {"scanner", "scanner"}, {"work", "work"}};
+};
+/// Reads `devices.tracker` (besides `driver`); calls finish().
+NatNetSettings load_natnet_settings(hal::ConfigSection section);
+
+/// A tracker frame as Motive would stream it: body k gets streaming id k + 1; time in the
+/// timestamp, `recording` in the params. For the emulator and tests.
+natnet::FrameOfData to_natnet(const hal::TrackerFrame& frame);
+/// The model definitions for bodies named `names` (ids 1, 2, ...).
+natnet::ModelDef model_def(const std::vector<std::string>& names);
+
+/// The thesis's left-handed conversion (§4.1), an involution: applied on both ends.
+void mirror_z(natnet::RigidBody& body);
+
+struct NatNetStats {
+  std::uint64_t frames = 0;    ///< frames decoded
+  std::uint64_t rejected = 0;  ///< packets that failed to decode (truncated, oversized, ...)
+  std::uint64_t other = 0;     ///< other messages received
+  std::string last_error;      ///< why the last rejected packet was rejected
+};
+
+class NatNetTracker final : public hal::Tracker {
+ public:
+  /// Connects: CONNECT → SERVERINFO (the version decides the decode), REQUEST_MODELDEF →
+  /// MODELDEF (rigid body names → ids). Throws std::runtime_error naming the server and
+  /// what went wrong (no answer, unsupported version, a body Motive does not stream).
+  explicit NatNetTracker(const NatNetSettings& settings);
+  ~NatNetTracker() override;
+
+  std::vector<std::string> body_names() const override;
+  double rate_hz() const override { return settings_.rate_hz; }
+  /// The next frame from the stream; undecodable packets are counted and skipped. Throws
+  /// when no frame comes within timeout_s.
+  hal::TrackerFrame next_frame() override;
+  /// Sends a Motive command string (REQUEST) and waits for its RESPONSE.
+  std::string command(const std::string& text);
+
+  const natnet::ServerInfo& server_info() const { return info_; }
+  /// The UDP port this client receives on (unicast frames come here).
+  int local_port() const { return command_->local_port(); }
+  const NatNetStats& stats() const { return stats_; }
+  /// The last frame decoded, as it came off the wire (for tests).
+  const natnet::FrameOfData& last_raw() const { return last_; }
+
+ private:
+  std::optional<natnet::Message> receive(UdpSocket& s, double timeout_s);
+  void keepalive();
+  NatNetSettings settings_;
+  Endpoint server_;
+  std::unique_ptr<UdpSocket> command_, data_;
+  natnet::ServerInfo info_;
+  std::map<std::string, int> ids_;  // pipeline name → streaming id
+  NatNetStats stats_;
+  natnet::FrameOfData last_;
+  double last_keepalive_ = 0.0;
+};
+
+struct NatNetServerSettings {
+  std::string bind = "127.0.0.1";
+  int command_port = natnet::kCommandPort;
+  int data_port = natnet::kDataPort;
+  bool multicast = false;  ///< also (or only) send frames to the multicast group
+  std::string multicast_group = natnet::kMulticastGroup;
+  natnet::Version version{4, 1, 0, 0};
+  std::string application = "tracetwin NatNet emulator";
+  bool left_handed = false;       ///< send a left-handed stream (the old Tracking Tools)
+  double client_timeout_s = 5.0;  ///< a unicast client silent this long (wall clock) is dropped
+};
+
+/// The server end: answers CONNECT, REQUEST_MODELDEF, REQUEST_FRAMEOFDATA, KEEPALIVE and
+/// command REQUESTs on the command port, and sends each published frame to every unicast
+/// client (and the multicast group when enabled).
+class NatNetServer {
+ public:
+  NatNetServer(const NatNetServerSettings& settings, natnet::ModelDef model);
+  /// Handles the command messages waiting (waits up to timeout_s for the first).
+  void poll(double timeout_s);
+  void publish(natnet::FrameOfData frame);
+  /// Called for a REQUEST command string; returns the RESPONSE text.
+  std::function<std::string(const std::string&)> on_command;
+  std::size_t clients() const { return clients_.size(); }
+  int command_port() const { return command_->local_port(); }
+  std::uint64_t rejected() const { return rejected_; }
+
+ private:
+  NatNetServerSettings settings_;
+  natnet::ModelDef model_;
+  std::unique_ptr<UdpSocket> command_;
+  std::map<Endpoint, double> clients_;  // unicast client → last heard (wall clock)
+  natnet::FrameOfData latest_;
+  std::uint64_t rejected_ = 0;
+};
+
+}  // namespace tracetwin::drivers

@@ -1,0 +1,343 @@
+#include "tracetwin/drivers/natnet.hpp"
+
+#include <chrono>
+#include <sstream>
+
+namespace tracetwin::drivers {
+
+namespace {
+double wall_now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+natnet::Version parse_version(hal::ConfigSection& s, const char* key, const natnet::Version& def) {
+  const std::string t = s.text(key, std::to_string(def.major) + "." + std::to_string(def.minor));
+  int a = -1, b = -1;
+  char dot = 0;
+  std::istringstream in(t);
+  if (!(in >> a >> dot >> b) || dot != '.' || a < 0 || a > 255 || b < 0 || b > 255) {
+    s.error(key, "expected a NatNet version MAJOR.MINOR such as 4.1, got '" + t + "'");
+    return def;
+  }
+  natnet::Version v{static_cast<std::uint8_t>(a), static_cast<std::uint8_t>(b), 0, 0};
+  if (!natnet::supported(v)) s.error(key, "NatNet " + t + " is not supported: expected 3.x or 4.x");
+  return v;
+}
+}  // namespace
+
+NatNetSettings load_natnet_settings(hal::ConfigSection s) {
+  NatNetSettings n;
+  n.server = s.text("server", n.server);
+  n.local = s.text("local", n.local);
+  n.command_port = static_cast<int>(s.integer("command_port", n.command_port, 1, 65535));
+  n.data_port = static_cast<int>(s.integer("data_port", n.data_port, 1, 65535));
+  n.multicast = s.boolean("multicast", n.multicast);
+  n.multicast_group = s.text("multicast_group", n.multicast_group);
+  n.request = parse_version(s, "request_version", n.request);
+  n.rate_hz = s.number("rate_hz", n.rate_hz, 1.0, 1000.0);
+  n.timeout_s = s.number("timeout_s", n.timeout_s, 0.01, 600.0);
+  n.keepalive_s = s.number("keepalive_s", n.keepalive_s, 0.01, 60.0);
+  n.left_handed = s.boolean("left_handed", n.left_handed);
+  if (s.has("bodies")) {
+    n.bodies.clear();
+    for (auto b : s.sections("bodies")) {
+      NatNetBody body;
+      body.name = b.required_text("name");
+      body.asset = b.text("asset", body.name);
+      b.finish();
+      n.bodies.push_back(body);
+    }
+    if (n.bodies.empty()) s.error("bodies", "expected at least one rigid body");
+  }
+  s.finish();
+  return n;
+}
+
+natnet::FrameOfData to_natnet(const hal::TrackerFrame& f) {
+  natnet::FrameOfData out;
+  out.frame_number = static_cast<std::int32_t>(f.frame_number);
+  out.timestamp = f.time_s;
+  out.params = f.recording ? 0x01 : 0x00;
+  for (std::size_t k = 0; k < f.bodies.size(); ++k) {
+    const auto& b = f.bodies[k];
+    natnet::RigidBody rb;
+    rb.id = static_cast<std::int32_t>(k + 1);
+    if (b.valid) {
+      const Eigen::Vector3d p = b.pose.translation();
+      const Eigen::Quaterniond q(b.pose.linear());
+      rb.position = {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                     static_cast<float>(p.z())};
+      rb.quat = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
+                 static_cast<float>(q.w())};
+      rb.mean_error = static_cast<float>(b.mean_marker_error_m);
+      rb.params = 0x01;
+    }
+    out.rigid_bodies.push_back(rb);
+  }
+  return out;
+}
+
+natnet::ModelDef model_def(const std::vector<std::string>& names) {
+  natnet::ModelDef m;
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    natnet::RigidBodyDescription d;
+    d.name = names[k];
+    d.id = static_cast<std::int32_t>(k + 1);
+    m.rigid_bodies.push_back(d);
+  }
+  return m;
+}
+
+void mirror_z(natnet::RigidBody& b) {
+  b.position[2] = -b.position[2];
+  b.quat[2] = -b.quat[2];
+  b.quat[3] = -b.quat[3];
+}
+
+// ---------------------------------------------------------------- client
+
+NatNetTracker::NatNetTracker(const NatNetSettings& settings) : settings_(settings) {
+  const std::string who =
+      "natnet: server " + settings_.server + ":" + std::to_string(settings_.command_port);
+  server_ = endpoint(settings_.server, settings_.command_port);
+  command_ = std::make_unique<UdpSocket>(settings_.local, 0);
+  if (settings_.multicast) {
+    data_ = std::make_unique<UdpSocket>("0.0.0.0", settings_.data_port, true);
+    data_->join_multicast(settings_.multicast_group, settings_.local);
+  }
+  // CONNECT → SERVERINFO, a few tries (UDP may drop the first).
+  bool have_info = false;
+  for (int attempt = 0; attempt < 3 && !have_info; ++attempt) {
+    command_->send_to(server_,
+                      natnet::pack(natnet::kConnect, natnet::encode_connect(settings_.request)));
+    const double until = wall_now() + std::max(0.5, settings_.timeout_s / 3.0);
+    while (wall_now() < until) {
+      auto m = receive(*command_, until - wall_now());
+      if (m && m->id == natnet::kServerInfo) {
+        info_ = natnet::decode_server_info(m->payload);
+        have_info = true;
+        break;
+      }
+    }
+  }
+  if (!have_info)
+    throw std::runtime_error(who +
+                             ": no SERVERINFO answer to CONNECT (is Motive streaming, and "
+                             "unicast/multicast as configured?)");
+  if (!natnet::supported(info_.natnet)) {
+    throw std::runtime_error(who + " ('" + info_.application + "') streams NatNet " +
+                             info_.natnet.str() + "; this driver reads 3.x and 4.x");
+  }
+  // REQUEST_MODELDEF → MODELDEF.
+  std::optional<natnet::ModelDef> model;
+  for (int attempt = 0; attempt < 3 && !model; ++attempt) {
+    command_->send_to(server_, natnet::pack(natnet::kRequestModelDef, {}));
+    const double until = wall_now() + std::max(0.5, settings_.timeout_s / 3.0);
+    while (wall_now() < until) {
+      auto m = receive(*command_, until - wall_now());
+      if (m && m->id == natnet::kModelDef) {
+        model = natnet::decode_model_def(m->payload, info_.natnet);
+        break;
+      }
+    }
+  }
+  if (!model) throw std::runtime_error(who + ": no MODELDEF answer to REQUEST_MODELDEF");
+  std::string streamed;
+  for (const auto& rb : model->rigid_bodies) streamed += (streamed.empty() ? "" : ", ") + rb.name;
+  for (const auto& b : settings_.bodies) {
+    int id = -1;
+    for (const auto& rb : model->rigid_bodies)
+      if (rb.name == b.asset) id = rb.id;
+    if (id < 0) {
+      throw std::runtime_error(who + ": Motive streams no rigid body named '" + b.asset +
+                               "' (for '" + b.name +
+                               "'); it streams: " + (streamed.empty() ? "none" : streamed));
+    }
+    ids_[b.name] = id;
+  }
+  last_keepalive_ = wall_now();
+}
+
+NatNetTracker::~NatNetTracker() {
+  try {
+    if (command_) command_->send_to(server_, natnet::pack(natnet::kDisconnect, {}));
+  } catch (...) {  // the server may be gone; nothing to report from a destructor
+  }
+}
+
+std::vector<std::string> NatNetTracker::body_names() const {
+  std::vector<std::string> out;
+  for (const auto& b : settings_.bodies) out.push_back(b.name);
+  return out;
+}
+
+std::optional<natnet::Message> NatNetTracker::receive(UdpSocket& s, double timeout_s) {
+  auto d = s.receive(timeout_s);
+  if (!d) return std::nullopt;
+  try {
+    return natnet::split(d->data(), d->size());
+  } catch (const natnet::DecodeError& e) {
+    ++stats_.rejected;
+    stats_.last_error = e.what();
+    return std::nullopt;
+  }
+}
+
+void NatNetTracker::keepalive() {
+  if (settings_.multicast) return;
+  const double now = wall_now();
+  if (now - last_keepalive_ >= settings_.keepalive_s) {
+    command_->send_to(server_, natnet::pack(natnet::kKeepAlive, {}));
+    last_keepalive_ = now;
+  }
+}
+
+hal::TrackerFrame NatNetTracker::next_frame() {
+  UdpSocket& s = settings_.multicast ? *data_ : *command_;
+  const double deadline = wall_now() + settings_.timeout_s;
+  for (;;) {
+    keepalive();
+    const double left = deadline - wall_now();
+    if (left <= 0.0) {
+      std::ostringstream m;
+      m << "natnet: no frame of data from " << settings_.server << " for " << settings_.timeout_s
+        << " s (" << stats_.frames << " frames so far, " << stats_.rejected << " packets rejected"
+        << (stats_.last_error.empty() ? "" : ", last: " + stats_.last_error) << ")";
+      throw std::runtime_error(m.str());
+    }
+    auto msg = receive(s, std::min(left, settings_.keepalive_s));
+    if (!msg) continue;
+    if (msg->id != natnet::kFrameOfData) {
+      ++stats_.other;
+      continue;
+    }
+    try {
+      last_ = natnet::decode_frame(msg->payload, info_.natnet);
+    } catch (const natnet::DecodeError& e) {
+      ++stats_.rejected;
+      stats_.last_error = e.what();
+      continue;
+    }
+    ++stats_.frames;
+    hal::TrackerFrame f;
+    f.frame_number = static_cast<std::uint64_t>(last_.frame_number);
+    f.time_s = last_.timestamp;
+    f.recording = last_.recording();
+    for (const auto& b : settings_.bodies) {
+      hal::RigidBodySample smp;
+      smp.name = b.name;
+      smp.id = ids_.at(b.name);
+      smp.time_s = f.time_s;
+      for (natnet::RigidBody rb : last_.rigid_bodies) {
+        if (rb.id != smp.id) continue;
+        if (settings_.left_handed) mirror_z(rb);
+        if (!rb.tracking_valid()) break;  // the pose is meaningless without the valid bit
+        const Eigen::Quaterniond q(rb.quat[3], rb.quat[0], rb.quat[1], rb.quat[2]);
+        if (!(q.norm() > 0.5)) break;
+        smp.pose.linear() = q.normalized().toRotationMatrix();
+        smp.pose.translation() = Eigen::Vector3d(rb.position[0], rb.position[1], rb.position[2]);
+        smp.valid = true;
+        smp.mean_marker_error_m = rb.mean_error;
+        break;
+      }
+      f.bodies.push_back(smp);
+    }
+    return f;
+  }
+}
+
+std::string NatNetTracker::command(const std::string& text) {
+  command_->send_to(server_, natnet::pack(natnet::kRequest, natnet::encode_string(text)));
+  const double until = wall_now() + settings_.timeout_s;
+  while (wall_now() < until) {
+    auto m = receive(*command_, until - wall_now());
+    if (m && m->id == natnet::kResponse) return natnet::decode_string(m->payload);
+    if (m && m->id == natnet::kUnrecognizedRequest)
+      throw std::runtime_error("natnet: the server did not recognise the command '" + text + "'");
+  }
+  throw std::runtime_error("natnet: no RESPONSE to the command '" + text + "' within " +
+                           std::to_string(settings_.timeout_s) + " s");
+}
+
+// ---------------------------------------------------------------- server
+
+NatNetServer::NatNetServer(const NatNetServerSettings& settings, natnet::ModelDef model)
+    : settings_(settings), model_(std::move(model)) {
+  command_ = std::make_unique<UdpSocket>(settings_.bind, settings_.command_port);
+  if (settings_.multicast) command_->multicast_out(settings_.bind, true);
+}
+
+void NatNetServer::poll(double timeout_s) {
+  double wait = timeout_s;
+  for (;;) {
+    Endpoint from;
+    auto d = command_->receive(wait, &from);
+    if (!d) return;
+    wait = 0.0;
+    natnet::Message m;
+    try {
+      m = natnet::split(d->data(), d->size());
+    } catch (const natnet::DecodeError&) {
+      ++rejected_;
+      continue;
+    }
+    auto reply = [&](std::uint16_t id, const std::vector<std::uint8_t>& p) {
+      command_->send_to(from, natnet::pack(id, p));
+    };
+    switch (m.id) {
+      case natnet::kConnect: {
+        natnet::ServerInfo info;
+        info.application = settings_.application;
+        info.app_version = {3, 1, 0, 0};
+        info.natnet = settings_.version;
+        reply(natnet::kServerInfo, natnet::encode_server_info(info));
+        if (!settings_.multicast) clients_[from] = wall_now();
+        break;
+      }
+      case natnet::kRequestModelDef:
+        reply(natnet::kModelDef, natnet::encode_model_def(model_, settings_.version));
+        break;
+      case natnet::kRequestFrameOfData:
+        reply(natnet::kFrameOfData, natnet::encode_frame(latest_, settings_.version));
+        break;
+      case natnet::kKeepAlive:
+        if (clients_.count(from)) clients_[from] = wall_now();
+        break;
+      case natnet::kDisconnect:
+        clients_.erase(from);
+        break;
+      case natnet::kRequest: {
+        const std::string cmd = natnet::decode_string(m.payload);
+        if (on_command) {
+          reply(natnet::kResponse, natnet::encode_string(on_command(cmd)));
+        } else {
+          reply(natnet::kUnrecognizedRequest, {});
+        }
+        break;
+      }
+      default:
+        reply(natnet::kUnrecognizedRequest, {});
+    }
+  }
+}
+
+void NatNetServer::publish(natnet::FrameOfData frame) {
+  const double now_s = wall_now();
+  if (settings_.left_handed)
+    for (auto& b : frame.rigid_bodies) mirror_z(b);
+  latest_ = frame;
+  const auto bytes =
+      natnet::pack(natnet::kFrameOfData, natnet::encode_frame(frame, settings_.version));
+  for (auto it = clients_.begin(); it != clients_.end();) {
+    if (now_s - it->second > settings_.client_timeout_s) {
+      it = clients_.erase(it);
+      continue;
+    }
+    command_->send_to(it->first, bytes);
+    ++it;
+  }
+  if (settings_.multicast)
+    command_->send_to(endpoint(settings_.multicast_group, settings_.data_port), bytes);
+}
+
+}  // namespace tracetwin::drivers

@@ -1,0 +1,12 @@
+# Fuzz targets for the wire decoders, built with AddressSanitizer and UBSan.
+option(TRACETWIN_LIBFUZZER "Build the fuzz targets for libFuzzer (clang only)" OFF)
+add_executable(fuzz_natnet fuzz_natnet.cpp ${PROJECT_SOURCE_DIR}/hal/drivers/src/natnet_protocol.cpp)
+target_include_directories(fuzz_natnet PRIVATE ${PROJECT_SOURCE_DIR}/hal/drivers/include)
+set(_san -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+if(TRACETWIN_LIBFUZZER)
+  list(APPEND _san -fsanitize=fuzzer)
+  target_compile_definitions(fuzz_natnet PRIVATE TRACETWIN_LIBFUZZER)
+endif()
+target_compile_options(fuzz_natnet PRIVATE ${_san} -O1 -g)
+target_link_options(fuzz_natnet PRIVATE ${_san})
+target_link_libraries(fuzz_natnet PRIVATE tracetwin_warnings)

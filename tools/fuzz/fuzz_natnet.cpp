@@ -1,0 +1,146 @@
+// Fuzz target for the NatNet packet decoder: any datagram must decode or throw DecodeError,
+// never crash, read out of bounds or throw anything else. Built with AddressSanitizer and
+// UBSan. With clang and -DTRACETWIN_LIBFUZZER=ON it is a libFuzzer target; otherwise the
+// main() below mutates valid packets of every kind and version (seeded, repeatable):
+//   fuzz_natnet [--iterations N] [--seed S]
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "tracetwin/drivers/natnet_protocol.hpp"
+
+using namespace tracetwin::drivers::natnet;
+
+namespace {
+const Version kVersions[] = {{3, 0, 0, 0}, {3, 1, 0, 0}, {4, 0, 0, 0}, {4, 1, 0, 0}};
+std::uint64_t g_decoded = 0, g_rejected = 0;
+
+void decode_all(const std::uint8_t* data, std::size_t size) {
+  Message m;
+  try {
+    m = split(data, size);
+  } catch (const DecodeError&) {
+    ++g_rejected;
+    return;
+  }
+  for (const Version& v : kVersions) {
+    try {
+      switch (m.id) {
+        case kFrameOfData:
+          decode_frame(m.payload, v);
+          break;
+        case kModelDef:
+          decode_model_def(m.payload, v);
+          break;
+        case kServerInfo:
+          decode_server_info(m.payload);
+          break;
+        default:
+          decode_string(m.payload);
+          decode_connect_version(m.payload);
+      }
+      ++g_decoded;
+    } catch (const DecodeError&) {
+      ++g_rejected;
+    }
+  }
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  decode_all(data, size);
+  return 0;
+}
+
+#ifndef TRACETWIN_LIBFUZZER
+namespace {
+std::vector<std::vector<std::uint8_t>> seeds() {
+  FrameOfData f;
+  f.frame_number = 7;
+  f.rigid_bodies.resize(3);
+  for (int k = 0; k < 3; ++k) f.rigid_bodies[static_cast<std::size_t>(k)].id = k + 1;
+  f.labeled_markers.resize(2);
+  ModelDef md;
+  md.marker_sets.push_back({"tool", {"a", "b"}});
+  RigidBodyDescription d;
+  d.name = "tool";
+  d.id = 2;
+  d.markers.resize(3);
+  md.rigid_bodies.push_back(d);
+  std::vector<std::vector<std::uint8_t>> out;
+  for (const Version& v : kVersions) {
+    out.push_back(pack(kFrameOfData, encode_frame(f, v)));
+    out.push_back(pack(kModelDef, encode_model_def(md, v)));
+  }
+  ServerInfo info;
+  info.application = "Motive";
+  info.natnet = {4, 1, 0, 0};
+  out.push_back(pack(kServerInfo, encode_server_info(info)));
+  out.push_back(pack(kConnect, encode_connect({4, 1, 0, 0})));
+  return out;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::uint64_t iterations = 100000, seed = 1;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--iterations")
+      iterations = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (a == "--seed")
+      seed = std::strtoull(argv[i + 1], nullptr, 10);
+    else {
+      std::fprintf(stderr, "usage: fuzz_natnet [--iterations N] [--seed S]\n");
+      return 2;
+    }
+  }
+  const auto corpus = seeds();
+  std::mt19937_64 rng(seed);
+  auto pick = [&](std::size_t n) {
+    return static_cast<std::size_t>(rng() % std::max<std::size_t>(1, n));
+  };
+  for (std::uint64_t it = 0; it < iterations; ++it) {
+    std::vector<std::uint8_t> p = corpus[pick(corpus.size())];
+    const int edits = 1 + static_cast<int>(pick(4));
+    for (int e = 0; e < edits; ++e) {
+      switch (pick(6)) {
+        case 0:
+          if (!p.empty()) p[pick(p.size())] ^= static_cast<std::uint8_t>(1u << pick(8));
+          break;
+        case 1:
+          if (!p.empty()) p[pick(p.size())] = static_cast<std::uint8_t>(rng());
+          break;
+        case 2:
+          p.resize(pick(p.size() + 1));
+          break;  // truncate
+        case 3:
+          p.insert(p.begin() + static_cast<long>(pick(p.size() + 1)),
+                   static_cast<std::uint8_t>(rng()));
+          break;
+        case 4:
+          if (p.size() >= 8) {  // a wild 32-bit count somewhere
+            const std::int32_t v = static_cast<std::int32_t>(rng());
+            std::memcpy(p.data() + pick(p.size() - 3), &v, 4);
+          }
+          break;
+        case 5:
+          if (p.size() >= 4) {  // keep the header consistent with the new length
+            const auto n = static_cast<std::uint16_t>(p.size() - 4);
+            std::memcpy(p.data() + 2, &n, 2);
+          }
+          break;
+      }
+    }
+    LLVMFuzzerTestOneInput(p.data(), p.size());
+  }
+  std::printf("fuzz_natnet: %llu inputs, %llu decodes, %llu rejections, no crash\n",
+              static_cast<unsigned long long>(iterations),
+              static_cast<unsigned long long>(g_decoded),
+              static_cast<unsigned long long>(g_rejected));
+  return 0;
+}
+#endif
