@@ -3,6 +3,7 @@
 add_library(tracetwin_hal
   src/config.cpp
   src/kinematics.cpp
+  src/motion.cpp
   src/registry.cpp
   src/rigid_fit.cpp
   src/scenario.cpp

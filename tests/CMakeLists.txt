@@ -134,3 +134,6 @@ target_link_libraries(test_natnet PRIVATE tracetwin_drivers tracetwin_sim)
 # The NatNet decoder under AddressSanitizer, briefly (a fixed seed: the same inputs each run).
 add_test(NAME fuzz_natnet_brief COMMAND fuzz_natnet --iterations 50000 --seed 1)
 set_tests_properties(fuzz_natnet_brief PROPERTIES PASS_REGULAR_EXPRESSION "no crash")
+
+tracetwin_test(test_motoros test_motoros.cpp)
+target_link_libraries(test_motoros PRIVATE tracetwin_cli)

@@ -13,11 +13,12 @@ add_library(tracetwin_cli STATIC
   src/images.cpp
   src/probe.cpp
   src/wiring.cpp
+  src/emulators.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")
 target_link_libraries(tracetwin_cli
-  PUBLIC tracetwin_core tracetwin_sim tracetwin_hal
+  PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs tracetwin_warnings)
 
 add_executable(tracetwin src/main.cpp)

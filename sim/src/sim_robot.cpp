@@ -1,5 +1,8 @@
 #include "tracetwin/sim/sim_robot.hpp"
 
+#include "tracetwin/hal/motion.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -46,15 +49,6 @@ Eigen::Quaterniond quat_of(const mjtNum* q) {
   return {q[0], q[1], q[2], q[3]};
 }
 
-// Normalised progress s(t) in [0, 1] of a trapezoidal profile of duration T with ramps tau.
-double trapezoid(double t, double T, double tau) {
-  if (t <= 0.0) return 0.0;
-  if (t >= T) return 1.0;
-  const double vpk = 1.0 / (T - tau);
-  if (t < tau) return 0.5 * vpk * t * t / tau;
-  if (t > T - tau) return 1.0 - 0.5 * vpk * (T - t) * (T - t) / tau;
-  return vpk * (t - 0.5 * tau);
-}
 }  // namespace
 
 SimRobot::SimRobot(std::shared_ptr<World> world, const SimRobotSettings& settings)
@@ -217,82 +211,16 @@ void SimRobot::begin(std::shared_ptr<Plan> plan) {
   plan_ = std::move(plan);
 }
 
-namespace {
-std::string joint_speed_error(const hal::SerialChain& c, const Eigen::VectorXd& dq, double dt) {
-  for (int j = 0; j < c.dof(); ++j) {
-    const double v = std::abs(dq[j]) / dt, vmax = c.joints()[j].max_speed_rad_s;
-    if (v > vmax * (1.0 + 1e-9)) {
-      std::ostringstream s;
-      s << "joint " << c.joints()[j].name << " would need " << v << " rad/s, above its " << vmax
-        << " rad/s";
-      return s.str();
-    }
-  }
-  return {};
-}
-}  // namespace
-
 void SimRobot::start(const hal::ToolPoseTrajectory& traj) {
   require_ready("start");
   if (traj.empty()) throw std::invalid_argument("robot: empty trajectory");
   auto plan = std::make_shared<Plan>();
   plan->dt = settings_.control_period_s;
-  const double dt = plan->dt;
-  Eigen::VectorXd q = hold_;
-  plan->q.push_back(q);
-  for (std::size_t w = 0; w < traj.size(); ++w) {
-    const hal::ToolPoseWaypoint& wp = traj[w];
-    auto fail = [&](const std::string& why) {
-      std::ostringstream s;
-      s << "robot: waypoint " << w << " (flange at " << wp.pose.translation().transpose() * 1e3
-        << " mm): " << why;
-      throw std::runtime_error(s.str());
-    };
-    const Eigen::Isometry3d T0 = nominal_.forward(q);
-    if (wp.motion == hal::MotionType::Linear) {
-      if (!(wp.speed_m_s > 0.0)) fail("a linear move needs a speed > 0");
-      const Eigen::Vector3d p0 = T0.translation(), p1 = wp.pose.translation();
-      const Eigen::Quaterniond r0(T0.linear()), r1(wp.pose.linear());
-      const double L = (p1 - p0).norm(), th = r0.angularDistance(r1);
-      const double v = wp.speed_m_s, a = settings_.linear_accel_m_s2;
-      const double w_rot = settings_.rotation_speed_rad_s, a_rot = 4.0 * w_rot;
-      const double TL = L >= v * v / a ? L / v + v / a : 2.0 * std::sqrt(L / a);
-      const double TR =
-          th >= w_rot * w_rot / a_rot ? th / w_rot + w_rot / a_rot : 2.0 * std::sqrt(th / a_rot);
-      const double T = std::max({TL, TR, dt});
-      const double tau = TL >= TR ? std::min(0.5 * T, v / a) : std::min(0.5 * T, w_rot / a_rot);
-      const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));
-      const double Tn = n * dt;
-      for (int k = 1; k <= n; ++k) {
-        const double s = trapezoid(k * dt, Tn, tau * Tn / T);
-        Eigen::Isometry3d Tk = Eigen::Isometry3d::Identity();
-        Tk.translation() = p0 + s * (p1 - p0);
-        Tk.linear() = r0.slerp(s, r1).toRotationMatrix();
-        const hal::IkSolution sol = nominal_.inverse(Tk, q, ik_);
-        if (!sol.ok) fail("unreachable on the line: " + sol.error);
-        const std::string sp = joint_speed_error(nominal_, sol.q - q, dt);
-        if (!sp.empty()) fail("MOVL too fast: " + sp);
-        q = sol.q;
-        plan->q.push_back(q);
-      }
-    } else {
-      const double f = wp.joint_speed_fraction;
-      if (!(f > 0.0 && f <= 1.0)) fail("joint_speed_fraction must be in (0, 1]");
-      const hal::IkSolution sol = nominal_.inverse(wp.pose, q, ik_);
-      if (!sol.ok) fail(sol.error);
-      const Eigen::VectorXd dq = sol.q - q;
-      double T = dt;
-      for (int j = 0; j < 7; ++j)
-        T = std::max(T, 0.5 * M_PI * std::abs(dq[j]) / (f * nominal_.joints()[j].max_speed_rad_s));
-      const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));
-      const Eigen::VectorXd q0 = q;
-      for (int k = 1; k <= n; ++k) {
-        const double s = 0.5 * (1.0 - std::cos(M_PI * k / n));  // cosine profile
-        q = q0 + s * dq;
-        plan->q.push_back(q);
-      }
-    }
-  }
+  hal::MotionSettings ms;
+  ms.control_period_s = settings_.control_period_s;
+  ms.linear_accel_m_s2 = settings_.linear_accel_m_s2;
+  ms.rotation_speed_rad_s = settings_.rotation_speed_rad_s;
+  plan->q = hal::plan_tool_motion(nominal_, ik_, hold_, traj, ms);
   begin(plan);
 }
 
@@ -329,7 +257,7 @@ void SimRobot::start(const hal::JointTrajectory& traj) {
     const Eigen::VectorXd q0 = q;
     for (int k = 1; k <= n; ++k) {
       const Eigen::VectorXd qk = q0 + (wp.position_rad - q0) * (static_cast<double>(k) / n);
-      const std::string sp = joint_speed_error(nominal_, qk - q, dt);
+      const std::string sp = hal::joint_speed_error(nominal_, qk - q, dt);
       if (!sp.empty()) fail("too fast: " + sp);
       q = qk;
       plan->q.push_back(q);
@@ -337,6 +265,71 @@ void SimRobot::start(const hal::JointTrajectory& traj) {
     t = wp.time_from_start_s;
   }
   begin(plan);
+}
+
+void SimRobot::stream(const hal::JointWaypoint& wp) {
+  if (!connected_) throw std::runtime_error("robot: stream: not connected");
+  if (!servo_on_) throw std::runtime_error("robot: stream: servos are off");
+  const Eigen::VectorXd lo = nominal_.lower(), hi = nominal_.upper();
+  if (wp.position_rad.size() != 7) throw std::runtime_error("robot: stream: expected 7 joints");
+  for (int j = 0; j < 7; ++j) {
+    if (wp.position_rad[j] < lo[j] || wp.position_rad[j] > hi[j]) {
+      throw std::runtime_error("robot: stream: joint " + nominal_.joints()[j].name + " target " +
+                               std::to_string(wp.position_rad[j]) + " rad is outside its limits");
+    }
+  }
+  const double dt = settings_.control_period_s;
+  if (wp.time_from_start_s <= 0.0) {  // the first point: where the robot is
+    const Eigen::VectorXd here = plan_ ? plan_->q.back() : hold_;
+    if ((wp.position_rad - here).cwiseAbs().maxCoeff() > 1e-3)
+      throw std::runtime_error("robot: stream: the point at time 0 must be the current position");
+    if (plan_ && world_->time() < plan_->t0 + plan_->duration())
+      throw std::runtime_error("robot: stream: a new stream while a motion is still running");
+    stream_t_ = 0.0;
+    return;
+  }
+  if (stream_t_ < 0.0) throw std::runtime_error("robot: stream: no point at time 0 first");
+  if (!(wp.time_from_start_s > stream_t_))
+    throw std::runtime_error("robot: stream: times must increase");
+  if (!plan_) {
+    auto plan = std::make_shared<Plan>();
+    plan->dt = dt;
+    plan->q.push_back(hold_);
+    begin(plan);
+  }
+  // Starved: hold the last setpoint until now, so the new segment starts now.
+  const double late = world_->time() - (plan_->t0 + plan_->duration());
+  if (late > 0.0) {
+    const auto pad = static_cast<int>(std::ceil(late / dt));
+    for (int k = 0; k < pad; ++k) plan_->q.push_back(plan_->q.back());
+  }
+  const int n = std::max(1, static_cast<int>(std::lround((wp.time_from_start_s - stream_t_) / dt)));
+  const Eigen::VectorXd q0 = plan_->q.back();
+  Eigen::VectorXd q = q0;
+  std::vector<Eigen::VectorXd> seg;
+  for (int k = 1; k <= n; ++k) {
+    const Eigen::VectorXd qk = q0 + (wp.position_rad - q0) * (static_cast<double>(k) / n);
+    const std::string sp = hal::joint_speed_error(nominal_, qk - q, dt);
+    if (!sp.empty()) throw std::runtime_error("robot: stream: too fast: " + sp);
+    q = qk;
+    seg.push_back(q);
+  }
+  plan_->q.insert(plan_->q.end(), seg.begin(), seg.end());
+  stream_t_ = wp.time_from_start_s;
+}
+
+double SimRobot::stream_time_left() const {
+  return plan_ ? std::max(0.0, plan_->t0 + plan_->duration() - world_->time()) : 0.0;
+}
+
+void SimRobot::stop() {
+  if (plan_) {
+    const double s = world_->time() - plan_->t0;
+    const double x = std::clamp(s / plan_->dt, 0.0, static_cast<double>(plan_->q.size() - 1));
+    hold_ = plan_->q[static_cast<std::size_t>(std::lround(x))];
+    plan_.reset();
+  }
+  stream_t_ = -1.0;
 }
 
 bool SimRobot::motion_done() {

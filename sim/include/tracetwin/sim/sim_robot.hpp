@@ -62,6 +62,18 @@ class SimRobot final : public hal::Robot {
   bool motion_done() override;
   void wait_motion_done() override;
 
+  /// Streaming, as a controller's trajectory queue takes points (the MotoROS emulator): each
+  /// point appends a joint-linear segment reaching `wp.position_rad` `wp.time_from_start_s`
+  /// after the stream began (the first point, at time 0, must be the current setpoint). When
+  /// the queue has run dry the next segment starts from where the robot waits, now. Throws
+  /// std::runtime_error for a joint limit, a speed above a joint's top speed, times that do
+  /// not increase, or a first point away from the current position.
+  void stream(const hal::JointWaypoint& wp);
+  /// Seconds of streamed motion not yet executed (0 when idle).
+  double stream_time_left() const;
+  /// Stops now: the current setpoint is held and the rest of the plan dropped.
+  void stop();
+
   /// The controller's nominal model.
   const hal::SerialChain& nominal() const { return nominal_; }
   /// The actual flange pose for joint positions q (the MuJoCo arm with its errors), in the
@@ -96,6 +108,7 @@ class SimRobot final : public hal::Robot {
   bool servo_on_ = true;
   Eigen::VectorXd hold_;  // setpoint when no plan runs
   std::shared_ptr<Plan> plan_;
+  double stream_t_ = -1.0;  // time_from_start of the last streamed point; < 0: no stream
   std::mt19937_64 rng_;
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // guards the world hook
   Eigen::MatrixXd vib_freq_, vib_phase_;
