@@ -16,6 +16,11 @@ Pipeline::Pipeline(hal::Tracker& tracker, hal::DepthCamera& camera, hal::Robot& 
     : tracker_(tracker), camera_(camera), robot_(robot), params_(params), setup_(setup) {}
 
 namespace {
+// A real cell's demonstration (no end-of-teaching callback): how long the tracker may take to
+// start recording after StartRecording, and the longest demonstration (device time, s).
+constexpr double kRecordingStartTimeout = 30.0;
+constexpr double kDemonstrationTimeout = 900.0;
+
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
   p.reserve(T.size());
@@ -183,10 +188,40 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     const Isometry3d& T_tracker_base = r.robot_calibration.T_tracker_base;
 
     stage("teach", false, [&] {
-      while (!demonstration_done()) {
-        const hal::TrackerFrame f = tracker_.next_frame();
-        note_time(f.time_s);
-        r.pen.push_back(f.body(setup_.pen_body));
+      if (demonstration_done) {
+        while (!demonstration_done()) {
+          const hal::TrackerFrame f = tracker_.next_frame();
+          note_time(f.time_s);
+          r.pen.push_back(f.body(setup_.pen_body));
+        }
+      } else {
+        // A real cell: the tracking system records a take; the demonstration is the frames
+        // that carry its recording flag.
+        try {
+          tracker_.start_recording();
+        } catch (const std::exception& e) {
+          throw StageError("teach", e.what());
+        }
+        double first = -1.0;
+        bool began = false;
+        for (;;) {
+          const hal::TrackerFrame f = tracker_.next_frame();
+          note_time(f.time_s);
+          if (first < 0.0) first = f.time_s;
+          if (f.recording) {
+            began = true;
+            r.pen.push_back(f.body(setup_.pen_body));
+          } else if (began) {
+            break;
+          } else if (f.time_s - first > kRecordingStartTimeout) {
+            throw StageError("teach", "the tracker has not started recording " +
+                                          std::to_string(kRecordingStartTimeout) +
+                                          " s after StartRecording");
+          }
+          if (f.time_s - first > kDemonstrationTimeout)
+            throw StageError("teach", "the demonstration has not ended after " +
+                                          std::to_string(kDemonstrationTimeout) + " s");
+        }
       }
       if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
       if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");

@@ -3,9 +3,16 @@
 add_library(tracetwin_drivers
   src/natnet.cpp
   src/natnet_protocol.cpp
+  src/freenect.cpp
   src/motoros.cpp
   src/net.cpp
+  src/register.cpp
   src/simple_message.cpp
 )
 target_include_directories(tracetwin_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tracetwin_drivers PUBLIC tracetwin_hal PRIVATE tracetwin_warnings)
+# libfreenect (Debian: libfreenect-dev); at run time the real library, or fakenect's through
+# LD_LIBRARY_PATH. Its header only in freenect.cpp.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FREENECT REQUIRED IMPORTED_TARGET libfreenect)
+target_link_libraries(tracetwin_drivers PRIVATE PkgConfig::FREENECT)

@@ -82,3 +82,10 @@ RigidBodySample Tracker::measure(const std::string& body, double duration_s) {
 }
 
 }  // namespace tracetwin::hal
+
+namespace tracetwin::hal {
+void Tracker::start_recording() {
+  throw std::runtime_error(
+      "this tracker cannot be asked to record a demonstration (no end-of-teaching signal)");
+}
+}  // namespace tracetwin::hal

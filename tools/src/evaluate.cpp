@@ -47,7 +47,9 @@ Expectations load_expectations(hal::ConfigSection s) {
 }
 
 TruthRecorder::TruthRecorder(std::shared_ptr<sim::World> world)
-    : world_(std::move(world)), truth_(std::make_shared<sim::GroundTruth>(world_)) {
+    : world_(std::move(world)) {
+  if (!world_) return;  // a real cell: progress only, no truth
+  truth_ = std::make_shared<sim::GroundTruth>(world_);
   std::weak_ptr<sim::GroundTruth> t = truth_;
   std::weak_ptr<State> st = state_;
   // Samples the true TCP every physics step while a run is on the path.
@@ -93,29 +95,34 @@ core::Points positions(const std::vector<Eigen::Isometry3d>& T) {
 }
 }  // namespace
 
-Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
-                    const sim::TaskCurve& truth_now, const TruthRecorder& rec, double test_offset_m,
-                    const Expectations& expect) {
+Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p,
+                    const sim::TaskCurve* truth_now_p, const TruthRecorder& rec,
+                    double test_offset_m, const Expectations& expect) {
   Evaluation ev;
-  core::Points offset_truth;
-  for (std::size_t i = 0; i < truth_now.points.size(); ++i)
-    offset_truth.push_back(truth_now.points[i] + test_offset_m * truth_now.normals[i]);
-  ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
-  ev.reconstructed = error_stats(r.reconstructed, truth.points);
-  ev.filtered = error_stats(r.filtered.positions, truth.points);
-  ev.path_only = error_stats(r.path_reconstructed, truth.points);
-  ev.registered = error_stats(r.registered, truth.points);
-  // The scan's corner points within 5 mm of the truth's span (the edge the path follows).
-  core::Points near;
-  for (const auto& e : r.edges) {
-    const core::PolylinePoint c = core::closest_on_polyline(e, truth.points);
-    if (c.distance_m < 5e-3) near.push_back(e);
+  const sim::TaskCurve none;
+  const sim::TaskCurve& truth = truth_p ? *truth_p : none;
+  const sim::TaskCurve& truth_now = truth_now_p ? *truth_now_p : none;
+  if (truth_p) {
+    core::Points offset_truth;
+    for (std::size_t i = 0; i < truth_now.points.size(); ++i)
+      offset_truth.push_back(truth_now.points[i] + test_offset_m * truth_now.normals[i]);
+    ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
+    ev.reconstructed = error_stats(r.reconstructed, truth.points);
+    ev.filtered = error_stats(r.filtered.positions, truth.points);
+    ev.path_only = error_stats(r.path_reconstructed, truth.points);
+    ev.registered = error_stats(r.registered, truth.points);
+    // The scan's corner points within 5 mm of the truth's span (the edge the path follows).
+    core::Points near;
+    for (const auto& e : r.edges) {
+      const core::PolylinePoint c = core::closest_on_polyline(e, truth.points);
+      if (c.distance_m < 5e-3) near.push_back(e);
+    }
+    ev.scan_edges = error_stats(near, truth.points);
+    if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
+      ev.executed_initial = error_stats(it->second, offset_truth);
+    if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())
+      ev.executed_corrected = error_stats(it->second, truth_now.points);
   }
-  ev.scan_edges = error_stats(near, truth.points);
-  if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
-    ev.executed_initial = error_stats(it->second, offset_truth);
-  if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())
-    ev.executed_corrected = error_stats(it->second, truth_now.points);
   if (!r.test_run.measured.empty())
     ev.self_initial = error_stats(r.test_run.measured, positions(r.test_run.targets));
   if (!r.final_run.measured.empty())
@@ -162,7 +169,8 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
   for (const auto& [key, bound] : expect.max) {
     const auto it = f.find(key);
     if (it == f.end()) {
-      ev.misses.push_back(key + ": not measured (the run stopped before it)");
+      ev.misses.push_back(key + (truth_p ? ": not measured (the run stopped before it)"
+                                         : ": not measurable on a real cell (no ground truth)"));
       ev.pass = false;
     } else if (!(it->second <= bound)) {
       ev.misses.push_back(key + ": " + std::to_string(it->second) + " > " + std::to_string(bound));

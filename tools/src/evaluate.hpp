@@ -34,6 +34,7 @@ std::vector<std::string> expectation_keys();
 
 /// The truth TCP while the robot is on the path (recorded by a world hook).
 struct TruthRecorder : core::PipelineObserver {
+  /// `world` null: a run on real devices, nothing to record but the progress.
   explicit TruthRecorder(std::shared_ptr<sim::World> world);
   void stage_started(const std::string& stage) override;
   void stage_finished(const std::string& stage, double seconds) override;
@@ -68,9 +69,10 @@ struct Evaluation {
 /// `truth` is the task curve (tracker frame); the test run is compared with it moved
 /// `test_offset_m` along its normals (where the test run is meant to be).
 /// `truth_now` is the curve where the work object is at execution (the same curve unless the
-/// scenario moves it after programming).
-Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve& truth,
-                    const sim::TaskCurve& truth_now, const TruthRecorder& rec, double test_offset_m,
+/// scenario moves it after programming). Null truth (a real cell): only the figures the
+/// pipeline measures itself (self-consistency, registration, calibration, compute time).
+Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth,
+                    const sim::TaskCurve* truth_now, const TruthRecorder& rec, double test_offset_m,
                     const Expectations& expect);
 
 }  // namespace tracetwin::tools

@@ -313,37 +313,45 @@ void write_file(const std::string& file, const std::string& text) {
 
 }  // namespace
 
-int run_scenario(const LoadedScenario& ls, const std::string& out_dir, bool progress) {
+int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const RunOptions& opt) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
-  const auto devices = make_devices(ls);
+  const auto devices = make_devices(ls, opt.wrap);
   const auto& world = devices->world;
   auto& robot = devices->robot;
   auto& tracker = devices->tracker;
   auto& camera = devices->camera;
-  const sim::GroundTruth truth(world);
-  const sim::TaskCurve curve = truth.curve(ls.cell.task);
-  sim::Operator op(world, ls.operator_settings);
-  // The pen lies beside the table until the operator picks it up to teach.
-  const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
-  op.hold(pen_away);
   TruthRecorder rec(world);
-  rec.progress = progress;
-  rec.on_stage = [&](const std::string& stage, bool started) {
-    if (stage == "test run" && started && ls.cell.T_world_work_moved) {
-      world->set_mocap_pose(world->body_id("work"), *ls.cell.T_world_work_moved);
-      world->advance(0.05);  // let the platform settle where the operator put it
-    }
-    if (stage != "teach") return;
-    if (started)
-      op.start(curve);
-    else
-      op.hold(pen_away);
-  };
+  rec.progress = opt.progress;
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
-  const core::PipelineResult r = pipeline.run([&] { return op.done(); }, &rec);
-  const sim::TaskCurve curve_now = truth.curve(ls.cell.task);  // where the object is now
-  const Evaluation ev = evaluate(r, curve, curve_now, rec, ls.setup.test_offset_m, ls.expect);
+  core::PipelineResult r;
+  sim::TaskCurve curve, curve_now;
+  if (world) {
+    const sim::GroundTruth truth(world);
+    curve = truth.curve(ls.cell.task);
+    sim::Operator op(world, ls.operator_settings);
+    // The pen lies beside the table until the operator picks it up to teach.
+    const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
+    op.hold(pen_away);
+    rec.on_stage = [&](const std::string& stage, bool started) {
+      if (stage == "test run" && started && ls.cell.T_world_work_moved) {
+        world->set_mocap_pose(world->body_id("work"), *ls.cell.T_world_work_moved);
+        world->advance(0.05);  // let the platform settle where the operator put it
+      }
+      if (stage != "teach") return;
+      if (started)
+        op.start(curve);
+      else
+        op.hold(pen_away);
+    };
+    r = pipeline.run([&] { return op.done(); }, &rec);
+    curve_now = truth.curve(ls.cell.task);  // where the object is now
+  } else {
+    // Real devices: the tracker records the demonstration (teach stage), no ground truth.
+    r = pipeline.run({}, &rec);
+  }
+  const Evaluation ev = evaluate(r, world ? &curve : nullptr, world ? &curve_now : nullptr, rec,
+                                 ls.setup.test_offset_m, ls.expect);
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {

@@ -1,6 +1,7 @@
 // tools/ is the only place that wires a config to concrete devices (DESIGN.md).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct LoadedScenario {
   core::PipelineParams pipeline;
   core::PipelineSetup setup;  ///< `calibration:`
   Expectations expect;        ///< `expect:`
+  /// Some device is simulated: the cell (`cell:`) is the twin's and ground truth exists. Else
+  /// a real cell (or the real drivers against emulators): no `cell:` needed, no truth.
+  bool twin = true;
 };
 
 /// The scenario's tracker, camera and robot, created through the registry and sharing one twin
@@ -35,7 +39,16 @@ struct Devices {
   std::unique_ptr<hal::Tracker> tracker;
   std::unique_ptr<hal::DepthCamera> camera;
 };
-std::unique_ptr<Devices> make_devices(const LoadedScenario& scenario);
+/// Optional decorators applied to each device as it is made (each gets the device and returns
+/// the one the pipeline sees).
+struct DeviceWrappers {
+  std::function<std::unique_ptr<hal::Tracker>(std::unique_ptr<hal::Tracker>)> tracker;
+  std::function<std::unique_ptr<hal::DepthCamera>(std::unique_ptr<hal::DepthCamera>)> camera;
+  std::function<std::unique_ptr<hal::Robot>(std::unique_ptr<hal::Robot>)> robot;
+};
+/// `world` is made only for the twin (LoadedScenario::twin); null on real devices.
+std::unique_ptr<Devices> make_devices(const LoadedScenario& scenario,
+                                      const DeviceWrappers& wrap = {});
 
 /// Loads and validates the whole scenario; throws hal::ConfigError listing every problem.
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,

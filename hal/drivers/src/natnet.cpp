@@ -246,6 +246,12 @@ hal::TrackerFrame NatNetTracker::next_frame() {
   }
 }
 
+void NatNetTracker::start_recording() {
+  const std::string r = command("StartRecording");
+  if (r.rfind("Unrecognized", 0) == 0 || r.rfind("Error", 0) == 0)
+    throw std::runtime_error("natnet: StartRecording refused by the server: " + r);
+}
+
 std::string NatNetTracker::command(const std::string& text) {
   command_->send_to(server_, natnet::pack(natnet::kRequest, natnet::encode_string(text)));
   const double until = wall_now() + settings_.timeout_s;

@@ -1,9 +1,18 @@
 // The depth camera interface (Kinect v1 through libfreenect, or sim::SimKinect).
 #pragma once
 
+#include <stdexcept>
+
 #include "tracetwin/hal/types.hpp"
 
 namespace tracetwin::hal {
+
+/// A device's stream has ended for good (the end of a recording being replayed): not a
+/// fault of the device, but no further frame will come.
+class EndOfStream : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 class DepthCamera {
  public:
@@ -12,7 +21,7 @@ class DepthCamera {
   virtual CameraIntrinsics intrinsics() const = 0;
 
   /// Blocks until one depth frame is captured and returns it; the point cloud is in the
-  /// camera (scanner) frame.
+  /// camera (scanner) frame. Throws EndOfStream when a replayed recording has no more frames.
   virtual DepthFrame capture() = 0;
 };
 

@@ -26,6 +26,12 @@ class Tracker {
   /// `duration_s`. Returns an invalid sample if no frame in that time was valid.
   /// Throws std::invalid_argument naming the body if this tracker has no such body.
   virtual RigidBodySample measure(const std::string& body, double duration_s);
+
+  /// Asks the tracking system to record a take (Motive: the StartRecording command). Frames
+  /// then carry `recording` until the take is stopped (by the operator in Motive, or, in the
+  /// twin's emulator, when the demonstration is over). Throws std::runtime_error where the
+  /// tracker cannot be asked.
+  virtual void start_recording();
 };
 
 }  // namespace tracetwin::hal

@@ -70,6 +70,8 @@ class NatNetTracker final : public hal::Tracker {
   /// The next frame from the stream; undecodable packets are counted and skipped. Throws
   /// when no frame comes within timeout_s.
   hal::TrackerFrame next_frame() override;
+  /// Motive's "StartRecording"; the response must not be an error.
+  void start_recording() override;
   /// Sends a Motive command string (REQUEST) and waits for its RESPONSE.
   std::string command(const std::string& text);
 
