@@ -137,3 +137,20 @@ set_tests_properties(fuzz_natnet_brief PROPERTIES PASS_REGULAR_EXPRESSION "no cr
 
 tracetwin_test(test_motoros test_motoros.cpp)
 target_link_libraries(test_motoros PRIVATE tracetwin_cli)
+
+# The freenect driver on fakenect: the dump (the twin), then the replay in a process whose
+# libfreenect is fakenect's (the path Debian's libfreenect0.5 installs it at).
+find_path(TRACETWIN_FAKENECT_DIR libfreenect.so.0.5
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/fakenect NO_DEFAULT_PATH)
+if(NOT TRACETWIN_FAKENECT_DIR)
+  message(FATAL_ERROR "fakenect's libfreenect.so.0.5 not found: run tools/bootstrap")
+endif()
+add_executable(test_fakenect test_fakenect.cpp)
+target_link_libraries(test_fakenect PRIVATE GTest::gtest_main tracetwin_cli tracetwin_warnings)
+target_compile_definitions(test_fakenect PRIVATE TRACETWIN_SOURCE_DIR="${TRACETWIN_SOURCE_DIR}"
+                           TRACETWIN_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+add_test(NAME fakenect_dump COMMAND test_fakenect --gtest_filter=Fakenect.Dump)
+add_test(NAME fakenect_replay COMMAND test_fakenect --gtest_filter=Fakenect.Replay*)
+set_tests_properties(fakenect_dump PROPERTIES FIXTURES_SETUP fakenect)
+set_tests_properties(fakenect_replay PROPERTIES FIXTURES_REQUIRED fakenect ENVIRONMENT
+  "LD_LIBRARY_PATH=${TRACETWIN_FAKENECT_DIR};FAKENECT_PATH=${CMAKE_CURRENT_BINARY_DIR}/fakenect_dump")

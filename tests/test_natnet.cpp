@@ -209,6 +209,7 @@ NatNetSettings client_for(const Loopback& l, bool left_handed) {
   NatNetSettings s;
   s.command_port = l.server->command_port();
   s.left_handed = left_handed;
+  s.max_backlog_s = 60.0;  // every frame, even when this machine is slow
   s.bodies = {{"pen", "pen"}, {"sympen", "sympen"}};
   return s;
 }

@@ -14,6 +14,7 @@ add_library(tracetwin_cli STATIC
   src/probe.cpp
   src/wiring.cpp
   src/emulators.cpp
+  src/dump.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")

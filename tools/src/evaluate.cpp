@@ -46,8 +46,7 @@ Expectations load_expectations(hal::ConfigSection s) {
   return e;
 }
 
-TruthRecorder::TruthRecorder(std::shared_ptr<sim::World> world)
-    : world_(std::move(world)) {
+TruthRecorder::TruthRecorder(std::shared_ptr<sim::World> world) : world_(std::move(world)) {
   if (!world_) return;  // a real cell: progress only, no truth
   truth_ = std::make_shared<sim::GroundTruth>(world_);
   std::weak_ptr<sim::GroundTruth> t = truth_;

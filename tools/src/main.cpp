@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "dump.hpp"
+#include "emulators.hpp"
 #include "probe.hpp"
 #include "run.hpp"
 #include "wiring.hpp"
@@ -56,6 +58,16 @@ Usage:
       the mount; writes YAML (default out/<scenario>/scanner_calibration.yaml) and prints the
       change and, in the twin, the error against the model's true mount before and after.
 
+  tracetwin serve natnet|motoros|cell [SCENARIO] [--port N] [--speed X] [--seconds S]
+                [--natnet-version 3.0|4.0|4.1] [--multicast] [--left-handed] [--ready-file F]
+      Emulate the real devices on the scenario's twin over loopback: NatNet (udp --port,
+      default 1510), MotoROS (tcp 50240 motion, 50241 state), or both on one world (cell).
+      --speed: simulated seconds per wall second (default 1; 0 as fast as possible). The
+      operator demonstrates when a client sends StartRecording. Runs until killed or --seconds.
+  tracetwin dump fakenect [SCENARIO] DIR [--frames N]
+      Write the twin's Kinect as a fakenect recording in DIR: the frames the whole pipeline
+      captures (its report in DIR/twin), or N frames at the robot's start with --frames.
+
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
 )";
@@ -106,7 +118,6 @@ int cmd_check(const std::vector<std::string>& a) {
   std::cout << "ok\n";
   return kExitOk;
 }
-
 
 int cmd_run(const std::vector<std::string>& a) {
   std::vector<std::string> rest{a[0], a[1]};
@@ -208,6 +219,83 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   return tracetwin::tools::calibrate_pen(loaded, std::cout);
 }
 
+int cmd_serve(const std::vector<std::string>& a) {
+  if (a.size() < 3) throw std::invalid_argument("serve needs what: natnet, motoros or cell");
+  const std::string what = a[2];
+  tracetwin::tools::ServeOptions o;
+  o.natnet = what == "natnet" || what == "cell";
+  o.motoros = what == "motoros" || what == "cell";
+  if (!o.natnet && !o.motoros)
+    throw std::invalid_argument("unknown emulator '" + what +
+                                "': expected natnet, motoros or cell");
+  std::vector<std::string> rest(a.begin(), a.begin() + 2);
+  for (std::size_t i = 3; i < a.size(); ++i) {
+    auto value = [&]() -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
+      return a[++i];
+    };
+    if (a[i] == "--port") {
+      o.natnet_port = std::stoi(value());
+    } else if (a[i] == "--motion-port") {
+      o.motion_port = std::stoi(value());
+    } else if (a[i] == "--state-port") {
+      o.state_port = std::stoi(value());
+    } else if (a[i] == "--speed") {
+      o.speed = std::stod(value());
+      if (o.speed < 0.0) throw std::invalid_argument("--speed must be >= 0");
+    } else if (a[i] == "--seconds") {
+      o.seconds = std::stod(value());
+    } else if (a[i] == "--natnet-version") {
+      o.natnet_version = value();
+      if (o.natnet_version != "3.0" && o.natnet_version != "3.1" && o.natnet_version != "4.0" &&
+          o.natnet_version != "4.1")
+        throw std::invalid_argument("--natnet-version: expected 3.0, 3.1, 4.0 or 4.1");
+    } else if (a[i] == "--multicast") {
+      o.multicast = true;
+    } else if (a[i] == "--left-handed") {
+      o.left_handed = true;
+    } else if (a[i] == "--ready-file") {
+      o.ready_file = value();
+    } else {
+      rest.push_back(a[i]);
+    }
+  }
+  const Args args = parse_scenario_args(rest, 2);
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  if (!loaded.twin)
+    throw std::invalid_argument(
+        "serve: the scenario must describe the twin (sim drivers and a cell)");
+  return tracetwin::tools::serve(loaded, o);
+}
+
+int cmd_dump(const std::vector<std::string>& a) {
+  if (a.size() < 3 || a[2] != "fakenect") throw std::invalid_argument("dump needs what: fakenect");
+  std::vector<std::string> rest(a.begin(), a.begin() + 2), positional;
+  int frames = 0;
+  for (std::size_t i = 3; i < a.size(); ++i) {
+    if (a[i] == "--frames") {
+      if (i + 1 >= a.size()) throw std::invalid_argument("--frames needs a number");
+      frames = std::stoi(a[++i]);
+      if (frames < 1) throw std::invalid_argument("--frames must be at least 1");
+    } else if (a[i] == "--set" || a[i] == "--seed") {
+      rest.push_back(a[i]);
+      if (i + 1 < a.size()) rest.push_back(a[++i]);
+    } else if (!a[i].empty() && a[i][0] != '-') {
+      positional.push_back(a[i]);
+    } else {
+      rest.push_back(a[i]);
+    }
+  }
+  if (positional.empty()) throw std::invalid_argument("dump fakenect needs a folder DIR");
+  const std::string dir = positional.back();
+  positional.pop_back();
+  rest.insert(rest.end(), positional.begin(), positional.end());
+  const Args args = parse_scenario_args(rest, 2);
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  return tracetwin::tools::dump_fakenect(loaded, dir, frames, std::cout);
+}
 
 }  // namespace
 
@@ -227,6 +315,8 @@ int main(int argc, char** argv) {
     if (cmd == "run") return cmd_run(a);
     if (cmd == "probe") return cmd_probe(a);
     if (cmd == "calibrate") return cmd_calibrate(a);
+    if (cmd == "serve") return cmd_serve(a);
+    if (cmd == "dump") return cmd_dump(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

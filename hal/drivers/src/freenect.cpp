@@ -75,7 +75,8 @@ struct FreenectCamera::Impl {
 
 FreenectCamera::FreenectCamera(const FreenectSettings& settings)
     : impl_(std::make_unique<Impl>()), settings_(settings) {
-  if (freenect_init(&impl_->ctx, nullptr) < 0) throw std::runtime_error("freenect: freenect_init failed");
+  if (freenect_init(&impl_->ctx, nullptr) < 0)
+    throw std::runtime_error("freenect: freenect_init failed");
   freenect_select_subdevices(impl_->ctx, FREENECT_DEVICE_CAMERA);
   const int n = freenect_num_devices(impl_->ctx);
   if (n <= settings_.index) {
@@ -116,8 +117,8 @@ FreenectCamera::~FreenectCamera() {
 }
 
 hal::DepthFrame FreenectCamera::capture() {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration<double>(settings_.timeout_s);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(settings_.timeout_s);
   impl_->fresh = false;
   while (!impl_->fresh) {
     if (freenect_process_events(impl_->ctx) < 0)

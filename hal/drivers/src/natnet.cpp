@@ -37,6 +37,7 @@ NatNetSettings load_natnet_settings(hal::ConfigSection s) {
   n.rate_hz = s.number("rate_hz", n.rate_hz, 1.0, 1000.0);
   n.timeout_s = s.number("timeout_s", n.timeout_s, 0.01, 600.0);
   n.keepalive_s = s.number("keepalive_s", n.keepalive_s, 0.01, 60.0);
+  n.max_backlog_s = s.number("max_backlog_s", n.max_backlog_s, 0.0, 60.0);
   n.left_handed = s.boolean("left_handed", n.left_handed);
   if (s.has("bodies")) {
     n.bodies.clear();
@@ -192,10 +193,61 @@ void NatNetTracker::keepalive() {
   }
 }
 
+hal::TrackerFrame NatNetTracker::convert(const natnet::FrameOfData& raw) const {
+  hal::TrackerFrame f;
+  f.frame_number = static_cast<std::uint64_t>(raw.frame_number);
+  f.time_s = raw.timestamp;
+  f.recording = raw.recording();
+  for (const auto& b : settings_.bodies) {
+    hal::RigidBodySample smp;
+    smp.name = b.name;
+    smp.id = ids_.at(b.name);
+    smp.time_s = f.time_s;
+    for (natnet::RigidBody rb : raw.rigid_bodies) {
+      if (rb.id != smp.id) continue;
+      if (settings_.left_handed) mirror_z(rb);
+      if (!rb.tracking_valid()) break;  // the pose is meaningless without the valid bit
+      const Eigen::Quaterniond q(rb.quat[3], rb.quat[0], rb.quat[1], rb.quat[2]);
+      if (!(q.norm() > 0.5)) break;
+      smp.pose.linear() = q.normalized().toRotationMatrix();
+      smp.pose.translation() = Eigen::Vector3d(rb.position[0], rb.position[1], rb.position[2]);
+      smp.valid = true;
+      smp.mean_marker_error_m = rb.mean_error;
+      break;
+    }
+    f.bodies.push_back(smp);
+  }
+  return f;
+}
+
 hal::TrackerFrame NatNetTracker::next_frame() {
   UdpSocket& s = settings_.multicast ? *data_ : *command_;
   const double deadline = wall_now() + settings_.timeout_s;
-  for (;;) {
+  // Takes one datagram (waiting up to `wait`); false when none came.
+  const auto take = [&](double wait) {
+    auto msg = receive(s, wait);
+    if (!msg) return false;
+    if (msg->id != natnet::kFrameOfData) {
+      ++stats_.other;
+      return true;
+    }
+    try {
+      queue_.push_back(natnet::decode_frame(msg->payload, info_.natnet));
+      ++stats_.frames;
+    } catch (const natnet::DecodeError& e) {
+      ++stats_.rejected;
+      stats_.last_error = e.what();
+    }
+    return true;
+  };
+  while (take(0.0)) {  // everything already waiting on the socket
+  }
+  const auto backlog = static_cast<std::size_t>(settings_.max_backlog_s * settings_.rate_hz) + 1;
+  if (queue_.size() > backlog) {  // the caller fell behind: the stale frames go
+    stats_.skipped += queue_.size() - 1;
+    queue_.erase(queue_.begin(), queue_.end() - 1);
+  }
+  while (queue_.empty()) {
     keepalive();
     const double left = deadline - wall_now();
     if (left <= 0.0) {
@@ -205,45 +257,12 @@ hal::TrackerFrame NatNetTracker::next_frame() {
         << (stats_.last_error.empty() ? "" : ", last: " + stats_.last_error) << ")";
       throw std::runtime_error(m.str());
     }
-    auto msg = receive(s, std::min(left, settings_.keepalive_s));
-    if (!msg) continue;
-    if (msg->id != natnet::kFrameOfData) {
-      ++stats_.other;
-      continue;
-    }
-    try {
-      last_ = natnet::decode_frame(msg->payload, info_.natnet);
-    } catch (const natnet::DecodeError& e) {
-      ++stats_.rejected;
-      stats_.last_error = e.what();
-      continue;
-    }
-    ++stats_.frames;
-    hal::TrackerFrame f;
-    f.frame_number = static_cast<std::uint64_t>(last_.frame_number);
-    f.time_s = last_.timestamp;
-    f.recording = last_.recording();
-    for (const auto& b : settings_.bodies) {
-      hal::RigidBodySample smp;
-      smp.name = b.name;
-      smp.id = ids_.at(b.name);
-      smp.time_s = f.time_s;
-      for (natnet::RigidBody rb : last_.rigid_bodies) {
-        if (rb.id != smp.id) continue;
-        if (settings_.left_handed) mirror_z(rb);
-        if (!rb.tracking_valid()) break;  // the pose is meaningless without the valid bit
-        const Eigen::Quaterniond q(rb.quat[3], rb.quat[0], rb.quat[1], rb.quat[2]);
-        if (!(q.norm() > 0.5)) break;
-        smp.pose.linear() = q.normalized().toRotationMatrix();
-        smp.pose.translation() = Eigen::Vector3d(rb.position[0], rb.position[1], rb.position[2]);
-        smp.valid = true;
-        smp.mean_marker_error_m = rb.mean_error;
-        break;
-      }
-      f.bodies.push_back(smp);
-    }
-    return f;
+    take(std::min(left, settings_.keepalive_s));
   }
+  keepalive();
+  last_ = queue_.front();
+  queue_.pop_front();
+  return convert(last_);
 }
 
 void NatNetTracker::start_recording() {

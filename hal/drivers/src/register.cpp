@@ -14,12 +14,12 @@ void register_devices(hal::DeviceRegistry& registry) {
                    return std::make_unique<NatNetTracker>(load_natnet_settings(c.device.settings));
                  }});
   registry.add_camera(
-      "freenect", {"Kinect v1 through libfreenect (or fakenect's replay library)",
-                   [](hal::ConfigSection s, const hal::Scenario&) { load_freenect_settings(s); },
-                   [](const hal::DeviceContext& c) -> std::unique_ptr<hal::DepthCamera> {
-                     return std::make_unique<FreenectCamera>(
-                         load_freenect_settings(c.device.settings));
-                   }});
+      "freenect",
+      {"Kinect v1 through libfreenect (or fakenect's replay library)",
+       [](hal::ConfigSection s, const hal::Scenario&) { load_freenect_settings(s); },
+       [](const hal::DeviceContext& c) -> std::unique_ptr<hal::DepthCamera> {
+         return std::make_unique<FreenectCamera>(load_freenect_settings(c.device.settings));
+       }});
   registry.add_robot(
       "motoros", {"Motoman controller over MotoROS simple_message (TCP 50240/50241)",
                   [](hal::ConfigSection s, const hal::Scenario&) { load_motoros_settings(s); },

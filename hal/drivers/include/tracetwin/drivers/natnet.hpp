@@ -2,6 +2,7 @@
 // the twin's emulator (`tracetwin serve natnet`) uses. Protocol facts: REFERENCE.md §5.
 #pragma once
 
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -32,6 +33,9 @@ struct NatNetSettings {
   double rate_hz = 120.0;    ///< `rate_hz`: the frame rate Motive is set to
   double timeout_s = 2.0;    ///< `timeout_s`: no frame for this long is an error
   double keepalive_s = 1.0;  ///< `keepalive_s`: unicast keep-alive period
+  /// `max_backlog_s`: when more than this much stream has queued up unread (the pipeline was
+  /// computing), the stale frames are dropped and the newest is returned.
+  double max_backlog_s = 0.25;
   /// `left_handed`: the stream is left-handed (old Tracking Tools, thesis §4.1): z and the
   /// quaternion's z and w are negated on the way in.
   bool left_handed = false;
@@ -54,6 +58,7 @@ struct NatNetStats {
   std::uint64_t frames = 0;    ///< frames decoded
   std::uint64_t rejected = 0;  ///< packets that failed to decode (truncated, oversized, ...)
   std::uint64_t other = 0;     ///< other messages received
+  std::uint64_t skipped = 0;   ///< stale frames dropped after the client fell behind
   std::string last_error;      ///< why the last rejected packet was rejected
 };
 
@@ -84,6 +89,8 @@ class NatNetTracker final : public hal::Tracker {
 
  private:
   std::optional<natnet::Message> receive(UdpSocket& s, double timeout_s);
+  hal::TrackerFrame convert(const natnet::FrameOfData& raw) const;
+  std::deque<natnet::FrameOfData> queue_;
   void keepalive();
   NatNetSettings settings_;
   Endpoint server_;
