@@ -154,3 +154,9 @@ add_test(NAME fakenect_replay COMMAND test_fakenect --gtest_filter=Fakenect.Repl
 set_tests_properties(fakenect_dump PROPERTIES FIXTURES_SETUP fakenect)
 set_tests_properties(fakenect_replay PROPERTIES FIXTURES_REQUIRED fakenect ENVIRONMENT
   "LD_LIBRARY_PATH=${TRACETWIN_FAKENECT_DIR};FAKENECT_PATH=${CMAKE_CURRENT_BINARY_DIR}/fakenect_dump")
+# End to end: the three real drivers against the emulators, compared with the twin's run.
+add_test(NAME e2e_real_drivers_over_loopback
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_loopback.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/e2e_loopback
+                 ${TRACETWIN_FAKENECT_DIR})
+set_tests_properties(e2e_real_drivers_over_loopback PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

@@ -380,6 +380,13 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     return 2;
   }
   for (const auto& m : ev.misses) std::cerr << "tracetwin: expectation missed: " << m << "\n";
+  if (!world) {
+    std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL")
+              << " (no ground truth on real devices; self-consistency corrected max "
+              << num(ev.self_corrected.max_mm) << " mm / mean " << num(ev.self_corrected.mean_mm)
+              << " mm, compute " << num(r.compute_seconds) << " s)\n";
+    return ev.pass ? 0 : 1;
+  }
   std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL") << " (reconstructed max "
             << num(ev.reconstructed.max_mm) << " mm, executed corrected max "
             << num(ev.executed_corrected.max_mm) << " mm / mean "

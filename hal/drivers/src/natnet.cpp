@@ -156,10 +156,13 @@ NatNetTracker::NatNetTracker(const NatNetSettings& settings) : settings_(setting
     }
     ids_[b.name] = id;
   }
-  last_keepalive_ = wall_now();
+  last_call_ = wall_now();
+  thread_ = std::thread([this] { receiver(); });
 }
 
 NatNetTracker::~NatNetTracker() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
   try {
     if (command_) command_->send_to(server_, natnet::pack(natnet::kDisconnect, {}));
   } catch (...) {  // the server may be gone; nothing to report from a destructor
@@ -170,27 +173,6 @@ std::vector<std::string> NatNetTracker::body_names() const {
   std::vector<std::string> out;
   for (const auto& b : settings_.bodies) out.push_back(b.name);
   return out;
-}
-
-std::optional<natnet::Message> NatNetTracker::receive(UdpSocket& s, double timeout_s) {
-  auto d = s.receive(timeout_s);
-  if (!d) return std::nullopt;
-  try {
-    return natnet::split(d->data(), d->size());
-  } catch (const natnet::DecodeError& e) {
-    ++stats_.rejected;
-    stats_.last_error = e.what();
-    return std::nullopt;
-  }
-}
-
-void NatNetTracker::keepalive() {
-  if (settings_.multicast) return;
-  const double now = wall_now();
-  if (now - last_keepalive_ >= settings_.keepalive_s) {
-    command_->send_to(server_, natnet::pack(natnet::kKeepAlive, {}));
-    last_keepalive_ = now;
-  }
 }
 
 hal::TrackerFrame NatNetTracker::convert(const natnet::FrameOfData& raw) const {
@@ -220,49 +202,91 @@ hal::TrackerFrame NatNetTracker::convert(const natnet::FrameOfData& raw) const {
   return f;
 }
 
+void NatNetTracker::receiver() {
+  double last_keepalive = wall_now();
+  while (!stop_) {
+    if (!settings_.multicast && wall_now() - last_keepalive >= settings_.keepalive_s) {
+      try {
+        command_->send_to(server_, natnet::pack(natnet::kKeepAlive, {}));
+      } catch (const NetError&) {  // the server is gone: next_frame() times out and says so
+      }
+      last_keepalive = wall_now();
+    }
+    for (UdpSocket* s : {command_.get(), data_.get()}) {
+      if (!s) continue;
+      auto msg = receive(*s, settings_.multicast ? 0.01 : 0.02);
+      if (!msg) continue;
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (msg->id == natnet::kFrameOfData) {
+        try {
+          queue_.push_back(natnet::decode_frame(msg->payload, info_.natnet));
+          ++stats_.frames;
+          if (queue_.size() > 100000) {  // nobody reads: keep memory bounded
+            queue_.pop_front();
+            ++stats_.skipped;
+          }
+        } catch (const natnet::DecodeError& e) {
+          ++stats_.rejected;
+          stats_.last_error = e.what();
+        }
+      } else if (msg->id == natnet::kResponse || msg->id == natnet::kUnrecognizedRequest) {
+        responses_.emplace_back(msg->id, natnet::decode_string(msg->payload));
+      } else {
+        ++stats_.other;
+      }
+      arrived_.notify_all();
+    }
+  }
+}
+
+std::optional<natnet::Message> NatNetTracker::receive(UdpSocket& s, double timeout_s) {
+  auto d = s.receive(timeout_s);
+  if (!d) return std::nullopt;
+  try {
+    return natnet::split(d->data(), d->size());
+  } catch (const natnet::DecodeError& e) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++stats_.rejected;
+    stats_.last_error = e.what();
+    return std::nullopt;
+  }
+}
+
+NatNetStats NatNetTracker::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
 hal::TrackerFrame NatNetTracker::next_frame() {
-  UdpSocket& s = settings_.multicast ? *data_ : *command_;
-  const double deadline = wall_now() + settings_.timeout_s;
-  // Takes one datagram (waiting up to `wait`); false when none came.
-  const auto take = [&](double wait) {
-    auto msg = receive(s, wait);
-    if (!msg) return false;
-    if (msg->id != natnet::kFrameOfData) {
-      ++stats_.other;
-      return true;
-    }
-    try {
-      queue_.push_back(natnet::decode_frame(msg->payload, info_.natnet));
-      ++stats_.frames;
-    } catch (const natnet::DecodeError& e) {
-      ++stats_.rejected;
-      stats_.last_error = e.what();
-    }
-    return true;
-  };
-  while (take(0.0)) {  // everything already waiting on the socket
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (wall_now() - last_call_ > settings_.max_backlog_s && !queue_.empty()) {
+    stats_.skipped += queue_.size();  // stale: the caller was busy elsewhere
+    queue_.clear();
   }
-  const auto backlog = static_cast<std::size_t>(settings_.max_backlog_s * settings_.rate_hz) + 1;
-  if (queue_.size() > backlog) {  // the caller fell behind: the stale frames go
-    stats_.skipped += queue_.size() - 1;
-    queue_.erase(queue_.begin(), queue_.end() - 1);
+  const bool got = arrived_.wait_for(lock, std::chrono::duration<double>(settings_.timeout_s),
+                                     [&] { return !queue_.empty(); });
+  if (!got) {
+    std::ostringstream m;
+    m << "natnet: no frame of data from " << settings_.server << " for " << settings_.timeout_s
+      << " s (" << stats_.frames << " frames so far, " << stats_.rejected << " packets rejected"
+      << (stats_.last_error.empty() ? "" : ", last: " + stats_.last_error) << ")";
+    throw std::runtime_error(m.str());
   }
-  while (queue_.empty()) {
-    keepalive();
-    const double left = deadline - wall_now();
-    if (left <= 0.0) {
-      std::ostringstream m;
-      m << "natnet: no frame of data from " << settings_.server << " for " << settings_.timeout_s
-        << " s (" << stats_.frames << " frames so far, " << stats_.rejected << " packets rejected"
-        << (stats_.last_error.empty() ? "" : ", last: " + stats_.last_error) << ")";
-      throw std::runtime_error(m.str());
-    }
-    take(std::min(left, settings_.keepalive_s));
-  }
-  keepalive();
   last_ = queue_.front();
   queue_.pop_front();
+  last_call_ = wall_now();
+  lock.unlock();
   return convert(last_);
+}
+
+hal::RigidBodySample NatNetTracker::measure(const std::string& body, double duration_s) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_.skipped += queue_.size();
+    queue_.clear();
+    last_call_ = wall_now();
+  }
+  return hal::Tracker::measure(body, duration_s);
 }
 
 void NatNetTracker::start_recording() {
@@ -272,16 +296,22 @@ void NatNetTracker::start_recording() {
 }
 
 std::string NatNetTracker::command(const std::string& text) {
-  command_->send_to(server_, natnet::pack(natnet::kRequest, natnet::encode_string(text)));
-  const double until = wall_now() + settings_.timeout_s;
-  while (wall_now() < until) {
-    auto m = receive(*command_, until - wall_now());
-    if (m && m->id == natnet::kResponse) return natnet::decode_string(m->payload);
-    if (m && m->id == natnet::kUnrecognizedRequest)
-      throw std::runtime_error("natnet: the server did not recognise the command '" + text + "'");
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    responses_.clear();
   }
-  throw std::runtime_error("natnet: no RESPONSE to the command '" + text + "' within " +
-                           std::to_string(settings_.timeout_s) + " s");
+  command_->send_to(server_, natnet::pack(natnet::kRequest, natnet::encode_string(text)));
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!arrived_.wait_for(lock, std::chrono::duration<double>(settings_.timeout_s),
+                         [&] { return !responses_.empty(); })) {
+    throw std::runtime_error("natnet: no RESPONSE to the command '" + text + "' within " +
+                             std::to_string(settings_.timeout_s) + " s");
+  }
+  const auto [id, body] = responses_.front();
+  responses_.pop_front();
+  if (id == natnet::kUnrecognizedRequest)
+    throw std::runtime_error("natnet: the server did not recognise the command '" + text + "'");
+  return body;
 }
 
 // ---------------------------------------------------------------- server

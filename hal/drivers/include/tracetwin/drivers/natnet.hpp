@@ -2,12 +2,16 @@
 // the twin's emulator (`tracetwin serve natnet`) uses. Protocol facts: REFERENCE.md §5.
 #pragma once
 
+#include <atomic>
+#include <condition_variable>
 #include <deque>
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tracetwin/drivers/natnet_protocol.hpp"
@@ -72,9 +76,14 @@ class NatNetTracker final : public hal::Tracker {
 
   std::vector<std::string> body_names() const override;
   double rate_hz() const override { return settings_.rate_hz; }
-  /// The next frame from the stream; undecodable packets are counted and skipped. Throws
-  /// when no frame comes within timeout_s.
+  /// The next frame from the stream (a receiver thread queues them and keeps the unicast
+  /// session alive meanwhile); undecodable packets are counted and skipped. When the caller
+  /// has not asked for max_backlog_s, the queued frames are stale and dropped: the next one
+  /// received is returned. Throws when no frame comes within timeout_s.
   hal::TrackerFrame next_frame() override;
+  /// Averages the frames received after this call (frames queued before it are older than
+  /// the moment asked about, e.g. the end of a robot motion, and are dropped).
+  hal::RigidBodySample measure(const std::string& body, double duration_s) override;
   /// Motive's "StartRecording"; the response must not be an error.
   void start_recording() override;
   /// Sends a Motive command string (REQUEST) and waits for its RESPONSE.
@@ -83,23 +92,28 @@ class NatNetTracker final : public hal::Tracker {
   const natnet::ServerInfo& server_info() const { return info_; }
   /// The UDP port this client receives on (unicast frames come here).
   int local_port() const { return command_->local_port(); }
-  const NatNetStats& stats() const { return stats_; }
-  /// The last frame decoded, as it came off the wire (for tests).
+  NatNetStats stats() const;
+  /// The last frame returned, as it came off the wire (for tests).
   const natnet::FrameOfData& last_raw() const { return last_; }
 
  private:
   std::optional<natnet::Message> receive(UdpSocket& s, double timeout_s);
   hal::TrackerFrame convert(const natnet::FrameOfData& raw) const;
-  std::deque<natnet::FrameOfData> queue_;
-  void keepalive();
+  void receiver();
   NatNetSettings settings_;
   Endpoint server_;
   std::unique_ptr<UdpSocket> command_, data_;
   natnet::ServerInfo info_;
   std::map<std::string, int> ids_;  // pipeline name → streaming id
-  NatNetStats stats_;
   natnet::FrameOfData last_;
-  double last_keepalive_ = 0.0;
+  mutable std::mutex mutex_;  // guards what the receiver thread fills
+  std::condition_variable arrived_;
+  std::deque<natnet::FrameOfData> queue_;
+  std::deque<std::pair<std::uint16_t, std::string>> responses_;
+  NatNetStats stats_;
+  double last_call_ = 0.0;  // wall clock of the last next_frame()
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 struct NatNetServerSettings {

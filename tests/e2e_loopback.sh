@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# End to end over loopback: the pipeline on the three real drivers (natnet, freenect through
+# fakenect, motoros) against the twin's emulators, compared with the pure simulation run of
+# the same scenario. Usage: e2e_loopback.sh TRACETWIN SOURCE_DIR WORK_DIR FAKENECT_LIB_DIR
+set -euo pipefail
+exe=$1 src=$2 work=$3 fakenect=$4
+rm -rf "$work" && mkdir -p "$work"
+cd "$src"
+# 1. The twin alone: its report, and every depth frame it captured as a fakenect recording.
+"$exe" dump fakenect scenarios/default.yaml "$work/kinect" > "$work/dump.log" 2>&1 ||
+  { cat "$work/dump.log"; exit 1; }
+# 2. The emulators on the same scenario (same seed: the same robot errors, the same operator),
+#    on ports of their own, eight times faster than real time.
+"$exe" serve cell scenarios/default.yaml --speed 8 --port 41510 --motion-port 40240 \
+  --state-port 40241 --ready-file "$work/ready" > "$work/serve.log" 2>&1 &
+server=$!
+trap 'kill $server 2>/dev/null || true' EXIT
+for _ in $(seq 100); do [ -f "$work/ready" ] && break; sleep 0.1; done
+[ -f "$work/ready" ] || { echo "the emulators did not start"; cat "$work/serve.log"; exit 1; }
+# 3. The pipeline on the real drivers.
+rc=0
+LD_LIBRARY_PATH="$fakenect" FAKENECT_PATH="$work/kinect" "$exe" run scenarios/hardware/loopback.yaml \
+  --out "$work/real" --set devices.tracker.command_port=41510 \
+  --set devices.robot.motion_port=40240 --set devices.robot.state_port=40241 \
+  > "$work/real.log" 2>&1 || rc=$?
+cat "$work/real.log"
+[ "$rc" -eq 0 ] || { echo "the run on the real drivers exited $rc"; cat "$work/serve.log"; exit 1; }
+# 4. Its self-consistency figures match the twin's within the run-to-run noise.
+python3 - "$work/kinect/twin/report.json" "$work/real/report.json" <<'PY'
+import json, sys
+twin, real = (json.load(open(f))["metrics"]["self_consistency"] for f in sys.argv[1:3])
+ok = True
+for run in ("initial", "corrected"):
+    t, r = twin[run], real[run]
+    print(f"{run}: twin max {t['max_mm']:.3f} mean {t['mean_mm']:.3f} mm ({t['points']} points); "
+          f"real drivers max {r['max_mm']:.3f} mean {r['mean_mm']:.3f} mm ({r['points']} points)")
+    # Different noise draws (the stream's timing differs): means within 0.15 mm, maxima
+    # within 0.6 mm, and about as many tracker samples on the path.
+    ok &= abs(t["mean_mm"] - r["mean_mm"]) < 0.15
+    ok &= abs(t["max_mm"] - r["max_mm"]) < 0.6
+    ok &= abs(t["points"] - r["points"]) < 0.2 * t["points"]
+print("e2e loopback:", "match" if ok else "MISMATCH")
+sys.exit(0 if ok else 1)
+PY
