@@ -160,3 +160,9 @@ add_test(NAME e2e_real_drivers_over_loopback
                  ${TRACETWIN_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/e2e_loopback
                  ${TRACETWIN_FAKENECT_DIR})
 set_tests_properties(e2e_real_drivers_over_loopback PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# Record and replay: the replay reproduces the recorded run's metrics exactly.
+add_test(NAME record_replay_reproduces_the_run
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/record_replay
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/record_replay.cmake)

@@ -20,7 +20,7 @@ for _ in $(seq 100); do [ -f "$work/ready" ] && break; sleep 0.1; done
 # 3. The pipeline on the real drivers.
 rc=0
 LD_LIBRARY_PATH="$fakenect" FAKENECT_PATH="$work/kinect" "$exe" run scenarios/hardware/loopback.yaml \
-  --out "$work/real" --set devices.tracker.command_port=41510 \
+  --out "$work/real" --record "$work/recording" --set devices.tracker.command_port=41510 \
   --set devices.robot.motion_port=40240 --set devices.robot.state_port=40241 \
   > "$work/real.log" 2>&1 || rc=$?
 cat "$work/real.log"
@@ -41,4 +41,15 @@ for run in ("initial", "corrected"):
     ok &= abs(t["points"] - r["points"]) < 0.2 * t["points"]
 print("e2e loopback:", "match" if ok else "MISMATCH")
 sys.exit(0 if ok else 1)
+PY
+# 5. The real drivers' streams were recorded: replayed offline (no emulator, no fakenect), the
+#    pipeline gives the same figures, number for number.
+kill $server 2>/dev/null || true
+"$exe" run --replay "$work/recording" --out "$work/replayed" > "$work/replay.log" 2>&1 ||
+  { cat "$work/replay.log"; exit 1; }
+python3 - "$work/real/report.json" "$work/replayed/report.json" <<'PY'
+import json, sys
+a, b = (json.load(open(f))["metrics"] for f in sys.argv[1:3])
+print("replay of the real drivers' recording:", "identical" if a == b else "DIFFERENT")
+sys.exit(0 if a == b else 1)
 PY

@@ -20,6 +20,9 @@ namespace {
 // start recording after StartRecording, and the longest demonstration (device time, s).
 constexpr double kRecordingStartTimeout = 30.0;
 constexpr double kDemonstrationTimeout = 900.0;
+// Joint margin a turn of the tool about its axis must gain over the first feasible turn to be
+// chosen instead (rad): 5°.
+constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
@@ -306,6 +309,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       };
       const std::vector<Isometry3d> base = r.targets;
       double best = -1.0;
+      bool feasible = false;
       std::string first_error;
       for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
         std::vector<Isometry3d> finals, tests;
@@ -317,14 +321,19 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           const double m = std::min(
               margin(make_program(flange_targets(frames, finals), robot_, params_.program)),
               margin(make_program(flange_targets(frames, tests), robot_, params_.program)));
-          if (m > best)
+          // A turn must gain clearly over the first feasible one: a near tie would flip with
+          // noise between runs (and a real controller's joint readings), changing the arm's
+          // configuration and with it the kinematic errors the program meets.
+          if (!feasible || m > best + kSpinPreference) {
+            feasible = true;
             best = m, r.targets = finals, test_targets = tests, r.tool_spin_deg = spin_deg;
+          }
         } catch (const StageError& e) {
           if (first_error.empty()) first_error = e.what();
         }
         if (!setup_.contact_task) break;  // a non-contact frame's turn is chosen by §6.6
       }
-      if (best < 0.0) throw StageError("program", first_error.substr(first_error.find(':') + 2));
+      if (!feasible) throw StageError("program", first_error.substr(first_error.find(':') + 2));
       r.joint_margin_rad = best;
     });
     stage("test run", false, [&] {

@@ -7,6 +7,7 @@ add_library(tracetwin_drivers
   src/motoros.cpp
   src/net.cpp
   src/register.cpp
+  src/replay.cpp
   src/simple_message.cpp
 )
 target_include_directories(tracetwin_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -40,6 +40,8 @@ struct TruthRecorder : core::PipelineObserver {
   void stage_finished(const std::string& stage, double seconds) override;
   void on_path(const std::string& run, bool active) override;
   const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run
+  /// A replay: the true TCP as the recording kept it.
+  void set_tcp(std::map<std::string, core::Points> tcp) { state_->tcp = std::move(tcp); }
   /// Extra actions of the CLI at a stage's start (true) and end (false).
   std::function<void(const std::string&, bool)> on_stage;
   bool progress = true;  ///< to stderr

@@ -36,6 +36,11 @@ Usage:
       report.html, the programs (.JBI, .csv) and depth PNGs (default DIR out/<scenario>).
       Exit 0: completed within the scenario's expect: bounds; 1: completed, a bound missed;
       2: an error (the report names the stage).
+      --record DIR: store every device stream (tracker frames, depth frames, robot commands
+      and feedback, in call order) in DIR.
+  tracetwin run --replay DIR [--out DIR2]
+      Rerun the pipeline offline on a recording, through the same device interfaces: the
+      recorded scenario, the same report figures number for number.
   tracetwin probe robot [SCENARIO] --json
       Measure the simulated robot: absolute accuracy over the table (nominal vs actual
       kinematics), IK success and rate, real-time factor; prints one JSON object.
@@ -122,19 +127,38 @@ int cmd_check(const std::vector<std::string>& a) {
 int cmd_run(const std::vector<std::string>& a) {
   std::vector<std::string> rest{a[0], a[1]};
   std::string out_dir;
+  tracetwin::tools::RunOptions opt;
   for (std::size_t i = 2; i < a.size(); ++i) {
+    auto value = [&](const char* what) -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs " + what);
+      return a[++i];
+    };
     if (a[i] == "--out") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
-      out_dir = a[++i];
-      continue;
+      out_dir = value("a folder");
+    } else if (a[i] == "--record") {
+      opt.record_dir = value("a folder");
+    } else if (a[i] == "--replay") {
+      opt.replay_dir = value("a recording folder");
+    } else {
+      rest.push_back(a[i]);
     }
-    rest.push_back(a[i]);
+  }
+  const auto registry = tracetwin::tools::make_registry();
+  if (!opt.replay_dir.empty()) {
+    // The recorded run's scenario and overrides; the command line may add none.
+    if (rest.size() > 2)
+      throw std::invalid_argument("run --replay takes the recording's scenario: no '" + rest[2] +
+                                  "'");
+    const auto recorded = tracetwin::tools::read_recorded_run(opt.replay_dir);
+    const auto loaded =
+        tracetwin::tools::load_and_validate(recorded.scenario, recorded.overrides, registry);
+    if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name + "_replay";
+    return tracetwin::tools::run_scenario(loaded, out_dir, opt);
   }
   const Args args = parse_scenario_args(rest, 2);
-  const auto registry = tracetwin::tools::make_registry();
   const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
   if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
-  return tracetwin::tools::run_scenario(loaded, out_dir);
+  return tracetwin::tools::run_scenario(loaded, out_dir, opt);
 }
 
 int cmd_probe(const std::vector<std::string>& a) {

@@ -13,6 +13,7 @@
 #include "evaluate.hpp"
 #include "images.hpp"
 #include "tracetwin/core/pipeline.hpp"
+#include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
 
 #ifndef TRACETWIN_PLOTLY_JS
@@ -313,10 +314,116 @@ void write_file(const std::string& file, const std::string& text) {
 
 }  // namespace
 
+RecordedRun read_recorded_run(const std::string& dir) {
+  const std::string file = (std::filesystem::path(dir) / "run.txt").string();
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error("replay: no recording in " + dir + " (" + file + " missing)");
+  RecordedRun r;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("scenario ", 0) == 0)
+      r.scenario = line.substr(9);
+    else if (line.rfind("set ", 0) == 0)
+      r.overrides.push_back(line.substr(4));
+    else if (line == "twin 1")
+      r.twin = true;
+  }
+  if (r.scenario.empty()) throw std::runtime_error("replay: " + file + " names no scenario");
+  return r;
+}
+
+namespace {
+// The evaluator's inputs a replay cannot recompute: the true curve and TCP of the twin.
+void write_truth(const std::string& file, const sim::TaskCurve& curve,
+                 const sim::TaskCurve& curve_now, const TruthRecorder& rec) {
+  std::ofstream o(file, std::ios::binary);
+  auto put_points = [&](const core::Points& p) {
+    const std::uint64_t n = p.size();
+    o.write(reinterpret_cast<const char*>(&n), sizeof n);
+    for (const auto& v : p) o.write(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
+  };
+  for (const auto* c : {&curve, &curve_now}) {
+    put_points(c->points);
+    put_points(c->normals);
+  }
+  const std::uint64_t runs = rec.tcp().size();
+  o.write(reinterpret_cast<const char*>(&runs), sizeof runs);
+  for (const auto& [name, pts] : rec.tcp()) {
+    const std::uint64_t n = name.size();
+    o.write(reinterpret_cast<const char*>(&n), sizeof n);
+    o.write(name.data(), static_cast<std::streamsize>(n));
+    put_points(pts);
+  }
+  if (!o) throw std::runtime_error("record: cannot write " + file);
+}
+void read_truth(const std::string& file, sim::TaskCurve& curve, sim::TaskCurve& curve_now,
+                TruthRecorder& rec) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("replay: " + file + " missing (the twin's ground truth)");
+  auto get_n = [&] {
+    std::uint64_t n = 0;
+    if (!in.read(reinterpret_cast<char*>(&n), sizeof n) || n > (1u << 26))
+      throw std::runtime_error("replay: " + file + " is truncated or corrupt");
+    return n;
+  };
+  auto get_points = [&] {
+    core::Points p(get_n());
+    for (auto& v : p) in.read(reinterpret_cast<char*>(v.data()), 3 * sizeof(double));
+    return p;
+  };
+  for (auto* c : {&curve, &curve_now}) {
+    c->points = get_points();
+    c->normals = get_points();
+  }
+  std::map<std::string, core::Points> tcp;
+  const auto runs = get_n();
+  for (std::uint64_t k = 0; k < runs; ++k) {
+    std::string name(get_n(), '\0');
+    in.read(name.data(), static_cast<std::streamsize>(name.size()));
+    tcp[name] = get_points();
+  }
+  if (!in) throw std::runtime_error("replay: " + file + " is truncated");
+  rec.set_tcp(std::move(tcp));
+}
+}  // namespace
+
 int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const RunOptions& opt) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
-  const auto devices = make_devices(ls, opt.wrap);
+  const bool replay = !opt.replay_dir.empty(), record = !opt.record_dir.empty();
+  if (replay && record) throw std::invalid_argument("run: --record and --replay together");
+  std::unique_ptr<Devices> devices;
+  if (replay) {
+    const drivers::RecordingFiles files(opt.replay_dir);
+    devices = std::make_unique<Devices>();
+    devices->tracker = drivers::replay_tracker(files.tracker);
+    devices->camera = drivers::replay_camera(files.camera);
+    devices->robot = drivers::replay_robot(files.robot);
+  } else {
+    DeviceWrappers wrap = opt.wrap;
+    if (record) {
+      fs::create_directories(opt.record_dir);
+      const drivers::RecordingFiles files(opt.record_dir);
+      auto inner_t = wrap.tracker;
+      auto inner_c = wrap.camera;
+      auto inner_r = wrap.robot;
+      wrap.tracker = [=](std::unique_ptr<hal::Tracker> t) {
+        return drivers::record_tracker(inner_t ? inner_t(std::move(t)) : std::move(t),
+                                       files.tracker);
+      };
+      wrap.camera = [=](std::unique_ptr<hal::DepthCamera> c) {
+        return drivers::record_camera(inner_c ? inner_c(std::move(c)) : std::move(c), files.camera);
+      };
+      wrap.robot = [=](std::unique_ptr<hal::Robot> r) {
+        return drivers::record_robot(inner_r ? inner_r(std::move(r)) : std::move(r), files.robot);
+      };
+      std::ofstream run_txt(fs::path(opt.record_dir) / "run.txt");
+      run_txt << "scenario " << fs::absolute(ls.scenario.file).string() << "\n";
+      for (const auto& o : ls.overrides) run_txt << "set " << o << "\n";
+      run_txt << "twin " << (ls.twin ? 1 : 0) << "\n";
+    }
+    devices = make_devices(ls, wrap);
+  }
   const auto& world = devices->world;
   auto& robot = devices->robot;
   auto& tracker = devices->tracker;
@@ -326,7 +433,17 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
   core::PipelineResult r;
   sim::TaskCurve curve, curve_now;
-  if (world) {
+  bool have_truth = world != nullptr;
+  if (replay) {
+    const RecordedRun run = read_recorded_run(opt.replay_dir);
+    if (run.twin) {
+      r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
+      read_truth((fs::path(opt.replay_dir) / "truth.rec").string(), curve, curve_now, rec);
+      have_truth = true;
+    } else {
+      r = pipeline.run({}, &rec);
+    }
+  } else if (world) {
     const sim::GroundTruth truth(world);
     curve = truth.curve(ls.cell.task);
     sim::Operator op(world, ls.operator_settings);
@@ -344,14 +461,19 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
       else
         op.hold(pen_away);
     };
-    r = pipeline.run([&] { return op.done(); }, &rec);
+    std::function<bool()> done = [&] { return op.done(); };
+    if (record) done = drivers::record_demonstration_done(*tracker, done);
+    r = pipeline.run(done, &rec);
     curve_now = truth.curve(ls.cell.task);  // where the object is now
+    if (record)
+      write_truth((fs::path(opt.record_dir) / "truth.rec").string(), curve, curve_now, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
   }
-  const Evaluation ev = evaluate(r, world ? &curve : nullptr, world ? &curve_now : nullptr, rec,
-                                 ls.setup.test_offset_m, ls.expect);
+  const Evaluation ev =
+      evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,
+               ls.setup.test_offset_m, ls.expect);
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {
@@ -380,7 +502,7 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     return 2;
   }
   for (const auto& m : ev.misses) std::cerr << "tracetwin: expectation missed: " << m << "\n";
-  if (!world) {
+  if (!have_truth) {
     std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL")
               << " (no ground truth on real devices; self-consistency corrected max "
               << num(ev.self_corrected.max_mm) << " mm / mean " << num(ev.self_corrected.mean_mm)

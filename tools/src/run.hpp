@@ -9,8 +9,21 @@ namespace tracetwin::tools {
 
 struct RunOptions {
   bool progress = true;  ///< stage progress on stderr
-  DeviceWrappers wrap;   ///< decorators around the devices (recording, dumping)
+  DeviceWrappers wrap;   ///< decorators around the devices (dumping)
+  /// `--record DIR`: every device call and its result to DIR (tracker.rec, camera.rec,
+  /// robot.rec), with run.txt (scenario, overrides) and, in the twin, truth.rec.
+  std::string record_dir;
+  /// `--replay DIR`: the devices replay DIR; the scenario is the recorded one.
+  std::string replay_dir;
 };
+
+/// The scenario a recording was made with (DIR/run.txt): its file and overrides.
+struct RecordedRun {
+  std::string scenario;
+  std::vector<std::string> overrides;
+  bool twin = false;
+};
+RecordedRun read_recorded_run(const std::string& dir);
 
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,
 /// .csv) and the depth PNGs. In the twin the report holds the ground-truth figures; on real

@@ -30,7 +30,7 @@ std::unique_ptr<Devices> make_devices(const LoadedScenario& ls, const DeviceWrap
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
                                  const hal::DeviceRegistry& registry) {
   hal::Scenario s = hal::load_scenario(file, overrides);
-  LoadedScenario out{s, {}, {}, {}, {}, {}, false};
+  LoadedScenario out{s, {}, {}, {}, {}, {}, false, overrides};
   out.twin = s.tracker.driver == "sim" || s.camera.driver == "sim" || s.robot.driver == "sim";
   const bool has_cell = out.twin || s.root.has("cell");
   if (has_cell) out.cell = sim::load_cell(s.cell);

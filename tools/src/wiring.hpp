@@ -28,6 +28,7 @@ struct LoadedScenario {
   /// Some device is simulated: the cell (`cell:`) is the twin's and ground truth exists. Else
   /// a real cell (or the real drivers against emulators): no `cell:` needed, no truth.
   bool twin = true;
+  std::vector<std::string> overrides;  ///< the command line's --set / --seed, as given
 };
 
 /// The scenario's tracker, camera and robot, created through the registry and sharing one twin

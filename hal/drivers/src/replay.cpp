@@ -1,0 +1,634 @@
+#include "tracetwin/drivers/replay.hpp"
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace tracetwin::drivers {
+
+namespace {
+constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '1', '\n'};
+
+// Event kinds, one per device call.
+enum Kind : std::uint8_t {
+  kFrame = 1,
+  kMeasure,
+  kStartRecording,
+  kTeachDone,
+  kBodyNames,
+  kRate,
+  kIntrinsics = 20,
+  kCapture,
+  kConnect = 40,
+  kDisconnect,
+  kSetServo,
+  kServoOn,
+  kJointNames,
+  kLower,
+  kUpper,
+  kJointState,
+  kFlangePose,
+  kForward,
+  kInverse,
+  kStartTool,
+  kStartJoint,
+  kMotionDone,
+  kWaitDone,
+};
+const char* kind_name(std::uint8_t k) {
+  switch (k) {
+    case kFrame:
+      return "next_frame";
+    case kMeasure:
+      return "measure";
+    case kStartRecording:
+      return "start_recording";
+    case kTeachDone:
+      return "demonstration_done";
+    case kBodyNames:
+      return "body_names";
+    case kRate:
+      return "rate_hz";
+    case kIntrinsics:
+      return "intrinsics";
+    case kCapture:
+      return "capture";
+    case kConnect:
+      return "connect";
+    case kDisconnect:
+      return "disconnect";
+    case kSetServo:
+      return "set_servo";
+    case kServoOn:
+      return "servo_on";
+    case kJointNames:
+      return "joint_names";
+    case kLower:
+      return "lower_limits";
+    case kUpper:
+      return "upper_limits";
+    case kJointState:
+      return "joint_state";
+    case kFlangePose:
+      return "flange_pose";
+    case kForward:
+      return "forward_kinematics";
+    case kInverse:
+      return "inverse_kinematics";
+    case kStartTool:
+      return "start (tool poses)";
+    case kStartJoint:
+      return "start (joints)";
+    case kMotionDone:
+      return "motion_done";
+    case kWaitDone:
+      return "wait_motion_done";
+    default:
+      return "unknown";
+  }
+}
+
+class Out {
+ public:
+  explicit Out(const std::string& file)
+      : file_(file), f_(file, std::ios::binary | std::ios::trunc) {
+    if (!f_) throw std::runtime_error("record: cannot write " + file);
+    f_.write(kMagic, sizeof kMagic);
+  }
+  template <class T>
+  void put(T v) {
+    f_.write(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void str(const std::string& s) {
+    put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
+    f_.write(s.data(), static_cast<std::streamsize>(s.size()));
+  }
+  void vec(const Eigen::VectorXd& v) {
+    put<std::uint32_t>(static_cast<std::uint32_t>(v.size()));
+    for (Eigen::Index i = 0; i < v.size(); ++i) put<double>(v[i]);
+  }
+  void pose(const Eigen::Isometry3d& T) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) put<double>(T.matrix()(r, c));
+  }
+  template <class T>
+  void array(const std::vector<T>& a) {
+    put<std::uint64_t>(a.size());
+    f_.write(reinterpret_cast<const char*>(a.data()),
+             static_cast<std::streamsize>(a.size() * sizeof(T)));
+  }
+  /// An event: kind, then ok (0: the call threw, followed by the message).
+  void begin(std::uint8_t kind, bool ok = true) {
+    put<std::uint8_t>(kind);
+    put<std::uint8_t>(ok ? 1 : 0);
+  }
+  void failed(std::uint8_t kind, const std::exception& e, bool end_of_stream) {
+    begin(kind, false);
+    put<std::uint8_t>(end_of_stream ? 1 : 0);
+    str(e.what());
+    flush();
+  }
+  void flush() { f_.flush(); }
+
+ private:
+  std::string file_;
+  std::ofstream f_;
+};
+
+class In {
+ public:
+  explicit In(const std::string& file) : file_(file), f_(file, std::ios::binary) {
+    char m[sizeof kMagic] = {};
+    if (!f_ || !f_.read(m, sizeof m) || std::memcmp(m, kMagic, sizeof m) != 0)
+      throw std::runtime_error("replay: " + file + " is not a tracetwin recording");
+  }
+  template <class T>
+  T get() {
+    T v;
+    if (!f_.read(reinterpret_cast<char*>(&v), sizeof v))
+      throw std::runtime_error("replay: " + file_ + " is truncated at event " +
+                               std::to_string(events_));
+    return v;
+  }
+  std::string str() {
+    const auto n = get<std::uint32_t>();
+    std::string s(n, '\0');
+    f_.read(s.data(), n);
+    return s;
+  }
+  Eigen::VectorXd vec() {
+    Eigen::VectorXd v(get<std::uint32_t>());
+    for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = get<double>();
+    return v;
+  }
+  Eigen::Isometry3d pose() {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = get<double>();
+    return T;
+  }
+  template <class T>
+  std::vector<T> array() {
+    std::vector<T> a(get<std::uint64_t>());
+    f_.read(reinterpret_cast<char*>(a.data()), static_cast<std::streamsize>(a.size() * sizeof(T)));
+    return a;
+  }
+  bool at_end() { return f_.peek() == std::char_traits<char>::eof(); }
+  /// The next event must be `kind` (the call being replayed); rethrows a recorded failure.
+  void expect(std::uint8_t kind) {
+    if (at_end()) {
+      throw std::runtime_error(std::string("replay: the pipeline called ") + kind_name(kind) +
+                               " after the end of " + file_ + " (" + std::to_string(events_) +
+                               " events): the replay asks for more than the run did");
+    }
+    const auto k = get<std::uint8_t>();
+    const auto ok = get<std::uint8_t>();
+    ++events_;
+    if (k != kind) {
+      throw std::runtime_error(std::string("replay: event ") + std::to_string(events_) + " of " +
+                               file_ + ": the pipeline called " + kind_name(kind) +
+                               " where the recording has " + kind_name(k) +
+                               " (different parameters or code than the recorded run)");
+    }
+    if (!ok) {
+      const bool eos = get<std::uint8_t>() != 0;
+      const std::string what = str();
+      if (eos) throw hal::EndOfStream(what);
+      throw std::runtime_error(what);
+    }
+  }
+
+ private:
+  std::string file_;
+  std::ifstream f_;
+  std::size_t events_ = 0;
+};
+
+void put_sample(Out& o, const hal::RigidBodySample& s) {
+  o.put<std::int32_t>(s.id);
+  o.str(s.name);
+  o.put<double>(s.time_s);
+  o.pose(s.pose);
+  o.put<std::uint8_t>(s.valid ? 1 : 0);
+  o.put<double>(s.mean_marker_error_m);
+  o.put<std::int32_t>(s.markers_used);
+}
+hal::RigidBodySample get_sample(In& i) {
+  hal::RigidBodySample s;
+  s.id = i.get<std::int32_t>();
+  s.name = i.str();
+  s.time_s = i.get<double>();
+  s.pose = i.pose();
+  s.valid = i.get<std::uint8_t>() != 0;
+  s.mean_marker_error_m = i.get<double>();
+  s.markers_used = i.get<std::int32_t>();
+  return s;
+}
+void put_intrinsics(Out& o, const hal::CameraIntrinsics& K) {
+  o.put<std::int32_t>(K.width);
+  o.put<std::int32_t>(K.height);
+  for (double v : {K.fx, K.fy, K.cx, K.cy, K.min_depth_m, K.max_depth_m}) o.put<double>(v);
+}
+hal::CameraIntrinsics get_intrinsics(In& i) {
+  hal::CameraIntrinsics K;
+  K.width = i.get<std::int32_t>();
+  K.height = i.get<std::int32_t>();
+  for (double* v : {&K.fx, &K.fy, &K.cx, &K.cy, &K.min_depth_m, &K.max_depth_m})
+    *v = i.get<double>();
+  return K;
+}
+
+// Runs a call, records its result or its failure, returns or rethrows.
+template <class F, class Put>
+auto recorded(Out& o, std::uint8_t kind, F&& call, Put&& put) {
+  try {
+    auto v = call();
+    o.begin(kind);
+    put(v);
+    return v;
+  } catch (const hal::EndOfStream& e) {
+    o.failed(kind, e, true);
+    throw;
+  } catch (const std::exception& e) {
+    o.failed(kind, e, false);
+    throw;
+  }
+}
+template <class F>
+void recorded_void(Out& o, std::uint8_t kind, F&& call) {
+  try {
+    call();
+    o.begin(kind);
+  } catch (const hal::EndOfStream& e) {
+    o.failed(kind, e, true);
+    throw;
+  } catch (const std::exception& e) {
+    o.failed(kind, e, false);
+    throw;
+  }
+}
+
+// ------------------------------------------------------------ tracker
+
+class RecordingTracker final : public hal::Tracker {
+ public:
+  RecordingTracker(std::unique_ptr<hal::Tracker> inner, const std::string& file)
+      : inner_(std::move(inner)), out_(std::make_shared<Out>(file)) {
+    out_->begin(kBodyNames);
+    const auto names = inner_->body_names();
+    out_->put<std::uint32_t>(static_cast<std::uint32_t>(names.size()));
+    for (const auto& n : names) out_->str(n);
+    out_->begin(kRate);
+    out_->put<double>(inner_->rate_hz());
+  }
+  std::vector<std::string> body_names() const override { return inner_->body_names(); }
+  double rate_hz() const override { return inner_->rate_hz(); }
+  hal::TrackerFrame next_frame() override {
+    return recorded(
+        *out_, kFrame, [&] { return inner_->next_frame(); },
+        [&](const hal::TrackerFrame& f) {
+          out_->put<std::uint64_t>(f.frame_number);
+          out_->put<double>(f.time_s);
+          out_->put<std::uint8_t>(f.recording ? 1 : 0);
+          out_->put<std::uint32_t>(static_cast<std::uint32_t>(f.bodies.size()));
+          for (const auto& b : f.bodies) put_sample(*out_, b);
+        });
+  }
+  hal::RigidBodySample measure(const std::string& body, double duration_s) override {
+    return recorded(
+        *out_, kMeasure, [&] { return inner_->measure(body, duration_s); },
+        [&](const hal::RigidBodySample& s) { put_sample(*out_, s); });
+  }
+  void start_recording() override {
+    recorded_void(*out_, kStartRecording, [&] { inner_->start_recording(); });
+  }
+  std::shared_ptr<Out> out_shared() const { return out_; }
+
+ private:
+  std::unique_ptr<hal::Tracker> inner_;
+  std::shared_ptr<Out> out_;
+};
+
+class ReplayTracker final : public hal::Tracker {
+ public:
+  explicit ReplayTracker(const std::string& file) : in_(std::make_shared<In>(file)) {
+    in_->expect(kBodyNames);
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) names_.push_back(in_->str());
+    in_->expect(kRate);
+    rate_ = in_->get<double>();
+  }
+  std::vector<std::string> body_names() const override { return names_; }
+  double rate_hz() const override { return rate_; }
+  hal::TrackerFrame next_frame() override {
+    in_->expect(kFrame);
+    hal::TrackerFrame f;
+    f.frame_number = in_->get<std::uint64_t>();
+    f.time_s = in_->get<double>();
+    f.recording = in_->get<std::uint8_t>() != 0;
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) f.bodies.push_back(get_sample(*in_));
+    return f;
+  }
+  hal::RigidBodySample measure(const std::string&, double) override {
+    in_->expect(kMeasure);
+    return get_sample(*in_);
+  }
+  void start_recording() override { in_->expect(kStartRecording); }
+  std::shared_ptr<In> in_shared() const { return in_; }
+
+ private:
+  std::shared_ptr<In> in_;
+  std::vector<std::string> names_;
+  double rate_ = 0.0;
+};
+
+// ------------------------------------------------------------ camera
+
+class RecordingCamera final : public hal::DepthCamera {
+ public:
+  RecordingCamera(std::unique_ptr<hal::DepthCamera> inner, const std::string& file)
+      : inner_(std::move(inner)), out_(file) {
+    out_.begin(kIntrinsics);
+    put_intrinsics(out_, inner_->intrinsics());
+  }
+  hal::CameraIntrinsics intrinsics() const override { return inner_->intrinsics(); }
+  hal::DepthFrame capture() override {
+    return recorded(
+        out_, kCapture, [&] { return inner_->capture(); },
+        [&](const hal::DepthFrame& f) {
+          out_.put<double>(f.time_s);
+          put_intrinsics(out_, f.intrinsics);
+          out_.array(f.depth_m);
+          out_.array(f.raw);
+          out_.array(f.valid);
+          out_.flush();
+        });
+  }
+
+ private:
+  std::unique_ptr<hal::DepthCamera> inner_;
+  Out out_;
+};
+
+class ReplayCamera final : public hal::DepthCamera {
+ public:
+  explicit ReplayCamera(const std::string& file) : in_(file) {
+    in_.expect(kIntrinsics);
+    K_ = get_intrinsics(in_);
+  }
+  hal::CameraIntrinsics intrinsics() const override { return K_; }
+  hal::DepthFrame capture() override {
+    in_.expect(kCapture);
+    hal::DepthFrame f;
+    f.time_s = in_.get<double>();
+    f.intrinsics = get_intrinsics(in_);
+    f.depth_m = in_.array<float>();
+    f.raw = in_.array<std::uint16_t>();
+    f.valid = in_.array<std::uint8_t>();
+    f.derive_from_depth_m();
+    return f;
+  }
+
+ private:
+  In in_;
+  hal::CameraIntrinsics K_;
+};
+
+// ------------------------------------------------------------ robot
+
+void put_tool_traj(Out& o, const hal::ToolPoseTrajectory& t) {
+  o.put<std::uint32_t>(static_cast<std::uint32_t>(t.size()));
+  for (const auto& w : t) {
+    o.pose(w.pose);
+    o.put<std::uint8_t>(w.motion == hal::MotionType::Linear ? 1 : 0);
+    o.put<double>(w.speed_m_s);
+    o.put<double>(w.joint_speed_fraction);
+  }
+}
+
+class RecordingRobot final : public hal::Robot {
+ public:
+  RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file)
+      : inner_(std::move(inner)), out_(std::make_unique<Out>(file)) {
+    out_->begin(kJointNames);
+    const auto names = inner_->joint_names();
+    out_->put<std::uint32_t>(static_cast<std::uint32_t>(names.size()));
+    for (const auto& n : names) out_->str(n);
+    out_->begin(kLower);
+    out_->vec(inner_->lower_limits_rad());
+    out_->begin(kUpper);
+    out_->vec(inner_->upper_limits_rad());
+  }
+  void connect() override {
+    recorded_void(*out_, kConnect, [&] { inner_->connect(); });
+  }
+  void disconnect() override {
+    recorded_void(*out_, kDisconnect, [&] { inner_->disconnect(); });
+  }
+  void set_servo(bool on) override {
+    recorded_void(*out_, kSetServo, [&] { inner_->set_servo(on); });
+  }
+  bool servo_on() const override {
+    return recorded(
+        *out_, kServoOn, [&] { return inner_->servo_on(); },
+        [&](bool v) { out_->put<std::uint8_t>(v ? 1 : 0); });
+  }
+  std::vector<std::string> joint_names() const override { return inner_->joint_names(); }
+  Eigen::VectorXd lower_limits_rad() const override { return inner_->lower_limits_rad(); }
+  Eigen::VectorXd upper_limits_rad() const override { return inner_->upper_limits_rad(); }
+  hal::JointState joint_state() override {
+    return recorded(
+        *out_, kJointState, [&] { return inner_->joint_state(); },
+        [&](const hal::JointState& s) {
+          out_->put<double>(s.time_s);
+          out_->put<std::uint32_t>(static_cast<std::uint32_t>(s.names.size()));
+          for (const auto& n : s.names) out_->str(n);
+          out_->vec(s.position_rad);
+          out_->vec(s.velocity_rad_s);
+        });
+  }
+  Eigen::Isometry3d flange_pose() override {
+    return recorded(
+        *out_, kFlangePose, [&] { return inner_->flange_pose(); },
+        [&](const Eigen::Isometry3d& T) { out_->pose(T); });
+  }
+  Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd& q) const override {
+    return recorded(
+        *out_, kForward, [&] { return inner_->forward_kinematics(q); },
+        [&](const Eigen::Isometry3d& T) { out_->pose(T); });
+  }
+  hal::IkResult inverse_kinematics(const Eigen::Isometry3d& T,
+                                   const std::optional<Eigen::VectorXd>& seed) const override {
+    return recorded(
+        *out_, kInverse, [&] { return inner_->inverse_kinematics(T, seed); },
+        [&](const hal::IkResult& r) {
+          out_->put<std::uint8_t>(r.ok ? 1 : 0);
+          out_->vec(r.position_rad);
+          out_->str(r.error);
+        });
+  }
+  void start(const hal::ToolPoseTrajectory& t) override {
+    recorded_void(*out_, kStartTool, [&] { inner_->start(t); });
+    put_tool_traj(*out_, t);  // the command, for whoever reads the recording
+  }
+  void start(const hal::JointTrajectory& t) override {
+    recorded_void(*out_, kStartJoint, [&] { inner_->start(t); });
+    out_->put<std::uint32_t>(static_cast<std::uint32_t>(t.size()));
+    for (const auto& w : t) {
+      out_->put<double>(w.time_from_start_s);
+      out_->vec(w.position_rad);
+    }
+  }
+  bool motion_done() override {
+    return recorded(
+        *out_, kMotionDone, [&] { return inner_->motion_done(); },
+        [&](bool v) { out_->put<std::uint8_t>(v ? 1 : 0); });
+  }
+  void wait_motion_done() override {
+    recorded_void(*out_, kWaitDone, [&] { inner_->wait_motion_done(); });
+    out_->flush();
+  }
+
+ private:
+  std::unique_ptr<hal::Robot> inner_;
+  std::unique_ptr<Out> out_;  // written from const methods too
+};
+
+class ReplayRobot final : public hal::Robot {
+ public:
+  explicit ReplayRobot(const std::string& file) : in_(std::make_unique<In>(file)) {
+    in_->expect(kJointNames);
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) names_.push_back(in_->str());
+    in_->expect(kLower);
+    lower_ = in_->vec();
+    in_->expect(kUpper);
+    upper_ = in_->vec();
+  }
+  void connect() override { in_->expect(kConnect); }
+  void disconnect() override { in_->expect(kDisconnect); }
+  void set_servo(bool) override { in_->expect(kSetServo); }
+  bool servo_on() const override {
+    in_->expect(kServoOn);
+    return in_->get<std::uint8_t>() != 0;
+  }
+  std::vector<std::string> joint_names() const override { return names_; }
+  Eigen::VectorXd lower_limits_rad() const override { return lower_; }
+  Eigen::VectorXd upper_limits_rad() const override { return upper_; }
+  hal::JointState joint_state() override {
+    in_->expect(kJointState);
+    hal::JointState s;
+    s.time_s = in_->get<double>();
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) s.names.push_back(in_->str());
+    s.position_rad = in_->vec();
+    s.velocity_rad_s = in_->vec();
+    return s;
+  }
+  Eigen::Isometry3d flange_pose() override {
+    in_->expect(kFlangePose);
+    return in_->pose();
+  }
+  Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd&) const override {
+    in_->expect(kForward);
+    return in_->pose();
+  }
+  hal::IkResult inverse_kinematics(const Eigen::Isometry3d&,
+                                   const std::optional<Eigen::VectorXd>&) const override {
+    in_->expect(kInverse);
+    hal::IkResult r;
+    r.ok = in_->get<std::uint8_t>() != 0;
+    r.position_rad = in_->vec();
+    r.error = in_->str();
+    return r;
+  }
+  void start(const hal::ToolPoseTrajectory& t) override {
+    in_->expect(kStartTool);
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) {
+      in_->pose();
+      in_->get<std::uint8_t>();
+      in_->get<double>();
+      in_->get<double>();
+    }
+    if (n != t.size()) {
+      throw std::runtime_error("replay: the pipeline started a trajectory of " +
+                               std::to_string(t.size()) + " waypoints where the recording has " +
+                               std::to_string(n));
+    }
+  }
+  void start(const hal::JointTrajectory& t) override {
+    in_->expect(kStartJoint);
+    const auto n = in_->get<std::uint32_t>();
+    for (std::uint32_t k = 0; k < n; ++k) {
+      in_->get<double>();
+      in_->vec();
+    }
+    if (n != t.size()) throw std::runtime_error("replay: a joint trajectory of another length");
+  }
+  bool motion_done() override {
+    in_->expect(kMotionDone);
+    return in_->get<std::uint8_t>() != 0;
+  }
+  void wait_motion_done() override { in_->expect(kWaitDone); }
+
+ private:
+  std::unique_ptr<In> in_;
+  std::vector<std::string> names_;
+  Eigen::VectorXd lower_, upper_;
+};
+}  // namespace
+
+RecordingFiles::RecordingFiles(const std::string& dir)
+    : tracker((std::filesystem::path(dir) / "tracker.rec").string()),
+      camera((std::filesystem::path(dir) / "camera.rec").string()),
+      robot((std::filesystem::path(dir) / "robot.rec").string()) {}
+
+std::unique_ptr<hal::Tracker> record_tracker(std::unique_ptr<hal::Tracker> inner,
+                                             const std::string& file) {
+  return std::make_unique<RecordingTracker>(std::move(inner), file);
+}
+std::unique_ptr<hal::DepthCamera> record_camera(std::unique_ptr<hal::DepthCamera> inner,
+                                                const std::string& file) {
+  return std::make_unique<RecordingCamera>(std::move(inner), file);
+}
+std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner,
+                                         const std::string& file) {
+  return std::make_unique<RecordingRobot>(std::move(inner), file);
+}
+
+std::function<bool()> record_demonstration_done(hal::Tracker& t, std::function<bool()> done) {
+  auto* rec = dynamic_cast<RecordingTracker*>(&t);
+  if (!rec) throw std::invalid_argument("record_demonstration_done: not a recording tracker");
+  if (!done) return {};
+  std::shared_ptr<Out> out = rec->out_shared();
+  return [out, done] {
+    return recorded(
+        *out, kTeachDone, [&] { return done(); },
+        [&](bool v) { out->put<std::uint8_t>(v ? 1 : 0); });
+  };
+}
+
+std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file) {
+  return std::make_unique<ReplayTracker>(file);
+}
+std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file) {
+  return std::make_unique<ReplayCamera>(file);
+}
+std::unique_ptr<hal::Robot> replay_robot(const std::string& file) {
+  return std::make_unique<ReplayRobot>(file);
+}
+
+std::function<bool()> replay_demonstration_done(hal::Tracker& t) {
+  auto* rep = dynamic_cast<ReplayTracker*>(&t);
+  if (!rep) throw std::invalid_argument("replay_demonstration_done: not a replay tracker");
+  std::shared_ptr<In> in = rep->in_shared();
+  return [in] {
+    in->expect(kTeachDone);
+    return in->get<std::uint8_t>() != 0;
+  };
+}
+
+}  // namespace tracetwin::drivers
