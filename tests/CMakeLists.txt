@@ -166,3 +166,9 @@ add_test(NAME record_replay_reproduces_the_run
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/record_replay
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/record_replay.cmake)
+# The hardware configs validate without any device.
+foreach(cfg real_cell loopback)
+  add_test(NAME cli_check_hardware_${cfg}
+           COMMAND tracetwin check ${TRACETWIN_SOURCE_DIR}/scenarios/hardware/${cfg}.yaml)
+  set_tests_properties(cli_check_hardware_${cfg} PROPERTIES PASS_REGULAR_EXPRESSION "^ok")
+endforeach()

@@ -17,7 +17,18 @@ server=$!
 trap 'kill $server 2>/dev/null || true' EXIT
 for _ in $(seq 100); do [ -f "$work/ready" ] && break; sleep 0.1; done
 [ -f "$work/ready" ] || { echo "the emulators did not start"; cat "$work/serve.log"; exit 1; }
-# 3. The pipeline on the real drivers.
+# 3. The probes a cell's bring-up starts with, on the real drivers.
+for device in tracker robot; do
+  "$exe" probe $device scenarios/hardware/loopback.yaml --seconds 0.5 \
+    --set devices.tracker.command_port=41510 --set devices.robot.motion_port=40240 \
+    --set devices.robot.state_port=40241 > "$work/probe_$device.json" ||
+    { echo "probe $device failed"; cat "$work/serve.log"; exit 1; }
+  cat "$work/probe_$device.json"
+done
+grep -q '"tool": {"valid_fraction": 1' "$work/probe_tracker.json" ||
+  { echo "probe tracker: the tool is not tracked"; exit 1; }
+grep -q '"servo_on": true' "$work/probe_robot.json" || { echo "probe robot: servos off"; exit 1; }
+# 4. The pipeline on the real drivers.
 rc=0
 LD_LIBRARY_PATH="$fakenect" FAKENECT_PATH="$work/kinect" "$exe" run scenarios/hardware/loopback.yaml \
   --out "$work/real" --record "$work/recording" --set devices.tracker.command_port=41510 \
@@ -25,7 +36,7 @@ LD_LIBRARY_PATH="$fakenect" FAKENECT_PATH="$work/kinect" "$exe" run scenarios/ha
   > "$work/real.log" 2>&1 || rc=$?
 cat "$work/real.log"
 [ "$rc" -eq 0 ] || { echo "the run on the real drivers exited $rc"; cat "$work/serve.log"; exit 1; }
-# 4. Its self-consistency figures match the twin's within the run-to-run noise.
+# 5. Its self-consistency figures match the twin's within the run-to-run noise.
 python3 - "$work/kinect/twin/report.json" "$work/real/report.json" <<'PY'
 import json, sys
 twin, real = (json.load(open(f))["metrics"]["self_consistency"] for f in sys.argv[1:3])
@@ -42,7 +53,7 @@ for run in ("initial", "corrected"):
 print("e2e loopback:", "match" if ok else "MISMATCH")
 sys.exit(0 if ok else 1)
 PY
-# 5. The real drivers' streams were recorded: replayed offline (no emulator, no fakenect), the
+# 6. The real drivers' streams were recorded: replayed offline (no emulator, no fakenect), the
 #    pipeline gives the same figures, number for number.
 kill $server 2>/dev/null || true
 "$exe" run --replay "$work/recording" --out "$work/replayed" > "$work/replay.log" 2>&1 ||

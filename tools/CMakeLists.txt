@@ -12,6 +12,7 @@ add_library(tracetwin_cli STATIC
   src/run.cpp
   src/images.cpp
   src/probe.cpp
+  src/probe_devices.cpp
   src/wiring.cpp
   src/emulators.cpp
   src/dump.cpp

@@ -35,6 +35,7 @@ double seconds_since(Clock::time_point t0) {
 }  // namespace
 
 int probe_robot(const LoadedScenario& ls, std::ostream& out) {
+  if (!ls.twin) return probe_robot_device(ls, out);
   if (ls.scenario.robot.driver != "sim") {
     throw std::invalid_argument("probe robot measures the simulated robot; " + ls.scenario.file +
                                 " names driver '" + ls.scenario.robot.driver + "'");
@@ -90,6 +91,7 @@ int probe_robot(const LoadedScenario& ls, std::ostream& out) {
 }
 
 int probe_camera(const LoadedScenario& ls, const std::string& out_dir, std::ostream& out) {
+  if (!ls.twin) return probe_camera_device(ls, out);
   if (ls.scenario.camera.driver != "sim" || ls.scenario.robot.driver != "sim") {
     throw std::invalid_argument(
         "probe camera measures the simulated Kinect on the simulated "
@@ -152,6 +154,7 @@ int probe_camera(const LoadedScenario& ls, const std::string& out_dir, std::ostr
 }
 
 int probe_tracker(const LoadedScenario& ls, double seconds, bool still, std::ostream& out) {
+  if (!ls.twin) return probe_tracker_device(ls, seconds, out);
   if (ls.scenario.tracker.driver != "sim") {
     throw std::invalid_argument("probe tracker measures the simulated tracker; " +
                                 ls.scenario.file + " names driver '" + ls.scenario.tracker.driver +

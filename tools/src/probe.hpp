@@ -18,6 +18,14 @@ int probe_camera(const LoadedScenario& scenario, const std::string& out_dir, std
 /// `still`: the operator holds the pen still (the robot holds still anyway).
 int probe_tracker(const LoadedScenario& scenario, double seconds, bool still, std::ostream& out);
 
+/// The same probes on real devices (a config without the twin), through the hal interfaces:
+/// tracker frame rate, valid fraction, static scatter and marker error per body; camera
+/// captures per second, valid fraction and median depth over five frames; robot servo state,
+/// joints, joint-limit margin and flange pose. Nothing moves.
+int probe_tracker_device(const LoadedScenario& scenario, double seconds, std::ostream& out);
+int probe_camera_device(const LoadedScenario& scenario, std::ostream& out);
+int probe_robot_device(const LoadedScenario& scenario, std::ostream& out);
+
 /// `tracetwin calibrate pen`: the operator pivots the pen; prints the tip offset and residual.
 int calibrate_pen(const LoadedScenario& scenario, std::ostream& out);
 
