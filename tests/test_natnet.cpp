@@ -302,3 +302,48 @@ TEST(NatNetDriver, NoServerIsAClearError) {
     EXPECT_NE(std::string(e.what()).find("no SERVERINFO"), std::string::npos) << e.what();
   }
 }
+
+TEST(NatNetDriver, MulticastStreamOverLoopback) {
+  sim::WorldConfig c;
+  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
+  auto world = std::make_shared<sim::World>(c);
+  sim::TrackerSettings ts;
+  ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
+  sim::SimTracker tracker(world, ts);
+  NatNetServerSettings ss;
+  ss.command_port = free_udp_port();
+  ss.data_port = free_udp_port();
+  ss.multicast = true;
+  NatNetServer server(ss, model_def(tracker.body_names()));
+  std::atomic<bool> stop{false}, go{false};
+  std::vector<hal::TrackerFrame> sent;
+  std::thread serve([&] {
+    while (!go && !stop) server.poll(0.01);
+    for (int k = 0; k < 30 && !stop; ++k) {
+      sent.push_back(tracker.next_frame());
+      server.publish(to_natnet(sent.back()));
+      server.poll(0.003);
+    }
+    while (!stop) server.poll(0.01);
+  });
+  NatNetSettings s;
+  s.command_port = ss.command_port;
+  s.data_port = ss.data_port;
+  s.multicast = true;
+  s.max_backlog_s = 60.0;
+  s.bodies = {{"pen", "pen"}, {"sympen", "sympen"}};
+  NatNetTracker client(s);
+  go = true;
+  std::vector<hal::TrackerFrame> got;
+  for (int k = 0; k < 30; ++k) got.push_back(client.next_frame());
+  stop = true;
+  serve.join();
+  EXPECT_EQ(server.clients(), 0u);  // multicast: no unicast session
+  for (std::size_t k = 0; k < got.size(); ++k) {
+    EXPECT_EQ(got[k].frame_number, sent[k].frame_number);
+    if (sent[k].bodies[0].valid) {
+      EXPECT_LT((got[k].bodies[0].pose.translation() - sent[k].bodies[0].pose.translation()).norm(),
+                2e-7);
+    }
+  }
+}
