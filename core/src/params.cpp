@@ -84,9 +84,12 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       rg.number("initial_angle_deg", 180.0 / M_PI * p.registration.initial_angle_rad, 0.0, 90.0);
   p.registration.max_pair_distance_m =
       mm(rg, "max_pair_distance_mm", p.registration.max_pair_distance_m, 0.1, 1000.0);
-  p.registration.direction_space =
-      rg.choice("method", p.registration.direction_space ? "direction" : "location",
-                {"location", "direction"}) == "direction";
+  const std::string reg_method = rg.choice(
+      "method",
+      p.registration.none ? "none" : (p.registration.direction_space ? "direction" : "location"),
+      {"location", "direction", "none"});
+  p.registration.direction_space = reg_method == "direction";
+  p.registration.none = reg_method == "none";
   p.registration.direction_window_m =
       mm(rg, "direction_window_mm", p.registration.direction_window_m, 0.1, 1000.0);
   p.registration.accept_rms_m = mm(rg, "accept_rms_mm", p.registration.accept_rms_m, 0.01, 1000.0);

@@ -259,8 +259,17 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, params_.cloud);
     });
     stage("registration", true, [&] {
-      r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
-      if (params_.registration.direction_space) {
+      double none_median = 0.0;
+      if (!params_.registration.none)
+        r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
+      if (params_.registration.none) {
+        // No edge to register to: the path must at least lie on the scanned surface.
+        r.registration.T = Isometry3d::Identity();
+        const auto [rms, median] = nearest_distances(r.path_reconstructed, r.cloud.points);
+        r.registration.rms_m = rms;
+        r.registration.starts = 0;
+        none_median = median;
+      } else if (params_.registration.direction_space) {
         r.registration = register_path_directions(
             r.path_reconstructed, r.edges,
             edge_directions(r.cloud, params_.cloud.curvature_radius_m), params_.registration);
@@ -270,7 +279,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       // The scan must confirm the path: an ICP that ends far from the edge points (a wrong
       // edge, a scan the corner projection does not fit) is not applied, and the path-only
       // reconstruction goes on unfused.
-      r.registration_accepted = r.registration.rms_m <= params_.registration.accept_rms_m;
+      r.registration_accepted = params_.registration.none
+                                    ? none_median <= params_.registration.max_pair_distance_m
+                                    : r.registration.rms_m <= params_.registration.accept_rms_m;
       if (!r.registration_accepted) r.registration.T = Isometry3d::Identity();
       for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
     });

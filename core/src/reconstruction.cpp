@@ -76,8 +76,11 @@ Points reconstruct_path(const Points& path, const std::vector<Segment>& segments
     if (segments[si + 1].first != b) continue;
     const Segment &s0 = segments[si], &s1 = segments[si + 1];
     Eigen::Vector3d corner;
+    // Nearly parallel lines (a shallow bend, a user's bump) meet far from the break point, if
+    // at all: their corner is used only when it lies within the reconstruction radius.
     if (rp.lines && s0.kind == SegmentClass::Straight && s1.kind == SegmentClass::Straight &&
-        closest_approach(s0.line, s1.line, corner, 1e-3)) {
+        closest_approach(s0.line, s1.line, corner, 1e-3) &&
+        (corner - path[b]).norm() <= rp.radius_m) {
       out[b] = path[b] + rp.beta * (corner - path[b]);
       continue;
     }

@@ -373,6 +373,24 @@ LocalFit local_fit(const Points& nb, int degree) {
 }
 }  // namespace
 
+std::pair<double, double> nearest_distances(const Points& a, const Points& b) {
+  if (b.empty()) throw StageError("registration", "no scan points to compare the path with");
+  pcl::KdTreeFLANN<pcl::PointXYZ> t;
+  t.setInputCloud(to_pcl(b));
+  std::vector<int> idx;
+  std::vector<float> d2;
+  std::vector<double> d;
+  double sum = 0.0;
+  for (const auto& p : a) {
+    t.nearestKSearch(pt(p), 1, idx, d2);
+    d.push_back(std::sqrt(static_cast<double>(d2[0])));
+    sum += d2[0];
+  }
+  if (d.empty()) return {0.0, 0.0};
+  std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
+  return {std::sqrt(sum / static_cast<double>(d.size())), d[d.size() / 2]};
+}
+
 Points reconstruct_with_surface(const Points& path, const Points& edge, const Points& surface,
                                 const SurfaceReconstructParams& p) {
   if (path.size() < 3) throw StageError("reconstruct", "the path has fewer than 3 points");
@@ -398,9 +416,11 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
                                           " path points is too small for the polynomial");
     }
     Points ns;
+    bool near_edge = false;
     if (!edge.empty() &&
         et.radiusSearch(pt(path[i]), p.radius_m, idx, d2) >= static_cast<int>(need)) {
       for (int k : idx) ns.push_back(edge[static_cast<std::size_t>(k)]);
+      near_edge = true;
     } else if (!surface.empty()) {
       st.nearestKSearch(pt(path[i]), p.surface_k, idx, d2);
       for (int k : idx) ns.push_back(surface[static_cast<std::size_t>(k)]);
@@ -408,6 +428,22 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     const LocalFit fp = local_fit(np, p.degree);
     const Vector3d h = fp.frame.axes.transpose() * (path[i] - fp.frame.mean);
     double y = eval_polynomial(fp.poly, h.x(), fp.scale);
+    if (!near_edge && ns.size() >= need && p.alpha < 1.0) {
+      // Over a face (no edge near): the surface's structure is its height along its normal.
+      // Where the nearest surface points lie in a plane, the (1 − α) share of the path point's
+      // height above it is taken away (eq. 6.13 with C_P^y the surface normal: on a flat face
+      // f_S is the plane); the path's own polynomial keeps the rest. A user's bump off a flat
+      // surface (paper §V) goes back onto it with α = 0.
+      const Pca sp = pca(ns);
+      if (sp.variances.z() < 0.05 * sp.variances.y()) {
+        const Vector3d n = sp.axes.col(2);
+        const Vector3d full =
+            fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;
+        const Vector3d fused = full - (1.0 - p.alpha) * n.dot(full - sp.mean) * n;
+        out[i] = path[i] + p.beta * (fused - path[i]);
+        continue;
+      }
+    }
     if (ns.size() >= need && p.alpha < 1.0) {
       const LocalFit fs = local_fit(ns, p.degree);
       // Orient the surface frame's first axis like the path's, so x̂_S runs the same way.

@@ -30,6 +30,9 @@ OperatorSettings load_operator_settings(hal::ConfigSection s) {
   o.pause_rate_hz = s.number("pause_rate_hz", o.pause_rate_hz, 0.0, 10.0);
   o.overshoot_m = mm("overshoot_mm", o.overshoot_m, 0.0, 50.0);
   o.settle_s = s.number("settle_s", o.settle_s, 0.0, 10.0);
+  o.mistake_m = mm("mistake_mm", o.mistake_m, 0.0, 100.0);
+  o.mistake_length_m = mm("mistake_length_mm", o.mistake_length_m, 1.0, 1000.0);
+  o.mistake_at = s.number("mistake_at", o.mistake_at, 0.0, 1.0);
   s.finish();
   return o;
 }
@@ -159,7 +162,11 @@ void Operator::start(const TaskCurve& curve_tracker) {
       if (slip_t > slip_len) slip_t = -1.0;
     }
     // Pressed on the surface: the normal error only lifts the tip.
-    const double lift = std::max(0.0, o.lift_rms_m * std::abs(ou_n) + tr * tremor_n);
+    double lift = std::max(0.0, o.lift_rms_m * std::abs(ou_n) + tr * tremor_n);
+    if (o.mistake_m > 0.0) {  // the user's mistake: a bump off the surface
+      const double x = (si - o.mistake_at * L) / o.mistake_length_m;
+      if (std::abs(x) < 0.5) lift += o.mistake_m * std::pow(std::cos(M_PI * x), 2);
+    }
     Eigen::Vector3d tip = p + lateral * b + lift * nn;
     // Overshoot past a sharp corner, decaying over 5 mm.
     for (std::size_t c = 0; c < corners.size(); ++c) {

@@ -92,7 +92,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
     << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3) << "}"
     << ", \"registration\": {\"method\": "
-    << (p.registration.direction_space ? "\"direction\"" : "\"location\"")
+    << (p.registration.none ? "\"none\""
+                            : p.registration.direction_space ? "\"direction\"" : "\"location\"")
     << ", \"max_iterations\": " << p.registration.max_iterations
     << ", \"initial_angle_deg\": " << num(p.registration.initial_angle_rad * deg)
     << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3) << "}"

@@ -118,7 +118,8 @@ class Pipeline {
            const PipelineParams& params, const PipelineSetup& setup);
   /// Runs every stage. `demonstration_done` tells the teach stage when the operator has
   /// finished; left empty (a real cell), the teach stage asks the tracker to record a take
-  /// and the demonstration is the frames flagged as recording. Never throws a StageError: it is recorded in the result (failed_stage, error).
+  /// and the demonstration is the frames flagged as recording. Never throws a StageError: it is
+  /// recorded in the result (failed_stage, error).
   PipelineResult run(const std::function<bool()>& demonstration_done,
                      PipelineObserver* observer = nullptr);
 

@@ -22,7 +22,10 @@ struct RegistrationParams {
   double max_pair_distance_m = 20e-3;  ///< `max_pair_distance_mm`: farther pairs are ignored
   /// `accept_rms_mm` (pipeline): a registration ending with a larger RMS is not applied.
   double accept_rms_m = 1.5e-3;
-  bool direction_space = false;      ///< `method: direction`: rotation in direction space (§6.4)
+  bool direction_space = false;  ///< `method: direction`: rotation in direction space (§6.4)
+  /// `method: none`: no path-to-edge registration (a path over a face has no edge to register
+  /// to); the scan and the path meet in the tracker frame through the calibrations alone.
+  bool none = false;
   double direction_window_m = 4e-3;  ///< `direction_window_mm`: ± arc length for path tangents
   bool direction_polish = true;      ///< `direction_polish`: a location-space ICP from the result
 };
@@ -63,6 +66,10 @@ std::vector<Eigen::Vector3d> path_directions(const Points& path, double half_win
 PathRegistration register_path_directions(const Points& path, const Points& edge_points,
                                           const std::vector<Eigen::Vector3d>& edge_directions,
                                           const RegistrationParams& params);
+
+/// Distances from each point of `a` to its nearest point of `b`: {rms, median}. Throws
+/// StageError("registration") when b is empty.
+std::pair<double, double> nearest_distances(const Points& a, const Points& b);
 
 /// `pipeline.reconstruct` for the surface-assisted variant.
 struct SurfaceReconstructParams {

@@ -32,6 +32,12 @@ struct OperatorSettings {
   double pause_rate_hz = 0.05;  ///< `pause_rate_hz`: pauses (0.3–1 s) per second
   double overshoot_m = 3e-3;    ///< `overshoot_mm`: past a sharp corner before turning
   double settle_s = 0.5;        ///< `settle_s`: holding still at the start and the end
+  /// A user's mistake (paper §V: the path rises above a flat surface mid-segment): the tip
+  /// lifted off the surface by up to `mistake_mm`, a smooth bump `mistake_length_mm` long
+  /// centred `mistake_at` (fraction of the curve's length) along it. 0: none.
+  double mistake_m = 0.0;
+  double mistake_length_m = 40e-3;
+  double mistake_at = 0.5;
 };
 OperatorSettings load_operator_settings(hal::ConfigSection section);
 
