@@ -46,7 +46,7 @@ add_test(NAME scenario_default_runs_and_repeats
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
 # The rest of the library that runs through: each completes and writes its report.
-foreach(scenario cylinder_arc cube_corner occluded_teaching moved_workpiece freeform_edge flat_bump)
+foreach(scenario cylinder_arc cube_corner occluded_teaching moved_workpiece freeform_edge flat_bump two_segment_test_path)
   add_test(NAME scenario_${scenario}_completes
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                    -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml

@@ -23,6 +23,30 @@ constexpr double kDemonstrationTimeout = 900.0;
 // Joint margin a turn of the tool about its axis must gain over the first feasible turn to be
 // chosen instead (rad): 5°.
 constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
+// How long the work body is measured (s).
+constexpr double kWorkMeasureSeconds = 0.3;
+
+// Waypoints T_work_tcp mapped by T_tracker_work, sampled every `spacing` along the polyline
+// (positions linear, orientations slerped), the waypoints themselves included.
+std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
+                                         const std::vector<Isometry3d>& waypoints, double spacing) {
+  std::vector<Isometry3d> out;
+  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
+    const Isometry3d A = T_tracker_work * waypoints[k], B = T_tracker_work * waypoints[k + 1];
+    const double L = (B.translation() - A.translation()).norm();
+    const int n = std::max(1, static_cast<int>(std::ceil(L / spacing)));
+    const Eigen::Quaterniond qa(A.linear()), qb(B.linear());
+    for (int i = 0; i < n; ++i) {
+      const double s = static_cast<double>(i) / n;
+      Isometry3d T = Isometry3d::Identity();
+      T.translation() = A.translation() + s * (B.translation() - A.translation());
+      T.linear() = qa.slerp(s, qb).toRotationMatrix();
+      out.push_back(T);
+    }
+  }
+  out.push_back(T_tracker_work * waypoints.back());
+  return out;
+}
 
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
@@ -75,6 +99,18 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   }
   sc.finish();
   s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
+  if (c.has("given_path")) {
+    auto g = c.section("given_path");
+    s.given_path_spacing_m =
+        1e-3 * g.number("spacing_mm", 1e3 * s.given_path_spacing_m, 0.1, 100.0);
+    for (auto w : g.sections("waypoints")) {
+      s.given_path.push_back(
+          pose_xyz_rpy(w, "xyz_mm", "rpy_deg", Vector3d::Zero(), Vector3d::Zero()));
+      w.finish();
+    }
+    if (s.given_path.size() < 2) g.error("waypoints", "expected at least two waypoints");
+    g.finish();
+  }
   s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);
   s.correction_window_m =
       1e-3 * c.number("correction_window_mm", 1e3 * s.correction_window_m, 1.0, 5000.0);
@@ -110,7 +146,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   frames.T_flange_tcp = setup_.T_flange_tcp;
   const Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
   auto measure_work = [&](const std::string& stage_name) -> Isometry3d {
-    const hal::RigidBodySample s = tracker_.measure(setup_.work_body, 0.3);
+    const hal::RigidBodySample s = tracker_.measure(setup_.work_body, kWorkMeasureSeconds);
     note_time(s.time_s);
     if (!s.valid) {
       throw StageError(stage_name,
@@ -190,119 +226,135 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
     const Isometry3d& T_tracker_base = r.robot_calibration.T_tracker_base;
 
-    stage("teach", false, [&] {
-      if (demonstration_done) {
-        while (!demonstration_done()) {
-          const hal::TrackerFrame f = tracker_.next_frame();
-          note_time(f.time_s);
-          r.pen.push_back(f.body(setup_.pen_body));
+    if (!setup_.given_path.empty()) {
+      // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
+      // placed where the tracker sees it and sampled every given_path_spacing.
+      stage("given path", true, [&] {
+        if (setup_.work_body.empty())
+          throw StageError("given path", "a given path needs the tracked work body (work_body)");
+        r.T_tracker_work_teach = measure_work("given path");
+        r.targets = sample_waypoints(r.T_tracker_work_teach, setup_.given_path,
+                                     setup_.given_path_spacing_m);
+        for (const auto& T : r.targets) {
+          r.reconstructed.push_back(T.translation());
+          r.normals.push_back(-T.linear().col(2));
         }
-      } else {
-        // A real cell: the tracking system records a take; the demonstration is the frames
-        // that carry its recording flag.
-        try {
-          tracker_.start_recording();
-        } catch (const std::exception& e) {
-          throw StageError("teach", e.what());
-        }
-        double first = -1.0;
-        bool began = false;
-        for (;;) {
-          const hal::TrackerFrame f = tracker_.next_frame();
-          note_time(f.time_s);
-          if (first < 0.0) first = f.time_s;
-          if (f.recording) {
-            began = true;
+      });
+    } else {
+      stage("teach", false, [&] {
+        if (demonstration_done) {
+          while (!demonstration_done()) {
+            const hal::TrackerFrame f = tracker_.next_frame();
+            note_time(f.time_s);
             r.pen.push_back(f.body(setup_.pen_body));
-          } else if (began) {
-            break;
-          } else if (f.time_s - first > kRecordingStartTimeout) {
-            throw StageError("teach", "the tracker has not started recording " +
-                                          std::to_string(kRecordingStartTimeout) +
-                                          " s after StartRecording");
           }
-          if (f.time_s - first > kDemonstrationTimeout)
-            throw StageError("teach", "the demonstration has not ended after " +
-                                          std::to_string(kDemonstrationTimeout) + " s");
+        } else {
+          // A real cell: the tracking system records a take; the demonstration is the frames
+          // that carry its recording flag.
+          try {
+            tracker_.start_recording();
+          } catch (const std::exception& e) {
+            throw StageError("teach", e.what());
+          }
+          double first = -1.0;
+          bool began = false;
+          for (;;) {
+            const hal::TrackerFrame f = tracker_.next_frame();
+            note_time(f.time_s);
+            if (first < 0.0) first = f.time_s;
+            if (f.recording) {
+              began = true;
+              r.pen.push_back(f.body(setup_.pen_body));
+            } else if (began) {
+              break;
+            } else if (f.time_s - first > kRecordingStartTimeout) {
+              throw StageError("teach", "the tracker has not started recording " +
+                                            std::to_string(kRecordingStartTimeout) +
+                                            " s after StartRecording");
+            }
+            if (f.time_s - first > kDemonstrationTimeout)
+              throw StageError("teach", "the demonstration has not ended after " +
+                                            std::to_string(kDemonstrationTimeout) + " s");
+          }
         }
-      }
-      if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
-      if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
-    });
-    stage("filter", true, [&] {
-      r.demonstrated = tip_path(r.pen, setup_.pen_tip_offset);
-      r.filtered = smooth_path(r.demonstrated, params_.filter);
-    });
-    stage("segment", true, [&] {
-      r.resampled = resample(r.filtered.positions, params_.resample.spacing_m);
-      r.segments = segment_and_classify(r.resampled, params_.segment, params_.classify);
-    });
-    stage("reconstruct path", true, [&] {
-      r.path_reconstructed = reconstruct_path(r.resampled, r.segments, params_.reconstruct);
-    });
-    stage("scan planning", true, [&] {
-      r.scan_targets = plan_scans(r.path_reconstructed, T_tracker_base.translation(),
-                                  T_tracker_base.linear().col(2), params_.scan);
-    });
-    Points merged;
-    stage("scan", false, [&] {
-      const Isometry3d T_flange_scanner =
-          measure_flange_scanner(robot_, tracker_, T_tracker_base, setup_.scanner);
-      std::vector<Isometry3d> flange;
-      reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
-                           params_.scan.standoff_m, flange);
-      r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
-      merged = merge_scans(r.scans, params_.scan);
-    });
-    const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
-    stage("cloud", true, [&] {
-      r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, params_.cloud);
-    });
-    stage("registration", true, [&] {
-      double none_median = 0.0;
-      if (!params_.registration.none)
-        r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
-      if (params_.registration.none) {
-        // No edge to register to: the path must at least lie on the scanned surface.
-        r.registration.T = Isometry3d::Identity();
-        const auto [rms, median] = nearest_distances(r.path_reconstructed, r.cloud.points);
-        r.registration.rms_m = rms;
-        r.registration.starts = 0;
-        none_median = median;
-      } else if (params_.registration.direction_space) {
-        r.registration = register_path_directions(
-            r.path_reconstructed, r.edges,
-            edge_directions(r.cloud, params_.cloud.curvature_radius_m), params_.registration);
-      } else {
-        r.registration = register_path(r.path_reconstructed, r.edges, params_.registration);
-      }
-      // The scan must confirm the path: an ICP that ends far from the edge points (a wrong
-      // edge, a scan the corner projection does not fit) is not applied, and the path-only
-      // reconstruction goes on unfused.
-      r.registration_accepted = params_.registration.none
-                                    ? none_median <= params_.registration.max_pair_distance_m
-                                    : r.registration.rms_m <= params_.registration.accept_rms_m;
-      if (!r.registration_accepted) r.registration.T = Isometry3d::Identity();
-      for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
-    });
-    stage("reconstruct", true, [&] {
-      // Unfused when the registration was not accepted: the scan did not confirm the path.
-      r.reconstructed =
-          setup_.surface_fusion && r.registration_accepted
-              ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points, params_.fusion)
-              : r.registered;
-    });
-    stage("target frames", true, [&] {
-      r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
-                               (scanner_origin - pca(r.reconstructed).mean).normalized());
-      r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
-      ContactFrameOptions co;
-      co.direction_window_m = params_.frames.direction_window_m;
-      if (params_.frames.symmetric_tool) co.fixed_x = pca(r.reconstructed).axes.col(0);
-      r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals, co)
-                                      : non_contact_frames(r.reconstructed, r.normals,
-                                                           T_tracker_base.translation());
-    });
+        if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
+        if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
+      });
+      stage("filter", true, [&] {
+        r.demonstrated = tip_path(r.pen, setup_.pen_tip_offset);
+        r.filtered = smooth_path(r.demonstrated, params_.filter);
+      });
+      stage("segment", true, [&] {
+        r.resampled = resample(r.filtered.positions, params_.resample.spacing_m);
+        r.segments = segment_and_classify(r.resampled, params_.segment, params_.classify);
+      });
+      stage("reconstruct path", true, [&] {
+        r.path_reconstructed = reconstruct_path(r.resampled, r.segments, params_.reconstruct);
+      });
+      stage("scan planning", true, [&] {
+        r.scan_targets = plan_scans(r.path_reconstructed, T_tracker_base.translation(),
+                                    T_tracker_base.linear().col(2), params_.scan);
+      });
+      Points merged;
+      stage("scan", false, [&] {
+        const Isometry3d T_flange_scanner =
+            measure_flange_scanner(robot_, tracker_, T_tracker_base, setup_.scanner);
+        std::vector<Isometry3d> flange;
+        reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
+                             params_.scan.standoff_m, flange);
+        r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
+        merged = merge_scans(r.scans, params_.scan);
+      });
+      const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
+      stage("cloud", true, [&] {
+        r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, params_.cloud);
+      });
+      stage("registration", true, [&] {
+        double none_median = 0.0;
+        if (!params_.registration.none)
+          r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m);
+        if (params_.registration.none) {
+          // No edge to register to: the path must at least lie on the scanned surface.
+          r.registration.T = Isometry3d::Identity();
+          const auto [rms, median] = nearest_distances(r.path_reconstructed, r.cloud.points);
+          r.registration.rms_m = rms;
+          r.registration.starts = 0;
+          none_median = median;
+        } else if (params_.registration.direction_space) {
+          r.registration = register_path_directions(
+              r.path_reconstructed, r.edges,
+              edge_directions(r.cloud, params_.cloud.curvature_radius_m), params_.registration);
+        } else {
+          r.registration = register_path(r.path_reconstructed, r.edges, params_.registration);
+        }
+        // The scan must confirm the path: an ICP that ends far from the edge points (a wrong
+        // edge, a scan the corner projection does not fit) is not applied, and the path-only
+        // reconstruction goes on unfused.
+        r.registration_accepted = params_.registration.none
+                                      ? none_median <= params_.registration.max_pair_distance_m
+                                      : r.registration.rms_m <= params_.registration.accept_rms_m;
+        if (!r.registration_accepted) r.registration.T = Isometry3d::Identity();
+        for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
+      });
+      stage("reconstruct", true, [&] {
+        // Unfused when the registration was not accepted: the scan did not confirm the path.
+        r.reconstructed =
+            setup_.surface_fusion && r.registration_accepted
+                ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points, params_.fusion)
+                : r.registered;
+      });
+      stage("target frames", true, [&] {
+        r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
+                                 (scanner_origin - pca(r.reconstructed).mean).normalized());
+        r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
+        ContactFrameOptions co;
+        co.direction_window_m = params_.frames.direction_window_m;
+        if (params_.frames.symmetric_tool) co.fixed_x = pca(r.reconstructed).axes.col(0);
+        r.targets = setup_.contact_task ? contact_frames(r.reconstructed, r.normals, co)
+                                        : non_contact_frames(r.reconstructed, r.normals,
+                                                             T_tracker_base.translation());
+      });
+    }
     std::vector<Isometry3d> test_targets;
     stage("program", true, [&] {
       // Every target must be reachable before anything moves, the final ones too. The contact
@@ -342,7 +394,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         } catch (const StageError& e) {
           if (first_error.empty()) first_error = e.what();
         }
-        if (!setup_.contact_task) break;  // a non-contact frame's turn is chosen by §6.6
+        // A non-contact frame's turn is chosen by §6.6; a given path's is given.
+        if (!setup_.contact_task || !setup_.given_path.empty()) break;
       }
       if (!feasible) throw StageError("program", first_error.substr(first_error.find(':') + 2));
       r.joint_margin_rad = best;

@@ -92,8 +92,9 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
     << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3) << "}"
     << ", \"registration\": {\"method\": "
-    << (p.registration.none ? "\"none\""
-                            : p.registration.direction_space ? "\"direction\"" : "\"location\"")
+    << (p.registration.none              ? "\"none\""
+        : p.registration.direction_space ? "\"direction\""
+                                         : "\"location\"")
     << ", \"max_iterations\": " << p.registration.max_iterations
     << ", \"initial_angle_deg\": " << num(p.registration.initial_angle_rad * deg)
     << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3) << "}"
@@ -388,6 +389,31 @@ void read_truth(const std::string& file, sim::TaskCurve& curve, sim::TaskCurve& 
 }
 }  // namespace
 
+namespace {
+// The true curve of a given path (calibration.given_path): its waypoints placed by the work
+// body's true pose, every millimetre; normals the tool axis reversed.
+sim::TaskCurve given_path_truth(const sim::World& world, const sim::GroundTruth& truth,
+                                const std::vector<Eigen::Isometry3d>& waypoints) {
+  const Eigen::Isometry3d T = truth.T_tracker_world() * world.body_pose(world.body_id("work"));
+  sim::TaskCurve c;
+  c.name = "given_path";
+  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
+    const Eigen::Isometry3d A = T * waypoints[k], B = T * waypoints[k + 1];
+    const int n =
+        std::max(1, static_cast<int>(std::ceil((B.translation() - A.translation()).norm() / 1e-3)));
+    const Eigen::Quaterniond qa(A.linear()), qb(B.linear());
+    for (int i = 0; i < n; ++i) {
+      const double s = static_cast<double>(i) / n;
+      c.points.push_back(A.translation() + s * (B.translation() - A.translation()));
+      c.normals.push_back(-(qa.slerp(s, qb) * Eigen::Vector3d::UnitZ()));
+    }
+  }
+  c.points.push_back((T * waypoints.back()).translation());
+  c.normals.push_back(-(T * waypoints.back()).linear().col(2));
+  return c;
+}
+}  // namespace
+
 int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const RunOptions& opt) {
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
@@ -446,7 +472,9 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     }
   } else if (world) {
     const sim::GroundTruth truth(world);
-    curve = truth.curve(ls.cell.task);
+    const bool given = !ls.setup.given_path.empty();
+    curve =
+        given ? given_path_truth(*world, truth, ls.setup.given_path) : truth.curve(ls.cell.task);
     sim::Operator op(world, ls.operator_settings);
     // The pen lies beside the table until the operator picks it up to teach.
     const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
@@ -465,7 +493,8 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     std::function<bool()> done = [&] { return op.done(); };
     if (record) done = drivers::record_demonstration_done(*tracker, done);
     r = pipeline.run(done, &rec);
-    curve_now = truth.curve(ls.cell.task);  // where the object is now
+    curve_now = given ? given_path_truth(*world, truth, ls.setup.given_path)
+                      : truth.curve(ls.cell.task);  // where the object is now
     if (record)
       write_truth((fs::path(opt.record_dir) / "truth.rec").string(), curve, curve_now, rec);
   } else {

@@ -46,6 +46,11 @@ struct PipelineSetup {
   /// `work_body`: the tracked work object (eq. 7.1/7.4: T_T^Wnew (T_T^Wold)⁻¹ moves the program
   /// with it). Measured at the end of teaching and again before the test run; empty: not used.
   std::string work_body = "work";
+  /// `given_path`: instead of teaching, scanning and fusing, the robot executes these TCP
+  /// waypoints (T_work_tcp, the work body's frame; thesis §8.1's test path), sampled every
+  /// `spacing_mm`; the test run, local correction and final run follow as usual.
+  std::vector<Eigen::Isometry3d> given_path;
+  double given_path_spacing_m = 2e-3;
 };
 
 /// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`):
