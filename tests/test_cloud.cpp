@@ -148,3 +148,28 @@ TEST(Cloud, BadInputIsAClearError) {
   EXPECT_THROW(core::contact_frames(line, {Vector3d::UnitX(), Vector3d::UnitX()}),
                core::StageError);
 }
+
+TEST(CloudProcessing, CornerPointsRefitAwayFromTheMlsRoundingLoseTheirBias) {
+  // Noise-free faces: MLS (10 mm) still rounds the corner, and face planes fitted across the
+  // rounded band put the corner off the true edge; refitted without the points within 10 mm
+  // of the first edge line, the planes meet on it.
+  std::mt19937_64 rng(5);
+  const core::Points scan = tracetwin::testing::box_scan(kScanner, 0.0, 0.0, rng);
+  const core::SurfaceCloud c =
+      core::process_cloud(scan, kScanner, top_front_edge(), core::CloudParams{});
+  auto mean_offset = [&](double exclude) {
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& p : core::corner_points(c, 20e-3, exclude)) {
+      if (std::abs(p.x()) > 0.09 || edge_distance(p) > 5e-3) continue;
+      sum += edge_distance(p);
+      ++n;
+    }
+    return n > 0 ? sum / n : 1.0;
+  };
+  const double plain = mean_offset(0.0), refit = mean_offset(10e-3);
+  std::cout << "corner points to the true edge, mean: " << plain * 1e3 << " mm, refitted "
+            << refit * 1e3 << " mm\n";
+  EXPECT_LT(refit, 0.5 * plain);
+  EXPECT_LT(refit, 0.3e-3);
+}

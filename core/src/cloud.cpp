@@ -138,7 +138,7 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   return out;
 }
 
-Points corner_points(const SurfaceCloud& cloud, double radius_m) {
+Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m) {
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
   st.setInputCloud(s);
@@ -196,10 +196,35 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m) {
     double d1, d2;
     plane(f1, n1, d1);
     plane(f2, n2, d2);
-    const Vector3d dir = n1.cross(n2);
+    Vector3d dir = n1.cross(n2);
     if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
       out.push_back(e);
       continue;
+    }
+    if (exclude_m > 0.0) {
+      // Refit each face on its points away from the (first) edge line: outside MLS's rounding.
+      Eigen::Matrix3d A0;
+      A0 << n1.transpose(), n2.transpose(), dir.transpose();
+      const Vector3d on = A0.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e)));
+      const Vector3d u = dir.normalized();
+      auto far = [&](const std::vector<int>& m) {
+        std::vector<int> keep;
+        for (int k : m) {
+          const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
+          if ((q - q.dot(u) * u).norm() >= exclude_m) keep.push_back(k);
+        }
+        return keep;
+      };
+      const std::vector<int> g1 = far(f1), g2 = far(f2);
+      if (g1.size() >= 5 && g2.size() >= 5) {
+        plane(g1, n1, d1);
+        plane(g2, n2, d2);
+        dir = n1.cross(n2);
+        if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
+          out.push_back(e);
+          continue;
+        }
+      }
     }
     // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
     Eigen::Matrix3d A;

@@ -74,6 +74,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       mm(cl, "curvature_radius_mm", p.cloud.curvature_radius_m, 0.5, 200.0);
   p.cloud.edge_fraction = cl.number("edge_fraction", p.cloud.edge_fraction, 0.001, 1.0);
   p.cloud.corner_radius_m = mm(cl, "corner_radius_mm", p.cloud.corner_radius_m, 0.5, 200.0);
+  p.cloud.corner_exclude_m = mm(cl, "corner_exclude_mm", p.cloud.corner_exclude_m, 0.0, 200.0);
   cl.finish();
 
   auto rg = s.section("registration");

@@ -94,6 +94,30 @@ core::Points positions(const std::vector<Eigen::Isometry3d>& T) {
 }
 }  // namespace
 
+// The mean signed offset of `points` from the curve, along its normal and binormal.
+void add_offsets(ErrorStats& e, const core::Points& points, const sim::TaskCurve& truth) {
+  if (!e.present || points.empty() || truth.points.size() < 2) return;
+  double n_sum = 0.0, b_sum = 0.0;
+  for (const auto& p : points) {
+    const core::PolylinePoint c = core::closest_on_polyline(p, truth.points);
+    std::size_t i = 0;
+    double best = 1e18;
+    for (std::size_t k = 0; k < truth.points.size(); ++k) {
+      const double d = (truth.points[k] - c.point).squaredNorm();
+      if (d < best) best = d, i = k;
+    }
+    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(truth.points.size() - 1, i + 1);
+    const Eigen::Vector3d t = (truth.points[b] - truth.points[a]).normalized();
+    const Eigen::Vector3d n = truth.normals[i];
+    const Eigen::Vector3d d = p - c.point;
+    n_sum += d.dot(n);
+    b_sum += d.dot(t.cross(n).normalized());
+  }
+  e.offset_present = true;
+  e.offset_normal_mm = 1e3 * n_sum / static_cast<double>(points.size());
+  e.offset_binormal_mm = 1e3 * b_sum / static_cast<double>(points.size());
+}
+
 Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p,
                     const sim::TaskCurve* truth_now_p, const TruthRecorder& rec,
                     double test_offset_m, const Expectations& expect) {
@@ -117,6 +141,9 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p
       if (c.distance_m < 5e-3) near.push_back(e);
     }
     ev.scan_edges = error_stats(near, truth.points);
+    add_offsets(ev.path_only, r.path_reconstructed, truth);
+    add_offsets(ev.registered, r.registered, truth);
+    add_offsets(ev.scan_edges, near, truth);
     if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
       ev.executed_initial = error_stats(it->second, offset_truth);
     if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())

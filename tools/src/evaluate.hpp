@@ -18,6 +18,11 @@ namespace tracetwin::tools {
 struct ErrorStats {
   bool present = false;
   double max_mm = 0.0, mean_mm = 0.0, rms_mm = 0.0;
+  /// The mean signed offset from the reference curve (points minus their closest curve
+  /// points), split along the curve's normal and its binormal (tangent × normal), mm: a bias
+  /// shows here where max/mean/rms only show a size. Only set by evaluate() for paths.
+  bool offset_present = false;
+  double offset_normal_mm = 0.0, offset_binormal_mm = 0.0;
   std::size_t points = 0;
   std::vector<double> arc_mm, error_mm;  ///< per point, for the report's plots
 };

@@ -49,6 +49,14 @@ std::string stats_json(const ErrorStats& e) {
   return "{\"max_mm\": " + num(e.max_mm) + ", \"mean_mm\": " + num(e.mean_mm) +
          ", \"rms_mm\": " + num(e.rms_mm) + ", \"points\": " + std::to_string(e.points) + "}";
 }
+// An intermediate stage's figures with its mean signed offset from the truth (a bias).
+std::string stage_json(const ErrorStats& e) {
+  std::string s = stats_json(e);
+  if (!e.present || !e.offset_present) return s;
+  s.pop_back();
+  return s + ", \"offset_normal_mm\": " + num(e.offset_normal_mm) +
+         ", \"offset_binormal_mm\": " + num(e.offset_binormal_mm) + "}";
+}
 std::string vec_mm(const Eigen::Vector3d& v) {
   std::ostringstream o;
   o << '[' << num(v.x() * 1e3) << ", " << num(v.y() * 1e3) << ", " << num(v.z() * 1e3) << ']';
@@ -90,7 +98,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"mls_order\": " << p.cloud.mls_order
     << ", \"curvature_radius_mm\": " << num(p.cloud.curvature_radius_m * 1e3)
     << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
-    << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3) << "}"
+    << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3)
+    << ", \"corner_exclude_mm\": " << num(p.cloud.corner_exclude_m * 1e3) << "}"
     << ", \"registration\": {\"method\": "
     << (p.registration.none              ? "\"none\""
         : p.registration.direction_space ? "\"direction\""
@@ -138,9 +147,9 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n  \"metrics\": {\n    \"demonstrated\": " << stats_json(ev.demonstrated)
     << ",\n    \"reconstructed\": " << stats_json(ev.reconstructed)
     << ",\n    \"stages\": {\"filtered\": " << stats_json(ev.filtered)
-    << ", \"path_only\": " << stats_json(ev.path_only)
-    << ", \"registered\": " << stats_json(ev.registered)
-    << ", \"scan_edges_within_5mm\": " << stats_json(ev.scan_edges) << "}"
+    << ", \"path_only\": " << stage_json(ev.path_only)
+    << ", \"registered\": " << stage_json(ev.registered)
+    << ", \"scan_edges_within_5mm\": " << stage_json(ev.scan_edges) << "}"
     << ",\n    \"executed_initial\": " << stats_json(ev.executed_initial)
     << ",\n    \"executed_corrected\": " << stats_json(ev.executed_corrected)
     << ",\n    \"orientation\": "

@@ -27,6 +27,9 @@ struct CloudParams {
   /// about its radius of an edge; planes fitted closer than that tilt (at 8 mm with a 10 mm MLS
   /// radius the corner sat 4.5 mm inside a face seen at 63°; at 20 mm, 0.2 mm: test_scanning).
   double corner_radius_m = 20e-3;
+  /// `corner_exclude_mm`: corner_points refits the face planes without the points this close
+  /// to the edge line (0: off).
+  double corner_exclude_m = 0.0;
 };
 
 /// A processed scan in the tracker frame.
@@ -50,7 +53,10 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// and the point is projected onto the planes' intersection line. Where no two faces are found
 /// (a crease too soft, a border) the point is kept as it is. MLS rounds an edge, so the raw
 /// edge band lies inside the corner; the projected points lie on it.
-Points corner_points(const SurfaceCloud& cloud, double radius_m);
+/// exclude_m > 0: the face points within exclude_m of the first intersection line are dropped
+/// and both planes refitted (MLS rounds the faces within about its radius of the edge, which
+/// tilts planes fitted across that band).
+Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m = 0.0);
 
 /// Edge directions (thesis §6.4, "direction space"): at every edge point (in the order of
 /// edge_points()), d_s = n × c, c the principal curvature direction, taken as the direction
