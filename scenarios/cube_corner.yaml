@@ -1,4 +1,4 @@
-# STATUS (session 2): completes; misses the issue's execution bounds (see issue 9's note).
+# STATUS (session 3): completes; misses the issue's execution bounds (see issue 9's note).
 # cube_corner: two perpendicular top edges of the 100 mm cube meeting at a corner: exercises
 # segmentation at a 90° corner, two straight segments, and registration to two edges.
 name: cube_corner

@@ -1,4 +1,4 @@
-# STATUS (session 2): completes; misses the issue's execution bounds (see issue 9's note).
+# STATUS (session 3): completes; misses the issue's execution bounds (see issue 9's note).
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc

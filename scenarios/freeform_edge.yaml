@@ -1,4 +1,4 @@
-# STATUS (session 2): completes; misses the issue's execution and orientation bounds (see
+# STATUS (session 3): completes; misses the issue's execution and orientation bounds (see
 # issue 9's note).
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).

@@ -1,4 +1,4 @@
-# STATUS (session 2): completes; misses the issue's execution bounds (see issue 9's note).
+# STATUS (session 3): completes; misses the issue's execution bounds (see issue 9's note).
 # moved_workpiece: box_edge, but once the program is made the operator moves the work object
 # (80 mm and 12 degrees on the table) before the test run: exercises the work body's tracking
 # and eq. 7.4's T_T^Wnew (T_T^Wold)^-1 (thesis §7.1).

@@ -114,6 +114,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);
   p.scan.measure_s = sc.number("measure_s", p.scan.measure_s, 0.001, 60.0);
+  p.scan.frames_per_scan =
+      static_cast<int>(sc.integer("frames_per_scan", p.scan.frames_per_scan, 1, 100));
   p.scan.merge_icp = sc.boolean("merge_icp", p.scan.merge_icp);
   p.scan.merge_max_pair_m = mm(sc, "merge_max_pair_mm", p.scan.merge_max_pair_m, 0.1, 1000.0);
   sc.finish();

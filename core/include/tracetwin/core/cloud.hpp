@@ -28,8 +28,9 @@ struct CloudParams {
   /// radius the corner sat 4.5 mm inside a face seen at 63°; at 20 mm, 0.2 mm: test_scanning).
   double corner_radius_m = 20e-3;
   /// `corner_exclude_mm`: corner_points refits the face planes without the points this close
-  /// to the edge line (0: off).
-  double corner_exclude_m = 0.0;
+  /// to the edge line (0: off). About 1.2 MLS radii: on box_edge the corner points' 0.43 mm
+  /// offset across the edge drops to 0.09 mm (metrics.stages.scan_edges_within_5mm).
+  double corner_exclude_m = 12e-3;
 };
 
 /// A processed scan in the tracker frame.

@@ -31,6 +31,10 @@ struct ScanParams {
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
   bool merge_icp = true;              ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
   double merge_max_pair_m = 10e-3;    ///< `merge_max_pair_mm`: pairs farther apart are ignored
+  /// `frames_per_scan`: depth frames averaged per pixel at each scan pose (a pixel counts when
+  /// valid in at least half of them); the Kinect's noise is drawn anew every frame. Five (1/6 s
+  /// at 30 Hz): box_edge's registered path 0.55 -> 0.31 mm mean error (with corner_exclude).
+  int frames_per_scan = 5;
 };
 
 /// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
