@@ -42,15 +42,18 @@
       <geom name="table_top" type="box" size="0.3 0.45 0.025" material="table"/>
     </body>
 
-    <!-- Work-object platform on the table, moved by the scenario (mocap). Four markers with
-         all pairwise distances different (160.1 ... 360.7 mm). -->
+    <!-- Work-object platform on the table, moved by the scenario (mocap). Four markers near
+         its corners, 20 mm up, clear of every workpiece's footprint (a marker next to or half
+         inside a workpiece is partly hidden and its centroid biased, thesis §4: the platform's
+         pose was 0.74 mm off at 300 mm with the old layout), all pairwise distances different
+         (205.1 ... 403.1 mm, at least 9.6 mm apart). -->
     <body name="work" mocap="true" pos="0.65 0 0.30">
       <geom name="work_plate" type="box" size="0.15 0.15 0.005" pos="0 0 0.005" rgba="0.3 0.3 0.35 1"/>
       <site name="work_frame" pos="0 0 0.01" size="0.005"/>
-      <geom name="work_m1" class="marker" pos="0.13 0.13 0.02"/>
-      <geom name="work_m2" class="marker" pos="-0.13 0.07 0.02"/>
-      <geom name="work_m3" class="marker" pos="-0.12 -0.13 0.02"/>
-      <geom name="work_m4" class="marker" pos="0.04 -0.125 0.02"/>
+      <geom name="work_m1" class="marker" pos="0.145 0.14 0.03"/>
+      <geom name="work_m2" class="marker" pos="-0.14 0.10 0.03"/>
+      <geom name="work_m3" class="marker" pos="-0.145 -0.14 0.03"/>
+      <geom name="work_m4" class="marker" pos="0.06 -0.145 0.03"/>
       <!-- The workpiece stands on the plate (its frame: bottom centre, z up). sim::World maps
            workpiece.xml to the file the scenario names. -->
       <body name="workpiece" pos="0 0 0.01">

@@ -1,7 +1,5 @@
-# STATUS (session 3): completes. Tracker-measured (as the thesis measured): test run 1.55 / 0.71
-# mm, corrected 0.66 / 0.17 mm (thesis 1.1 / 0.4); against the truth 1.80 / 1.11 -> 1.59 /
-# 0.78 mm, because the tracker's work-body pose (which places the path) is itself 0.74 mm off
-# at the path's ends (a bias: measuring it 2 s instead of 0.3 s changes nothing).
+# STATUS (session 3): completes; truth 1.37 / 0.72 mm (test run) -> 1.08 / 0.34 mm (corrected),
+# the max just over issue 9's 1.0 mm (thesis 1.1 / 0.4, measured with its tracker).
 # two_segment_test_path: thesis §8.1, Fig. 8.1: a synthetic test path of two straight segments
 # (590 mm together) with translations in all three directions and turns about two axes, given
 # to the robot instead of taught. The robot executes it, the tracker records the TCP, the local
