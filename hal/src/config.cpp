@@ -1,4 +1,5 @@
 #include "tracetwin/hal/config.hpp"
+#include "tracetwin/hal/types.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -481,6 +482,19 @@ void ConfigSection::finish() const {
     }
     impl_->state->diagnostics->add(std::move(i));
   }
+}
+
+void read_intrinsics(ConfigSection& s, CameraIntrinsics& in) {
+  in.width = static_cast<int>(s.integer("width", in.width, 16, 4096));
+  in.height = static_cast<int>(s.integer("height", in.height, 16, 4096));
+  in.fx = s.number("fx", in.fx, 1.0, 1e5);
+  in.fy = s.number("fy", in.fx, 1.0, 1e5);
+  in.cx = s.number("cx", 0.5 * in.width - 0.5, 0.0, static_cast<double>(in.width));
+  in.cy = s.number("cy", 0.5 * in.height - 0.5, 0.0, static_cast<double>(in.height));
+  in.min_depth_m = s.number("min_depth_m", in.min_depth_m, 0.0, 100.0);
+  in.max_depth_m = s.number("max_depth_m", in.max_depth_m, 0.0, 100.0);
+  if (in.max_depth_m <= in.min_depth_m)
+    s.error("max_depth_m", "expected max_depth_m > min_depth_m");
 }
 
 }  // namespace tracetwin::hal

@@ -12,20 +12,11 @@ namespace tracetwin::sim {
 KinectSettings load_kinect_settings(hal::ConfigSection s) {
   KinectSettings k;
   auto& in = k.intrinsics;
-  in.width = static_cast<int>(s.integer("width", in.width, 16, 4096));
-  in.height = static_cast<int>(s.integer("height", in.height, 16, 4096));
-  in.fx = s.number("fx", in.fx, 1.0, 1e5);
-  in.fy = s.number("fy", in.fx, 1.0, 1e5);
-  in.cx = s.number("cx", 0.5 * in.width - 0.5, 0.0, static_cast<double>(in.width));
-  in.cy = s.number("cy", 0.5 * in.height - 0.5, 0.0, static_cast<double>(in.height));
+  hal::read_intrinsics(s, in);
   if (in.fx != in.fy) {
     s.error("fy", "the simulated camera renders square pixels: expected fy equal to fx (" +
                       std::to_string(in.fx) + ")");
   }
-  in.min_depth_m = s.number("min_depth_m", in.min_depth_m, 0.0, 100.0);
-  in.max_depth_m = s.number("max_depth_m", in.max_depth_m, 0.0, 100.0);
-  if (in.max_depth_m <= in.min_depth_m)
-    s.error("max_depth_m", "expected max_depth_m > min_depth_m");
   k.baseline_m = 1e-3 * s.number("baseline_mm", 1e3 * k.baseline_m, 1.0, 1000.0);
   k.doff = s.number("doff", k.doff, 100.0, 5000.0);
   k.frame_rate_hz = s.number("frame_rate_hz", k.frame_rate_hz, 0.1, 1000.0);

@@ -16,16 +16,9 @@ FreenectSettings load_freenect_settings(hal::ConfigSection s) {
   FreenectSettings f;
   auto& K = f.intrinsics;
   f.index = static_cast<int>(s.integer("index", f.index, 0, 16));
-  K.width = static_cast<int>(s.integer("width", K.width, 1, 4096));
-  K.height = static_cast<int>(s.integer("height", K.height, 1, 4096));
+  hal::read_intrinsics(s, K);
   if (K.width != 640 || K.height != 480)
     s.error("width", "libfreenect's depth stream is 640x480 (the medium resolution)");
-  K.fx = s.number("fx", K.fx, 1.0, 1e4);
-  K.fy = s.number("fy", K.fy, 1.0, 1e4);
-  K.cx = s.number("cx", K.cx, 0.0, 4096.0);
-  K.cy = s.number("cy", K.cy, 0.0, 4096.0);
-  K.min_depth_m = s.number("min_depth_m", K.min_depth_m, 0.0, 20.0);
-  K.max_depth_m = s.number("max_depth_m", K.max_depth_m, 0.0, 20.0);
   f.baseline_m = 1e-3 * s.number("baseline_mm", 1e3 * f.baseline_m, 1.0, 500.0);
   f.doff = s.number("doff", f.doff, 100.0, 5000.0);
   f.timeout_s = s.number("timeout_s", f.timeout_s, 0.01, 600.0);

@@ -104,6 +104,10 @@ class Out {
     put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
     f_.write(s.data(), static_cast<std::streamsize>(s.size()));
   }
+  void strings(const std::vector<std::string>& v) {
+    put<std::uint32_t>(static_cast<std::uint32_t>(v.size()));
+    for (const auto& s : v) str(s);
+  }
   void vec(const Eigen::VectorXd& v) {
     put<std::uint32_t>(static_cast<std::uint32_t>(v.size()));
     for (Eigen::Index i = 0; i < v.size(); ++i) put<double>(v[i]);
@@ -156,6 +160,11 @@ class In {
     std::string s(n, '\0');
     f_.read(s.data(), n);
     return s;
+  }
+  std::vector<std::string> strings() {
+    std::vector<std::string> v(get<std::uint32_t>());
+    for (auto& s : v) s = str();
+    return v;
   }
   Eigen::VectorXd vec() {
     Eigen::VectorXd v(get<std::uint32_t>());
@@ -276,9 +285,7 @@ class RecordingTracker final : public hal::Tracker {
   RecordingTracker(std::unique_ptr<hal::Tracker> inner, const std::string& file)
       : inner_(std::move(inner)), out_(std::make_shared<Out>(file)) {
     out_->begin(kBodyNames);
-    const auto names = inner_->body_names();
-    out_->put<std::uint32_t>(static_cast<std::uint32_t>(names.size()));
-    for (const auto& n : names) out_->str(n);
+    out_->strings(inner_->body_names());
     out_->begin(kRate);
     out_->put<double>(inner_->rate_hz());
   }
@@ -314,8 +321,7 @@ class ReplayTracker final : public hal::Tracker {
  public:
   explicit ReplayTracker(const std::string& file) : in_(std::make_shared<In>(file)) {
     in_->expect(kBodyNames);
-    const auto n = in_->get<std::uint32_t>();
-    for (std::uint32_t k = 0; k < n; ++k) names_.push_back(in_->str());
+    names_ = in_->strings();
     in_->expect(kRate);
     rate_ = in_->get<double>();
   }
@@ -413,9 +419,7 @@ class RecordingRobot final : public hal::Robot {
   RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file)
       : inner_(std::move(inner)), out_(std::make_unique<Out>(file)) {
     out_->begin(kJointNames);
-    const auto names = inner_->joint_names();
-    out_->put<std::uint32_t>(static_cast<std::uint32_t>(names.size()));
-    for (const auto& n : names) out_->str(n);
+    out_->strings(inner_->joint_names());
     out_->begin(kLower);
     out_->vec(inner_->lower_limits_rad());
     out_->begin(kUpper);
@@ -500,8 +504,7 @@ class ReplayRobot final : public hal::Robot {
  public:
   explicit ReplayRobot(const std::string& file) : in_(std::make_unique<In>(file)) {
     in_->expect(kJointNames);
-    const auto n = in_->get<std::uint32_t>();
-    for (std::uint32_t k = 0; k < n; ++k) names_.push_back(in_->str());
+    names_ = in_->strings();
     in_->expect(kLower);
     lower_ = in_->vec();
     in_->expect(kUpper);
@@ -521,8 +524,7 @@ class ReplayRobot final : public hal::Robot {
     in_->expect(kJointState);
     hal::JointState s;
     s.time_s = in_->get<double>();
-    const auto n = in_->get<std::uint32_t>();
-    for (std::uint32_t k = 0; k < n; ++k) s.names.push_back(in_->str());
+    s.names = in_->strings();
     s.position_rad = in_->vec();
     s.velocity_rad_s = in_->vec();
     return s;

@@ -119,4 +119,9 @@ class ConfigSection {
   std::shared_ptr<Impl> impl_;
 };
 
+struct CameraIntrinsics;
+/// A depth camera's `width height fx fy cx cy min_depth_m max_depth_m` (cx, cy default to the
+/// image centre; max_depth_m must exceed min_depth_m), over the values in `k`.
+void read_intrinsics(ConfigSection& s, CameraIntrinsics& k);
+
 }  // namespace tracetwin::hal
