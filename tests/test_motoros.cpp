@@ -203,6 +203,7 @@ TEST(MotoRosDriver, ADroppedConnectionMidTrajectoryIsAClearErrorAndTheRobotStops
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // > 1 s simulated
   c.halt();
   EXPECT_EQ(c.emulator->drops, 1u);
+  EXPECT_EQ(c.emulator->last_drop, "test hook");
   EXPECT_DOUBLE_EQ(c.robot->stream_time_left(), 0.0);
   const double s_joint = c.robot->joint_state().position_rad[0];
   EXPECT_LT(s_joint, q0[0] + 0.3 * 0.5) << "the robot went on after the drop";

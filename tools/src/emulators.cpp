@@ -27,7 +27,7 @@ MotoRosEmulator::MotoRosEmulator(std::shared_ptr<sim::World> world, sim::SimRobo
 }
 
 void MotoRosEmulator::drop_motion(const char* why) {
-  (void)why;
+  last_drop = why;
   motion_.reset();
   inbox_.clear();
   traj_mode_ = false;
@@ -287,7 +287,6 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
 
   const auto wall0 = std::chrono::steady_clock::now();
   const double sim0 = world->time();
-  const double period = 1.0 / tracker.rate_hz();
   while (!g_stop) {
     if (o.seconds > 0.0 && world->time() - sim0 >= o.seconds) break;
     hal::TrackerFrame f = tracker.next_frame();  // advances the world by one frame
@@ -306,7 +305,6 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
                                    std::chrono::duration<double>((world->time() - sim0) / o.speed));
       std::this_thread::sleep_until(due);
     }
-    (void)period;
   }
   std::cerr << "tracetwin serve: stopped at simulated t = " << world->time() << " s\n";
   return 0;

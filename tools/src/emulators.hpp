@@ -45,6 +45,7 @@ class MotoRosEmulator {
 
   std::uint64_t busy_replies = 0, points_accepted = 0, refusals = 0, drops = 0;
   std::int32_t last_refusal_subcode = 0;
+  std::string last_drop;  ///< why the motion connection last went
 
  private:
   void handle(const drivers::simple_message::Message& m);
