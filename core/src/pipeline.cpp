@@ -229,7 +229,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     if (!setup_.given_path.empty()) {
       // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
       // placed where the tracker sees it and sampled every given_path_spacing.
-      stage("given path", true, [&] {
+      stage("given path", false, [&] {  // measures the work body: waits on the tracker
         if (setup_.work_body.empty())
           throw StageError("given path", "a given path needs the tracked work body (work_body)");
         r.T_tracker_work_teach = measure_work("given path");

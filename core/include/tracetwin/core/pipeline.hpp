@@ -56,7 +56,8 @@ struct PipelineSetup {
 /// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`):
 /// pen {body, tip_mm}, tool {body, body_tcp_xyz_mm, flange_tcp_xyz_mm}, robot {file | poses,
 /// spread_mm, tilt_deg}, scanner {file | body, body_scanner_xyz_mm, body_scanner_rpy_deg},
-/// task (contact | non_contact), test_offset_mm, correction_window_mm, surface_fusion. Files
+/// task (contact | non_contact), test_offset_mm, correction_window_mm, surface_fusion, work_body,
+/// given_path {spacing_mm, waypoints [{xyz_mm, rpy_deg}]}. Files
 /// resolve against the scenario's directory. Problems go to the section's diagnostics; a
 /// calibration file that does not parse throws hal::ConfigError naming it.
 PipelineSetup load_pipeline_setup(hal::ConfigSection calibration, std::uint64_t seed);
