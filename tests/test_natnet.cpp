@@ -171,7 +171,6 @@ struct Loopback {
   std::vector<hal::TrackerFrame> sent;
   std::atomic<bool> stop{false};
   std::thread thread;
-  std::atomic<int> send_garbage{0};
 
   Loopback(const natnet::Version& v, bool left_handed) {
     sim::WorldConfig c;

@@ -26,8 +26,22 @@ constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
 
-// Waypoints T_work_tcp mapped by T_tracker_work, sampled every `spacing` along the polyline
-// (positions linear, orientations slerped), the waypoints themselves included.
+Points positions(const std::vector<Isometry3d>& T) {
+  Points p;
+  p.reserve(T.size());
+  for (const auto& t : T) p.push_back(t.translation());
+  return p;
+}
+Isometry3d pose_xyz_rpy(hal::ConfigSection& s, const std::string& xyz_key,
+                        const std::string& rpy_key, const Vector3d& xyz_mm,
+                        const Vector3d& rpy_deg) {
+  const Vector3d t = 1e-3 * s.vector3(xyz_key, xyz_mm);
+  const Vector3d a = M_PI / 180.0 * s.vector3(rpy_key, rpy_deg);
+  return Eigen::Translation3d(t) * Eigen::AngleAxisd(a.z(), Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(a.y(), Vector3d::UnitY()) * Eigen::AngleAxisd(a.x(), Vector3d::UnitX());
+}
+}  // namespace
+
 std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
                                          const std::vector<Isometry3d>& waypoints, double spacing) {
   std::vector<Isometry3d> out;
@@ -47,22 +61,6 @@ std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
   out.push_back(T_tracker_work * waypoints.back());
   return out;
 }
-
-Points positions(const std::vector<Isometry3d>& T) {
-  Points p;
-  p.reserve(T.size());
-  for (const auto& t : T) p.push_back(t.translation());
-  return p;
-}
-Isometry3d pose_xyz_rpy(hal::ConfigSection& s, const std::string& xyz_key,
-                        const std::string& rpy_key, const Vector3d& xyz_mm,
-                        const Vector3d& rpy_deg) {
-  const Vector3d t = 1e-3 * s.vector3(xyz_key, xyz_mm);
-  const Vector3d a = M_PI / 180.0 * s.vector3(rpy_key, rpy_deg);
-  return Eigen::Translation3d(t) * Eigen::AngleAxisd(a.z(), Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(a.y(), Vector3d::UnitY()) * Eigen::AngleAxisd(a.x(), Vector3d::UnitX());
-}
-}  // namespace
 
 PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   PipelineSetup s;

@@ -406,19 +406,10 @@ sim::TaskCurve given_path_truth(const sim::World& world, const sim::GroundTruth&
   const Eigen::Isometry3d T = truth.T_tracker_world() * world.body_pose(world.body_id("work"));
   sim::TaskCurve c;
   c.name = "given_path";
-  for (std::size_t k = 0; k + 1 < waypoints.size(); ++k) {
-    const Eigen::Isometry3d A = T * waypoints[k], B = T * waypoints[k + 1];
-    const int n =
-        std::max(1, static_cast<int>(std::ceil((B.translation() - A.translation()).norm() / 1e-3)));
-    const Eigen::Quaterniond qa(A.linear()), qb(B.linear());
-    for (int i = 0; i < n; ++i) {
-      const double s = static_cast<double>(i) / n;
-      c.points.push_back(A.translation() + s * (B.translation() - A.translation()));
-      c.normals.push_back(-(qa.slerp(s, qb) * Eigen::Vector3d::UnitZ()));
-    }
+  for (const auto& P : core::sample_waypoints(T, waypoints, 1e-3)) {
+    c.points.push_back(P.translation());
+    c.normals.push_back(-P.linear().col(2));
   }
-  c.points.push_back((T * waypoints.back()).translation());
-  c.normals.push_back(-(T * waypoints.back()).linear().col(2));
   return c;
 }
 }  // namespace

@@ -13,13 +13,14 @@ using wire::Writer;
 constexpr std::size_t kConnectBytes = 270;  // "Ping", padding, version at 265..268 (+ '\0')
 constexpr std::size_t kRigidBodyBytes = 38;
 
-// A section count, then (4.1+) its byte size, patched once the section is written.
+// A section's leading int32 (a count, or a MODELDEF dataset's type), then (4.1+) its byte size,
+// patched once the section is written.
 struct Section {
   std::size_t size_at = 0;
   bool sized = false;
 };
-Section begin_section(Writer& w, const Version& v, std::size_t count) {
-  w.put<std::int32_t>(static_cast<std::int32_t>(count));
+Section begin_section(Writer& w, const Version& v, std::size_t lead) {
+  w.put<std::int32_t>(static_cast<std::int32_t>(lead));
   Section s;
   if (v.has_byte_sizes()) {
     s.sized = true;
@@ -222,25 +223,15 @@ std::vector<std::uint8_t> encode_model_def(const ModelDef& m, const Version& v) 
   require_supported(v, "NatNet MODELDEF");
   Writer w;
   w.put<std::int32_t>(static_cast<std::int32_t>(m.marker_sets.size() + m.rigid_bodies.size()));
-  auto begin = [&](std::int32_t type) {
-    w.put<std::int32_t>(type);
-    Section s;
-    if (v.has_byte_sizes()) {
-      s.sized = true;
-      s.size_at = w.size();
-      w.put<std::int32_t>(0);
-    }
-    return s;
-  };
   for (const auto& ms : m.marker_sets) {
-    const Section s = begin(0);
+    const Section s = begin_section(w, v, 0);  // dataset type 0, then its byte size (4.1)
     w.cstring(ms.name);
     w.put<std::int32_t>(static_cast<std::int32_t>(ms.markers.size()));
     for (const auto& n : ms.markers) w.cstring(n);
     end_section(w, s);
   }
   for (const auto& rb : m.rigid_bodies) {
-    const Section s = begin(1);
+    const Section s = begin_section(w, v, 1);  // type 1: a rigid body
     put_rigid_body_desc(w, rb, v);
     end_section(w, s);
   }

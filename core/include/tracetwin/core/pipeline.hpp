@@ -62,6 +62,12 @@ struct PipelineSetup {
 /// calibration file that does not parse throws hal::ConfigError naming it.
 PipelineSetup load_pipeline_setup(hal::ConfigSection calibration, std::uint64_t seed);
 
+/// Waypoints (T_work_tcp) placed by T_tracker_work and sampled every `spacing_m` along the
+/// polyline (positions linear, orientations slerped), the waypoints themselves included.
+std::vector<Eigen::Isometry3d> sample_waypoints(const Eigen::Isometry3d& T_tracker_work,
+                                                const std::vector<Eigen::Isometry3d>& waypoints,
+                                                double spacing_m);
+
 /// Follows the run: progress and, for the evaluator, when the robot is on the path itself.
 class PipelineObserver {
  public:
