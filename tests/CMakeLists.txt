@@ -43,10 +43,16 @@ add_test(NAME cli_check_bad_override
 add_test(NAME scenario_default_runs_and_repeats
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
-                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default -DEXPECT_PASS=1
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
 # The rest of the library that runs through: each completes and writes its report.
-foreach(scenario cylinder_arc cube_corner occluded_teaching moved_workpiece freeform_edge flat_bump two_segment_test_path)
+# Those that meet their bounds must keep meeting them (exit 0); the others must complete.
+add_test(NAME scenario_occluded_teaching_passes
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/occluded_teaching.yaml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_occluded_teaching -DONCE=1
+                 -DEXPECT_PASS=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
+foreach(scenario cylinder_arc cube_corner moved_workpiece freeform_edge flat_bump two_segment_test_path)
   add_test(NAME scenario_${scenario}_completes
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                    -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml

@@ -168,3 +168,78 @@ TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
   EXPECT_THROW(core::refine_scanner_calibration({}, edges, T_tracker_body, guess, {}),
                core::StageError);
 }
+
+namespace {
+// A robot that reaches a flange pose only when the scanner it carries looks at most
+// `max_away_deg` beyond the work: the view axis (flange z, from the scanner toward the work) may
+// tilt freely with the scanner toward the base (−x) or sideways, the scanner beyond (+x) by at
+// most max_away_deg (an arm's reach ends there).
+class ViewLimitedRobot final : public hal::Robot {
+ public:
+  explicit ViewLimitedRobot(double max_away_deg) : max_away_(max_away_deg * M_PI / 180.0) {}
+  void connect() override {}
+  void disconnect() override {}
+  void set_servo(bool) override {}
+  bool servo_on() const override { return true; }
+  std::vector<std::string> joint_names() const override { return {"j"}; }
+  Eigen::VectorXd lower_limits_rad() const override { return Eigen::VectorXd::Constant(1, -1); }
+  Eigen::VectorXd upper_limits_rad() const override { return Eigen::VectorXd::Constant(1, 1); }
+  hal::JointState joint_state() override { return {}; }
+  Isometry3d flange_pose() override { return Isometry3d::Identity(); }
+  Isometry3d forward_kinematics(const Eigen::VectorXd&) const override {
+    return Isometry3d::Identity();
+  }
+  hal::IkResult inverse_kinematics(const Isometry3d& F,
+                                   const std::optional<Eigen::VectorXd>&) const override {
+    hal::IkResult r;
+    // A camera beyond the work (away from the base at the origin) looks back: its axis has −x.
+    const Vector3d view = F.linear().col(2);
+    r.ok = std::atan2(-view.x(), -view.z()) <= max_away_ + 1e-9;
+    r.position_rad = Eigen::VectorXd::Zero(1);
+    if (!r.ok) r.error = "out of reach";
+    return r;
+  }
+  void start(const hal::ToolPoseTrajectory&) override {}
+  void start(const hal::JointTrajectory&) override {}
+  bool motion_done() override { return true; }
+  void wait_motion_done() override {}
+
+ private:
+  double max_away_;
+};
+}  // namespace
+
+// The side views of an edge running along y: one looks from the base's side, one from beyond.
+// When the far one is out of reach it is tilted back, and the views say so.
+TEST(ScanPlanning, UnreachableSideViewsAreTiltedBackAndReported) {
+  core::Points line;
+  for (double y = -0.1; y <= 0.1 + 1e-12; y += 0.01) line.emplace_back(0.7, y, 0.4);
+  const Vector3d up(0, 0, 1), base(0, 0, 0);
+  core::ScanParams sp;
+  sp.side_tilt_rad = 25.0 * M_PI / 180.0;
+  const Isometry3d I = Isometry3d::Identity();
+  for (const double max_away : {30.0, 5.0}) {
+    std::vector<Isometry3d> targets = core::plan_scans(line, base, up, sp), flange;
+    ASSERT_EQ(targets.size(), 2u);
+    std::vector<core::ScanView> views;
+    ViewLimitedRobot robot(max_away);
+    core::reachable_scan_poses(robot, targets, I, I, sp.standoff_m, flange, &views);
+    ASSERT_EQ(views.size(), 2u);
+    ASSERT_EQ(flange.size(), 2u);
+    int tilted_back = 0;
+    for (std::size_t k = 0; k < 2; ++k) {
+      EXPECT_NEAR(views[k].planned_tilt_rad, sp.side_tilt_rad, 1e-9);
+      // The path point stays on the optical axis at the stand-off either way.
+      EXPECT_LT((targets[k] * Vector3d(0, 0, sp.standoff_m) - Vector3d(0.7, 0, 0.4)).norm(), 1e-9);
+      EXPECT_NEAR(std::acos(-targets[k].linear().col(2).dot(up)), views[k].tilt_rad, 1e-9);
+      if (views[k].tilt_rad < views[k].planned_tilt_rad - 1e-6) ++tilted_back;
+    }
+    // Reachable: both as planned. 5° away at most: the far view goes back to half (12.5°,
+    // still too far) and then straight down.
+    EXPECT_EQ(tilted_back, max_away > 25.0 ? 0 : 1) << max_away;
+    if (max_away < 25.0) {
+      const auto& far = views[0].tilt_rad < views[1].tilt_rad ? views[0] : views[1];
+      EXPECT_NEAR(far.tilt_rad, 0.0, 1e-9);
+    }
+  }
+}

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <exception>
 #include <optional>
+#include <sstream>
 
 #include "tracetwin/core/errors.hpp"
 
@@ -299,7 +300,19 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             measure_flange_scanner(robot_, tracker_, T_tracker_base, setup_.scanner);
         std::vector<Isometry3d> flange;
         reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
-                             params_.scan.standoff_m, flange);
+                             params_.scan.standoff_m, flange, &r.scan_views);
+        for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
+          const ScanView& v = r.scan_views[k];
+          if (v.tilt_rad < v.planned_tilt_rad - 1e-3) {
+            // A side view tilted back sees less of the face beyond the edge (none at 0°).
+            std::ostringstream m;
+            m.precision(3);
+            m << "scan " << k << ": the planned view (tilted " << v.planned_tilt_rad * 180.0 / M_PI
+              << "° from up) is out of reach; scanned from " << v.tilt_rad * 180.0 / M_PI
+              << "°: the face beyond the edge may be unseen";
+            r.warnings.push_back(m.str());
+          }
+        }
         r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
         merged = merge_scans(r.scans, params_.scan);
       });

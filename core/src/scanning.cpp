@@ -112,8 +112,10 @@ Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracker,
 
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
                           const Isometry3d& T_base_tracker, const Isometry3d& T_flange_scanner,
-                          double standoff, std::vector<Isometry3d>& flange) {
+                          double standoff, std::vector<Isometry3d>& flange,
+                          std::vector<ScanView>* views) {
   flange.clear();
+  if (views) views->clear();
   std::optional<Eigen::VectorXd> seed;
   const Vector3d up = T_base_tracker.linear().transpose().col(2);  // base z in the tracker
   for (std::size_t k = 0; k < targets.size(); ++k) {
@@ -136,6 +138,12 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
         const hal::IkResult ik = robot.inverse_kinematics(F, seed);
         if (!ik.ok) continue;
         seed = ik.position_rad;
+        if (views) {
+          auto tilt = [&](const Isometry3d& X) {
+            return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
+          };
+          views->push_back({tilt(planned), tilt(T), spin_deg * M_PI / 180.0});
+        }
         targets[k] = T;
         flange.push_back(F);
         found = true;
@@ -176,8 +184,8 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
       std::vector<int> count(N, 0);
       auto add = [&](const hal::DepthFrame& f) {
         if (f.pixel_count() != N)
-          throw StageError("scan", "depth frames of different sizes at scan pose " +
-                                       std::to_string(k));
+          throw StageError("scan",
+                           "depth frames of different sizes at scan pose " + std::to_string(k));
         for (std::size_t i = 0; i < N; ++i)
           if (f.valid[i]) sum[i] += f.depth_m[i], ++count[i];
       };

@@ -144,6 +144,16 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n  \"simulated_seconds\": " << num(r.simulated_seconds)
     << ",\n  \"error\": " << (r.error.empty() ? "null" : str(r.error))
     << ",\n  \"failed_stage\": " << (r.failed_stage.empty() ? "null" : str(r.failed_stage))
+    << ",\n  \"warnings\": [";
+  for (std::size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << str(r.warnings[i]);
+  o << "],\n  \"scan_views\": [";
+  for (std::size_t i = 0; i < r.scan_views.size(); ++i) {
+    const core::ScanView& v = r.scan_views[i];
+    o << (i ? ", " : "") << "{\"planned_tilt_deg\": " << num(v.planned_tilt_rad * 180.0 / M_PI)
+      << ", \"tilt_deg\": " << num(v.tilt_rad * 180.0 / M_PI)
+      << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI) << "}";
+  }
+  o << "]"
     << ",\n  \"metrics\": {\n    \"demonstrated\": " << stats_json(ev.demonstrated)
     << ",\n    \"reconstructed\": " << stats_json(ev.reconstructed)
     << ",\n    \"stages\": {\"filtered\": " << stats_json(ev.filtered)
@@ -227,6 +237,22 @@ std::string base64(const std::string& in) {
   }
   return out;
 }
+// Text for an HTML page: the markup characters escaped.
+std::string html_text(const std::string& t) {
+  std::string o;
+  for (char c : t) {
+    if (c == '<')
+      o += "&lt;";
+    else if (c == '>')
+      o += "&gt;";
+    else if (c == '&')
+      o += "&amp;";
+    else
+      o += c;
+  }
+  return o;
+}
+
 std::string slurp(const std::string& file) {
   std::ifstream f(file, std::ios::binary);
   if (!f) throw std::runtime_error("cannot read " + file);
@@ -245,8 +271,13 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     << "text-align:right}.plot{width:100%;height:600px}</style><script>"
     << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << ls.scenario.name << "</h1><p>"
     << ls.scenario.description << " — seed " << ls.scenario.seed << ", "
-    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>") << (r.error.empty() ? "" : " — error: " + r.error)
-    << "</p>";
+    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
+    << (r.error.empty() ? "" : " — error: " + html_text(r.error)) << "</p>";
+  if (!r.warnings.empty()) {
+    h << "<h2>Warnings</h2><ul>";
+    for (const auto& w : r.warnings) h << "<li>" << html_text(w) << "</li>";
+    h << "</ul>";
+  }
   h << "<h2>Metrics (mm, distances to the true curve)</h2><table><tr><th>path</th><th>max</th>"
        "<th>mean</th><th>rms</th><th>points</th></tr>";
   auto row = [&](const char* n, const ErrorStats& e) {
@@ -321,6 +352,25 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
 void write_file(const std::string& file, const std::string& text) {
   std::ofstream f(file, std::ios::binary);
   if (!(f << text)) throw std::runtime_error("cannot write " + file);
+}
+
+// ASCII PLY (MeshLab, CloudCompare, PCL read it): points in the tracker frame in metres, with
+// normals when given.
+void write_ply(const std::string& file, const core::Points& points,
+               const std::vector<Eigen::Vector3d>* normals = nullptr) {
+  std::ostringstream o;
+  o << "ply\nformat ascii 1.0\ncomment tracetwin, tracker frame, metres\nelement vertex "
+    << points.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
+  if (normals) o << "property double nx\nproperty double ny\nproperty double nz\n";
+  o << "end_header\n";
+  o.precision(9);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    o << points[i].x() << ' ' << points[i].y() << ' ' << points[i].z();
+    if (normals)
+      o << ' ' << (*normals)[i].x() << ' ' << (*normals)[i].y() << ' ' << (*normals)[i].z();
+    o << '\n';
+  }
+  write_file(file, o.str());
 }
 
 }  // namespace
@@ -523,9 +573,31 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     write_file((fs::path(out_dir) / (p.name + ".JBI")).string(), core::to_jbi(p, date));
     write_file((fs::path(out_dir) / (p.name + ".csv")).string(), core::to_csv(p));
   }
+  // The geometry behind the figures, for a point-cloud viewer (tracker frame). The executed_*
+  // files are the twin's true TCP on the runs: only the twin writes them, as the true curves.
+  if (!r.cloud.points.empty())
+    write_ply((fs::path(out_dir) / "cloud.ply").string(), r.cloud.points, &r.cloud.normals);
+  if (!r.edges.empty()) write_ply((fs::path(out_dir) / "corner_points.ply").string(), r.edges);
+  if (!r.reconstructed.empty())
+    write_ply((fs::path(out_dir) / "reconstructed.ply").string(), r.reconstructed);
+  for (const auto& [stage, file] : {std::pair{"test run", "executed_initial.ply"},
+                                    std::pair{"final run", "executed_corrected.ply"}})
+    if (auto it = rec.tcp().find(stage); it != rec.tcp().end() && !it->second.empty())
+      write_ply((fs::path(out_dir) / file).string(), it->second);
+  // The runs as the tracker measured the TCP (what the local correction used).
+  if (!r.test_run.measured.empty())
+    write_ply((fs::path(out_dir) / "measured_test_run.ply").string(), r.test_run.measured);
+  if (!r.final_run.measured.empty())
+    write_ply((fs::path(out_dir) / "measured_final_run.ply").string(), r.final_run.measured);
+  if (!curve.points.empty())
+    write_ply((fs::path(out_dir) / "true_curve.ply").string(), curve.points, &curve.normals);
+  if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
+    write_ply((fs::path(out_dir) / "true_curve_final.ply").string(), curve_now.points,
+              &curve_now.normals);
   write_file((fs::path(out_dir) / "report.json").string(), report_json(ls, r, ev, ls.expect));
   write_file((fs::path(out_dir) / "report.html").string(),
              report_html(ls, r, ev, curve, rec, pngs));
+  for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
   std::cerr << "tracetwin: report written to " << out_dir << "/report.json and report.html\n";
   if (!r.failed_stage.empty()) {
     std::cerr << "tracetwin: run stopped in stage '" << r.failed_stage << "': " << r.error << "\n";

@@ -107,6 +107,9 @@ struct PipelineResult {
   Points path_reconstructed;                    ///< path-only (eq. 6.10)
   std::vector<Eigen::Isometry3d> scan_targets;  ///< scanner frames, tracker frame
   std::vector<Scan> scans;
+  std::vector<ScanView> scan_views;  ///< how each scan pose was reached (planned vs used tilt)
+  /// Things the run did other than planned that weaken its result without stopping it.
+  std::vector<std::string> warnings;
   SurfaceCloud cloud;
   Points edges;  ///< corner points
   PathRegistration registration;

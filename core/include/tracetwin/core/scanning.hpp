@@ -75,6 +75,14 @@ Eigen::Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracke
                                          const Eigen::Isometry3d& T_tracker_base,
                                          const ScannerCalibration& calibration);
 
+/// How a scan pose was reached: the view axis's tilt from the robot base's "up" as planned and
+/// as used, and the turn about the optical axis.
+struct ScanView {
+  double planned_tilt_rad = 0.0;
+  double tilt_rad = 0.0;
+  double spin_rad = 0.0;
+};
+
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
 /// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free), then
 /// its view axis tilted halfway and then fully back toward the robot base's "up", keeping the
@@ -84,7 +92,8 @@ Eigen::Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracke
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Eigen::Isometry3d>& targets,
                           const Eigen::Isometry3d& T_base_tracker,
                           const Eigen::Isometry3d& T_flange_scanner, double standoff_m,
-                          std::vector<Eigen::Isometry3d>& flange);
+                          std::vector<Eigen::Isometry3d>& flange,
+                          std::vector<ScanView>* views = nullptr);
 
 /// One acquired scan.
 struct Scan {
