@@ -226,3 +226,47 @@ TEST(Fusion, ThesisTableSixOneDirectionAndLocationSpace) {
     }
   }
 }
+
+// Segment-wide fusion on a straight edge whose scanned corner points wander across it (a
+// correlated depth error: ±1 mm, 60 mm wavelength, plus 0.2 mm white noise) and a registered
+// path 0.5 mm off the edge. Local polynomials (r = 20 mm) follow the wander; one line through
+// all the edge points averages it out: α = 0.5 halves the path's offset.
+TEST(Fusion, SegmentFitAveragesTheScansWanderAlongALine) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 0.2e-3);
+  const Eigen::Isometry3d T = random_pose(rng);
+  const Vector3d side = T.linear() * Vector3d::UnitY();
+  core::Points path, edge, truth;
+  for (double x = 0.0; x <= 0.24 + 1e-12; x += 1.5e-3) {
+    truth.push_back(T * Vector3d(x, 0, 0));
+    path.push_back(T * Vector3d(x, 0.5e-3, 0));
+  }
+  for (double x = -0.01; x <= 0.25; x += 0.25e-3)
+    edge.push_back(T * Vector3d(x, 1e-3 * std::sin(2 * M_PI * x / 0.06) + n(rng), n(rng)));
+  core::Segment seg;
+  seg.first = 0;
+  seg.last = path.size() - 1;
+  seg.kind = core::SegmentClass::Straight;
+  seg.line = core::fit_line(path);
+  core::SurfaceReconstructParams fp;
+  const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
+  int fitted = -1;
+  const core::Points fused = core::fuse_segments_with_edges(path, {seg}, edge, local, fp, &fitted);
+  EXPECT_EQ(fitted, 1);
+  auto max_err = [&](const core::Points& p) { return core::distances_to_polyline(p, truth).max_m; };
+  EXPECT_GT(max_err(local), 0.6e-3);  // follows the wander (0.5 · 1 mm + 0.25 mm)
+  // 0.25 mm (half the path's offset) and what is left of the wander in the line: a slope of
+  // about A·λ/2π / (L²/12) = 2 mrad from four periods, ±0.12 mm at the ends after α.
+  EXPECT_LT(max_err(fused), 0.4e-3);
+  for (std::size_t i = 0; i < fused.size(); ++i)
+    EXPECT_NEAR((fused[i] - truth[i]).dot(side), 0.25e-3, 0.15e-3) << i;
+  // A segment with too few edge points near it keeps the local result.
+  const core::Points far = core::fuse_segments_with_edges(
+      path, {seg}, core::Points(edge.begin(), edge.begin() + 5), local, fp, &fitted);
+  EXPECT_EQ(fitted, 0);
+  for (std::size_t i = 0; i < far.size(); ++i) EXPECT_EQ(far[i], local[i]);
+  // Curved segments are left to the local fusion.
+  seg.kind = core::SegmentClass::Curved;
+  core::fuse_segments_with_edges(path, {seg}, edge, local, fp, &fitted);
+  EXPECT_EQ(fitted, 0);
+}

@@ -158,6 +158,36 @@ TEST(Smoother, LeadingAndTrailingInvalidSamplesAreNotInvented) {
   EXPECT_DOUBLE_EQ(f.times_s.front(), r.samples[10].time_s);
 }
 
+// A ghost marker on the very first sample (8 mm off) while the pen is held still: the filter
+// must not start there (it would gate the good samples after it and the path would begin with
+// a spike); the sample is a leading outlier and is not output.
+TEST(Smoother, ALeadingOutlierIsNotWhereTheFilterStarts) {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n(0.0, 0.05e-3);
+  std::vector<TipSample> s;
+  const Eigen::Vector3d p0(0.5, 0.2, 0.8);
+  for (int k = 0; k < 240; ++k) {
+    const double t = k / 120.0;
+    const double x = t < 0.5 ? 0.0 : 0.04 * (t - 0.5);  // still for 0.5 s, then 40 mm/s
+    s.push_back({t, p0 + Eigen::Vector3d(x + n(rng), n(rng), n(rng)), true});
+  }
+  s[0].position += Eigen::Vector3d(0.0, 0.008, 0.0);
+  const core::FilteredPath f = core::smooth_path(s, core::FilterParams{});
+  EXPECT_EQ(f.first_sample, 1u);
+  EXPECT_EQ(f.outliers, 1u);
+  ASSERT_EQ(f.positions.size(), s.size() - 1);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < f.positions.size(); ++k) {
+    const double t = f.times_s[k];
+    const Eigen::Vector3d truth = p0 + Eigen::Vector3d(t < 0.5 ? 0.0 : 0.04 * (t - 0.5), 0, 0);
+    worst = std::max(worst, (f.positions[k] - truth).norm());
+  }
+  EXPECT_LT(worst, 0.3e-3);  // no spike (σ 0.05 mm; the start of the motion is a kink)
+  // Without the outlier nothing is dropped.
+  s[0].position -= Eigen::Vector3d(0.0, 0.008, 0.0);
+  EXPECT_EQ(core::smooth_path(s, core::FilterParams{}).first_sample, 0u);
+}
+
 TEST(Smoother, BadInputNamesTheStage) {
   const core::FilterParams p;
   try {

@@ -343,3 +343,32 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
   EXPECT_EQ(d2->issues()[1].field, "pipeline.reconstruct.beta");
   EXPECT_EQ(d2->issues()[2].field, "pipeline.reconstruct.radiuss_mm");
 }
+
+// A slip of the hand (2.5 mm sideways and back over 10 mm) breaks a straight edge; the pieces
+// lie on one line, so they are merged back into one straight segment. A real 30° corner
+// stays broken (Segmentation.CornersBreakWithinTwoMillimetres).
+TEST(Segmentation, CollinearStraightSegmentsAreMerged) {
+  std::mt19937_64 rng(11);
+  const Eigen::Isometry3d T = random_pose(rng);
+  Points p;
+  for (int i = 0; i <= 1000; ++i) {
+    const double x = 0.25 * i / 1000.0;
+    // A triangular sideways slip: 2.5 mm out over 5 mm and back over 5 mm, at 150 mm.
+    const double u = std::abs(x - 0.155);
+    p.push_back(T * Eigen::Vector3d(x, u < 0.005 ? 2.5e-3 * (1.0 - u / 0.005) : 0.0, 0));
+  }
+  const Points path = core::resample(add_hand_noise(p, 0.2e-3, 0.02e-3, rng), 1.5e-3);
+  core::SegmentParams sp;
+  core::ClassifyParams cp;
+  cp.merge_collinear_rad = 0.0;
+  const auto split = core::segment_and_classify(path, sp, cp);
+  ASSERT_GE(split.size(), 2u) << "the slip must break the edge for this test to mean anything";
+  for (const auto& s : split) EXPECT_EQ(s.kind, core::SegmentClass::Straight);
+  cp.merge_collinear_rad = 5.0 * M_PI / 180.0;
+  const auto merged = core::segment_and_classify(path, sp, cp);
+  ASSERT_EQ(merged.size(), 1u);
+  EXPECT_EQ(merged[0].kind, core::SegmentClass::Straight);
+  EXPECT_EQ(merged[0].first, 0u);
+  EXPECT_EQ(merged[0].last, path.size() - 1);
+  EXPECT_LT(merged[0].line.rms_m, cp.line_fit_max_m);
+}

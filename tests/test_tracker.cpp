@@ -1,5 +1,6 @@
 // The simulated optical tracker and operator (REFERENCE.md §3–§4; thesis §2.1, §4, §8.1).
 #include <gtest/gtest.h>
+#include <mujoco/mujoco.h>
 
 #include <cmath>
 
@@ -123,8 +124,8 @@ TEST(SimTracker, PartlyHiddenMarkerIsBiasedAwayFromTheOccluder) {
   ASSERT_TRUE(clear.visible);
   EXPECT_EQ(clear.hidden_fraction, 0.0);
   // Slide the plate's edge in across camera 1's view of the marker until part is hidden.
-  bool found = false;
-  for (double dx = -0.05; dx <= 0.05 && !found; dx += 0.0005) {
+  int found = 0;
+  for (double dx = -0.05; dx <= 0.05; dx += 0.0005) {
     const Eigen::Vector3d m = w->geom_pose(g).translation();
     const Eigen::Vector3d c = w->camera_pose(w->camera_id("tracker_cam1")).translation();
     const Eigen::Vector3d mid = m + 0.2 * (c - m);  // a point on the line of sight
@@ -133,15 +134,31 @@ TEST(SimTracker, PartlyHiddenMarkerIsBiasedAwayFromTheOccluder) {
     w->set_mocap_pose(w->body_id("occluder"), T);
     const sim::MarkerView v = tr.view(0, g);
     if (v.visible && v.hidden_fraction > 0.0) {
-      found = true;
+      ++found;
       const double shift = (v.pixel - clear.pixel).norm();
+      // A straight edge across the disk (REFERENCE.md §3): hidden share → chord distance s,
+      // the visible part's centroid Δ = (2/3)(r² − s²)^{3/2} / (π r² − A_s) from the centre.
+      const double r = w->model()->geom_size[3 * g];
+      auto area = [&](double sd) {
+        return r * r * std::acos(std::clamp(sd / r, -1.0, 1.0)) -
+               sd * std::sqrt(std::max(0.0, r * r - sd * sd));
+      };
+      double lo = -r, hi = r;
+      for (int it = 0; it < 50; ++it) {
+        const double sd = 0.5 * (lo + hi);
+        (area(sd) / (M_PI * r * r) > v.hidden_fraction ? lo : hi) = sd;
+      }
+      const double sd = 0.5 * (lo + hi);
+      const double delta = (2.0 / 3.0) * std::pow(r * r - sd * sd, 1.5) / (M_PI * r * r - area(sd));
+      const double focal = 0.5 * tr.settings().image_width / std::tan(0.5 * tr.settings().hfov_rad);
+      const double expect_px = delta * focal / (m - c).norm();
       std::cout << "hidden " << v.hidden_fraction * 100 << " %: centroid moved " << shift
-                << " px\n";
-      EXPECT_GT(shift, 0.05);
-      EXPECT_LT(shift, 5.0);
+                << " px, a straight edge's " << expect_px << " px\n";
+      // 96 samples: a sample is 1 % of the disk; the shift within 0.02 px or 15 % of it.
+      EXPECT_NEAR(shift, expect_px, std::max(0.02, 0.15 * expect_px));
     }
   }
-  EXPECT_TRUE(found) << "no partial occlusion reached";
+  EXPECT_GE(found, 3) << "too few partial occlusions reached";
 }
 
 TEST(SimTracker, SymmetricMarkersFlipTheAsymmetricPenDoesNot) {

@@ -29,6 +29,36 @@ FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterPara
       throw StageError("filter", s.str());
     }
   }
+  // The filter starts at its first measurement with the measurement's small σ: started on an
+  // outlier (a ghost marker, a flipped body) it gates the good samples that follow and the
+  // path begins with a spike. Start instead at the first valid sample near the median of the
+  // first 15 valid ones (within 3× their median spread, at least 1 mm); those before it are
+  // outliers, not output, as leading invalid samples are.
+  std::size_t leading_outliers = 0;
+  {
+    std::vector<std::size_t> head;
+    for (std::size_t i = first; i <= last && head.size() < 15; ++i)
+      if (samples[i].valid) head.push_back(i);
+    Eigen::Vector3d med;
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> v;
+      for (auto i : head) v.push_back(samples[i].position[a]);
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+      med[a] = v[v.size() / 2];
+    }
+    std::vector<double> d;
+    for (auto i : head) d.push_back((samples[i].position - med).norm());
+    std::vector<double> ds = d;
+    std::nth_element(ds.begin(), ds.begin() + static_cast<long>(ds.size() / 2), ds.end());
+    const double tol = std::max(1e-3, 3.0 * ds[ds.size() / 2]);
+    for (std::size_t k = 0; k < head.size(); ++k) {
+      if (d[k] <= tol) {
+        first = head[k];
+        break;
+      }
+      ++leading_outliers;
+    }
+  }
   const std::size_t n = last - first + 1;
   using Axis = SqrtCvAxis<double>;
   std::array<Axis, 3> axis;
@@ -41,6 +71,7 @@ FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterPara
   std::vector<std::array<Axis, 3>> filt(n), pred(n);
   FilteredPath out;
   out.first_sample = first;
+  out.outliers = leading_outliers;
   out.status.resize(n, SampleStatus::Measured);
   const double gate2 = p.gate_sigma * p.gate_sigma;
   for (std::size_t k = 0; k < n; ++k) {

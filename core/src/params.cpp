@@ -43,6 +43,9 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.classify.line_fit_max_m = mm(c, "line_fit_max_mm", p.classify.line_fit_max_m, 0.0, 100.0);
   p.classify.circle_rms_max_m = mm(c, "circle_rms_max_mm", p.classify.circle_rms_max_m, 0.0, 100.0);
   p.classify.circle_rms_ratio = c.number("circle_rms_ratio", p.classify.circle_rms_ratio, 0.0, 1.0);
+  p.classify.merge_collinear_rad =
+      M_PI / 180.0 *
+      c.number("merge_collinear_deg", 180.0 / M_PI * p.classify.merge_collinear_rad, 0.0, 45.0);
   c.finish();
 
   auto r = s.section("reconstruct");
@@ -126,6 +129,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.fusion.alpha = fu.number("alpha", p.fusion.alpha, 0.0, 1.0);
   p.fusion.beta = fu.number("beta", p.fusion.beta, 0.0, 1.0);
   p.fusion.surface_k = static_cast<int>(fu.integer("surface_k", p.fusion.surface_k, 3, 10000));
+  p.fusion.segment_fit = fu.boolean("segment_fit", p.fusion.segment_fit);
+  p.fusion.segment_band_m = mm(fu, "segment_band_mm", p.fusion.segment_band_m, 0.1, 100.0);
   fu.finish();
 
   s.finish();

@@ -354,6 +354,11 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             setup_.surface_fusion && r.registration_accepted
                 ? reconstruct_with_surface(r.registered, r.edges, r.cloud.points, params_.fusion)
                 : r.registered;
+        if (setup_.surface_fusion && r.registration_accepted && params_.fusion.segment_fit &&
+            !r.edges.empty())
+          r.reconstructed =
+              fuse_segments_with_edges(r.registered, r.segments, r.edges, r.reconstructed,
+                                       params_.fusion, &r.segments_fitted);
       });
       stage("target frames", true, [&] {
         r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,

@@ -465,4 +465,78 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
   return out;
 }
 
+Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& segments,
+                                const Points& edge, const Points& local,
+                                const SurfaceReconstructParams& p, int* fitted) {
+  if (local.size() != path.size())
+    throw StageError("reconstruct", "the local reconstruction does not match the path");
+  Points out = local;
+  if (fitted) *fitted = 0;
+  std::vector<int> owners(path.size(), 0);
+  std::vector<Vector3d> sum(path.size(), Vector3d::Zero());
+  for (const Segment& seg : segments) {
+    if (seg.last >= path.size() || seg.first >= seg.last)
+      throw StageError("reconstruct", "a segment does not index into the path");
+    const bool line = seg.kind == SegmentClass::Straight;
+    if (!line && seg.kind != SegmentClass::CircularArc) continue;
+    const Points sp(path.begin() + static_cast<std::ptrdiff_t>(seg.first),
+                    path.begin() + static_cast<std::ptrdiff_t>(seg.last) + 1);
+    if (sp.size() < 3) continue;
+    const double length = polyline_length(sp);
+    // Edge points along the segment: near it and not beyond its ends.
+    Points near;
+    for (const auto& e : edge) {
+      const PolylinePoint c = closest_on_polyline(e, sp);
+      if (c.distance_m <= p.segment_band_m && c.arc_length_m > 1e-3 &&
+          c.arc_length_m < length - 1e-3)
+        near.push_back(e);
+    }
+    if (near.size() < 10) continue;
+    auto residual = [&](const auto& fit, const Vector3d& x) { return (fit.project(x) - x).norm(); };
+    auto trimmed = [&](const auto& fit) {
+      std::vector<double> r;
+      for (const auto& x : near) r.push_back(residual(fit, x));
+      std::vector<double> sorted = r;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                       sorted.end());
+      const double lim = 3.0 * sorted[sorted.size() / 2];
+      Points keep;
+      for (std::size_t k = 0; k < near.size(); ++k)
+        if (r[k] <= lim) keep.push_back(near[k]);
+      return keep;
+    };
+    std::vector<Vector3d> target(sp.size());
+    if (line) {
+      LineFit f = fit_line(near);
+      const Points keep = trimmed(f);
+      if (keep.size() >= 10) f = fit_line(keep);
+      const LineFit fp = fit_line(sp);
+      if (std::abs(f.direction.dot(fp.direction)) < std::cos(10.0 * M_PI / 180.0)) continue;
+      for (std::size_t k = 0; k < sp.size(); ++k) target[k] = f.project(sp[k]);
+    } else {
+      CircleFit f, fp;
+      try {
+        f = fit_circle(near);
+        const Points keep = trimmed(f);
+        if (keep.size() >= 10) f = fit_circle(keep);
+        fp = fit_circle(sp);
+      } catch (const std::invalid_argument&) {
+        continue;  // collinear: no circle to fit
+      }
+      if (std::abs(f.radius_m - fp.radius_m) > 0.2 * fp.radius_m) continue;
+      for (std::size_t k = 0; k < sp.size(); ++k) target[k] = f.project(sp[k]);
+    }
+    if (fitted) ++*fitted;
+    for (std::size_t k = 0; k < sp.size(); ++k) {
+      const std::size_t i = seg.first + k;
+      const Vector3d fused = p.alpha * sp[k] + (1.0 - p.alpha) * target[k];
+      sum[i] += path[i] + p.beta * (fused - path[i]);
+      ++owners[i];
+    }
+  }
+  for (std::size_t i = 0; i < path.size(); ++i)
+    if (owners[i] > 0) out[i] = sum[i] / owners[i];
+  return out;
+}
+
 }  // namespace tracetwin::core

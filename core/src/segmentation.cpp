@@ -140,11 +140,7 @@ std::vector<Segment> segment_and_classify(const Points& path, const SegmentParam
   std::vector<std::size_t> ends{0};
   ends.insert(ends.end(), breaks.begin(), breaks.end());
   ends.push_back(path.size() - 1);
-  std::vector<Segment> out;
-  for (std::size_t s = 0; s + 1 < ends.size(); ++s) {
-    Segment seg;
-    seg.first = ends[s];
-    seg.last = ends[s + 1];
+  auto classify = [&](Segment& seg) {
     const std::size_t a = seg.first, b = seg.last + 1;
     const Pca c = pca(path, a, b);
     const double l12 = c.variances[0] + c.variances[1];
@@ -170,6 +166,29 @@ std::vector<Segment> segment_and_classify(const Points& path, const SegmentParam
       seg.kind = SegmentClass::CircularArc;
     } else {
       seg.kind = SegmentClass::Curved;
+    }
+  };
+  std::vector<Segment> out;
+  for (std::size_t s = 0; s + 1 < ends.size(); ++s) {
+    Segment seg;
+    seg.first = ends[s];
+    seg.last = ends[s + 1];
+    classify(seg);
+    // A break between two straight segments that lie on one line is the hand's noise, not a
+    // corner: merge them when their directions agree within merge_collinear and the line
+    // through both still fits (the residual test).
+    if (!out.empty() && cp.merge_collinear_rad > 0.0 && seg.kind == SegmentClass::Straight &&
+        out.back().kind == SegmentClass::Straight &&
+        std::abs(seg.line.direction.dot(out.back().line.direction)) >
+            std::cos(cp.merge_collinear_rad)) {
+      Segment joined;
+      joined.first = out.back().first;
+      joined.last = seg.last;
+      classify(joined);
+      if (joined.kind == SegmentClass::Straight && joined.line_rms_m < cp.line_fit_max_m) {
+        out.back() = joined;
+        continue;
+      }
     }
     out.push_back(seg);
   }

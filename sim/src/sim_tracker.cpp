@@ -65,17 +65,15 @@ struct SimTracker::Body {
 };
 
 namespace {
-constexpr int kRimRays = 8;
+constexpr int kRimRays = 8;       // quick test: rays just inside the rim
+constexpr int kDiskRings = 4;     // a partly hidden disk: equal-area rings ...
+constexpr int kRingSamples = 24;  // ... of this many samples each
 // What occludes markers: the world (group 0), markers and the hand (group 1) and the
 // collision primitives (group 3) — not the visual meshes (group 2), whose thin decorations
 // (marker posts) would hide rims that real marker bases do not.
 const mjtByte kGroups[mjNGROUP] = {1, 1, 0, 1, 0, 0};
 
 // Hidden area of a disk of radius r behind a chord at distance s from its centre.
-double segment_area(double r, double s) {
-  return r * r * std::acos(std::clamp(s / r, -1.0, 1.0)) -
-         s * std::sqrt(std::max(0.0, r * r - s * s));
-}
 }  // namespace
 
 SimTracker::SimTracker(std::shared_ptr<World> world, const TrackerSettings& settings)
@@ -124,10 +122,20 @@ SimTracker::SimTracker(std::shared_ptr<World> world, const TrackerSettings& sett
         b.model_dist[i * n + j] = (b.model[i] - b.model[j]).norm();
     bodies_.push_back(std::move(b));
   }
+  geom_body_.assign(static_cast<std::size_t>(world_->model()->ngeom), -1);
+  for (std::size_t k = 0; k < bodies_.size(); ++k) {
+    stats_.push_back({bodies_[k].config.name, 0, 0});
+    for (int g : bodies_[k].marker_geoms)
+      geom_body_[static_cast<std::size_t>(g)] = static_cast<int>(k);
+  }
   rng_ = world_->rng("tracker");
 }
 
 SimTracker::~SimTracker() = default;
+
+std::vector<SimTracker::ViewStats> SimTracker::view_stats() const {
+  return stats_;
+}
 
 int SimTracker::camera_count() const {
   return static_cast<int>(cameras_.size());
@@ -172,34 +180,35 @@ MarkerView SimTracker::view(int ci, int g) const {
   if (e1.norm() < 1e-6) e1 = view_dir.cross(Eigen::Vector3d::UnitX());
   e1.normalize();
   const Eigen::Vector3d e2 = view_dir.cross(e1);
-  int hidden = 0;
-  Eigen::Vector3d toward = Eigen::Vector3d::Zero();
-  for (int k = 0; k < kRimRays; ++k) {
+  bool any = false;
+  for (int k = 0; k < kRimRays && !any; ++k) {
     const double a = 2.0 * M_PI * k / kRimRays;
-    const Eigen::Vector3d dir = std::cos(a) * e1 + std::sin(a) * e2;
-    if (blocked(x + 0.9 * r * dir)) {
-      ++hidden;
-      toward += dir;
-    }
+    any = blocked(x + 0.9 * r * (std::cos(a) * e1 + std::sin(a) * e2));
   }
-  out.hidden_fraction = static_cast<double>(hidden) / kRimRays;
-  if (hidden > 0) {
-    // Hidden area fraction → chord distance s; the centroid of the rest moves away from the
-    // occluder by Δ = (2/3)(r² − s²)^{3/2} / (π r² − A_s) (REFERENCE.md §3).
-    const double frac = out.hidden_fraction;
-    if (frac > settings_.max_hidden_fraction) return out;
-    double lo = -r, hi = r;  // A_s(s)/(π r²) decreases from 1 to 0 as s goes −r → r
-    for (int it = 0; it < 40; ++it) {
-      const double s = 0.5 * (lo + hi);
-      (segment_area(r, s) / (M_PI * r * r) > frac ? lo : hi) = s;
+  if (any) {
+    // Part of the disk is hidden: the blob the camera sees is the visible part, and its
+    // centroid is the marker's image (thesis §4.1, Fig. 4.2). The disk is sampled on equal-area
+    // rings; the hidden share is the blocked samples', the centroid the visible samples' mean.
+    // For a straight occluding edge this is Δ = (2/3)(r² − s²)^{3/2} / (π r² − A_s) of
+    // REFERENCE.md §3 (test_tracker), for any occluder shape.
+    int hidden = 0;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int ring = 0; ring < kDiskRings; ++ring) {
+      const double rr = r * std::sqrt((ring + 0.5) / kDiskRings);
+      for (int k = 0; k < kRingSamples; ++k) {
+        const double a = 2.0 * M_PI * (k + 0.5 * (ring % 2)) / kRingSamples;
+        const Eigen::Vector3d q = x + rr * (std::cos(a) * e1 + std::sin(a) * e2);
+        if (blocked(q))
+          ++hidden;
+        else
+          sum += q;
+      }
     }
-    const double s = 0.5 * (lo + hi);
-    const double As = segment_area(r, s);
-    const double delta =
-        (2.0 / 3.0) * std::pow(std::max(0.0, r * r - s * s), 1.5) / (M_PI * r * r - As);
-    if (toward.norm() > 1e-9) {
-      const Eigen::Vector3d biased = x - delta * toward.normalized();
-      const Eigen::Vector3d pb = T.inverse() * biased;
+    const int total = kDiskRings * kRingSamples;
+    out.hidden_fraction = static_cast<double>(hidden) / total;
+    if (out.hidden_fraction > settings_.max_hidden_fraction) return out;
+    if (hidden > 0) {
+      const Eigen::Vector3d pb = T.inverse() * (sum / (total - hidden));
       out.pixel =
           Eigen::Vector2d(focal_px_ * pb.x() / pb.z() + cx, focal_px_ * pb.y() / pb.z() + cy);
       out.visible = true;
@@ -248,6 +257,10 @@ hal::TrackerFrame SimTracker::measure_now() {
     for (int ci = 0; ci < camera_count(); ++ci) {
       const MarkerView v = view(ci, g);
       if (!v.visible) continue;
+      if (const int b = geom_body_[static_cast<std::size_t>(g)]; b >= 0) {
+        ++stats_[static_cast<std::size_t>(b)].views;
+        if (v.hidden_fraction > 0.0) ++stats_[static_cast<std::size_t>(b)].partly_hidden;
+      }
       const Eigen::Vector2d uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
       const Eigen::Isometry3d Tcw = cameras_[static_cast<std::size_t>(ci)].T_world_cam.inverse();
       Eigen::Matrix<double, 3, 4> P;

@@ -69,6 +69,9 @@ struct Evaluation {
   bool orientation_present = false;
   std::size_t orientation_worst = 0;  ///< target index of the max
   std::size_t targets = 0;
+  /// The twin's tracker: per body, the share of its marker views that were partly hidden over
+  /// the whole run (empty on real devices or a recorded one).
+  std::vector<std::pair<std::string, double>> partly_hidden;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

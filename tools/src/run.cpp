@@ -15,6 +15,7 @@
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
 
 #ifndef TRACETWIN_PLOTLY_JS
 #define TRACETWIN_PLOTLY_JS ""
@@ -81,7 +82,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"line_circle_ratio\": " << num(p.classify.line_circle_ratio)
     << ", \"line_fit_max_mm\": " << num(p.classify.line_fit_max_m * 1e3)
     << ", \"circle_rms_max_mm\": " << num(p.classify.circle_rms_max_m * 1e3)
-    << ", \"circle_rms_ratio\": " << num(p.classify.circle_rms_ratio) << "}"
+    << ", \"circle_rms_ratio\": " << num(p.classify.circle_rms_ratio)
+    << ", \"merge_collinear_deg\": " << num(p.classify.merge_collinear_rad * 180.0 / M_PI) << "}"
     << ", \"reconstruct\": {\"radius_mm\": " << num(p.reconstruct.radius_m * 1e3)
     << ", \"degree\": " << p.reconstruct.degree << ", \"beta\": " << num(p.reconstruct.beta)
     << ", \"lines\": " << (p.reconstruct.lines ? "true" : "false")
@@ -109,7 +111,9 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3) << "}"
     << ", \"fusion\": {\"radius_mm\": " << num(p.fusion.radius_m * 1e3)
     << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
-    << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k << "}"
+    << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
+    << ", \"segment_fit\": " << (p.fusion.segment_fit ? "true" : "false")
+    << ", \"segment_band_mm\": " << num(p.fusion.segment_band_m * 1e3) << "}"
     << ", \"program\": {\"speed_mm_s\": " << num(p.program.speed_m_s * 1e3)
     << ", \"approach_mm\": " << num(p.program.approach_m * 1e3)
     << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction) << "}"
@@ -177,7 +181,12 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
     << ", \"accepted\": " << (r.registration_accepted ? "true" : "false")
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
-    << ", \"scans\": " << r.scans.size() << "}"
+    << ", \"scans\": " << r.scans.size() << ", \"segments_fitted\": " << r.segments_fitted << "}"
+    << ",\n    \"tracker_partly_hidden\": {";
+  for (std::size_t i = 0; i < ev.partly_hidden.size(); ++i)
+    o << (i ? ", " : "") << str(ev.partly_hidden[i].first) << ": "
+      << num(ev.partly_hidden[i].second);
+  o << "}"
     << ",\n    \"calibration\": {\"robot_rms_mm\": "
     << num(r.robot_calibration.rms_position_m * 1e3)
     << ", \"robot_max_mm\": " << num(r.robot_calibration.max_position_m * 1e3)
@@ -551,9 +560,14 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
   }
-  const Evaluation ev =
-      evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,
-               ls.setup.test_offset_m, ls.expect);
+  Evaluation ev = evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,
+                           ls.setup.test_offset_m, ls.expect);
+
+  if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
+    for (const auto& v : st->view_stats())
+      ev.partly_hidden.emplace_back(
+          v.body,
+          v.views ? static_cast<double>(v.partly_hidden) / static_cast<double>(v.views) : 0.0);
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {

@@ -127,13 +127,16 @@ struct FilteredPath {
   Points filtered;                          ///< forward-filter positions (they lag)
   std::vector<SampleStatus> status;
   std::size_t first_sample = 0;  ///< index in the input of positions[0] (leading invalid
-                                 ///< samples cannot be estimated and are not output)
-  std::size_t outliers = 0;
+                                 ///< samples cannot be estimated and are not output, nor
+                                 ///< leading outliers: see smooth_path)
+  std::size_t outliers = 0;      ///< gated samples, leading outliers included
   std::size_t missing = 0;
 };
 
-/// Forward Kalman filter with outlier gating, then the RTS smoother backwards. The output
-/// spans the first to the last valid sample; gaps and outliers inside are filled from the
+/// Forward Kalman filter with outlier gating, then the RTS smoother backwards. The filter
+/// starts at the first valid sample within max(1 mm, 3× the median spread) of the median of
+/// the first 15 valid samples (valid samples before it are leading outliers). The output
+/// spans that sample to the last valid one; gaps and outliers inside are filled from the
 /// model. Throws StageError("filter", ...) for empty input, no valid sample, or times that
 /// do not increase.
 FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterParams& params);

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "tracetwin/core/geometry.hpp"
+#include "tracetwin/core/path.hpp"
 
 namespace tracetwin::core {
 
@@ -78,6 +79,13 @@ struct SurfaceReconstructParams {
   double alpha = 0.5;  ///< 1: the path only; 0: the surface's structure only
   double beta = 1.0;   ///< the amount of reconstruction (as in ReconstructParams)
   int surface_k = 30;  ///< k nearest surface points when no edge is near
+  /// `segment_fit`: a segment classified as a line or a circular arc (§6.3) takes its surface
+  /// structure from one line or circle fitted to all the edge points along it rather than from
+  /// local polynomials (r), which follow the scan's spatially correlated depth error (Kinect v1,
+  /// REFERENCE.md §2) along the edge: on occluded_teaching the corner points wander ±1 mm
+  /// across a straight edge over 20–50 mm stretches.
+  bool segment_fit = true;
+  double segment_band_m = 3e-3;  ///< `segment_band_mm`: edge points this close to the segment
 };
 
 /// Eq. 6.13 for every path point: N_P the contiguous path points within r, N_S the edge points
@@ -88,5 +96,18 @@ struct SurfaceReconstructParams {
 Points reconstruct_with_surface(const Points& path, const Points& edge_points,
                                 const Points& surface_points,
                                 const SurfaceReconstructParams& params);
+
+/// Segment-wide fusion (`segment_fit`): for each straight or circular segment of `path` (the
+/// registered path-only reconstruction, indexed like `segments`), the edge points within
+/// segment_band of it and inside its extent get one line (circle) fit, refitted once without
+/// the points beyond 3× the median residual; each path point becomes α·p + (1 − α)·(its
+/// projection onto that fit), scaled by β. A break point shared by two fitted segments takes
+/// the mean of both. Points of other segments, and of segments with fewer than 10 edge points
+/// near or whose fit disagrees with the path's (direction > 10°, radius > 20 %), are taken from
+/// `local` (reconstruct_with_surface's result). Returns how many segments were fitted in
+/// `fitted` when given.
+Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& segments,
+                                const Points& edge_points, const Points& local,
+                                const SurfaceReconstructParams& params, int* fitted = nullptr);
 
 }  // namespace tracetwin::core

@@ -8,6 +8,7 @@
 // reflections and an optional vibration of the camera frame add outliers.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <random>
 #include <string>
@@ -72,6 +73,15 @@ class SimTracker final : public hal::Tracker {
   /// How camera c sees marker geom g now (no noise). For tests.
   MarkerView view(int camera, int marker_geom) const;
   int camera_count() const;
+  /// Marker views (one camera, one frame) that went into the triangulation, per body in the
+  /// configured order, and how many of them were partly hidden (their centroid shifted toward
+  /// the visible part, thesis §4.1). Ground truth for tuning a marker layout; the real system
+  /// cannot tell.
+  struct ViewStats {
+    std::string body;
+    std::uint64_t views = 0, partly_hidden = 0;
+  };
+  std::vector<ViewStats> view_stats() const;
   const TrackerSettings& settings() const { return settings_; }
 
  private:
@@ -81,6 +91,8 @@ class SimTracker final : public hal::Tracker {
   TrackerSettings settings_;
   std::vector<Camera> cameras_;
   std::vector<Body> bodies_;
+  std::vector<ViewStats> stats_;
+  std::vector<int> geom_body_;  // marker geom id -> index into bodies_ (-1: none)
   std::mt19937_64 rng_;
   std::uint64_t frame_ = 0;
   double next_time_ = -1.0;
