@@ -1,6 +1,8 @@
-# STATUS (session 3): completes; the bump goes (demonstrated max 5.95 mm -> reconstructed 1.62
-# mm; with --set pipeline.fusion.alpha=1, no surface, 2.97 mm), the lateral drift a flat face
-# cannot show stays (mean 0.98 mm), so it misses issue 9's bounds.
+# STATUS (session 4): completes; the bump goes (demonstrated max 5.99 mm -> reconstructed 1.11
+# mm) but the corrected run misses (1.40 / 0.83 mm). With
+# `--set devices.tracker.max_hidden_fraction=0.001` it passes (0.83 / 0.39): the hand hides parts
+# of the pen's markers in 15 % of their views (metrics.tracker_partly_hidden), a lateral bias a
+# flat face cannot show.
 # flat_bump: a user's mistake above a flat surface (paper §V, Fig. 6): the operator traces a
 # line across the 300 x 200 mm plate and, mid-way, lifts the pen 5 mm off it over 40 mm. There
 # is no edge to register to (registration method none: the calibrations put path and scan in

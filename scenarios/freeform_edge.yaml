@@ -1,5 +1,5 @@
-# STATUS (session 3): completes; misses the issue's execution and orientation bounds (see
-# issue 9's note).
+# STATUS (session 4): completes; misses the execution and orientation bounds (corrected 2.14 /
+# 0.92 mm, orientation mean 2.66°); registration rejected (rms 6 mm). See issue 9's note.
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge

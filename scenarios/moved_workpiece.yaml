@@ -1,4 +1,6 @@
-# STATUS (session 3): completes; misses the issue's execution bounds (see issue 9's note).
+# STATUS (session 4): completes; misses the execution max (1.48 / 0.41 mm corrected). With
+# `--set devices.tracker.max_hidden_fraction=0.001` it passes (0.61 / 0.26): partly hidden
+# markers (metrics.tracker_partly_hidden) bias the measured tool and work body.
 # moved_workpiece: box_edge, but once the program is made the operator moves the work object
 # (80 mm and 12 degrees on the table) before the test run: exercises the work body's tracking
 # and eq. 7.4's T_T^Wnew (T_T^Wold)^-1 (thesis §7.1).

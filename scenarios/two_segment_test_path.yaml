@@ -1,9 +1,7 @@
-# STATUS (session 4): completes; truth 1.37 / 0.72 mm (test run) -> 1.08 / 0.34 mm (corrected),
-# the max just over issue 9's 1.0 mm (thesis 1.1 / 0.4, measured with its tracker). Cause: over
-# the first 120 mm the corrected run sits 0.7 mm off sideways where the tool's markers are
-# partly hidden (by link B and their own arms), their centroids shifted (§4.1): the tracker's
-# TCP is biased there and the correction learns the bias. With
-# `--set devices.tracker.max_hidden_fraction=0.001` it passes (0.61 / 0.11). See issue 9's note.
+# STATUS (session 4): meets its bounds (exit 0): truth 1.39 / 0.63 mm (test run) -> 0.83 / 0.24
+# mm (corrected; thesis 1.1 / 0.4, measured with its tracker). What kept it at 1.08 mm before:
+# the tool's markers partly hidden by link B, biasing the measured TCP; the twin's partial
+# occlusion is now the visible part's centroid (README).
 # two_segment_test_path: thesis §8.1, Fig. 8.1: a synthetic test path of two straight segments
 # (590 mm together) with translations in all three directions and turns about two axes, given
 # to the robot instead of taught. The robot executes it, the tracker records the TCP, the local
