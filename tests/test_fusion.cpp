@@ -209,6 +209,7 @@ TEST(Fusion, ThesisTableSixOneDirectionAndLocationSpace) {
       return s / static_cast<double>(path.size()) * 1e6;
     };
     core::RegistrationParams rp;
+    rp.rotation_gain = 1.0;  // a 6° turn to recover: rigid whenever it fits better
     const auto loc = core::register_path(path, edges, rp);
     const auto dir = core::register_path_directions(path, edges, dirs, rp);
     rp.direction_polish = false;
@@ -269,4 +270,43 @@ TEST(Fusion, SegmentFitAveragesTheScansWanderAlongALine) {
   seg.kind = core::SegmentClass::Curved;
   core::fuse_segments_with_edges(path, {seg}, edge, local, fp, &fitted);
   EXPECT_EQ(fitted, 0);
+}
+
+// rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
+// factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
+// translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid
+// fit wins by far more than half.
+TEST(Registration, RotationOnlyWhenItPaysForItself) {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> n(0.0, 0.4e-3);
+  const Eigen::Isometry3d T = random_pose(rng);
+  core::Points edge, path;
+  for (double x = 0.0; x <= 0.25; x += 0.5e-3) edge.push_back(T * Vector3d(x, n(rng), n(rng)));
+  const Vector3d shift = T.linear() * Vector3d(1e-3, -0.8e-3, 0.5e-3);
+  for (double x = 0.0; x <= 0.25; x += 1.5e-3) path.push_back(T * Vector3d(x, 0, 0) - shift);
+  core::RegistrationParams rp;
+  const auto r = core::register_path(path, edge, rp);
+  EXPECT_FALSE(r.turned);
+  EXPECT_LT(Eigen::AngleAxisd(r.T.linear()).angle(), 1e-12);
+  // Across the line the shift is found (along it a line cannot tell).
+  const Vector3d along = T.linear() * Vector3d::UnitX();
+  const Vector3d found = r.T.translation(), want = shift;
+  EXPECT_LT(((found - want) - (found - want).dot(along) * along).norm(), 0.1e-3);
+  // Two perpendicular edges (a corner), turned 4° about a point 50 mm off the corner: a
+  // translation cannot undo that (on an arc of a circle it could slide along it), the rigid
+  // fit is kept.
+  core::Points arc_edge, arc_path;
+  auto corner = [&](double s) {
+    return s < 0.12 ? Vector3d(s, 0, 0) : Vector3d(0.12, s - 0.12, 0);
+  };
+  for (double s = 0.0; s <= 0.24; s += 0.5e-3)
+    arc_edge.push_back(T * corner(s) + Vector3d(n(rng), n(rng), n(rng)) * 0.5);
+  const Eigen::Isometry3d off = Eigen::Translation3d(T * Vector3d(0.05, 0.05, 0)) *
+                                Eigen::AngleAxisd(4.0 * M_PI / 180.0, T.linear().col(2)) *
+                                Eigen::Translation3d(-(T * Vector3d(0.05, 0.05, 0)));
+  for (double s = 0.0; s <= 0.24; s += 1.5e-3) arc_path.push_back(off * (T * corner(s)));
+  const auto ra = core::register_path(arc_path, arc_edge, rp);
+  EXPECT_TRUE(ra.turned);
+  EXPECT_LT(ra.rms_m, 0.5 * ra.translation_rms_m);
+  EXPECT_LT(hal::rotation_distance(ra.T, off.inverse()), 0.3 * M_PI / 180.0);
 }

@@ -60,7 +60,7 @@ bool tree_nearest(pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Vector3d& y, std:
 // distance (another edge near a corner, an outlier) are left out of each step.
 std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
                                   pcl::KdTreeFLANN<pcl::PointXYZ>& tree, Isometry3d T,
-                                  const RegistrationParams& p) {
+                                  const RegistrationParams& p, bool rotate) {
   std::vector<int> idx(1);
   std::vector<float> d2(1);
   double rms = std::numeric_limits<double>::infinity();
@@ -87,7 +87,13 @@ std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
       if (dist[k] <= lim) f2.push_back(from[k]), t2.push_back(to[k]), ss += dist[k] * dist[k];
     if (f2.size() < 3) return {T, std::numeric_limits<double>::infinity()};
     const double now = std::sqrt(ss / static_cast<double>(f2.size()));
-    T = horn_fit(f2, t2) * T;
+    if (rotate) {
+      T = horn_fit(f2, t2) * T;
+    } else {
+      Vector3d shift = Vector3d::Zero();
+      for (std::size_t k = 0; k < f2.size(); ++k) shift += t2[k] - f2[k];
+      T = Eigen::Translation3d(shift / static_cast<double>(f2.size())) * T;
+    }
     if (std::abs(rms - now) < 1e-9) {
       rms = now;
       break;
@@ -133,16 +139,27 @@ PathRegistration register_path(const Points& path, const Points& edge, const Reg
   tree.setInputCloud(to_pcl(edge));
   Points moved;
   for (const auto& x : path) moved.push_back(initial * x);
-  const std::vector<Isometry3d> starts = start_transforms(moved, p.initial_angle_rad);
   PathRegistration out;
-  out.rms_m = std::numeric_limits<double>::infinity();
-  out.starts = static_cast<int>(starts.size());
-  for (std::size_t k = 0; k < starts.size(); ++k) {
-    const auto [T, rms] = icp(path, edge, tree, starts[k] * initial, p);
-    if (rms < out.rms_m) {
-      out.rms_m = rms;
-      out.T = T;
-      out.best_start = static_cast<int>(k);
+  const auto [Tt, rms_t] = icp(path, edge, tree, initial, p, false);
+  out.translation_rms_m = rms_t;
+  out.rms_m = rms_t;
+  out.T = Tt;
+  out.starts = 1;
+  if (p.rotation_gain > 0.0) {
+    const std::vector<Isometry3d> starts = start_transforms(moved, p.initial_angle_rad);
+    out.starts += static_cast<int>(starts.size());
+    double best = std::numeric_limits<double>::infinity();
+    Isometry3d Tr = Isometry3d::Identity();
+    int best_k = 0;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      const auto [T, rms] = icp(path, edge, tree, starts[k] * initial, p, true);
+      if (rms < best) best = rms, Tr = T, best_k = static_cast<int>(k) + 1;
+    }
+    if (std::isfinite(best) && (!std::isfinite(rms_t) || best < p.rotation_gain * rms_t)) {
+      out.rms_m = best;
+      out.T = Tr;
+      out.best_start = best_k;
+      out.turned = true;
     }
   }
   if (!std::isfinite(out.rms_m)) {

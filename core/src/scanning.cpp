@@ -236,6 +236,7 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
       RegistrationParams rp;
       rp.max_pair_distance_m = params.merge_max_pair_m;
       rp.initial_angle_rad = 0.5 * M_PI / 180.0;
+      rp.rotation_gain = 1.0;  // surfaces fix a turn: the lower RMS wins
       // Overlap: moving points with a reference point within the pair limit.
       pcl::KdTreeFLANN<pcl::PointXYZ> tree;
       tree.setInputCloud(to_pcl(reference));

@@ -108,7 +108,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
                                          : "\"location\"")
     << ", \"max_iterations\": " << p.registration.max_iterations
     << ", \"initial_angle_deg\": " << num(p.registration.initial_angle_rad * deg)
-    << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3) << "}"
+    << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3)
+    << ", \"rotation_gain\": " << num(p.registration.rotation_gain) << "}"
     << ", \"fusion\": {\"radius_mm\": " << num(p.fusion.radius_m * 1e3)
     << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
     << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
@@ -177,6 +178,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n    \"registration\": {\"rms_mm\": " << num(r.registration.rms_m * 1e3)
     << ", \"starts\": " << r.registration.starts
     << ", \"best_start\": " << r.registration.best_start
+    << ", \"translation_rms_mm\": " << num(r.registration.translation_rms_m * 1e3)
+    << ", \"turned\": " << (r.registration.turned ? "true" : "false")
     << ", \"shift_mm\": " << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
     << ", \"accepted\": " << (r.registration_accepted ? "true" : "false")

@@ -29,18 +29,30 @@ struct RegistrationParams {
   bool none = false;
   double direction_window_m = 4e-3;  ///< `direction_window_mm`: ± arc length for path tangents
   bool direction_polish = true;      ///< `direction_polish`: a location-space ICP from the result
+  /// `rotation_gain`: the location-space ICP is run translation-only (from the identity) and
+  /// rigid (all starts); the rigid result is kept only when its RMS is below this times the
+  /// translation-only one (1: the lower wins; 0: never turn). A straight edge cannot fix a turn
+  /// about itself and noisy corner points let a free turn fit them, while the calibrations put
+  /// path and scan in one frame to about 0.1°: on box_edge the turn took the RMS from 0.69 to
+  /// 0.40 mm and moved_workpiece's corrected max from 0.90 to 1.43 mm; a real misalignment of
+  /// a few degrees brings the RMS down by far more than half.
+  double rotation_gain = 0.5;
 };
 
 struct PathRegistration {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< T·path ≈ edge
   double rms_m = 0.0;                                   ///< of the kept pairs at the end
-  int starts = 0;                                       ///< initial transforms tried
+  double translation_rms_m = 0.0;  ///< the translation-only ICP's (location space)
+  bool turned = false;             ///< the rigid ICP was kept (rotation_gain)
+  int starts = 0;                  ///< initial transforms tried
   int best_start = 0;
 };
 
-/// ICP (Besl–McKay with Horn's quaternion) of the path to the edge points from several initial
-/// transforms (identity and ± initial_angle about the path's three principal axes through its
-/// centroid); the one with the lowest final RMS is kept. Throws StageError("registration")
+/// ICP of the path to the edge points: translation-only from the identity, and (rotation_gain
+/// > 0) rigid (Besl–McKay with Horn's quaternion) from several initial transforms (identity and
+/// ± initial_angle about the path's three principal axes through its centroid), the lowest
+/// final RMS of those; the rigid result is kept when its RMS is below rotation_gain times the
+/// translation-only one. Throws StageError("registration")
 /// for fewer than 3 edge points or path points.
 PathRegistration register_path(const Points& path, const Points& edge_points,
                                const RegistrationParams& params);

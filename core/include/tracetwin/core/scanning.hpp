@@ -123,7 +123,13 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
 struct ScannerRefineParams {
   double search_m = 30e-3;      ///< the coarse translation search spans ± this per axis
   double search_step_m = 3e-3;  ///< its grid step
-  RegistrationParams icp;       ///< the fine alignment
+  /// The fine alignment; rigid whenever that fits better (the features fix all six degrees of
+  /// freedom).
+  RegistrationParams icp = [] {
+    RegistrationParams r;
+    r.rotation_gain = 1.0;
+    return r;
+  }();
 };
 struct ScannerRefinement {
   Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();  ///< moves the scan onto the features
