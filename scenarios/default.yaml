@@ -1,4 +1,4 @@
-# STATUS (session 4): meets its bounds (exit 0): corrected 0.97 / 0.22 mm; seeds 1, 2, 3, 7 too.
+# STATUS (session 4): meets its bounds (exit 0): corrected 0.68 / 0.24 mm; seeds 1, 2, 3, 7 too.
 # The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a); the task is
 # its top front edge.
 name: box_edge

@@ -1,4 +1,4 @@
-# STATUS (session 4): meets its bounds (exit 0): corrected 0.62 / 0.27 mm.
+# STATUS (session 4): meets its bounds (exit 0): corrected 0.62 / 0.28 mm.
 # occluded_teaching: the box edge of box_edge, taught while the tracker sees reflections
 # (3 ghost markers per frame) and rejects markers more than 30 % hidden: exercises the
 # Kalman filter's gating and gap filling end to end.
