@@ -315,7 +315,26 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   for (const auto& s : r.stages)
     h << "<tr><td>" << s.name << "</td><td>" << num(s.seconds) << "</td><td>"
       << (s.compute ? "compute" : "motion / operator") << "</td></tr>";
-  h << "</table><h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
+  h << "</table>";
+  if (!r.scan_views.empty()) {
+    h << "<h2>Scan views</h2><table><tr><th>scan</th><th>planned tilt (deg)</th>"
+         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th></tr>";
+    for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
+      const core::ScanView& v = r.scan_views[k];
+      h << "<tr><td>" << k << "</td><td>" << num(v.planned_tilt_rad * 180.0 / M_PI) << "</td><td>"
+        << num(v.tilt_rad * 180.0 / M_PI) << "</td><td>" << num(v.spin_rad * 180.0 / M_PI)
+        << "</td></tr>";
+    }
+    h << "</table>";
+  }
+  if (!ev.partly_hidden.empty()) {
+    h << "<h2>Tracker (twin): partly hidden marker views</h2><table><tr><th>body</th>"
+         "<th>share of its marker views</th></tr>";
+    for (const auto& [body, share] : ev.partly_hidden)
+      h << "<tr><td>" << html_text(body) << "</td><td>" << num(100.0 * share) << " %</td></tr>";
+    h << "</table>";
+  }
+  h << "<h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
     << "<h2>Error along the path</h2><div id=\"err\" class=\"plot\"></div>";
   h << "<h2>Depth images</h2>";
   for (const auto& p : pngs)
