@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include "path_curves.hpp"
 #include "tracetwin/core/errors.hpp"
@@ -371,4 +372,11 @@ TEST(Segmentation, CollinearStraightSegmentsAreMerged) {
   EXPECT_EQ(merged[0].first, 0u);
   EXPECT_EQ(merged[0].last, path.size() - 1);
   EXPECT_LT(merged[0].line.rms_m, cp.line_fit_max_m);
+}
+
+TEST(Fits, MedianIsTheUpperMiddleValue) {
+  EXPECT_EQ(core::median({3.0, 1.0, 2.0}), 2.0);
+  EXPECT_EQ(core::median({4.0, 1.0, 3.0, 2.0}), 3.0);  // even count: the upper middle
+  EXPECT_EQ(core::median({-1.0}), -1.0);
+  EXPECT_THROW(core::median({}), std::invalid_argument);
 }

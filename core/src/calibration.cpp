@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/geometry.hpp"
 
 namespace tracetwin::core {
 
@@ -28,10 +29,6 @@ PivotCalibration pivot_calibrate(const std::vector<hal::RigidBodySample>& sample
       << "° about its tip; pivot it by at least 10° (better 30°) in several directions";
     throw StageError("pivot calibration", m.str());
   }
-  auto median = [](std::vector<double> x) {
-    std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
-    return x[x.size() / 2];
-  };
   const std::size_t valid_count = v.size();
   {
     std::vector<double> e;

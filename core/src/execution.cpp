@@ -422,9 +422,7 @@ PathAlignment align_paths(const Points& executed, const Points& desired, int max
   PathAlignment a;
   auto trimmed_rms = [&](const Points& pts) {
     auto d = distances_to_polyline(pts, desired).distances_m;
-    std::vector<double> s = d;
-    std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
-    const double lim = std::max(3.0 * s[s.size() / 2], 1e-6);
+    const double lim = std::max(3.0 * median(d), 1e-6);
     double ss = 0.0;
     std::size_t k = 0;
     for (double x : d)
@@ -442,9 +440,7 @@ PathAlignment align_paths(const Points& executed, const Points& desired, int max
     for (const auto& p : moved) target.push_back(closest_on_polyline(p, desired).point);
     std::vector<double> dist(moved.size());
     for (std::size_t i = 0; i < moved.size(); ++i) dist[i] = (moved[i] - target[i]).norm();
-    std::vector<double> sorted = dist;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-6);
+    const double lim = std::max(3.0 * median(dist), 1e-6);
     Points from, to;
     for (std::size_t i = 0; i < moved.size(); ++i) {
       if (dist[i] > lim) continue;
@@ -548,9 +544,7 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     dist.push_back(c.distance_m);
   }
   // Tracker outliers (beyond 3× the median distance) are left out.
-  std::vector<double> sorted = dist;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-6);
+  const double lim = std::max(3.0 * median(dist), 1e-6);
   auto tangent = [&](std::size_t i) {
     const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(desired.size() - 1, i + 1);
     return (desired[b] - desired[a]).normalized();

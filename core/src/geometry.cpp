@@ -1,5 +1,6 @@
 #include "tracetwin/core/geometry.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -207,6 +208,13 @@ double eval_polynomial(const Eigen::VectorXd& c, double x, double scale) {
   double y = 0.0;
   for (Eigen::Index j = c.size(); j-- > 0;) y = y * (x / scale) + c(j);
   return y;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) throw std::invalid_argument("median of no values");
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
 }
 
 double polyline_length(const Points& points, std::size_t first, std::size_t last) {

@@ -43,14 +43,11 @@ FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterPara
     for (int a = 0; a < 3; ++a) {
       std::vector<double> v;
       for (auto i : head) v.push_back(samples[i].position[a]);
-      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-      med[a] = v[v.size() / 2];
+      med[a] = median(v);
     }
     std::vector<double> d;
     for (auto i : head) d.push_back((samples[i].position - med).norm());
-    std::vector<double> ds = d;
-    std::nth_element(ds.begin(), ds.begin() + static_cast<long>(ds.size() / 2), ds.end());
-    const double tol = std::max(1e-3, 3.0 * ds[ds.size() / 2]);
+    const double tol = std::max(1e-3, 3.0 * median(d));
     for (std::size_t k = 0; k < head.size(); ++k) {
       if (d[k] <= tol) {
         first = head[k];

@@ -78,9 +78,7 @@ std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
       dist.push_back((target - y).norm());
     }
     if (from.size() < 3) return {T, std::numeric_limits<double>::infinity()};
-    std::vector<double> sorted = dist;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double lim = std::max(3.0 * sorted[sorted.size() / 2], 1e-4);
+    const double lim = std::max(3.0 * median(dist), 1e-4);
     Points f2, t2;
     double ss = 0.0;
     for (std::size_t k = 0; k < from.size(); ++k)
@@ -404,8 +402,7 @@ std::pair<double, double> nearest_distances(const Points& a, const Points& b) {
     sum += d2[0];
   }
   if (d.empty()) return {0.0, 0.0};
-  std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
-  return {std::sqrt(sum / static_cast<double>(d.size())), d[d.size() / 2]};
+  return {std::sqrt(sum / static_cast<double>(d.size())), median(d)};
 }
 
 Points reconstruct_with_surface(const Points& path, const Points& edge, const Points& surface,
@@ -513,10 +510,7 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
     auto trimmed = [&](const auto& fit) {
       std::vector<double> r;
       for (const auto& x : near) r.push_back(residual(fit, x));
-      std::vector<double> sorted = r;
-      std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
-                       sorted.end());
-      const double lim = 3.0 * sorted[sorted.size() / 2];
+      const double lim = 3.0 * median(r);
       Points keep;
       for (std::size_t k = 0; k < near.size(); ++k)
         if (r[k] <= lim) keep.push_back(near[k]);

@@ -89,6 +89,10 @@ double eval_polynomial(const Eigen::VectorXd& c, double x, double scale);
 
 /// Total length of a polyline.
 double polyline_length(const Points& points, std::size_t first, std::size_t last);
+
+/// The median of `values` (for an even count the upper of the two middle values), the scale of
+/// the "beyond 3× the median" outlier tests. Throws std::invalid_argument when empty.
+double median(std::vector<double> values);
 inline double polyline_length(const Points& p) {
   return polyline_length(p, 0, p.size());
 }

@@ -78,8 +78,7 @@ struct ClassifyParams {
   double circle_rms_ratio = 0.03;    ///< `circle_rms_ratio`
   /// `merge_collinear_deg`: neighbouring straight segments whose directions differ by less
   /// than this are one segment when the line through both passes the residual test (0: off).
-  /// The hand's noise breaks a straight edge now and then (occluded_teaching: at 187 of 250 mm,
-  /// the two lines 1°–2° apart).
+  /// The hand's noise breaks a straight edge now and then (occluded_teaching: at 187 of 250 mm).
   double merge_collinear_rad = 5.0 * M_PI / 180.0;
 };
 
