@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include <mujoco/mujoco.h>
@@ -25,6 +26,7 @@ TrackerSettings load_tracker_settings(hal::ConfigSection s) {
   t.max_range_m = s.number("max_range_m", t.max_range_m, 0.0, 100.0);
   if (t.max_range_m <= t.min_range_m) s.error("max_range_m", "expected max_range_m > min_range_m");
   t.max_hidden_fraction = s.number("max_hidden_fraction", t.max_hidden_fraction, 0.0, 1.0);
+  t.max_ray_residual_px = s.number("max_ray_residual_px", t.max_ray_residual_px, 0.0, 100.0);
   t.distance_tolerance_m =
       1e-3 * s.number("distance_tolerance_mm", 1e3 * t.distance_tolerance_m, 0.01, 100.0);
   t.max_marker_error_m =
@@ -73,7 +75,22 @@ constexpr int kRingSamples = 24;  // ... of this many samples each
 // (marker posts) would hide rims that real marker bases do not.
 const mjtByte kGroups[mjNGROUP] = {1, 1, 0, 1, 0, 0};
 
-// Hidden area of a disk of radius r behind a chord at distance s from its centre.
+// Linear (DLT) triangulation of rays given as a 3×4 projection and a pixel each; none when
+// the solution lies at infinity.
+template <class Rays>
+std::optional<Eigen::Vector3d> triangulate_dlt(const Rays& rays) {
+  Eigen::MatrixXd A(2 * rays.size(), 4);
+  for (std::size_t k = 0; k < rays.size(); ++k) {
+    const auto& P = rays[k].P;
+    const Eigen::Vector2d& uv = rays[k].uv;
+    A.row(2 * k) = (uv.x() * P.row(2) - P.row(0)).normalized();
+    A.row(2 * k + 1) = (uv.y() * P.row(2) - P.row(1)).normalized();
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::Vector4d X = svd.matrixV().col(3);
+  if (std::abs(X[3]) < 1e-12) return std::nullopt;
+  return Eigen::Vector3d(X.head<3>() / X[3]);
+}
 }  // namespace
 
 SimTracker::SimTracker(std::shared_ptr<World> world, const TrackerSettings& settings)
@@ -124,7 +141,7 @@ SimTracker::SimTracker(std::shared_ptr<World> world, const TrackerSettings& sett
   }
   geom_body_.assign(static_cast<std::size_t>(world_->model()->ngeom), -1);
   for (std::size_t k = 0; k < bodies_.size(); ++k) {
-    stats_.push_back({bodies_[k].config.name, 0, 0});
+    stats_.push_back({bodies_[k].config.name, 0, 0, 0});
     for (int g : bodies_[k].marker_geoms)
       geom_body_[static_cast<std::size_t>(g)] = static_cast<int>(k);
   }
@@ -244,41 +261,63 @@ hal::TrackerFrame SimTracker::measure_now() {
   const double cx = 0.5 * settings_.image_width - 0.5, cy = 0.5 * settings_.image_height - 0.5;
   std::normal_distribution<double> noise(0.0, settings_.pixel_noise_px);
 
-  // Triangulate every marker seen by two or more cameras (DLT on all of them). The real
-  // system matches blobs across cameras by epipolar geometry; here that step is exact.
+  // Triangulate every marker seen by two or more cameras. The real system matches blobs
+  // across cameras by epipolar geometry; here that step is exact. Like the vendor's
+  // reconstruction, a ray that disagrees with the others (reprojection residual above
+  // max_ray_residual_px: a partly hidden blob, whose centroid is biased) is dropped while
+  // three or more remain; a point whose remaining rays still disagree is not reconstructed.
   std::vector<Eigen::Vector3d> points;
   std::vector<int> point_marker;
   std::vector<int> all_markers;
   for (const auto& b : bodies_)
     all_markers.insert(all_markers.end(), b.marker_geoms.begin(), b.marker_geoms.end());
+  Eigen::Matrix3d K;
+  K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
+  struct Ray {
+    Eigen::Matrix<double, 3, 4> P;
+    Eigen::Vector2d uv;
+  };
+  std::vector<Ray> rays;
   for (int g : all_markers) {
-    Eigen::Matrix<double, Eigen::Dynamic, 4> A(0, 4);
-    int seen = 0;
+    rays.clear();
+    const int b = geom_body_[static_cast<std::size_t>(g)];
     for (int ci = 0; ci < camera_count(); ++ci) {
       const MarkerView v = view(ci, g);
       if (!v.visible) continue;
-      if (const int b = geom_body_[static_cast<std::size_t>(g)]; b >= 0) {
+      if (b >= 0) {
         ++stats_[static_cast<std::size_t>(b)].views;
         if (v.hidden_fraction > 0.0) ++stats_[static_cast<std::size_t>(b)].partly_hidden;
       }
-      const Eigen::Vector2d uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
       const Eigen::Isometry3d Tcw = cameras_[static_cast<std::size_t>(ci)].T_world_cam.inverse();
-      Eigen::Matrix<double, 3, 4> P;
-      P.leftCols<3>() = Tcw.linear();
-      P.col(3) = Tcw.translation();
-      Eigen::Matrix3d K;
-      K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
-      P = K * P;
-      A.conservativeResize(A.rows() + 2, 4);
-      A.row(A.rows() - 2) = (uv.x() * P.row(2) - P.row(0)).normalized();
-      A.row(A.rows() - 1) = (uv.y() * P.row(2) - P.row(1)).normalized();
-      ++seen;
+      Ray r;
+      r.P.leftCols<3>() = Tcw.linear();
+      r.P.col(3) = Tcw.translation();
+      r.P = K * r.P;
+      r.uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
+      rays.push_back(r);
     }
-    if (seen < 2) continue;
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-    const Eigen::Vector4d X = svd.matrixV().col(3);
-    if (std::abs(X[3]) < 1e-12) continue;
-    points.push_back(X.head<3>() / X[3]);
+    std::optional<Eigen::Vector3d> X;
+    while (rays.size() >= 2) {
+      X = triangulate_dlt(rays);
+      if (!X) break;
+      std::size_t worst = 0;
+      double worst_px = -1.0;
+      for (std::size_t k = 0; k < rays.size(); ++k) {
+        const Eigen::Vector3d h = rays[k].P * X->homogeneous();
+        const double e = (h.head<2>() / h.z() - rays[k].uv).norm();
+        if (e > worst_px) {
+          worst_px = e;
+          worst = k;
+        }
+      }
+      if (worst_px <= settings_.max_ray_residual_px) break;
+      X.reset();
+      if (b >= 0) ++stats_[static_cast<std::size_t>(b)].rays_dropped;
+      if (rays.size() == 2) break;  // two rays that disagree: which one is wrong is unknown
+      rays.erase(rays.begin() + static_cast<std::ptrdiff_t>(worst));
+    }
+    if (!X) continue;
+    points.push_back(*X);
     point_marker.push_back(g);
   }
   // Ghost markers: a reflection's blob matched with a real marker's blobs in other cameras

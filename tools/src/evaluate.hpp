@@ -69,9 +69,14 @@ struct Evaluation {
   bool orientation_present = false;
   std::size_t orientation_worst = 0;  ///< target index of the max
   std::size_t targets = 0;
-  /// The twin's tracker: per body, the share of its marker views that were partly hidden over
-  /// the whole run (empty on real devices or a recorded one).
-  std::vector<std::pair<std::string, double>> partly_hidden;
+  /// The twin's tracker, per body over the whole run: the share of its marker views that were
+  /// partly hidden, and of them the share of rays the reconstruction dropped (residual too
+  /// large). Empty on real devices or a recorded one.
+  struct TrackerViews {
+    std::string body;
+    double partly_hidden = 0.0, rays_dropped = 0.0;
+  };
+  std::vector<TrackerViews> tracker_views;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

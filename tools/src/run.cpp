@@ -186,9 +186,13 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
     << ", \"scans\": " << r.scans.size() << ", \"segments_fitted\": " << r.segments_fitted << "}"
     << ",\n    \"tracker_partly_hidden\": {";
-  for (std::size_t i = 0; i < ev.partly_hidden.size(); ++i)
-    o << (i ? ", " : "") << str(ev.partly_hidden[i].first) << ": "
-      << num(ev.partly_hidden[i].second);
+  for (std::size_t i = 0; i < ev.tracker_views.size(); ++i)
+    o << (i ? ", " : "") << str(ev.tracker_views[i].body) << ": "
+      << num(ev.tracker_views[i].partly_hidden);
+  o << "},\n    \"tracker_rays_dropped\": {";
+  for (std::size_t i = 0; i < ev.tracker_views.size(); ++i)
+    o << (i ? ", " : "") << str(ev.tracker_views[i].body) << ": "
+      << num(ev.tracker_views[i].rays_dropped);
   o << "}"
     << ",\n    \"calibration\": {\"robot_rms_mm\": "
     << num(r.robot_calibration.rms_position_m * 1e3)
@@ -327,11 +331,13 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     }
     h << "</table>";
   }
-  if (!ev.partly_hidden.empty()) {
+  if (!ev.tracker_views.empty()) {
     h << "<h2>Tracker (twin): partly hidden marker views</h2><table><tr><th>body</th>"
-         "<th>share of its marker views</th></tr>";
-    for (const auto& [body, share] : ev.partly_hidden)
-      h << "<tr><td>" << html_text(body) << "</td><td>" << num(100.0 * share) << " %</td></tr>";
+         "<th>partly hidden (share of its marker views)</th><th>rays dropped by the "
+         "reconstruction</th></tr>";
+    for (const auto& v : ev.tracker_views)
+      h << "<tr><td>" << html_text(v.body) << "</td><td>" << num(100.0 * v.partly_hidden)
+        << " %</td><td>" << num(100.0 * v.rays_dropped) << " %</td></tr>";
     h << "</table>";
   }
   h << "<h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
@@ -586,10 +592,11 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
                            ls.setup.test_offset_m, ls.expect);
 
   if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
-    for (const auto& v : st->view_stats())
-      ev.partly_hidden.emplace_back(
-          v.body,
-          v.views ? static_cast<double>(v.partly_hidden) / static_cast<double>(v.views) : 0.0);
+    for (const auto& v : st->view_stats()) {
+      const double n = v.views ? static_cast<double>(v.views) : 1.0;
+      ev.tracker_views.push_back({v.body, static_cast<double>(v.partly_hidden) / n,
+                                  static_cast<double>(v.rays_dropped) / n});
+    }
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {

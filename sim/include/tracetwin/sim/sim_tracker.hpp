@@ -2,7 +2,8 @@
 // (thesis §2.1, §4.1; REFERENCE.md §3): six cameras see each marker only inside their field
 // of view, in range and along an unblocked ray (mj_ray through the whole scene); each seen
 // marker is a 2D centroid with pixel noise, biased toward its visible part when partly
-// hidden; markers seen by two or more cameras are triangulated (DLT on all of them); rigid
+// hidden; markers seen by two or more cameras are triangulated (DLT, rays whose residual is
+// too large dropped as the vendor's reconstruction does); rigid
 // bodies are fitted to the unlabelled 3D points, the correspondence found from the pairwise
 // distances alone, so symmetric partial views can flip a body; ghost markers from
 // reflections and an optional vibration of the camera frame add outliers.
@@ -36,6 +37,10 @@ struct TrackerSettings {
   double min_range_m = 0.3;      ///< `min_range_m`, `max_range_m`
   double max_range_m = 6.0;
   double max_hidden_fraction = 0.5;    ///< `max_hidden_fraction`: blobs hidden more are dropped
+  /// `max_ray_residual_px`: a ray whose reprojection residual exceeds this is dropped while
+  /// three or more remain; two rays that disagree give no point. [model] 5σ of the centroid
+  /// noise: a partly hidden blob biased by more (about 10 % of its disk hidden) is caught.
+  double max_ray_residual_px = 0.2;
   double distance_tolerance_m = 2e-3;  ///< `distance_tolerance_mm`: marker-distance match
   /// `max_marker_error_mm`: a fit whose mean marker error exceeds this is rejected (a
   /// coincidental match of other markers), the sample invalid.
@@ -80,6 +85,7 @@ class SimTracker final : public hal::Tracker {
   struct ViewStats {
     std::string body;
     std::uint64_t views = 0, partly_hidden = 0;
+    std::uint64_t rays_dropped = 0;  ///< rays the reconstruction dropped (residual too large)
   };
   std::vector<ViewStats> view_stats() const;
   const TrackerSettings& settings() const { return settings_; }
