@@ -353,3 +353,33 @@ TEST(Program, UnreachableTargetsAreListedAndNothingMoves) {
   EXPECT_TRUE(c.robot->motion_done());
   EXPECT_LT((c.robot->joint_state().position_rad - q0).norm(), 1e-9);
 }
+
+// Near a wrist singularity (B close to 0) a short straight move turns R and T fast: the
+// program lowers those moves' speed so the controller accepts them, and says so.
+TEST(Program, LinearMovesNearAWristSingularityAreSlowedNotRefused) {
+  Cell c(exact());
+  Eigen::VectorXd q = c.robot->joint_state().position_rad;
+  q[5] = 0.0;  // B, the wrist bend: R and T are free about the same axis here
+  const Isometry3d T0 = c.robot->forward_kinematics(q);
+  std::vector<Isometry3d> targets;  // 4 mm across the singularity, the tool's turn kept
+  for (int i = -8; i < 8; ++i) {
+    Isometry3d T = T0;
+    T.translation() += 1e-3 * Vector3d(2.0, 0.25 * i + 0.125, 0.0);  // passing B = 0 closely
+    targets.push_back(T);
+  }
+  core::ProgramParams pp;
+  pp.approach_m = 0.0;
+  const core::RobotProgram p = core::make_program(targets, *c.robot, pp);
+  std::cout << p.slowed_points << " moves slowed, down to " << p.min_speed_m_s * 1e3 << " mm/s\n";
+  EXPECT_GT(p.slowed_points, 0u);
+  EXPECT_LT(p.min_speed_m_s, 0.5 * pp.speed_m_s);
+  // At the nominal speed everywhere the controller refuses the program ...
+  hal::ToolPoseTrajectory fast = p.trajectory();
+  for (auto& w : fast) w.speed_m_s = pp.speed_m_s;
+  c.robot->set_servo(true);
+  EXPECT_THROW(c.robot->start(fast), std::runtime_error);
+  // ... at the planned speeds it runs, and ends on the last target.
+  c.robot->start(p.trajectory());
+  c.robot->wait_motion_done();
+  EXPECT_LT(hal::position_distance(c.robot->flange_pose(), targets.back()), 1e-4);
+}

@@ -184,6 +184,7 @@ class ViewLimitedRobot final : public hal::Robot {
   std::vector<std::string> joint_names() const override { return {"j"}; }
   Eigen::VectorXd lower_limits_rad() const override { return Eigen::VectorXd::Constant(1, -1); }
   Eigen::VectorXd upper_limits_rad() const override { return Eigen::VectorXd::Constant(1, 1); }
+  Eigen::VectorXd max_speed_rad_s() const override { return Eigen::VectorXd::Constant(1, 1); }
   hal::JointState joint_state() override { return {}; }
   Isometry3d flange_pose() override { return Isometry3d::Identity(); }
   Isometry3d forward_kinematics(const Eigen::VectorXd&) const override {

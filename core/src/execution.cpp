@@ -344,6 +344,26 @@ RobotProgram make_program(const std::vector<Isometry3d>& targets, const hal::Rob
     pt.joint_speed_fraction = params.joint_speed_fraction;
     prog.points.push_back(pt);
   }
+  // Joint speeds: over a short linear move the joints change about in proportion to the
+  // distance, so at speed v joint j turns at |Δq_j| v / L; keep that under margin × top speed.
+  const Eigen::VectorXd vmax = robot.max_speed_rad_s();
+  prog.min_speed_m_s = params.speed_m_s;
+  for (std::size_t k = 1; k < prog.points.size() && failed == 0; ++k) {
+    ProgramPoint& pt = prog.points[k];
+    if (pt.motion != hal::MotionType::Linear) continue;
+    const double L = (pt.flange.translation() - prog.points[k - 1].flange.translation()).norm();
+    if (L <= 0.0) continue;
+    const Eigen::VectorXd dq = pt.q - prog.points[k - 1].q;
+    double v = pt.speed_m_s;
+    for (Eigen::Index j = 0; j < dq.size() && j < vmax.size(); ++j)
+      if (std::abs(dq[j]) > 0.0)
+        v = std::min(v, params.joint_speed_margin * vmax[j] * L / std::abs(dq[j]));
+    if (v < pt.speed_m_s) {
+      pt.speed_m_s = v;
+      ++prog.slowed_points;
+      prog.min_speed_m_s = std::min(prog.min_speed_m_s, v);
+    }
+  }
   if (failed > 0) {
     throw StageError("program",
                      std::to_string(failed) + " of " + std::to_string(poses.size()) +

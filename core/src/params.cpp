@@ -61,6 +61,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.program.approach_m = mm(g2, "approach_mm", p.program.approach_m, 0.0, 500.0);
   p.program.joint_speed_fraction =
       g2.number("joint_speed_fraction", p.program.joint_speed_fraction, 0.001, 1.0);
+  p.program.joint_speed_margin =
+      g2.number("joint_speed_margin", p.program.joint_speed_margin, 0.05, 1.0);
   g2.finish();
 
   auto cl = s.section("cloud");

@@ -160,6 +160,14 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
                      ExecutionRecord& rec) {
     rec.targets = targets;
     rec.program = make_program(flange_targets(frames, targets), robot_, params_.program);
+    if (rec.program.slowed_points > 0) {
+      std::ostringstream m;
+      m << run << ": " << rec.program.slowed_points << " linear moves slowed below "
+        << params_.program.speed_m_s * 1e3 << " mm/s (down to " << rec.program.min_speed_m_s * 1e3
+        << " mm/s) to keep the joints within " << 100.0 * params_.program.joint_speed_margin
+        << " % of their top speed";
+      r.warnings.push_back(m.str());
+    }
     hal::ToolPoseTrajectory t = rec.program.trajectory();
     const bool approach = params_.program.approach_m > 0.0;
     const std::size_t first = approach ? 1 : 0;  // index of the first path target

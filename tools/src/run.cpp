@@ -117,7 +117,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"segment_band_mm\": " << num(p.fusion.segment_band_m * 1e3) << "}"
     << ", \"program\": {\"speed_mm_s\": " << num(p.program.speed_m_s * 1e3)
     << ", \"approach_mm\": " << num(p.program.approach_m * 1e3)
-    << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction) << "}"
+    << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction)
+    << ", \"joint_speed_margin\": " << num(p.program.joint_speed_margin) << "}"
     << ", \"calibration\": {\"pen_tip_mm\": " << vec_mm(s.pen_tip_offset)
     << ", \"tool_body_tcp_mm\": " << vec_mm(s.T_toolbody_tcp.translation())
     << ", \"flange_tcp_mm\": " << vec_mm(s.T_flange_tcp.translation())

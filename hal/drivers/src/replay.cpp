@@ -8,7 +8,7 @@
 namespace tracetwin::drivers {
 
 namespace {
-constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '1', '\n'};
+constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '2', '\n'};  // 02: joint speeds
 
 // Event kinds, one per device call.
 enum Kind : std::uint8_t {
@@ -35,6 +35,7 @@ enum Kind : std::uint8_t {
   kStartJoint,
   kMotionDone,
   kWaitDone,
+  kMaxSpeed,
 };
 const char* kind_name(std::uint8_t k) {
   switch (k) {
@@ -84,6 +85,8 @@ const char* kind_name(std::uint8_t k) {
       return "motion_done";
     case kWaitDone:
       return "wait_motion_done";
+    case kMaxSpeed:
+      return "max_speed";
     default:
       return "unknown";
   }
@@ -145,7 +148,8 @@ class In {
   explicit In(const std::string& file) : file_(file), f_(file, std::ios::binary) {
     char m[sizeof kMagic] = {};
     if (!f_ || !f_.read(m, sizeof m) || std::memcmp(m, kMagic, sizeof m) != 0)
-      throw std::runtime_error("replay: " + file + " is not a tracetwin recording");
+      throw std::runtime_error("replay: " + file +
+                               " is not a tracetwin recording of this version (TTREC02)");
   }
   template <class T>
   T get() {
@@ -424,6 +428,8 @@ class RecordingRobot final : public hal::Robot {
     out_->vec(inner_->lower_limits_rad());
     out_->begin(kUpper);
     out_->vec(inner_->upper_limits_rad());
+    out_->begin(kMaxSpeed);
+    out_->vec(inner_->max_speed_rad_s());
   }
   void connect() override {
     recorded_void(*out_, kConnect, [&] { inner_->connect(); });
@@ -442,6 +448,7 @@ class RecordingRobot final : public hal::Robot {
   std::vector<std::string> joint_names() const override { return inner_->joint_names(); }
   Eigen::VectorXd lower_limits_rad() const override { return inner_->lower_limits_rad(); }
   Eigen::VectorXd upper_limits_rad() const override { return inner_->upper_limits_rad(); }
+  Eigen::VectorXd max_speed_rad_s() const override { return inner_->max_speed_rad_s(); }
   hal::JointState joint_state() override {
     return recorded(
         *out_, kJointState, [&] { return inner_->joint_state(); },
@@ -509,6 +516,8 @@ class ReplayRobot final : public hal::Robot {
     lower_ = in_->vec();
     in_->expect(kUpper);
     upper_ = in_->vec();
+    in_->expect(kMaxSpeed);
+    max_speed_ = in_->vec();
   }
   void connect() override { in_->expect(kConnect); }
   void disconnect() override { in_->expect(kDisconnect); }
@@ -520,6 +529,7 @@ class ReplayRobot final : public hal::Robot {
   std::vector<std::string> joint_names() const override { return names_; }
   Eigen::VectorXd lower_limits_rad() const override { return lower_; }
   Eigen::VectorXd upper_limits_rad() const override { return upper_; }
+  Eigen::VectorXd max_speed_rad_s() const override { return max_speed_; }
   hal::JointState joint_state() override {
     in_->expect(kJointState);
     hal::JointState s;
@@ -579,7 +589,7 @@ class ReplayRobot final : public hal::Robot {
  private:
   std::unique_ptr<In> in_;
   std::vector<std::string> names_;
-  Eigen::VectorXd lower_, upper_;
+  Eigen::VectorXd lower_, upper_, max_speed_;
 };
 }  // namespace
 

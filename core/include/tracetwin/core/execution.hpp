@@ -87,6 +87,9 @@ struct ProgramParams {
   double speed_m_s = 0.02;            ///< `speed_mm_s`: TCP speed of the linear moves
   double approach_m = 0.05;           ///< `approach_mm`: approach/retreat along −tool z (0: none)
   double joint_speed_fraction = 0.1;  ///< `joint_speed_fraction`: the approach MOVJ
+  /// `joint_speed_margin`: a linear move whose joints would need more than this share of
+  /// their top speed at speed_mm_s (near a wrist singularity) is given a lower speed.
+  double joint_speed_margin = 0.8;
 };
 
 struct ProgramPoint {
@@ -101,11 +104,14 @@ struct RobotProgram {
   std::string name = "TRACETWIN";
   std::vector<std::string> joint_names;
   std::vector<ProgramPoint> points;
+  std::size_t slowed_points = 0;  ///< linear moves given less than speed_mm_s (joint speed)
+  double min_speed_m_s = 0.0;     ///< the lowest linear speed in the program
   hal::ToolPoseTrajectory trajectory() const;
 };
 
 /// IK for every flange target (each seeded by the previous solution), with approach and
-/// retreat. Every unreachable target is reported, by index, with the reason; then
+/// retreat. A linear move's speed is lowered where its joint change over its length would
+/// need more than joint_speed_margin of a joint's top speed (the controller would refuse it). Every unreachable target is reported, by index, with the reason; then
 /// StageError("program") is thrown listing them all, before anything moves.
 RobotProgram make_program(const std::vector<Eigen::Isometry3d>& flange_targets,
                           const hal::Robot& robot, const ProgramParams& params);

@@ -31,6 +31,8 @@ class Robot {
   /// Lower and upper joint limits, rad, in controller order.
   virtual Eigen::VectorXd lower_limits_rad() const = 0;
   virtual Eigen::VectorXd upper_limits_rad() const = 0;
+  /// Top joint speeds, rad/s, in controller order (what the controller's MOVL refuses beyond).
+  virtual Eigen::VectorXd max_speed_rad_s() const = 0;
 
   virtual JointState joint_state() = 0;
   /// T_base_flange as the controller believes it (nominal forward kinematics).

@@ -50,6 +50,7 @@ class SimRobot final : public hal::Robot {
   std::vector<std::string> joint_names() const override { return nominal_.joint_names(); }
   Eigen::VectorXd lower_limits_rad() const override { return nominal_.lower(); }
   Eigen::VectorXd upper_limits_rad() const override { return nominal_.upper(); }
+  Eigen::VectorXd max_speed_rad_s() const override { return nominal_.max_speed(); }
 
   hal::JointState joint_state() override;
   Eigen::Isometry3d flange_pose() override;

@@ -52,6 +52,7 @@ class MotoRosRobot final : public hal::Robot {
   std::vector<std::string> joint_names() const override { return chain_.joint_names(); }
   Eigen::VectorXd lower_limits_rad() const override { return chain_.lower(); }
   Eigen::VectorXd upper_limits_rad() const override { return chain_.upper(); }
+  Eigen::VectorXd max_speed_rad_s() const override { return chain_.max_speed(); }
   hal::JointState joint_state() override;
   Eigen::Isometry3d flange_pose() override;
   Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd& q) const override;
