@@ -138,7 +138,8 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   return out;
 }
 
-Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m) {
+Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m,
+                     double sagitta_m) {
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
   st.setInputCloud(s);
@@ -209,11 +210,31 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
       const Vector3d u = dir.normalized();
       auto far = [&](const std::vector<int>& m) {
         std::vector<int> keep;
+        std::vector<double> along;
         for (int k : m) {
           const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
-          if ((q - q.dot(u) * u).norm() >= exclude_m) keep.push_back(k);
+          const double a = q.dot(u);
+          if ((q - a * u).norm() >= exclude_m) keep.push_back(k), along.push_back(a);
         }
-        return keep;
+        if (sagitta_m <= 0.0 || keep.size() < 10) return keep;
+        // A face curved along the edge: its normals turn along it at 1/R (least-squares slope
+        // of n·u over a). A plane fitted over |a| <= w lies about w²/(6R) inside the face, so
+        // only the points with |a| <= sqrt(6 R sagitta) are kept.
+        double sa = 0, sn = 0, saa = 0, san = 0;
+        for (std::size_t j = 0; j < keep.size(); ++j) {
+          const double nu = cloud.normals[static_cast<std::size_t>(keep[j])].dot(u);
+          sa += along[j], sn += nu, saa += along[j] * along[j], san += along[j] * nu;
+        }
+        const double n = static_cast<double>(keep.size());
+        const double var = saa - sa * sa / n;
+        if (!(var > 0.0)) return keep;
+        const double curv = std::abs((san - sa * sn / n) / var);  // 1/R
+        const double w = std::sqrt(6.0 * sagitta_m / std::max(curv, 1e-9));
+        if (w >= radius_m) return keep;
+        std::vector<int> near;
+        for (std::size_t j = 0; j < keep.size(); ++j)
+          if (std::abs(along[j]) <= w) near.push_back(keep[j]);
+        return near;
       };
       const std::vector<int> g1 = far(f1), g2 = far(f2);
       if (g1.size() >= 5 && g2.size() >= 5) {

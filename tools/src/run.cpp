@@ -101,7 +101,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"curvature_radius_mm\": " << num(p.cloud.curvature_radius_m * 1e3)
     << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
     << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3)
-    << ", \"corner_exclude_mm\": " << num(p.cloud.corner_exclude_m * 1e3) << "}"
+    << ", \"corner_exclude_mm\": " << num(p.cloud.corner_exclude_m * 1e3)
+    << ", \"corner_sagitta_mm\": " << num(p.cloud.corner_sagitta_m * 1e3) << "}"
     << ", \"registration\": {\"method\": "
     << (p.registration.none              ? "\"none\""
         : p.registration.direction_space ? "\"direction\""

@@ -31,6 +31,11 @@ struct CloudParams {
   /// to the edge line (0: off). About 1.2 MLS radii: on box_edge the corner points' 0.43 mm
   /// offset across the edge drops to 0.09 mm (metrics.stages.scan_edges_within_5mm).
   double corner_exclude_m = 12e-3;
+  /// `corner_sagitta_mm`: a face curved along the edge (a cylinder's wall, radius R) fitted by
+  /// a plane over a chord of half-width w lies about w²/(6R) inside it (0.9 mm for w = 20 mm
+  /// on the Ø150 cylinder): the refit keeps the points within w = sqrt(6 R · this) along the
+  /// edge, R estimated from how the face's normals turn along it (0: off; flat faces: all).
+  double corner_sagitta_m = 0.1e-3;
 };
 
 /// A processed scan in the tracker frame.
@@ -57,7 +62,10 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// exclude_m > 0: the face points within exclude_m of the first intersection line are dropped
 /// and both planes refitted (MLS rounds the faces within about its radius of the edge, which
 /// tilts planes fitted across that band).
-Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m = 0.0);
+/// sagitta_m > 0 (with exclude_m > 0): a face curved along the edge is refitted only over the
+/// stretch along the edge where a plane stays within about sagitta_m of it.
+Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m = 0.0,
+                     double sagitta_m = 0.0);
 
 /// Edge directions (thesis §6.4, "direction space"): at every edge point (in the order of
 /// edge_points()), d_s = n × c, c the principal curvature direction, taken as the direction
