@@ -565,8 +565,13 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
   }
   // Tracker outliers (beyond 3× the median distance) are left out.
   const double lim = std::max(3.0 * median(dist), 1e-6);
+  // The path's direction at i: over about ±2 mm of arc (clamped at the ends), not between
+  // neighbours, which may lie a fraction of a millimetre apart.
   auto tangent = [&](std::size_t i) {
-    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(desired.size() - 1, i + 1);
+    constexpr double h = 2e-3;
+    std::size_t a = i, b = i;
+    while (a > 0 && s[i] - s[a] < h) --a;
+    while (b + 1 < desired.size() && s[b] - s[i] < h) ++b;
     return (desired[b] - desired[a]).normalized();
   };
   // Along-path error at the anchors, interpolated by arc length (constant beyond them).

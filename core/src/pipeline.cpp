@@ -368,6 +368,11 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           r.reconstructed =
               fuse_segments_with_edges(r.registered, r.segments, r.edges, r.reconstructed,
                                        params_.fusion, &r.segments_fitted);
+        // Projection onto lines, circles and the surface moves points along the path too: the
+        // pen's landing (mostly normal to the surface) left the first two points 0.005–0.19 mm
+        // apart on every scenario. Resampled again, the targets are evenly spaced, and a
+        // direction taken between neighbours is the path's.
+        r.reconstructed = resample(r.reconstructed, params_.resample.spacing_m);
       });
       stage("target frames", true, [&] {
         r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
