@@ -161,6 +161,47 @@ TEST(SimTracker, PartlyHiddenMarkerIsBiasedAwayFromTheOccluder) {
   EXPECT_GE(found, 3) << "too few partial occlusions reached";
 }
 
+// The reconstruction drops a ray that disagrees with the others: a marker partly hidden in one
+// camera of several no longer pulls the body off (with the check off it does).
+TEST(SimTracker, ABiasedRayIsDroppedWhenOtherCamerasSeeTheMarker) {
+  auto w = scene();
+  sim::Operator op(w, sim::OperatorSettings{});
+  sim::TrackerSettings off = scene_tracker();
+  off.max_ray_residual_px = 100.0;
+  sim::SimTracker on_tr(w, scene_tracker()), off_tr(w, off);
+  op.hold(Eigen::Vector3d(0.65, 0.2, 0.45));
+  w->forward();
+  const int g = w->geom_id("pen_m1");
+  on_tr.measure_now();
+  // The plate's edge across camera 1's line of sight to marker 1, hiding 15-45 % of its disk.
+  const Eigen::Vector3d m = w->geom_pose(g).translation();
+  const Eigen::Vector3d c = w->camera_pose(w->camera_id("tracker_cam1")).translation();
+  double hidden = 0.0;
+  for (double dx = -0.05; dx <= 0.05 && !(hidden > 0.15 && hidden < 0.45); dx += 0.0005) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = m + 0.2 * (c - m) + Eigen::Vector3d(0.4 + dx, 0, 0);
+    w->set_mocap_pose(w->body_id("occluder"), T);
+    const sim::MarkerView v = on_tr.view(0, g);
+    hidden = v.visible ? v.hidden_fraction : 0.0;
+  }
+  ASSERT_TRUE(hidden > 0.15 && hidden < 0.45);
+  int seen = 0;
+  for (int k = 0; k < on_tr.camera_count(); ++k) seen += on_tr.view(k, g).visible ? 1 : 0;
+  ASSERT_GE(seen, 3) << "the other cameras must see the marker";
+  const Eigen::Vector3d want = truth(*w, "pen").translation();
+  const Stats with = position_stats(record(on_tr, "pen", 60));
+  const Stats without = position_stats(record(off_tr, "pen", 60));
+  const double e_with = (with.mean - want).norm(), e_without = (without.mean - want).norm();
+  std::cout << "marker 1 " << hidden * 100 << " % hidden in camera 1 of " << seen
+            << ": pen off by " << e_with * 1e3 << " mm with the ray check, " << e_without * 1e3
+            << " mm without\n";
+  ASSERT_EQ(with.valid, 60);
+  EXPECT_GT(on_tr.view_stats()[0].rays_dropped, 50u);
+  EXPECT_EQ(off_tr.view_stats()[0].rays_dropped, 0u);
+  EXPECT_LT(e_with, 0.5 * e_without);
+  EXPECT_LT(e_with, 0.05e-3);  // static noise level (thesis Table 4.1: σ 0.007-0.022 mm)
+}
+
 TEST(SimTracker, SymmetricMarkersFlipTheAsymmetricPenDoesNot) {
   auto w = scene(3);
   sim::SimTracker tr(w, scene_tracker());
