@@ -172,7 +172,8 @@ TEST(SimTracker, ABiasedRayIsDroppedWhenOtherCamerasSeeTheMarker) {
   op.hold(Eigen::Vector3d(0.65, 0.2, 0.45));
   w->forward();
   const int g = w->geom_id("pen_m1");
-  on_tr.measure_now();
+  const Eigen::Vector3d want = truth(*w, "pen").translation();
+  const double e_clear = (position_stats(record(on_tr, "pen", 60)).mean - want).norm();
   // The plate's edge across camera 1's line of sight to marker 1, hiding 15-45 % of its disk.
   const Eigen::Vector3d m = w->geom_pose(g).translation();
   const Eigen::Vector3d c = w->camera_pose(w->camera_id("tracker_cam1")).translation();
@@ -188,18 +189,17 @@ TEST(SimTracker, ABiasedRayIsDroppedWhenOtherCamerasSeeTheMarker) {
   int seen = 0;
   for (int k = 0; k < on_tr.camera_count(); ++k) seen += on_tr.view(k, g).visible ? 1 : 0;
   ASSERT_GE(seen, 3) << "the other cameras must see the marker";
-  const Eigen::Vector3d want = truth(*w, "pen").translation();
   const Stats with = position_stats(record(on_tr, "pen", 60));
   const Stats without = position_stats(record(off_tr, "pen", 60));
   const double e_with = (with.mean - want).norm(), e_without = (without.mean - want).norm();
-  std::cout << "marker 1 " << hidden * 100 << " % hidden in camera 1 of " << seen
-            << ": pen off by " << e_with * 1e3 << " mm with the ray check, " << e_without * 1e3
-            << " mm without\n";
+  std::cout << "marker 1 " << hidden * 100 << " % hidden in camera 1 of " << seen << ": pen off by "
+            << e_with * 1e3 << " mm with the ray check, " << e_without * 1e3
+            << " mm without; unoccluded " << e_clear * 1e3 << " mm\n";
   ASSERT_EQ(with.valid, 60);
   EXPECT_GT(on_tr.view_stats()[0].rays_dropped, 50u);
   EXPECT_EQ(off_tr.view_stats()[0].rays_dropped, 0u);
   EXPECT_LT(e_with, 0.5 * e_without);
-  EXPECT_LT(e_with, 0.05e-3);  // static noise level (thesis Table 4.1: σ 0.007-0.022 mm)
+  EXPECT_LT(e_with, e_clear + 0.02e-3);  // as if unoccluded, within the static σ (Table 4.1)
 }
 
 TEST(SimTracker, SymmetricMarkersFlipTheAsymmetricPenDoesNot) {

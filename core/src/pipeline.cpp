@@ -331,9 +331,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       stage("registration", true, [&] {
         double none_median = 0.0;
         if (!params_.registration.none)
-          r.edges =
-              corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
-                            params_.cloud.corner_sagitta_m);
+          r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m,
+                                  params_.cloud.corner_exclude_m, params_.cloud.corner_sagitta_m);
         if (params_.registration.none) {
           // No edge to register to: the path must at least lie on the scanned surface.
           r.registration.T = Isometry3d::Identity();
