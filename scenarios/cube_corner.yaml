@@ -1,9 +1,7 @@
-# STATUS (session 4): completes; misses the issue's execution bounds. Cause found: the corner
-# is on the cube's far side; the side view from beyond it is out of reach and tilted back to 0°
-# (report.json `warnings`), so the side faces are never scanned and the registration is
-# rejected (path-only). Turned 180° and with `pipeline.cloud.sor_stddev=100` the faces are
-# scanned (corner points 0.8 mm median off) but the executed max is still 3.4 mm. See issue
-# 9's session-4 note.
+# STATUS (session 5): completes; misses the issue's execution bounds (corrected 1.76 / 0.70 mm).
+# The corner is on the cube's far side; the side view from beyond it is out of reach and tilted
+# back to 0° (report.json `warnings`), so the side faces are never scanned and the registration
+# is rejected (path-only). Turned 180° with `pipeline.cloud.sor_stddev=100`: 2.33 / 1.00 mm.
 # cube_corner: two perpendicular top edges of the 100 mm cube meeting at a corner: exercises
 # segmentation at a 90° corner, two straight segments, and registration to two edges.
 name: cube_corner

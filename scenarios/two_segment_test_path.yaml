@@ -1,7 +1,5 @@
-# STATUS (session 4): meets its bounds (exit 0): truth 1.39 / 0.63 mm (test run) -> 0.83 / 0.24
-# mm (corrected; thesis 1.1 / 0.4, measured with its tracker). What kept it at 1.08 mm before:
-# the tool's markers partly hidden by link B, biasing the measured TCP; the twin's partial
-# occlusion is now the visible part's centroid (README).
+# STATUS (session 5): meets its bounds (exit 0): truth 1.35 / 0.63 mm (test run) -> 0.57 / 0.12
+# mm (corrected; thesis 1.1 / 0.4, measured with its tracker); seeds 1, 2, 3 too.
 # two_segment_test_path: thesis §8.1, Fig. 8.1: a synthetic test path of two straight segments
 # (590 mm together) with translations in all three directions and turns about two axes, given
 # to the robot instead of taught. The robot executes it, the tracker records the TCP, the local
