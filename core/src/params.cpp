@@ -121,6 +121,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);
   p.scan.measure_s = sc.number("measure_s", p.scan.measure_s, 0.001, 60.0);
+  p.scan.merge_gain = sc.number("merge_gain", p.scan.merge_gain, 0.0, 1.0);
+  p.scan.merge_max_move_m = mm(sc, "merge_max_move_mm", p.scan.merge_max_move_m, 0.0, 1000.0);
   p.scan.frames_per_scan =
       static_cast<int>(sc.integer("frames_per_scan", p.scan.frames_per_scan, 1, 100));
   p.scan.merge_icp = sc.boolean("merge_icp", p.scan.merge_icp);

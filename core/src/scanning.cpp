@@ -249,8 +249,16 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
           overlap.push_back(x);
       if (overlap.size() < 100) continue;
       const PathRegistration r = register_path(overlap, reference, rp);
-      scans[k].merge = r.T;
+      scans[k].merge_tracked_rms_m = nearest_distances(overlap, reference).first;
       scans[k].merge_rms_m = r.rms_m;
+      double move2 = 0.0;
+      for (const auto& x : overlap) move2 += (r.T * x - x).squaredNorm();
+      scans[k].merge_move_m = std::sqrt(move2 / static_cast<double>(overlap.size()));
+      if (!(r.rms_m < params.merge_gain * scans[k].merge_tracked_rms_m) ||
+          scans[k].merge_move_m > params.merge_max_move_m)
+        continue;
+      scans[k].merge = r.T;
+      scans[k].merge_applied = true;
       for (auto& p : scans[k].points) p = r.T * p;
     }
   }

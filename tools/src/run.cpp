@@ -90,7 +90,9 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"circles\": " << (p.reconstruct.circles ? "true" : "false") << "}"
     << ", \"scan\": {\"standoff_mm\": " << num(p.scan.standoff_m * 1e3)
     << ", \"max_span_mm\": " << num(p.scan.max_span_m * 1e3)
-    << ", \"merge_icp\": " << (p.scan.merge_icp ? "true" : "false") << "}"
+    << ", \"merge_icp\": " << (p.scan.merge_icp ? "true" : "false")
+    << ", \"merge_gain\": " << num(p.scan.merge_gain)
+    << ", \"merge_max_move_mm\": " << num(p.scan.merge_max_move_m * 1e3) << "}"
     << ", \"cloud\": {\"crop_radius_mm\": " << num(p.cloud.crop_radius_m * 1e3)
     << ", \"outlier_radius_mm\": " << num(p.cloud.outlier_radius_m * 1e3)
     << ", \"outlier_min_neighbours\": " << p.cloud.outlier_min_neighbours
@@ -159,6 +161,15 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     o << (i ? ", " : "") << "{\"planned_tilt_deg\": " << num(v.planned_tilt_rad * 180.0 / M_PI)
       << ", \"tilt_deg\": " << num(v.tilt_rad * 180.0 / M_PI)
       << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI) << "}";
+  }
+  o << "],\n  \"scan_merge\": [";
+  for (std::size_t k = 1; k < r.scans.size(); ++k) {
+    const core::Scan& s = r.scans[k];
+    o << (k > 1 ? ", " : "") << "{\"scan\": " << k
+      << ", \"tracked_rms_mm\": " << num(s.merge_tracked_rms_m * 1e3)
+      << ", \"icp_rms_mm\": " << num(s.merge_rms_m * 1e3)
+      << ", \"applied\": " << (s.merge_applied ? "true" : "false")
+      << ", \"move_mm\": " << num(s.merge_move_m * 1e3) << "}";
   }
   o << "]"
     << ",\n  \"metrics\": {\n    \"demonstrated\": " << stats_json(ev.demonstrated)

@@ -31,6 +31,17 @@ struct ScanParams {
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
   bool merge_icp = true;              ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
   double merge_max_pair_m = 10e-3;    ///< `merge_max_pair_mm`: pairs farther apart are ignored
+  /// `merge_gain`: the merge ICP is applied only when its RMS is below this share of the RMS
+  /// as tracked. The tracked scanner poses are already good to about 0.1 mm; a point-to-point
+  /// ICP between two noisy scans of a face gains a few per cent of RMS and slid flat_bump's
+  /// plate 0.13 mm down (0.03 mm without it, every noise off).
+  double merge_gain = 0.8;
+  /// `merge_max_move_mm`: nor when it moves the scan's points farther (RMS) than this. The
+  /// views' relative error is well under it: tracked bodies scatter < 0.06 mm (`tracetwin
+  /// probe tracker`), the refined scanner mount is good to 0.03° / 0.4 mm (test_scanning), 0.03°
+  /// being 0.3 mm at 0.55 m. A larger move is a slide along a face that constrains it poorly
+  /// (flat_bump's plate: 2.0 mm RMS, and 0.13 mm down).
+  double merge_max_move_m = 1e-3;
   /// `frames_per_scan`: depth frames averaged per pixel at each scan pose (a pixel counts when
   /// valid in at least half of them); the Kinect's noise is drawn anew every frame. Five (1/6 s
   /// at 30 Hz): box_edge's registered path 0.55 -> 0.31 mm mean error (with corner_exclude).
@@ -102,7 +113,10 @@ struct Scan {
   Eigen::Isometry3d T_tracker_scanner =
       Eigen::Isometry3d::Identity();  ///< T_tracker_body · T_body_scanner (eq. 5.5)
   Eigen::Isometry3d merge = Eigen::Isometry3d::Identity();  ///< later scans: ICP to the first
-  double merge_rms_m = 0.0;
+  double merge_rms_m = 0.0;          ///< RMS to the first scan with `merge` applied
+  double merge_tracked_rms_m = 0.0;  ///< RMS to the first scan as tracked (before the ICP)
+  double merge_move_m = 0.0;         ///< RMS displacement of the scan's points under the ICP
+  bool merge_applied = false;        ///< the ICP paid for itself (merge_gain) and was applied
   Points points;  ///< in the tracker frame, merge applied
 };
 
