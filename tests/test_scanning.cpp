@@ -244,3 +244,46 @@ TEST(ScanPlanning, UnreachableSideViewsAreTiltedBackAndReported) {
     }
   }
 }
+
+// Merging views (§5.3): a view really off (0.3 / −0.4 / 0.5 mm, which the box's three faces
+// fix) is pulled onto the first; two views of one flat face, already in place, are left as
+// tracked (an ICP between them can only slide along the face).
+TEST(ScanMerge, AViewThatIsOffIsPulledInAFaceThatCannotFixItIsLeftAlone) {
+  std::mt19937_64 rng(5);
+  const Vector3d eye1(-0.3, -0.4, 0.6), eye2(0.3, -0.4, 0.6);
+  const Vector3d off(0.3e-3, -0.4e-3, 0.5e-3);
+  {
+    std::vector<core::Scan> scans(2);
+    scans[0].points = tracetwin::testing::box_scan(eye1, 0.5e-3, 0.0, rng);
+    const core::Points truth = tracetwin::testing::box_scan(eye2, 0.5e-3, 0.0, rng);
+    for (const auto& p : truth) scans[1].points.push_back(p + off);
+    core::merge_scans(scans, core::ScanParams{});
+    std::cout << "box: tracked rms " << scans[1].merge_tracked_rms_m * 1e3 << " mm, icp "
+              << scans[1].merge_rms_m * 1e3 << " mm, moved " << scans[1].merge_move_m * 1e3
+              << " mm, applied " << scans[1].merge_applied << "\n";
+    ASSERT_TRUE(scans[1].merge_applied);
+    double e2 = 0.0;
+    for (std::size_t i = 0; i < truth.size(); ++i)
+      e2 += (scans[1].points[i] - truth[i]).squaredNorm();
+    EXPECT_LT(std::sqrt(e2 / static_cast<double>(truth.size())), 0.15e-3);
+  }
+  {
+    const double top = 2.0 * tracetwin::testing::kBoxHalf.z();
+    auto face = [&](const Vector3d& eye) {
+      core::Points f;
+      for (const auto& p : tracetwin::testing::box_scan(eye, 0.5e-3, 0.0, rng))
+        if (p.z() > top - 2e-3) f.push_back(p);
+      return f;
+    };
+    std::vector<core::Scan> scans(2);
+    scans[0].points = face(eye1);
+    scans[1].points = face(eye2);
+    const core::Points before = scans[1].points;
+    core::merge_scans(scans, core::ScanParams{});
+    std::cout << "face: tracked rms " << scans[1].merge_tracked_rms_m * 1e3 << " mm, icp "
+              << scans[1].merge_rms_m * 1e3 << " mm, moved " << scans[1].merge_move_m * 1e3
+              << " mm, applied " << scans[1].merge_applied << "\n";
+    EXPECT_FALSE(scans[1].merge_applied);
+    EXPECT_EQ(scans[1].points, before);
+  }
+}

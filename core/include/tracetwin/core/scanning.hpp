@@ -117,7 +117,7 @@ struct Scan {
   double merge_tracked_rms_m = 0.0;  ///< RMS to the first scan as tracked (before the ICP)
   double merge_move_m = 0.0;         ///< RMS displacement of the scan's points under the ICP
   bool merge_applied = false;        ///< the ICP paid for itself (merge_gain) and was applied
-  Points points;  ///< in the tracker frame, merge applied
+  Points points;                     ///< in the tracker frame, merge applied
 };
 
 /// Moves to each flange target (MOVJ), waits settle_s, measures the scanner's body with the
