@@ -173,3 +173,26 @@ TEST(CloudProcessing, CornerPointsRefitAwayFromTheMlsRoundingLoseTheirBias) {
   EXPECT_LT(refit, 0.5 * plain);
   EXPECT_LT(refit, 0.3e-3);
 }
+
+TEST(CloudProcessing, EdgePointsWithOneFaceAroundThemAreLeftOutUnlessAsked) {
+  // The front face never scanned (a side view out of reach): along the top front edge only the
+  // top is there, and its border is no corner.
+  std::mt19937_64 rng(5);
+  core::Points scan;
+  for (const auto& p : tracetwin::testing::box_scan(kScanner, 0.3e-3, 0.0, rng))
+    if (!(p.y() < -kHalf.y() + 1e-3 && p.z() < 0.08 - 1e-3)) scan.push_back(p);
+  const core::SurfaceCloud c =
+      core::process_cloud(scan, kScanner, top_front_edge(), core::CloudParams{});
+  auto near_front = [&](bool keep) {
+    int n = 0;
+    for (const auto& p : core::corner_points(c, 20e-3, 12e-3, 0.1e-3, keep))
+      n += std::abs(p.x()) < 0.09 && std::abs(p.y() + kHalf.y()) < 8e-3 &&
+           std::abs(p.z() - 0.08) < 8e-3;
+    return n;
+  };
+  const int kept = near_front(true), left_out = near_front(false);
+  std::cout << "edge points along the unscanned front: " << kept << " kept as they are, "
+            << left_out << " when left out\n";
+  EXPECT_GT(kept, 50);
+  EXPECT_EQ(left_out, 0);
+}

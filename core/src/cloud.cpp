@@ -138,8 +138,8 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   return out;
 }
 
-Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m,
-                     double sagitta_m) {
+Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m, double sagitta_m,
+                     bool keep_unfitted) {
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
   st.setInputCloud(s);
@@ -151,7 +151,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
     if (!cloud.edge[i]) continue;
     const Vector3d& e = cloud.points[i];
     if (st.radiusSearch((*s)[i], radius_m, nb, nd) < 10) {
-      out.push_back(e);
+      if (keep_unfitted) out.push_back(e);
       continue;
     }
     // The two largest clusters of normals among the non-edge neighbours.
@@ -183,7 +183,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
       if (std::find(f1.begin(), f1.end(), k) == f1.end()) rest.push_back(k);
     biggest(rest, f2);
     if (f1.size() < 5 || f2.size() < 5) {
-      out.push_back(e);
+      if (keep_unfitted) out.push_back(e);
       continue;
     }
     auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
@@ -199,7 +199,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
     plane(f2, n2, d2);
     Vector3d dir = n1.cross(n2);
     if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
-      out.push_back(e);
+      if (keep_unfitted) out.push_back(e);
       continue;
     }
     if (exclude_m > 0.0) {
@@ -242,7 +242,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
         plane(g2, n2, d2);
         dir = n1.cross(n2);
         if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
-          out.push_back(e);
+          if (keep_unfitted) out.push_back(e);
           continue;
         }
       }

@@ -81,6 +81,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.cloud.corner_radius_m = mm(cl, "corner_radius_mm", p.cloud.corner_radius_m, 0.5, 200.0);
   p.cloud.corner_exclude_m = mm(cl, "corner_exclude_mm", p.cloud.corner_exclude_m, 0.0, 200.0);
   p.cloud.corner_sagitta_m = mm(cl, "corner_sagitta_mm", p.cloud.corner_sagitta_m, 0.0, 200.0);
+  p.cloud.corner_keep_unfitted = cl.boolean("corner_keep_unfitted", p.cloud.corner_keep_unfitted);
   cl.finish();
 
   auto rg = s.section("registration");

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <exception>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -316,8 +317,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             std::ostringstream m;
             m.precision(3);
             m << "scan " << k << ": the planned view (tilted " << v.planned_tilt_rad * 180.0 / M_PI
-              << "° from up) is out of reach; scanned from " << v.tilt_rad * 180.0 / M_PI
-              << "°: the face beyond the edge may be unseen";
+              << "° from up) is out of reach"
+              << (v.planned_error.empty() ? "" : " (" + v.planned_error + ")") << "; scanned from "
+              << v.tilt_rad * 180.0 / M_PI << "°: the face beyond the edge may be unseen";
             r.warnings.push_back(m.str());
           }
         }
@@ -331,8 +333,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       stage("registration", true, [&] {
         double none_median = 0.0;
         if (!params_.registration.none)
-          r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m,
-                                  params_.cloud.corner_exclude_m, params_.cloud.corner_sagitta_m);
+          r.edges =
+              corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
+                            params_.cloud.corner_sagitta_m, params_.cloud.corner_keep_unfitted);
         if (params_.registration.none) {
           // No edge to register to: the path must at least lie on the scanned surface.
           r.registration.T = Isometry3d::Identity();
@@ -340,6 +343,13 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           r.registration.rms_m = rms;
           r.registration.starts = 0;
           none_median = median;
+        } else if (r.edges.size() < 3) {
+          // Every edge point had a single face around it: the faces beyond the edge were not
+          // scanned, and nothing confirms the path. It goes on path-only (not accepted below).
+          r.registration.T = Isometry3d::Identity();
+          r.registration.rms_m = std::numeric_limits<double>::infinity();
+          r.warnings.push_back("registration: no corner point (" + std::to_string(r.edges.size()) +
+                               "): no face beyond the edge was scanned; the path goes on unfused");
         } else if (params_.registration.direction_space) {
           r.registration = register_path_directions(
               r.path_reconstructed, r.edges,

@@ -122,6 +122,7 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
     const Isometry3d planned = targets[k];
     const Vector3d p = planned * Vector3d(0, 0, standoff);  // the path point on the axis
     bool found = false;
+    std::string planned_error;
     for (const double tilt_scale : {1.0, 0.5, 0.0}) {
       for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
         Isometry3d T = planned;
@@ -136,13 +137,14 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
         T.translation() = p - standoff * T.linear().col(2);
         const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
         const hal::IkResult ik = robot.inverse_kinematics(F, seed);
+        if (!ik.ok && tilt_scale == 1.0 && spin_deg == 0.0) planned_error = ik.error;
         if (!ik.ok) continue;
         seed = ik.position_rad;
         if (views) {
           auto tilt = [&](const Isometry3d& X) {
             return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
           };
-          views->push_back({tilt(planned), tilt(T), spin_deg * M_PI / 180.0});
+          views->push_back({tilt(planned), tilt(T), spin_deg * M_PI / 180.0, planned_error});
         }
         targets[k] = T;
         flange.push_back(F);

@@ -104,7 +104,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"edge_fraction\": " << num(p.cloud.edge_fraction)
     << ", \"corner_radius_mm\": " << num(p.cloud.corner_radius_m * 1e3)
     << ", \"corner_exclude_mm\": " << num(p.cloud.corner_exclude_m * 1e3)
-    << ", \"corner_sagitta_mm\": " << num(p.cloud.corner_sagitta_m * 1e3) << "}"
+    << ", \"corner_sagitta_mm\": " << num(p.cloud.corner_sagitta_m * 1e3)
+    << ", \"corner_keep_unfitted\": " << (p.cloud.corner_keep_unfitted ? "true" : "false") << "}"
     << ", \"registration\": {\"method\": "
     << (p.registration.none              ? "\"none\""
         : p.registration.direction_space ? "\"direction\""

@@ -36,6 +36,11 @@ struct CloudParams {
   /// on the Ø150 cylinder): the refit keeps the points within w = sqrt(6 R · this) along the
   /// edge, R estimated from how the face's normals turn along it (0: off; flat faces: all).
   double corner_sagitta_m = 0.1e-3;
+  /// `corner_keep_unfitted`: corner_points keeps an edge point with only one face around it
+  /// (a face beyond the edge not scanned) as it is; false (default) leaves it out: such points
+  /// lie on the seen face inside the corner and pulled cube_corner's registered path 1 mm off
+  /// (turned toward the robot, one side view out of reach: corrected 2.05 -> 1.39 mm max).
+  bool corner_keep_unfitted = false;
 };
 
 /// A processed scan in the tracker frame.
@@ -64,8 +69,10 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// tilts planes fitted across that band).
 /// sagitta_m > 0 (with exclude_m > 0): a face curved along the edge is refitted only over the
 /// stretch along the edge where a plane stays within about sagitta_m of it.
+/// keep_unfitted false: an edge point where no two faces are found is left out instead of
+/// kept as it is (it lies on the one face seen, inside the corner).
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m = 0.0,
-                     double sagitta_m = 0.0);
+                     double sagitta_m = 0.0, bool keep_unfitted = true);
 
 /// Edge directions (thesis §6.4, "direction space"): at every edge point (in the order of
 /// edge_points()), d_s = n × c, c the principal curvature direction, taken as the direction

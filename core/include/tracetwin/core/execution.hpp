@@ -111,8 +111,9 @@ struct RobotProgram {
 
 /// IK for every flange target (each seeded by the previous solution), with approach and
 /// retreat. A linear move's speed is lowered where its joint change over its length would
-/// need more than joint_speed_margin of a joint's top speed (the controller would refuse it). Every unreachable target is reported, by index, with the reason; then
-/// StageError("program") is thrown listing them all, before anything moves.
+/// need more than joint_speed_margin of a joint's top speed (the controller would refuse it). Every
+/// unreachable target is reported, by index, with the reason; then StageError("program") is thrown
+/// listing them all, before anything moves.
 RobotProgram make_program(const std::vector<Eigen::Isometry3d>& flange_targets,
                           const hal::Robot& robot, const ProgramParams& params);
 

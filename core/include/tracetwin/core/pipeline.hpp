@@ -107,7 +107,7 @@ struct PipelineResult {
   Points path_reconstructed;                    ///< path-only (eq. 6.10)
   std::vector<Eigen::Isometry3d> scan_targets;  ///< scanner frames, tracker frame
   std::vector<Scan> scans;
-  int segments_fitted = 0;  ///< segments fused with one edge fit (fusion.segment_fit)
+  int segments_fitted = 0;           ///< segments fused with one edge fit (fusion.segment_fit)
   std::vector<ScanView> scan_views;  ///< how each scan pose was reached (planned vs used tilt)
   /// Things the run did other than planned that weaken its result without stopping it.
   std::vector<std::string> warnings;

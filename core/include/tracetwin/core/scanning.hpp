@@ -92,6 +92,7 @@ struct ScanView {
   double planned_tilt_rad = 0.0;
   double tilt_rad = 0.0;
   double spin_rad = 0.0;
+  std::string planned_error;  ///< why the planned view (no turn) was refused, if it was
 };
 
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
