@@ -1,7 +1,10 @@
 # `tracetwin run --record` then `run --replay`: the replay's report metrics equal the recorded
 # run's exactly; a cut recording is an error (exit 2) that names the file.
 file(REMOVE_RECURSE ${OUT})
+# The exit codes are compared: the wall-time bound (compute_seconds, which a loaded machine can
+# miss on one run and not the other) is lifted; the replay carries the recording's overrides.
 execute_process(COMMAND ${EXE} run ${SCENARIO} --record ${OUT}/rec --out ${OUT}/recorded
+                        --set expect.compute_seconds=600
                 RESULT_VARIABLE rc ERROR_VARIABLE err)
 if(NOT (rc EQUAL 0 OR rc EQUAL 1))
   message(FATAL_ERROR "recording run: exit ${rc}\n${err}")

@@ -179,8 +179,13 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
     };
     std::vector<int> f1, f2, rest;
     biggest(pool, f1);
-    for (int k : pool)
-      if (std::find(f1.begin(), f1.end(), k) == f1.end()) rest.push_back(k);
+    // Members of f1 are a subsequence of pool (both in pool's order): one merge-like pass.
+    for (std::size_t a = 0, b = 0; a < pool.size(); ++a) {
+      if (b < f1.size() && f1[b] == pool[a])
+        ++b;
+      else
+        rest.push_back(pool[a]);
+    }
     biggest(rest, f2);
     if (f1.size() < 5 || f2.size() < 5) {
       if (keep_unfitted) out.push_back(e);
