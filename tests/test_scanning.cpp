@@ -250,6 +250,8 @@ TEST(ScanPlanning, UnreachableSideViewsAreTiltedBackAndReported) {
 // tracked (an ICP between them can only slide along the face).
 TEST(ScanMerge, AViewThatIsOffIsPulledInAFaceThatCannotFixItIsLeftAlone) {
   std::mt19937_64 rng(5);
+  core::ScanParams merging;
+  merging.merge_icp = true;
   const Vector3d eye1(-0.3, -0.4, 0.6), eye2(0.3, -0.4, 0.6);
   const Vector3d off(0.3e-3, -0.4e-3, 0.5e-3);
   {
@@ -257,7 +259,7 @@ TEST(ScanMerge, AViewThatIsOffIsPulledInAFaceThatCannotFixItIsLeftAlone) {
     scans[0].points = tracetwin::testing::box_scan(eye1, 0.5e-3, 0.0, rng);
     const core::Points truth = tracetwin::testing::box_scan(eye2, 0.5e-3, 0.0, rng);
     for (const auto& p : truth) scans[1].points.push_back(p + off);
-    core::merge_scans(scans, core::ScanParams{});
+    core::merge_scans(scans, merging);
     std::cout << "box: tracked rms " << scans[1].merge_tracked_rms_m * 1e3 << " mm, icp "
               << scans[1].merge_rms_m * 1e3 << " mm, moved " << scans[1].merge_move_m * 1e3
               << " mm, applied " << scans[1].merge_applied << "\n";
@@ -279,7 +281,7 @@ TEST(ScanMerge, AViewThatIsOffIsPulledInAFaceThatCannotFixItIsLeftAlone) {
     scans[0].points = face(eye1);
     scans[1].points = face(eye2);
     const core::Points before = scans[1].points;
-    core::merge_scans(scans, core::ScanParams{});
+    core::merge_scans(scans, merging);
     std::cout << "face: tracked rms " << scans[1].merge_tracked_rms_m * 1e3 << " mm, icp "
               << scans[1].merge_rms_m * 1e3 << " mm, moved " << scans[1].merge_move_m * 1e3
               << " mm, applied " << scans[1].merge_applied << "\n";

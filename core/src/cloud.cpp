@@ -96,8 +96,20 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   mls.setComputeNormals(true);
   mls.setPolynomialOrder(p.mls_order);
   mls.setSearchRadius(p.mls_radius_m);
+  // Both cores (compute_seconds is wall time); each point's fit is independent of the others,
+  // and the output is put back in input order below, so the result does not depend on the
+  // threads' schedule.
+  mls.setNumberOfThreads(2);
   mls.process(mls_out);
-  for (const auto& q : mls_out) {
+  const pcl::PointIndicesPtr from = mls.getCorrespondingIndices();
+  if (!from || from->indices.size() != mls_out.size())
+    throw StageError("cloud", "moving least squares lost track of its input points");
+  std::vector<std::size_t> order(mls_out.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return from->indices[a] < from->indices[b]; });
+  for (const std::size_t oi : order) {
+    const auto& q = mls_out[oi];
     const Vector3d x(q.x, q.y, q.z), n(q.normal_x, q.normal_y, q.normal_z);
     if (!x.allFinite() || !n.allFinite() || n.norm() < 0.5) continue;  // MLS found no fit
     out.points.push_back(x);

@@ -324,8 +324,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           }
         }
         r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
-        merged = merge_scans(r.scans, params_.scan);
       });
+      // The views' ICP is the pipeline's own computation, not the robot's motion.
+      stage("scan merge", true, [&] { merged = merge_scans(r.scans, params_.scan); });
       const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
       stage("cloud", true, [&] {
         r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, params_.cloud);

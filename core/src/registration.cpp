@@ -92,7 +92,7 @@ std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
       for (std::size_t k = 0; k < f2.size(); ++k) shift += t2[k] - f2[k];
       T = Eigen::Translation3d(shift / static_cast<double>(f2.size())) * T;
     }
-    if (std::abs(rms - now) < 1e-9) {
+    if (std::abs(rms - now) < p.convergence_m) {
       rms = now;
       break;
     }
@@ -144,7 +144,9 @@ PathRegistration register_path(const Points& path, const Points& edge, const Reg
   out.T = Tt;
   out.starts = 1;
   if (p.rotation_gain > 0.0) {
-    const std::vector<Isometry3d> starts = start_transforms(moved, p.initial_angle_rad);
+    const std::vector<Isometry3d> starts = p.turned_starts
+                                               ? start_transforms(moved, p.initial_angle_rad)
+                                               : std::vector<Isometry3d>{Isometry3d::Identity()};
     out.starts += static_cast<int>(starts.size());
     double best = std::numeric_limits<double>::infinity();
     Isometry3d Tr = Isometry3d::Identity();

@@ -37,6 +37,12 @@ struct RegistrationParams {
   /// 0.40 mm and moved_workpiece's corrected max from 0.90 to 1.43 mm; a real misalignment of
   /// a few degrees brings the RMS down by far more than half.
   double rotation_gain = 0.5;
+  /// The rigid ICP's starts: the identity and ± initial_angle about the path's three axes
+  /// (true), or the identity alone (false: scan merging, whose start is the tracked pose).
+  bool turned_starts = true;
+  /// An ICP stops when its RMS changes by less than this between iterations (or after
+  /// max_iterations).
+  double convergence_m = 1e-9;
 };
 
 struct PathRegistration {

@@ -29,8 +29,11 @@ struct ScanParams {
   double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
-  bool merge_icp = true;              ///< `merge_icp`: later scans ICP-aligned to the first (§5.3)
-  double merge_max_pair_m = 10e-3;    ///< `merge_max_pair_mm`: pairs farther apart are ignored
+  /// `merge_icp`: later scans ICP-aligned to the first (§5.3). Off by default: the scans are
+  /// placed by the tracked scanner body, and on the twin every merge ICP slid a view 0.3-4.4 mm
+  /// along the few faces it sees (merge_gain and merge_max_move_mm guard it when it is on).
+  bool merge_icp = false;
+  double merge_max_pair_m = 10e-3;  ///< `merge_max_pair_mm`: pairs farther apart are ignored
   /// `merge_gain`: the merge ICP is applied only when its RMS is below this share of the RMS
   /// as tracked. The tracked scanner poses are already good to about 0.1 mm; a point-to-point
   /// ICP between two noisy scans of a face gains a few per cent of RMS and slid flat_bump's
