@@ -1,7 +1,9 @@
-# STATUS (session 5): completes; misses the issue's execution bounds (corrected 1.76 / 0.70 mm).
-# The corner is on the cube's far side; the side view from beyond it is out of reach and tilted
-# back to 0° (report.json `warnings`), so the side faces are never scanned and the registration
-# is rejected (path-only). Turned 180° with `pipeline.cloud.sor_stddev=100`: 2.33 / 1.00 mm.
+# STATUS (session 5): completes; misses the issue's execution bounds (corrected 1.62 / 0.69 mm).
+# The corner is on the cube's far side; the side views from beyond it need the wrist B beyond its
+# limit and are tilted back to 0° (report.json `warnings`): no corner point, path-only. Turned
+# 135° (`--set 'cell.work_pose.rpy_deg=[0,0,135]'`, both faces toward the base) the views are
+# reached; with `pipeline.cloud.sor_stddev=5` (the statistical outlier removal drops the sparser
+# side faces) registration is accepted: 1.21 / 0.49 mm, the second leg's line tilted 1 mm.
 # cube_corner: two perpendicular top edges of the 100 mm cube meeting at a corner: exercises
 # segmentation at a 90° corner, two straight segments, and registration to two edges.
 name: cube_corner

@@ -1,7 +1,7 @@
-# STATUS (session 5): completes; the bump goes (demonstrated max 5.63 mm -> reconstructed 0.56
-# mm); corrected 0.83 / 0.43 mm misses the mean bound by 0.03 mm (seeds 2, 3 pass, seed 1 0.50).
-# Left: the hand's lateral error, 0.34 mm on average at seed 42 (a flat face cannot correct it),
-# and the scanned plate 0.13 mm below the true one even with all tracker and Kinect noise off.
+# STATUS (session 5): meets its bounds (exit 0), just: the bump goes (demonstrated max 5.63 mm
+# -> reconstructed 0.54 mm), corrected 0.85 / 0.40 mm (mean 0.398); seeds 2, 3 pass, seed 1 misses
+# (1.20 / 0.48). Left: the hand's lateral error, 0.34 mm on average at seed 42, which a flat face
+# cannot correct.
 # flat_bump: a user's mistake above a flat surface (paper §V, Fig. 6): the operator traces a
 # line across the 300 x 200 mm plate and, mid-way, lifts the pen 5 mm off it over 40 mm. There
 # is no edge to register to (registration method none: the calibrations put path and scan in

@@ -1,5 +1,5 @@
-# STATUS (session 5): meets its bounds (exit 0): corrected 0.65 / 0.29 mm; seeds 2, 3 too,
-# seed 1 misses the mean (0.47 mm: the registered path sits 0.35 mm low on the edge).
+# STATUS (session 5): meets its bounds (exit 0): corrected 0.60 / 0.22 mm; seeds 2, 3 too,
+# seed 1 misses the mean (0.41 mm).
 # occluded_teaching: the box edge of box_edge, taught while the tracker sees reflections
 # (3 ghost markers per frame) and rejects markers more than 30 % hidden: exercises the
 # Kalman filter's gating and gap filling end to end.
