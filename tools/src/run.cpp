@@ -336,12 +336,21 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   h << "</table>";
   if (!r.scan_views.empty()) {
     h << "<h2>Scan views</h2><table><tr><th>scan</th><th>planned tilt (deg)</th>"
-         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th></tr>";
+         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th><th>merge ICP: RMS as "
+         "tracked / after (mm), move (mm)</th></tr>";
     for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
       const core::ScanView& v = r.scan_views[k];
       h << "<tr><td>" << k << "</td><td>" << num(v.planned_tilt_rad * 180.0 / M_PI) << "</td><td>"
         << num(v.tilt_rad * 180.0 / M_PI) << "</td><td>" << num(v.spin_rad * 180.0 / M_PI)
-        << "</td></tr>";
+        << "</td><td>";
+      if (k > 0 && k < r.scans.size() && r.scans[k].merge_tracked_rms_m > 0.0) {
+        const core::Scan& sc = r.scans[k];
+        h << num(sc.merge_tracked_rms_m * 1e3) << " / " << num(sc.merge_rms_m * 1e3) << ", "
+          << num(sc.merge_move_m * 1e3) << (sc.merge_applied ? " (applied)" : " (not applied)");
+      } else {
+        h << (k == 0 ? "reference" : "off");
+      }
+      h << "</td></tr>";
     }
     h << "</table>";
   }
