@@ -237,7 +237,6 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
       const Points moving = every_nth(scans[k].points, 3000);
       RegistrationParams rp;
       rp.max_pair_distance_m = params.merge_max_pair_m;
-      rp.initial_angle_rad = 0.5 * M_PI / 180.0;
       rp.rotation_gain = 1.0;    // surfaces fix a turn: the lower RMS wins
       rp.turned_starts = false;  // from the tracked pose only (7 starts took 3.2 s)
       rp.convergence_m = 1e-6;   // a micrometre: 60 iterations took 0.7 s more
