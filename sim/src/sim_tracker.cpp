@@ -75,10 +75,14 @@ constexpr int kRingSamples = 24;  // ... of this many samples each
 // (marker posts) would hide rims that real marker bases do not.
 const mjtByte kGroups[mjNGROUP] = {1, 1, 0, 1, 0, 0};
 
-// Linear (DLT) triangulation of rays given as a 3×4 projection and a pixel each; none when
-// the solution lies at infinity.
-template <class Rays>
-std::optional<Eigen::Vector3d> triangulate_dlt(const Rays& rays) {
+// One camera's view of a marker: its 3×4 projection and the blob's pixel.
+struct Ray {
+  Eigen::Matrix<double, 3, 4> P;
+  Eigen::Vector2d uv;
+};
+
+// Linear (DLT) triangulation; none when the solution lies at infinity.
+std::optional<Eigen::Vector3d> triangulate_dlt(const std::vector<Ray>& rays) {
   Eigen::MatrixXd A(2 * rays.size(), 4);
   for (std::size_t k = 0; k < rays.size(); ++k) {
     const auto& P = rays[k].P;
@@ -273,10 +277,6 @@ hal::TrackerFrame SimTracker::measure_now() {
     all_markers.insert(all_markers.end(), b.marker_geoms.begin(), b.marker_geoms.end());
   Eigen::Matrix3d K;
   K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
-  struct Ray {
-    Eigen::Matrix<double, 3, 4> P;
-    Eigen::Vector2d uv;
-  };
   std::vector<Ray> rays;
   for (int g : all_markers) {
     rays.clear();

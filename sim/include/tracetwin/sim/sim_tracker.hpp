@@ -36,7 +36,7 @@ struct TrackerSettings {
   double pixel_noise_px = 0.04;  ///< `pixel_noise_px`: centroid σ (tuned to thesis Table 4.1)
   double min_range_m = 0.3;      ///< `min_range_m`, `max_range_m`
   double max_range_m = 6.0;
-  double max_hidden_fraction = 0.5;    ///< `max_hidden_fraction`: blobs hidden more are dropped
+  double max_hidden_fraction = 0.5;  ///< `max_hidden_fraction`: blobs hidden more are dropped
   /// `max_ray_residual_px`: a ray whose reprojection residual exceeds this is dropped while
   /// three or more remain; two rays that disagree give no point. [model] 5σ of the centroid
   /// noise: a partly hidden blob biased by more (about 10 % of its disk hidden) is caught.
@@ -85,7 +85,9 @@ class SimTracker final : public hal::Tracker {
   struct ViewStats {
     std::string body;
     std::uint64_t views = 0, partly_hidden = 0;
-    std::uint64_t rays_dropped = 0;  ///< rays the reconstruction dropped (residual too large)
+    /// rays the reconstruction dropped (residual too large); two rays that disagree, which
+    /// leave no point, count once
+    std::uint64_t rays_dropped = 0;
   };
   std::vector<ViewStats> view_stats() const;
   const TrackerSettings& settings() const { return settings_; }
