@@ -174,6 +174,7 @@ hal::DepthFrame SimKinect::capture() {
   const int W = K.width, H = K.height;
   const std::size_t N = static_cast<std::size_t>(W) * H;
   const Eigen::Isometry3d T_wc = T_world_camera();
+  capture_poses_.push_back(T_wc);
   truth_ = renderer_->render_from(world_->data(), T_wc, K.fx, K.cx, K.cy);
   const std::vector<float>& z = truth_.depth_m;
   FastNormal normal(rng_());

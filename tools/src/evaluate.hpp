@@ -77,6 +77,13 @@ struct Evaluation {
     double partly_hidden = 0.0, rays_dropped = 0.0;
   };
   std::vector<TrackerViews> tracker_views;
+  /// The twin's Kinect, per scan: how far the scanner pose the pipeline used (tracked body ·
+  /// mount calibration) is from the camera's true pose at the capture, and what that moves a
+  /// point on the optical axis at the scan standoff by. Empty without the twin's camera.
+  struct ScanPose {
+    double position_mm = 0.0, angle_deg = 0.0, at_standoff_mm = 0.0;
+  };
+  std::vector<ScanPose> scan_poses;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

@@ -15,6 +15,7 @@
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
+#include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_tracker.hpp"
 
 #ifndef TRACETWIN_PLOTLY_JS
@@ -98,6 +99,7 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"outlier_min_neighbours\": " << p.cloud.outlier_min_neighbours
     << ", \"sor_neighbours\": " << p.cloud.sor_neighbours
     << ", \"sor_stddev\": " << num(p.cloud.sor_stddev)
+    << ", \"sor_local\": " << (p.cloud.sor_local ? "true" : "false")
     << ", \"mls_radius_mm\": " << num(p.cloud.mls_radius_m * 1e3)
     << ", \"mls_order\": " << p.cloud.mls_order
     << ", \"curvature_radius_mm\": " << num(p.cloud.curvature_radius_m * 1e3)
@@ -161,7 +163,14 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     const core::ScanView& v = r.scan_views[i];
     o << (i ? ", " : "") << "{\"planned_tilt_deg\": " << num(v.planned_tilt_rad * 180.0 / M_PI)
       << ", \"tilt_deg\": " << num(v.tilt_rad * 180.0 / M_PI)
-      << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI) << "}";
+      << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI);
+    if (i < ev.scan_poses.size()) {
+      const Evaluation::ScanPose& e = ev.scan_poses[i];
+      o << ", \"pose_error\": {\"position_mm\": " << num(e.position_mm)
+        << ", \"angle_deg\": " << num(e.angle_deg)
+        << ", \"at_standoff_mm\": " << num(e.at_standoff_mm) << "}";
+    }
+    o << "}";
   }
   o << "],\n  \"scan_merge\": [";
   for (std::size_t k = 1; k < r.scans.size(); ++k) {
@@ -337,7 +346,8 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   if (!r.scan_views.empty()) {
     h << "<h2>Scan views</h2><table><tr><th>scan</th><th>planned tilt (deg)</th>"
          "<th>used tilt (deg)</th><th>turn about the axis (deg)</th><th>merge ICP: RMS as "
-         "tracked / after (mm), move (mm)</th></tr>";
+         "tracked / after (mm), move (mm)</th><th>scanner pose error (truth): mm, deg, mm at "
+         "the standoff</th></tr>";
     for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
       const core::ScanView& v = r.scan_views[k];
       h << "<tr><td>" << k << "</td><td>" << num(v.planned_tilt_rad * 180.0 / M_PI) << "</td><td>"
@@ -350,6 +360,10 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
       } else {
         h << (k == 0 ? "reference" : "off");
       }
+      h << "</td><td>";
+      if (k < ev.scan_poses.size())
+        h << num(ev.scan_poses[k].position_mm) << ", " << num(ev.scan_poses[k].angle_deg) << ", "
+          << num(ev.scan_poses[k].at_standoff_mm);
       h << "</td></tr>";
     }
     h << "</table>";
@@ -620,6 +634,28 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
       ev.tracker_views.push_back({v.body, static_cast<double>(v.partly_hidden) / n,
                                   static_cast<double>(v.rays_dropped) / n});
     }
+
+  if (const auto* sk = dynamic_cast<const sim::SimKinect*>(camera.get()); sk && have_truth && !replay) {
+    const Eigen::Isometry3d T_tw = sim::GroundTruth(world).T_tracker_world();
+    const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);
+    for (const core::Scan& s : r.scans) {
+      // The capture nearest the tracked pose (the robot holds still while a scan is taken).
+      const Eigen::Isometry3d* best = nullptr;
+      double bd = 1e18;
+      for (const auto& T : sk->capture_poses()) {
+        const double d = ((T_tw * T).translation() - s.T_tracker_scanner.translation()).norm();
+        if (d < bd) bd = d, best = &T;
+      }
+      if (!best) break;
+      const Eigen::Isometry3d T_true = T_tw * *best;
+      Evaluation::ScanPose e;
+      e.position_mm = bd * 1e3;
+      e.angle_deg = Eigen::AngleAxisd(T_true.linear().transpose() * s.T_tracker_scanner.linear())
+                        .angle() * 180.0 / M_PI;
+      e.at_standoff_mm = (s.T_tracker_scanner * axis - T_true * axis).norm() * 1e3;
+      ev.scan_poses.push_back(e);
+    }
+  }
 
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {

@@ -10,6 +10,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/depth_camera.hpp"
@@ -61,6 +62,9 @@ class SimKinect final : public hal::DepthCamera {
   const KinectSettings& settings() const { return settings_; }
   /// The last noiseless linearised depth, for tests.
   const DepthImage& last_true_depth() const { return truth_; }
+  /// The camera's true pose (world) at every capture so far, in order. Ground truth, for the
+  /// evaluator (how far the pipeline's tracked scanner pose was off).
+  const std::vector<Eigen::Isometry3d>& capture_poses() const { return capture_poses_; }
 
  private:
   std::shared_ptr<World> world_;
@@ -73,6 +77,7 @@ class SimKinect final : public hal::DepthCamera {
   std::vector<float> theta_, corr_, white_, tmp_;
   std::vector<std::uint8_t> lit_;
   double next_frame_time_ = 0.0;
+  std::vector<Eigen::Isometry3d> capture_poses_;
 };
 
 }  // namespace tracetwin::sim
