@@ -16,7 +16,8 @@ cell:
   task: top_corner
   work_pose:              # the work-object platform on the table
     xyz_mm: [650, 0, 300]
-    rpy_deg: [0, 0, 0]
+    rpy_deg: [0, 0, 135]  # the corner's faces toward the robot: the side views from beyond
+                          # a corner on the far side need the wrist B past its limit
 
 devices:
   tracker:
@@ -43,6 +44,9 @@ pipeline:
   frames:
     symmetric_tool: true  # the contact tool is round: x need not turn with the path
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
+  cloud:
+    sor_local: true       # the side faces are seen at 65°, sampled sparser than the top: the
+                          # global outlier test drops them whole (CloudParams::sor_local)
 
 calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker
   robot:                  # calibration runs as the first stage when no `file:` is given

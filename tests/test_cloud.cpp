@@ -196,3 +196,40 @@ TEST(CloudProcessing, EdgePointsWithOneFaceAroundThemAreLeftOutUnlessAsked) {
   EXPECT_GT(kept, 50);
   EXPECT_EQ(left_out, 0);
 }
+
+TEST(CloudProcessing, ASparselySampledFaceSurvivesTheLocalOutlierRemoval) {
+  // The front face seen at a slant: a quarter of the top's sampling density. The global
+  // statistical test takes its points' longer neighbour distances for outliers; the local one
+  // compares them with their neighbours'. Either way the scattered outliers go.
+  std::mt19937_64 rng(3);
+  core::Points scan;
+  int front = 0;
+  for (const auto& p : tracetwin::testing::box_scan(kScanner, 0.3e-3, 0.01, rng)) {
+    const bool on_front = std::abs(p.y() + kHalf.y()) < 1.5e-3 && p.z() < 0.078 &&
+                          std::abs(p.x()) <= kHalf.x() + 1e-3;
+    if (on_front && front++ % 4 != 0) continue;
+    scan.push_back(p);
+  }
+  auto count = [&](bool local, int& on_front, int& off_faces) {
+    core::CloudParams cp;
+    cp.sor_local = local;
+    const core::SurfaceCloud c = core::process_cloud(scan, kScanner, top_front_edge(), cp);
+    on_front = off_faces = 0;
+    for (const auto& p : c.points) {
+      on_front += std::abs(p.y() + kHalf.y()) < 1.5e-3 && p.z() < 0.07;
+      const double off = std::min({std::abs(p.z() - 0.08), std::abs(p.y() + kHalf.y()),
+                                   std::abs(p.x() - kHalf.x())});
+      off_faces += off > 3e-3;
+    }
+    return c.after_statistical;
+  };
+  int local_front = 0, local_off = 0, global_front = 0, global_off = 0;
+  const std::size_t kept_local = count(true, local_front, local_off);
+  const std::size_t kept_global = count(false, global_front, global_off);
+  std::cout << "front-face points kept: local " << local_front << ", global " << global_front
+            << "; points > 3 mm off every face: local " << local_off << ", global " << global_off
+            << " (" << kept_local << " / " << kept_global << " after the outlier removal)\n";
+  EXPECT_GT(local_front, 200);
+  EXPECT_LT(2 * global_front, local_front);
+  EXPECT_LE(local_off, 2);
+}

@@ -30,6 +30,45 @@ Points SurfaceCloud::edge_points() const {
   return e;
 }
 
+namespace {
+// Statistical outlier removal against the neighbourhood: d_i is a point's mean distance to its
+// k nearest neighbours, r_i = d_i / median of their d_j (1 where the sampling is even, however
+// sparse), and a point goes when r_i > μ + c·σ of all r.
+Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_sigma) {
+  const std::size_t n = c->size();
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(c);
+  std::vector<std::vector<int>> nbs(n);
+  std::vector<double> d(n, 0.0);
+  std::vector<float> d2;
+  for (std::size_t i = 0; i < n; ++i) {
+    tree.nearestKSearch((*c)[i], k + 1, nbs[i], d2);  // the first is the point itself
+    double s = 0.0;
+    for (std::size_t j = 1; j < d2.size(); ++j) s += std::sqrt(static_cast<double>(d2[j]));
+    d[i] = d2.size() > 1 ? s / static_cast<double>(d2.size() - 1) : 0.0;
+  }
+  std::vector<double> r(n, 1.0), tmp;
+  double sum = 0.0, sum2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    tmp.clear();
+    for (std::size_t j = 1; j < nbs[i].size(); ++j) tmp.push_back(d[static_cast<std::size_t>(nbs[i][j])]);
+    if (!tmp.empty()) {
+      std::nth_element(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(tmp.size() / 2), tmp.end());
+      const double m = tmp[tmp.size() / 2];
+      r[i] = m > 0.0 ? d[i] / m : 1.0;
+    }
+    sum += r[i], sum2 += r[i] * r[i];
+  }
+  const double mean = sum / static_cast<double>(n);
+  const double sd = std::sqrt(std::max(0.0, sum2 / static_cast<double>(n) - mean * mean));
+  const double limit = mean + c_sigma * sd;
+  Cloud out;
+  for (std::size_t i = 0; i < n; ++i)
+    if (r[i] <= limit) out.push_back((*c)[i]);
+  return out;
+}
+}  // namespace
+
 SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Points& path,
                            const CloudParams& p) {
   SurfaceCloud out;
@@ -72,7 +111,9 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   ror.filter(*c2);
   out.after_radius = c2->size();
   Cloud::Ptr c3(new Cloud);
-  if (c2->size() > static_cast<std::size_t>(p.sor_neighbours)) {
+  if (c2->size() > static_cast<std::size_t>(p.sor_neighbours) && p.sor_local) {
+    *c3 = local_statistical_outliers_removed(c2, p.sor_neighbours, p.sor_stddev);
+  } else if (c2->size() > static_cast<std::size_t>(p.sor_neighbours)) {
     pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
     sor.setInputCloud(c2);
     sor.setMeanK(p.sor_neighbours);

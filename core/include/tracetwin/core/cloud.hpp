@@ -19,6 +19,17 @@ struct CloudParams {
   int outlier_min_neighbours = 5;    ///< `outlier_min_neighbours`: ... needs this many within it
   int sor_neighbours = 20;           ///< `sor_neighbours`: statistical outlier removal, k
   double sor_stddev = 2.0;           ///< `sor_stddev`: mean distance beyond μ + this·σ goes
+  /// `sor_local`: the statistical outlier removal judges each point's mean distance to its
+  /// sor_neighbours nearest against theirs (the ratio to their median, then μ + sor_stddev·σ
+  /// of those ratios) instead of against the whole cloud's (false: PCL's global test). A face
+  /// the scanner sees at a slant is sampled more sparsely (∝ cos θ) and the global test drops
+  /// it whole (cube_corner's side faces seen at 65°: 34 corner points left of 1368;
+  /// test_cloud), so cube_corner turns this on. Off by default: on box_edge,
+  /// occluded_teaching and moved_workpiece (seeds 42/1/2/3) the two measure alike (executed
+  /// corrected max 0.555 local vs 0.564 mm global), but on test_fusion's synthetic scans with
+  /// 1 mm noise and 1 % outliers the local test keeps near-surface outliers the global one
+  /// drops (the cylinder rim's registration fails, test_cloud's top-face normals get worse).
+  bool sor_local = false;
   double mls_radius_m = 10e-3;       ///< `mls_radius_mm`: moving least squares radius
   int mls_order = 2;                 ///< `mls_order`: its polynomial order
   double curvature_radius_m = 5e-3;  ///< `curvature_radius_mm`: PCA neighbourhood
