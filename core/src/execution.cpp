@@ -594,13 +594,31 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     }
     return along.back().second;
   };
+  // A recorded point's offset to its closest desired point is perpendicular to the path there:
+  // it measures the error across the path at that place and nothing along it. The offset at i
+  // is the least-squares vector o whose components across each hit's path direction t_k match
+  // its offset: Σ_k P_k o = Σ_k P_k offset_k, P_k = I − t_k t_kᵀ. Where the window spans a
+  // corner, the other leg's hits see what is along the path at i (a plain mean took them as
+  // zero there: cube_corner's second leg kept 0.5 mm of the robot's error beside its corner).
+  // The along-path error from the anchors enters as a weak prior (weight kAlongPrior per hit),
+  // which alone decides it on a straight stretch.
+  constexpr double kAlongPrior = 0.1;
+  std::vector<Vector3d> hit_t(hits.size());
+  for (std::size_t k = 0; k < hits.size(); ++k) {
+    const auto it = std::upper_bound(s.begin(), s.end(), hits[k].s);
+    const std::size_t j = it == s.begin() ? 0 : static_cast<std::size_t>(it - s.begin()) - 1;
+    hit_t[k] = tangent(j);
+  }
   std::vector<Isometry3d> out(desired.size(), Isometry3d::Identity());
   for (std::size_t i = 0; i < desired.size(); ++i) {
-    Vector3d sum = Vector3d::Zero();
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Vector3d b = Vector3d::Zero();
     int n = 0;
     for (std::size_t k = 0; k < hits.size(); ++k) {
       if (dist[k] > lim || std::abs(hits[k].s - s[i]) > window_m) continue;
-      sum += hits[k].offset;
+      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - hit_t[k] * hit_t[k].transpose();
+      A += P;
+      b += P * hits[k].offset;
       ++n;
     }
     if (n == 0) {
@@ -608,11 +626,11 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
                                                 std::to_string(window_m * 1e3) +
                                                 " mm of desired point " + std::to_string(i));
     }
-    Vector3d offset = sum / n;
-    if (!along.empty()) {
-      const Vector3d t = tangent(i);
-      offset += (along_at(s[i]) - offset.dot(t)) * t;  // along the path: from the anchors
-    }
+    const Vector3d t = tangent(i);
+    const double w = kAlongPrior * n;
+    A += w * t * t.transpose();
+    b += w * t * along_at(s[i]);  // 0 without anchors
+    const Vector3d offset = A.ldlt().solve(b);
     out[i] = Isometry3d(Eigen::Translation3d(-offset));
   }
   return out;
