@@ -250,6 +250,7 @@ TEST(Fusion, SegmentFitAveragesTheScansWanderAlongALine) {
   seg.kind = core::SegmentClass::Straight;
   seg.line = core::fit_line(path);
   core::SurfaceReconstructParams fp;
+  fp.alpha = 0.5;  // path and surface alike: the fused line lies halfway
   const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
   int fitted = -1;
   const core::Points fused = core::fuse_segments_with_edges(path, {seg}, edge, local, fp, &fitted);

@@ -94,7 +94,14 @@ std::pair<double, double> nearest_distances(const Points& a, const Points& b);
 struct SurfaceReconstructParams {
   double radius_m = 20e-3;  ///< r: N_P and N_S
   int degree = 2;
-  double alpha = 0.5;  ///< 1: the path only; 0: the surface's structure only
+  /// 1: the path only; 0: the surface's structure only. The paper (§V, Fig. 8) weighs by the
+  /// two sources' quality. After registration the hand's slow drift leaves the path ~0.5 mm off
+  /// across the edge, the segment-wide line through the corner points ~0.25 mm: inverse-variance
+  /// weights give α ≈ 0.25²/(0.25² + 0.5²) = 0.2. Measured (`--set pipeline.fusion.alpha=`,
+  /// box_edge, occluded_teaching, moved_workpiece, seeds 42/1/2/3, executed corrected max):
+  /// 0.5 → 0.25 took the mean of the twelve from 0.61 to 0.59 mm, cube_corner's (sor_local) from 1.00 to
+  /// 0.96 mm.
+  double alpha = 0.25;
   double beta = 1.0;   ///< the amount of reconstruction (as in ReconstructParams)
   int surface_k = 30;  ///< k nearest surface points when no edge is near
   /// `segment_fit`: a segment classified as a line or a circular arc (§6.3) takes its surface

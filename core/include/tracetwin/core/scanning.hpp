@@ -48,7 +48,10 @@ struct ScanParams {
   /// `frames_per_scan`: depth frames averaged per pixel at each scan pose (a pixel counts when
   /// valid in at least half of them); the Kinect's noise is drawn anew every frame. Five (1/6 s
   /// at 30 Hz): box_edge's registered path 0.55 -> 0.31 mm mean error (with corner_exclude).
-  int frames_per_scan = 5;
+  /// Fifteen (1/2 s): the mean executed corrected max of box_edge, occluded_teaching and
+  /// moved_workpiece at seeds 42/1/2/3 0.59 -> 0.56 mm (α 0.25), cube_corner's corner points
+  /// 0.57 -> 0.32 mm mean error (seed 42).
+  int frames_per_scan = 15;
 };
 
 /// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
