@@ -267,7 +267,8 @@ TEST(Execution, LocalCalibrationOnTheThesisTestPath) {
   EXPECT_GE(e1.max_m, 3.0e-3);
   EXPECT_LE(e1.max_m, 4.0e-3);
   // Measured (seed 7): one rigid T_calib 3.58 -> 1.42 mm max, 1.57 -> 0.49 mm mean; per
-  // segment (Rodrigues) 1.32 / 0.16 mm; point-wise with the rest anchors 0.72 / 0.17 mm. A path's
+  // segment (Rodrigues) 1.32 / 0.16 mm; point-wise with the rest anchors 0.39 / 0.12 mm
+  // (0.72 / 0.17 before local_corrections fitted the across-path components by least squares). A path's
   // shape shows no error along it, and the metric sees that error at the path's ends: only the
   // anchored point-wise correction removes it. The thesis: 3.8 -> 1.1 mm max, 2.2 -> 0.4 mm.
   EXPECT_LE(e2.max_m, 0.45 * e1.max_m);
@@ -382,4 +383,31 @@ TEST(Program, LinearMovesNearAWristSingularityAreSlowedNotRefused) {
   c.robot->start(p.trajectory());
   c.robot->wait_motion_done();
   EXPECT_LT(hal::position_distance(c.robot->flange_pose(), targets.back()), 1e-4);
+}
+
+TEST(LocalCorrection, ACornerDoesNotDiluteTheErrorAcrossTheNextLeg) {
+  // An L of two 100 mm legs; the robot runs it off by one constant vector. Along each leg its
+  // closest-point offsets show only the part across that leg; past the corner the other leg
+  // shows the rest. Every point's correction must undo the whole vector, at the corner too.
+  core::Points desired;
+  for (double s = 0.0; s <= 0.1 + 1e-12; s += 1.5e-3) desired.emplace_back(s, 0.0, 0.0);
+  for (double s = 1.5e-3; s <= 0.1 + 1e-12; s += 1.5e-3) desired.emplace_back(0.1, s, 0.0);
+  const Eigen::Vector3d err(0.3e-3, -1.0e-3, 0.5e-3);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n(0.0, 0.02e-3);
+  core::Points executed;
+  for (std::size_t i = 0; i + 1 < desired.size(); ++i)
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d p = desired[i] + (desired[i + 1] - desired[i]) * (k / 8.0);
+      executed.push_back(p + err + Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    }
+  const auto c = core::local_corrections(executed, desired, 0.03,
+                                         {{0, desired.front() + err},
+                                          {desired.size() - 1, desired.back() + err}});
+  double worst = 0.0;
+  for (std::size_t i = 0; i < desired.size(); ++i)
+    worst = std::max(worst, (c[i].translation() + err).norm());
+  std::printf("local correction on an L, worst residual %.3f mm (offset %.2f mm)\n", worst * 1e3,
+              err.norm() * 1e3);
+  EXPECT_LT(worst, 0.05e-3);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <optional>
@@ -574,25 +575,27 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     while (b + 1 < desired.size() && s[b] - s[i] < h) ++b;
     return (desired[b] - desired[a]).normalized();
   };
-  // Along-path error at the anchors, interpolated by arc length (constant beyond them).
-  std::vector<std::pair<double, double>> along;  // (s, error along the tangent)
+  // The error measured at the anchors, interpolated by arc length (constant beyond them). The
+  // whole vector, not its part along the path there: across a corner the path turns, and what
+  // was along the first leg is across the second.
+  std::vector<std::pair<double, Vector3d>> anchor_error;  // (s, measured − desired)
   for (const auto& a : anchors) {
     if (a.index >= desired.size()) throw StageError("local calibration", "anchor beyond the path");
-    along.emplace_back(s[a.index], (a.measured - desired[a.index]).dot(tangent(a.index)));
+    anchor_error.emplace_back(s[a.index], a.measured - desired[a.index]);
   }
-  std::sort(along.begin(), along.end());
-  auto along_at = [&](double si) {
-    if (along.empty()) return 0.0;
-    if (si <= along.front().first) return along.front().second;
-    if (si >= along.back().first) return along.back().second;
-    for (std::size_t k = 0; k + 1 < along.size(); ++k) {
-      if (si <= along[k + 1].first) {
-        const double w =
-            (si - along[k].first) / std::max(1e-12, along[k + 1].first - along[k].first);
-        return (1 - w) * along[k].second + w * along[k + 1].second;
+  std::sort(anchor_error.begin(), anchor_error.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  auto anchor_error_at = [&](double si) -> Vector3d {
+    const auto& e = anchor_error;
+    if (e.empty()) return Vector3d::Zero();
+    if (si <= e.front().first) return e.front().second;
+    for (std::size_t k = 0; k + 1 < e.size(); ++k) {
+      if (si <= e[k + 1].first) {
+        const double w = (si - e[k].first) / std::max(1e-12, e[k + 1].first - e[k].first);
+        return (1 - w) * e[k].second + w * e[k + 1].second;
       }
     }
-    return along.back().second;
+    return e.back().second;
   };
   // A recorded point's offset to its closest desired point is perpendicular to the path there:
   // it measures the error across the path at that place and nothing along it. The offset at i
@@ -603,11 +606,18 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
   // The along-path error from the anchors enters as a weak prior (weight kAlongPrior per hit),
   // which alone decides it on a straight stretch.
   constexpr double kAlongPrior = 0.1;
+  // t_k: the direction of the desired polyline's piece the closest point lies on (the offset is
+  // perpendicular to it). A closest point on an inner vertex (outside a bend) says nothing
+  // about which way is across: such a hit counts toward the window but not the fit.
   std::vector<Vector3d> hit_t(hits.size());
+  std::vector<std::uint8_t> on_vertex(hits.size(), 0);
   for (std::size_t k = 0; k < hits.size(); ++k) {
     const auto it = std::upper_bound(s.begin(), s.end(), hits[k].s);
-    const std::size_t j = it == s.begin() ? 0 : static_cast<std::size_t>(it - s.begin()) - 1;
-    hit_t[k] = tangent(j);
+    std::size_t j = it == s.begin() ? 0 : static_cast<std::size_t>(it - s.begin()) - 1;
+    j = std::min(j, desired.size() - 2);
+    const double into = hits[k].s - s[j], len = s[j + 1] - s[j];
+    on_vertex[k] = (into < 1e-9 && j > 0) || (len - into < 1e-9 && j + 2 < desired.size());
+    hit_t[k] = len > 1e-12 ? Vector3d((desired[j + 1] - desired[j]) / len) : tangent(j);
   }
   std::vector<Isometry3d> out(desired.size(), Isometry3d::Identity());
   for (std::size_t i = 0; i < desired.size(); ++i) {
@@ -616,10 +626,11 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     int n = 0;
     for (std::size_t k = 0; k < hits.size(); ++k) {
       if (dist[k] > lim || std::abs(hits[k].s - s[i]) > window_m) continue;
+      ++n;
+      if (on_vertex[k]) continue;
       const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - hit_t[k] * hit_t[k].transpose();
       A += P;
       b += P * hits[k].offset;
-      ++n;
     }
     if (n == 0) {
       throw StageError("local calibration", "no recorded point within " +
@@ -629,7 +640,7 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     const Vector3d t = tangent(i);
     const double w = kAlongPrior * n;
     A += w * t * t.transpose();
-    b += w * t * along_at(s[i]);  // 0 without anchors
+    b += w * t * t.dot(anchor_error_at(s[i]));  // 0 without anchors
     const Vector3d offset = A.ldlt().solve(b);
     out[i] = Isometry3d(Eigen::Translation3d(-offset));
   }
