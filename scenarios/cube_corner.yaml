@@ -1,9 +1,8 @@
-# STATUS (session 5): completes; misses the issue's execution bounds (corrected 1.62 / 0.69 mm).
-# The corner is on the cube's far side; the side views from beyond it need the wrist B beyond its
-# limit and are tilted back to 0° (report.json `warnings`): no corner point, path-only. Turned
-# 135° (`--set 'cell.work_pose.rpy_deg=[0,0,135]'`, both faces toward the base) the views are
-# reached; with `pipeline.cloud.sor_stddev=5` (the statistical outlier removal drops the sparser
-# side faces) registration is accepted: 1.21 / 0.49 mm, the second leg's line tilted 1 mm.
+# STATUS (session 6): meets its bounds (exit 0): corrected 0.71 / 0.30 mm; seeds 1, 3 too
+# (0.91, 0.77 mm max), seed 2 misses (1.08 / 0.32). The cube stands with its corner toward the
+# robot (yaw 135°): with the corner on the far side the side views need the wrist B beyond its
+# limit (no face beyond the edges is scanned, path-only: 1.62 / 0.69 mm). The side faces, seen at
+# 65°, are sampled sparser than the top: the local outlier removal keeps them (sor_local).
 # cube_corner: two perpendicular top edges of the 100 mm cube meeting at a corner: exercises
 # segmentation at a 90° corner, two straight segments, and registration to two edges.
 name: cube_corner

@@ -1,5 +1,5 @@
-# STATUS (session 5): meets its bounds (exit 0): corrected 0.60 / 0.22 mm; seeds 2, 3 too,
-# seed 1 misses the mean (0.41 mm).
+# STATUS (session 6): meets its bounds (exit 0): corrected 0.52 / 0.14 mm; seeds 2, 3 too,
+# seed 1 misses (0.91 / 0.58 mm: that seed's scan puts the corner points ~0.3 mm low).
 # occluded_teaching: the box edge of box_edge, taught while the tracker sees reflections
 # (3 ghost markers per frame) and rejects markers more than 30 % hidden: exercises the
 # Kalman filter's gating and gap filling end to end.
