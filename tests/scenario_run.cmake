@@ -39,6 +39,22 @@ foreach(run ${runs})
     if(NOT vertex_line STREQUAL "element vertex ${cloud_points}")
       message(FATAL_ERROR "cloud.ply has '${vertex_line}', the report ${cloud_points} points")
     endif()
+    # The twin's tracked scanner poses against the camera's true ones: the tracker's scatter
+    # (< 0.06 mm over a body ~0.1 m across, about 0.03°) moves a point at the 0.55 m standoff
+    # by about 0.3 mm at most.
+    string(JSON nviews LENGTH "${json_${run}}" scan_views)
+    math(EXPR last "${nviews} - 1")
+    foreach(k RANGE ${last})
+      string(JSON at ERROR_VARIABLE e GET "${json_${run}}" scan_views ${k} pose_error
+             at_standoff_mm)
+      if(e)
+        message(FATAL_ERROR "report.json scan_views[${k}] lacks pose_error: ${e}")
+      endif()
+      message("${run}: scan ${k} pose error at the standoff ${at} mm")
+      if(at GREATER 0.5)
+        message(FATAL_ERROR "scan ${k}: the tracked scanner pose is ${at} mm off at the standoff")
+      endif()
+    endforeach()
   endif()
   foreach(f ${files})
     if(NOT EXISTS ${OUT}/${run}/${f})

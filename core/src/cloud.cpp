@@ -47,15 +47,16 @@ Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_si
     for (std::size_t j = 1; j < d2.size(); ++j) s += std::sqrt(static_cast<double>(d2[j]));
     d[i] = d2.size() > 1 ? s / static_cast<double>(d2.size() - 1) : 0.0;
   }
-  std::vector<double> r(n, 1.0), tmp;
+  std::vector<double> r(n, 1.0), theirs;
   double sum = 0.0, sum2 = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    tmp.clear();
-    for (std::size_t j = 1; j < nbs[i].size(); ++j) tmp.push_back(d[static_cast<std::size_t>(nbs[i][j])]);
-    if (!tmp.empty()) {
-      std::nth_element(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(tmp.size() / 2), tmp.end());
-      const double m = tmp[tmp.size() / 2];
-      r[i] = m > 0.0 ? d[i] / m : 1.0;
+    theirs.clear();
+    for (std::size_t j = 1; j < nbs[i].size(); ++j)
+      theirs.push_back(d[static_cast<std::size_t>(nbs[i][j])]);
+    if (!theirs.empty()) {
+      const auto mid = theirs.begin() + static_cast<std::ptrdiff_t>(theirs.size() / 2);
+      std::nth_element(theirs.begin(), mid, theirs.end());
+      r[i] = *mid > 0.0 ? d[i] / *mid : 1.0;
     }
     sum += r[i], sum2 += r[i] * r[i];
   }

@@ -635,14 +635,15 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
                                   static_cast<double>(v.rays_dropped) / n});
     }
 
-  if (const auto* sk = dynamic_cast<const sim::SimKinect*>(camera.get()); sk && have_truth && !replay) {
+  const auto* sim_kinect = dynamic_cast<const sim::SimKinect*>(camera.get());
+  if (sim_kinect && have_truth && !replay) {
     const Eigen::Isometry3d T_tw = sim::GroundTruth(world).T_tracker_world();
     const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);
     for (const core::Scan& s : r.scans) {
       // The capture nearest the tracked pose (the robot holds still while a scan is taken).
       const Eigen::Isometry3d* best = nullptr;
       double bd = 1e18;
-      for (const auto& T : sk->capture_poses()) {
+      for (const auto& T : sim_kinect->capture_poses()) {
         const double d = ((T_tw * T).translation() - s.T_tracker_scanner.translation()).norm();
         if (d < bd) bd = d, best = &T;
       }
@@ -650,8 +651,8 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
       const Eigen::Isometry3d T_true = T_tw * *best;
       Evaluation::ScanPose e;
       e.position_mm = bd * 1e3;
-      e.angle_deg = Eigen::AngleAxisd(T_true.linear().transpose() * s.T_tracker_scanner.linear())
-                        .angle() * 180.0 / M_PI;
+      const Eigen::Matrix3d dR = T_true.linear().transpose() * s.T_tracker_scanner.linear();
+      e.angle_deg = Eigen::AngleAxisd(dR).angle() * 180.0 / M_PI;
       e.at_standoff_mm = (s.T_tracker_scanner * axis - T_true * axis).norm() * 1e3;
       ev.scan_poses.push_back(e);
     }
