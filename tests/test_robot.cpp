@@ -9,6 +9,7 @@
 #include "sim_fixtures.hpp"
 #include "tracetwin/core/geometry.hpp"
 #include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/hal/motion.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/robot_survey.hpp"
@@ -297,4 +298,35 @@ TEST(GroundTruth, TaskCurvesAreTheWorkpiecesEdges) {
     EXPECT_NEAR(f.points[i].y(), -0.05, 1e-6);
     EXPECT_GT(f.normals[i].z(), 0.5);
   }
+}
+
+TEST(Motion, AShortLinearMoveTimedByItsTurnKeepsItsSpeed) {
+  // 1.2 mm at 15.6 mm/s with a 0.78° turn: the turn (60°/s, ramping at 240°/s²) takes a little
+  // longer than the line. The controller keeps the line within its programmed speed anyway
+  // (a triangular turn profile had crossed it at 21 mm/s, freeform_edge's final run).
+  const hal::SerialChain chain = hal::ia20_nominal();
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(chain.dof());
+  q0[1] = 0.6, q0[3] = -1.9, q0[5] = -0.5;
+  const Eigen::Isometry3d T0 = chain.forward(q0);
+  hal::ToolPoseWaypoint w;
+  w.pose = T0;
+  w.pose.translation() += Eigen::Vector3d(1.2e-3, 0.0, 0.0);
+  w.pose.linear() =
+      T0.linear() * Eigen::AngleAxisd(0.0137, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w.motion = hal::MotionType::Linear;
+  w.speed_m_s = 15.6e-3;
+  const hal::MotionSettings ms;
+  const auto q = hal::plan_tool_motion(chain, hal::IkOptions{}, q0, {w}, ms);
+  double peak_v = 0.0, peak_w = 0.0;
+  for (std::size_t k = 1; k < q.size(); ++k) {
+    const Eigen::Isometry3d a = chain.forward(q[k - 1]), b = chain.forward(q[k]);
+    peak_v = std::max(peak_v, hal::position_distance(a, b) / ms.control_period_s);
+    peak_w = std::max(peak_w, hal::rotation_distance(a, b) / ms.control_period_s);
+  }
+  const Eigen::Isometry3d end = chain.forward(q.back());
+  std::printf("short turned MOVL: %zu setpoints, peak %.2f mm/s (programmed %.2f), turn %.1f°/s\n",
+              q.size(), peak_v * 1e3, w.speed_m_s * 1e3, peak_w * 180.0 / M_PI);
+  EXPECT_LT(hal::position_distance(end, w.pose), 1e-6);
+  EXPECT_LE(peak_v, 1.02 * w.speed_m_s);
+  EXPECT_LE(peak_w, 1.02 * ms.rotation_speed_rad_s);
 }

@@ -59,8 +59,14 @@ std::vector<Eigen::VectorXd> plan_tool_motion(const SerialChain& chain, const Ik
       const double TL = L >= v * v / a ? L / v + v / a : 2.0 * std::sqrt(L / a);
       const double TR =
           th >= w_rot * w_rot / a_rot ? th / w_rot + w_rot / a_rot : 2.0 * std::sqrt(th / a_rot);
-      const double T = std::max({TL, TR, dt});
-      const double tau = TL >= TR ? std::min(0.5 * T, v / a) : std::min(0.5 * T, w_rot / a_rot);
+      double T = std::max({TL, TR, dt});
+      double tau = TL >= TR ? std::min(0.5 * T, v / a) : std::min(0.5 * T, w_rot / a_rot);
+      // A move timed by its turn has the turn's profile, triangular for a small turn: the line
+      // then peaks at L / (T − tau), up to 2L/T, above the programmed speed (freeform_edge: 21
+      // mm/s on a 15.6 mm/s move, its wrist 1.3× faster than planned). Stretched in time until
+      // neither the line nor the turn peaks above its speed.
+      const double over = std::max(L / v, th / w_rot) / (T - tau);
+      if (over > 1.0) T *= over, tau *= over;
       const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));
       const double Tn = n * dt;
       for (int k = 1; k <= n; ++k) {
