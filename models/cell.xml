@@ -11,6 +11,10 @@
     <global offwidth="1280" offheight="1024"/>
     <!-- Clipping planes (times extent 2): 0.04 m to 10 m (REFERENCE.md §2: keep them tight). -->
     <map znear="0.02" zfar="5"/>
+    <!-- Built-in cylinders and spheres are drawn as polygons of numslices sides; at the default
+         28 the facets of the Ø150 cylinder lie up to 75·(1 − cos(π/28)) = 0.47 mm inside it
+         (its scanned wall sat 0.65 mm inside, 0.32 mm at 200). At 120: 0.03 mm. -->
+    <quality numslices="120"/>
   </visual>
   <statistic extent="2" center="0.5 0 0.8"/>
 
