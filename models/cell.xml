@@ -13,8 +13,12 @@
     <map znear="0.02" zfar="5"/>
     <!-- Built-in cylinders and spheres are drawn as polygons of numslices sides; at the default
          28 the facets of the Ø150 cylinder lie up to 75·(1 − cos(π/28)) = 0.47 mm inside it
-         (its scanned wall sat 0.65 mm inside, 0.32 mm at 200). At 120: 0.03 mm. -->
-    <quality numslices="120"/>
+         (its scanned wall sat 0.65 mm inside; 0.3 mm at 120 slices, 0.03 mm facet depth).
+         offsamples 0: no multisampling, so each pixel's depth is the depth along its centre's
+         ray, the ray the Kinect model and the pipeline back-project it along (with MuJoCo's 4
+         samples the wall seen at a slant sat another 0.3 mm inside; without, centred on the
+         true radius). -->
+    <quality numslices="120" offsamples="0"/>
   </visual>
   <statistic extent="2" center="0.5 0 0.8"/>
 
