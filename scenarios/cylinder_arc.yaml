@@ -1,9 +1,10 @@
-# STATUS (session 6): completes; misses the issue's execution bounds (corrected 1.27 / 0.59 mm).
+# STATUS (session 6): completes; misses the issue's execution bounds (corrected 1.23 / 0.59 mm).
 # The arc is the rim's far half (+x, away from the robot); the side view from beyond it needs the
 # wrist B beyond its limit and is tilted back to 0° (report.json `warnings`, `scan_views`), so
 # the wall is never scanned: no corner point, the run goes on path-only. Turned 180° (`--set
-# cell.work_pose.rpy_deg=[0,0,180]`) with `pipeline.cloud.sor_stddev=100` (session 5): the rim's
-# corner points sit ~0.9 mm off-centre and pull the registered path to 2.1 mm. See issue 9.
+# cell.work_pose.rpy_deg=[0,0,180] --set pipeline.cloud.sor_local=true`): one side view is
+# reached, the scanned wall is centred on the true radius (since the cell model's rendering
+# fixes), 1.30 / 0.43 mm at seed 42 but 4.79 mm at seed 1 (registration off). See issue 9.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc

@@ -1,5 +1,5 @@
-# STATUS (session 6): completes; misses the bounds: corrected 2.25 / 0.57 mm, orientation mean
-# 2.44°; no corner point (planned views at 64° and 114° out of reach), path-only.
+# STATUS (session 6): completes; misses the bounds: corrected 2.16 / 0.57 mm, orientation mean
+# 2.56°; no corner point (planned views at 64° and 114° out of reach), path-only.
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge
