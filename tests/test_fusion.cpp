@@ -273,6 +273,51 @@ TEST(Fusion, SegmentFitAveragesTheScansWanderAlongALine) {
   EXPECT_EQ(fitted, 0);
 }
 
+// A circular segment whose edge points cover only part of it (the wall beyond never scanned):
+// the circle fitted to them holds over that part; past it by more than r the path keeps its
+// registered points, in between it blends. The edge points wander 0.4 mm across the rim, which
+// sets the fitted circle's centre and radius off enough to run millimetres off if extrapolated.
+TEST(Fusion, ACircleIsNotExtrapolatedBeyondItsEdgePoints) {
+  std::mt19937_64 rng(12);
+  const Eigen::Isometry3d T = random_pose(rng);
+  const double R = 0.075;
+  auto rim = [&](double a, double dr) {
+    return T * Vector3d((R + dr) * std::cos(a), (R + dr) * std::sin(a), 0.0);
+  };
+  core::Points path, edge;
+  for (double a = 0.0; a <= M_PI + 1e-9; a += 1.5e-3 / R) path.push_back(rim(a, 0.3e-3));
+  const double covered = 0.55 * M_PI;  // the edge points stop here
+  for (double a = 0.0; a <= covered; a += 0.25e-3 / R)
+    edge.push_back(rim(a, 0.4e-3 * std::sin(2.0 * M_PI * a * R / 0.06)));
+  core::Segment seg;
+  seg.first = 0;
+  seg.last = path.size() - 1;
+  seg.kind = core::SegmentClass::CircularArc;
+  seg.circle = core::fit_circle(path);
+  core::SurfaceReconstructParams fp;
+  const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
+  int fitted = -1;
+  const core::Points fused = core::fuse_segments_with_edges(path, {seg}, edge, local, fp, &fitted);
+  ASSERT_EQ(fitted, 1);
+  double worst_covered = 0.0;
+  int beyond = 0;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const double arc = R * M_PI * static_cast<double>(i) / static_cast<double>(path.size() - 1);
+    if (arc < covered * R - 1e-3) {
+      // Where edge points are: moved toward the rim (the path lies 0.3 mm outside it).
+      const double off = ((fused[i] - T.translation()).norm() - R) * 1e3;
+      worst_covered = std::max(worst_covered, std::abs(off));
+    } else if (arc > covered * R + fp.radius_m + 2e-3) {
+      EXPECT_EQ(fused[i], path[i]) << i;
+      ++beyond;
+    }
+  }
+  std::printf("partly covered arc: worst radial error where covered %.3f mm, %d points kept\n",
+              worst_covered, beyond);
+  EXPECT_LT(worst_covered, 0.3);
+  EXPECT_GT(beyond, 50);
+}
+
 // rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
 // factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
 // translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid

@@ -499,13 +499,17 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
                     path.begin() + static_cast<std::ptrdiff_t>(seg.last) + 1);
     if (sp.size() < 3) continue;
     const double length = polyline_length(sp);
-    // Edge points along the segment: near it and not beyond its ends.
+    // Edge points along the segment: near it and not beyond its ends; the stretch they cover.
     Points near;
+    double covered_from = length, covered_to = 0.0;
     for (const auto& e : edge) {
       const PolylinePoint c = closest_on_polyline(e, sp);
       if (c.distance_m <= p.segment_band_m && c.arc_length_m > 1e-3 &&
-          c.arc_length_m < length - 1e-3)
+          c.arc_length_m < length - 1e-3) {
         near.push_back(e);
+        covered_from = std::min(covered_from, c.arc_length_m);
+        covered_to = std::max(covered_to, c.arc_length_m);
+      }
     }
     if (near.size() < 10) continue;
     auto residual = [&](const auto& fit, const Vector3d& x) { return (fit.project(x) - x).norm(); };
@@ -540,10 +544,23 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
       for (std::size_t k = 0; k < sp.size(); ++k) target[k] = f.project(sp[k]);
     }
     if (fitted) ++*fitted;
+    // A circle holds where its edge points are: fitted to part of an arc its centre and radius
+    // are loosely set, and beyond the stretch the points cover it is not extrapolated (through
+    // 2/3 of cylinder_arc's turned rim, the wall beyond unseen, it ran 4.7 mm off at the end);
+    // over the radius r beyond that stretch the point blends from the fit to the registered
+    // path (the local result there, no edge point near, is fitted to surface points and was
+    // tens of millimetres off). A line extrapolates well: box_edge's and cube_corner's corner
+    // points stop short of their path's ends, and blending there cost cube_corner 0.08 mm.
+    double s_k = 0.0;
     for (std::size_t k = 0; k < sp.size(); ++k) {
+      if (k > 0) s_k += (sp[k] - sp[k - 1]).norm();
+      const double beyond =
+          line ? 0.0 : std::max({0.0, covered_from - s_k, s_k - covered_to});
+      const double w = std::clamp(1.0 - beyond / std::max(p.radius_m, 1e-9), 0.0, 1.0);
       const std::size_t i = seg.first + k;
       const Vector3d fused = p.alpha * sp[k] + (1.0 - p.alpha) * target[k];
-      sum[i] += path[i] + p.beta * (fused - path[i]);
+      const Vector3d fitted_i = path[i] + p.beta * (fused - path[i]);
+      sum[i] += w * fitted_i + (1.0 - w) * path[i];
       ++owners[i];
     }
   }
