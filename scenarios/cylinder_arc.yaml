@@ -4,7 +4,8 @@
 # the wall is never scanned: no corner point, the run goes on path-only. Turned 180° (`--set
 # cell.work_pose.rpy_deg=[0,0,180] --set pipeline.cloud.sor_local=true`): one side view is
 # reached, the scanned wall is centred on the true radius (since the cell model's rendering
-# fixes), 1.30 / 0.43 mm at seed 42 but 4.79 mm at seed 1 (registration off). See issue 9.
+# fixes): corrected 1.22 / 0.45 mm at seed 42, 2.06 at seed 1, 0.62 / 0.25 at seed 3; seed 2
+# 20 mm (a segment left to the local fusion, no edge point near, folds the path). See issue 9.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc
