@@ -62,6 +62,17 @@ double error_sum(const core::Points& p, const core::Points& truth) {
   for (double x : d.distances_m) s += x;
   return s;
 }
+
+// One segment over the whole path, of `kind`, with its line or circle fitted to the path.
+core::Segment whole_path_segment(const core::Points& path, core::SegmentClass kind) {
+  core::Segment seg;
+  seg.first = 0;
+  seg.last = path.size() - 1;
+  seg.kind = kind;
+  if (kind == core::SegmentClass::Straight) seg.line = core::fit_line(path);
+  if (kind == core::SegmentClass::CircularArc) seg.circle = core::fit_circle(path);
+  return seg;
+}
 }  // namespace
 
 TEST(Fusion, PaperSectionFourEdgeInformationBeatsPathSmoothing) {
@@ -244,11 +255,7 @@ TEST(Fusion, SegmentFitAveragesTheScansWanderAlongALine) {
   }
   for (double x = -0.01; x <= 0.25; x += 0.25e-3)
     edge.push_back(T * Vector3d(x, 1e-3 * std::sin(2 * M_PI * x / 0.06) + n(rng), n(rng)));
-  core::Segment seg;
-  seg.first = 0;
-  seg.last = path.size() - 1;
-  seg.kind = core::SegmentClass::Straight;
-  seg.line = core::fit_line(path);
+  core::Segment seg = whole_path_segment(path, core::SegmentClass::Straight);
   core::SurfaceReconstructParams fp;
   fp.alpha = 0.5;  // path and surface alike: the fused line lies halfway
   const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
@@ -289,11 +296,7 @@ TEST(Fusion, ACircleIsNotExtrapolatedBeyondItsEdgePoints) {
   const double covered = 0.55 * M_PI;  // the edge points stop here
   for (double a = 0.0; a <= covered; a += 0.25e-3 / R)
     edge.push_back(rim(a, 0.4e-3 * std::sin(2.0 * M_PI * a * R / 0.06)));
-  core::Segment seg;
-  seg.first = 0;
-  seg.last = path.size() - 1;
-  seg.kind = core::SegmentClass::CircularArc;
-  seg.circle = core::fit_circle(path);
+  const core::Segment seg = whole_path_segment(path, core::SegmentClass::CircularArc);
   core::SurfaceReconstructParams fp;
   const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
   int fitted = -1;
