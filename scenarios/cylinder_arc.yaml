@@ -1,11 +1,3 @@
-# STATUS (session 6): completes; misses the issue's execution bounds (corrected 1.23 / 0.59 mm).
-# The arc is the rim's far half (+x, away from the robot); the side view from beyond it needs the
-# wrist B beyond its limit and is tilted back to 0° (report.json `warnings`, `scan_views`), so
-# the wall is never scanned: no corner point, the run goes on path-only. Turned 180° (`--set
-# cell.work_pose.rpy_deg=[0,0,180] --set pipeline.cloud.sor_local=true`): one side view is
-# reached, the scanned wall is centred on the true radius (since the cell model's rendering
-# fixes): corrected 1.22 / 0.45 mm at seed 42, 2.06 at seed 1, 0.62 / 0.25 at seed 3; seed 2
-# 20 mm (a segment left to the local fusion, no edge point near, folds the path). See issue 9.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc
@@ -16,9 +8,9 @@ cell:
   model: ../models/cell.xml
   workpiece: ../models/workpieces/cylinder_150.xml
   task: top_arc
-  work_pose:              # the work-object platform on the table
-    xyz_mm: [650, 0, 300]
-    rpy_deg: [0, 0, 0]
+  work_pose:              # the work-object platform on the table, turned so that the arc
+    xyz_mm: [650, 0, 300]  # (the rim's +x half in the workpiece) faces the robot: from beyond
+    rpy_deg: [0, 0, 180]   # the far half the side views need wrist B past its limit
 
 devices:
   tracker:
@@ -45,6 +37,11 @@ pipeline:
   frames:
     symmetric_tool: true  # the contact tool is round: x need not turn with the path
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
+  scan:                   # the half rim in two stretches: each one's outward side view sees
+    max_span_mm: 120      # the wall along it (one view over the whole arc saw its middle only)
+  cloud:
+    sor_local: true       # the wall, seen at a slant, is sampled sparsely (core CloudParams)
+    voxel_mm: 1.0         # four overlapping views: one view's sampling kept (core CloudParams)
 
 calibration:              # the cell's calibrations (core::PipelineSetup); the robot-tracker
   robot:                  # calibration runs as the first stage when no `file:` is given

@@ -6,6 +6,7 @@
 
 #include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -103,6 +104,16 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
       << "same frame?";
     throw StageError("cloud", m.str());
   }
+  if (p.voxel_m > 0.0) {
+    Cloud::Ptr v(new Cloud);
+    pcl::VoxelGrid<pcl::PointXYZ> grid;
+    grid.setInputCloud(c);
+    const auto leaf = static_cast<float>(p.voxel_m);
+    grid.setLeafSize(leaf, leaf, leaf);
+    grid.filter(*v);
+    c = v;
+  }
+  out.after_voxel = c->size();
   // Radius, then statistical outlier removal.
   Cloud::Ptr c2(new Cloud);
   pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;

@@ -74,6 +74,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       static_cast<int>(cl.integer("sor_neighbours", p.cloud.sor_neighbours, 2, 1000));
   p.cloud.sor_stddev = cl.number("sor_stddev", p.cloud.sor_stddev, 0.1, 100.0);
   p.cloud.sor_local = cl.boolean("sor_local", p.cloud.sor_local);
+  p.cloud.voxel_m = mm(cl, "voxel_mm", p.cloud.voxel_m, 0.0, 50.0);
   p.cloud.mls_radius_m = mm(cl, "mls_radius_mm", p.cloud.mls_radius_m, 0.5, 200.0);
   p.cloud.mls_order = static_cast<int>(cl.integer("mls_order", p.cloud.mls_order, 0, 4));
   p.cloud.curvature_radius_m =

@@ -100,6 +100,7 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"sor_neighbours\": " << p.cloud.sor_neighbours
     << ", \"sor_stddev\": " << num(p.cloud.sor_stddev)
     << ", \"sor_local\": " << (p.cloud.sor_local ? "true" : "false")
+    << ", \"voxel_mm\": " << num(p.cloud.voxel_m * 1e3)
     << ", \"mls_radius_mm\": " << num(p.cloud.mls_radius_m * 1e3)
     << ", \"mls_order\": " << p.cloud.mls_order
     << ", \"curvature_radius_mm\": " << num(p.cloud.curvature_radius_m * 1e3)
@@ -681,6 +682,9 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
   if (!r.cloud.points.empty())
     write_ply((fs::path(out_dir) / "cloud.ply").string(), r.cloud.points, &r.cloud.normals);
   if (!r.edges.empty()) write_ply((fs::path(out_dir) / "corner_points.ply").string(), r.edges);
+  // The path-only reconstruction as registered to the edge points (the fusion's input).
+  if (!r.registered.empty())
+    write_ply((fs::path(out_dir) / "registered.ply").string(), r.registered);
   if (!r.reconstructed.empty())
     write_ply((fs::path(out_dir) / "reconstructed.ply").string(), r.reconstructed);
   for (const auto& [stage, file] : {std::pair{"test run", "executed_initial.ply"},

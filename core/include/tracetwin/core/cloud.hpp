@@ -30,6 +30,12 @@ struct CloudParams {
   /// 1 mm noise and 1 % outliers the local test keeps near-surface outliers the global one
   /// drops (the cylinder rim's registration fails, test_cloud's top-face normals get worse).
   bool sor_local = false;
+  /// `voxel_mm`: after the crop, the points in each cube of this edge become their centroid
+  /// (0: off). Views that overlap multiply the density where they do, and moving least squares
+  /// costs points × neighbours: cylinder_arc's four views (23 600 points) took the cloud stage
+  /// from 0.80 s (two views) to 2.35 s. The Kinect samples about 1 mm apart at 0.55 m
+  /// (0.55 m / 580 px, REFERENCE.md §2), so a 1 mm cube keeps one view's sampling.
+  double voxel_m = 0.0;
   double mls_radius_m = 10e-3;       ///< `mls_radius_mm`: moving least squares radius
   int mls_order = 2;                 ///< `mls_order`: its polynomial order
   double curvature_radius_m = 5e-3;  ///< `curvature_radius_mm`: PCA neighbourhood
@@ -60,7 +66,7 @@ struct SurfaceCloud {
   std::vector<Eigen::Vector3d> normals;  ///< unit, toward the scanner
   std::vector<double> curvature;         ///< surface variation λ3 / (λ1 + λ2 + λ3)
   std::vector<std::uint8_t> edge;        ///< 1 for the top `edge_fraction` by curvature
-  std::size_t input = 0, cropped = 0, after_radius = 0, after_statistical = 0;
+  std::size_t input = 0, cropped = 0, after_voxel = 0, after_radius = 0, after_statistical = 0;
   Points edge_points() const;
 };
 
