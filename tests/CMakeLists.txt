@@ -47,7 +47,8 @@ add_test(NAME scenario_default_runs_and_repeats
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
 # The rest of the library that runs through: each completes and writes its report.
 # Those that meet their bounds must keep meeting them (exit 0); the others must complete.
-foreach(scenario occluded_teaching moved_workpiece two_segment_test_path flat_bump cube_corner)
+foreach(scenario occluded_teaching moved_workpiece two_segment_test_path flat_bump cube_corner
+                 cylinder_arc)
   add_test(NAME scenario_${scenario}_passes
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                    -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml
@@ -57,8 +58,9 @@ endforeach()
 # compute_seconds is wall time: a run sharing the 2 cores with other tests can miss its 3 s.
 set_tests_properties(scenario_default_runs_and_repeats scenario_occluded_teaching_passes
                      scenario_moved_workpiece_passes scenario_flat_bump_passes
-                     scenario_cube_corner_passes PROPERTIES RUN_SERIAL TRUE)
-foreach(scenario cylinder_arc freeform_edge)
+                     scenario_cube_corner_passes scenario_cylinder_arc_passes
+                     PROPERTIES RUN_SERIAL TRUE)
+foreach(scenario freeform_edge)
   add_test(NAME scenario_${scenario}_completes
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                    -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml

@@ -321,6 +321,31 @@ TEST(Fusion, ACircleIsNotExtrapolatedBeyondItsEdgePoints) {
   EXPECT_GT(beyond, 50);
 }
 
+// Where a scanned stretch of edge ends, the edge points within r of a path point may all lie on
+// one side of it, over a millimetre or two: f_S, a quadratic through them, is not evaluated
+// beyond their extent (cylinder_arc turned, seed 2: 12 points spanning 2 mm, evaluated 18 mm
+// away, moved the path 26 mm). The path lies 0.3 mm off a straight edge; 12 edge points 0.25 mm
+// wavy across it stop at x = 2 mm.
+TEST(Fusion, AnEdgeStretchIsNotExtrapolatedPastItsEnd) {
+  std::mt19937_64 rng(21);
+  const Eigen::Isometry3d T = random_pose(rng);
+  core::Points path, edge;
+  for (double x = -0.06; x <= 0.06 + 1e-9; x += 1.5e-3) path.push_back(T * Vector3d(x, 0.3e-3, 0));
+  for (int k = 0; k < 12; ++k) {
+    const double x = -0.2e-3 * k;  // 0 .. -2.2 mm, beyond it no edge point
+    edge.push_back(T * Vector3d(x, 0.25e-3 * std::sin(1.7 * k), 0.25e-3 * std::cos(2.3 * k)));
+  }
+  core::SurfaceReconstructParams fp;
+  const core::Points local = core::reconstruct_with_surface(path, edge, {}, fp);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const Vector3d q = T.inverse() * local[i];
+    worst = std::max(worst, std::hypot(q.y(), q.z()));
+  }
+  std::printf("edge stretch ending: worst distance from the edge line %.3f mm\n", worst * 1e3);
+  EXPECT_LT(worst, 0.8e-3);  // the path's 0.3 mm and the points' 0.25 mm, never more
+}
+
 // rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
 // factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
 // translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid

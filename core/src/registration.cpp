@@ -475,7 +475,8 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
       const double ys = sign * eval_polynomial(coeff, xs, fs.scale);
       // f_S holds where its points are: a path point beyond the extent of N_S along x̂_S (the
       // end of a scanned stretch of edge, the points within r all on one side) would take a
-      // polynomial extrapolated over up to r; its share fades to 0 over r/4 beyond that extent
+      // polynomial extrapolated over up to r; its share fades to 0 beyond that extent, over a
+      // quarter of the extent (at most r/4): a short set's polynomial holds for less
       // (cylinder_arc turned, seed 2: a quadratic through 12 edge points spanning 2 mm,
       // evaluated 18 mm away, moved the path 26 mm).
       double lo_s = std::numeric_limits<double>::infinity(), hi_s = -lo_s;
@@ -485,7 +486,8 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
       }
       const double outside = std::max({0.0, lo_s - xs, xs - hi_s});
       const double share =
-          (1.0 - p.alpha) * std::clamp(1.0 - outside / (0.25 * p.radius_m), 0.0, 1.0);
+          (1.0 - p.alpha) *
+          std::clamp(1.0 - outside / (0.25 * std::min(p.radius_m, hi_s - lo_s) + 1e-12), 0.0, 1.0);
       y = (1.0 - share) * y + share * ys;
     }
     const Vector3d full = fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;
