@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "box_scan.hpp"
@@ -126,6 +127,43 @@ TEST(TargetFrames, ContactFramesAlongABoxEdge) {
   const auto nc = core::non_contact_frames(path, normals, Vector3d(-0.6, 0, 0));
   EXPECT_NEAR(nc[0].linear().col(2).dot(-normals[0]), 1.0, 1e-12);
   EXPECT_NEAR(nc[0].linear().determinant(), 1.0, 1e-9);
+}
+
+// A top curved along the path, z = 15 sin(2πx / 160) mm (the wave slab's): its normal turns
+// 2.7°/mm at most. Exact normals, no noise: what is left is the methods' own error.
+TEST(TargetFrames, NormalsOnAFaceCurvedAlongThePath) {
+  core::SurfaceCloud c;
+  const double A = 0.015, k = 2.0 * M_PI / 0.16;
+  auto normal = [&](double x) { return Vector3d(-A * k * std::cos(k * x), 0, 1).normalized(); };
+  for (double x = -0.12; x <= 0.12 + 1e-9; x += 1e-3)
+    for (double y = 0.0; y <= 0.025 + 1e-9; y += 1e-3) {  // the face beyond y = 0, the edge
+      c.points.emplace_back(x, y, A * std::sin(k * x));
+      c.normals.push_back(normal(x));
+      c.curvature.push_back(0.0);
+      c.edge.push_back(0);
+    }
+  core::Points path;
+  for (double x = -0.1; x <= 0.1 + 1e-9; x += 1.5e-3) path.emplace_back(x, 0.0, A * std::sin(k * x));
+  auto worst = [&](const std::vector<Vector3d>& n) {
+    double w = 0.0;
+    for (std::size_t i = 0; i < path.size(); ++i)
+      w = std::max(w, std::acos(std::min(1.0, n[i].dot(normal(path[i].x())))) * 180.0 / M_PI);
+    return w;
+  };
+  const Vector3d up = Vector3d::UnitZ();
+  const double sphere = worst(core::path_normals(path, c, 20e-3, up));
+  const double slab = worst(core::path_normals(path, c, 20e-3, up, 3e-3));
+  std::printf("normals on a wavy top: worst %.2f° (sphere), %.2f° (3 mm slab)\n", sphere, slab);
+  EXPECT_GT(sphere, 3.0);  // the tight cluster is wherever most normals agree
+  EXPECT_LT(slab, 1.0);
+  // Smoothed over ± h = 15 mm: the fit along the path keeps the ends unbiased (a one-sided mean
+  // is θ'·h/2 off, up to 7° at these ends; 8° on freeform_edge); what is left is the window's
+  // second-order bias, θ''·h²/6 ≤ A k³ h²/6 = 1.95°.
+  std::vector<Vector3d> exact;
+  for (const auto& p : path) exact.push_back(normal(p.x()));
+  const double smoothed = worst(core::smooth_normals(path, exact, 15e-3));
+  std::printf("smoothed exact normals: worst %.2f°\n", smoothed);
+  EXPECT_LT(smoothed, 1.95);
 }
 
 TEST(Cloud, BadInputIsAClearError) {

@@ -298,6 +298,15 @@ TEST(GroundTruth, TaskCurvesAreTheWorkpiecesEdges) {
     EXPECT_NEAR(f.points[i].y(), -0.05, 1e-6);
     EXPECT_GT(f.normals[i].z(), 0.5);
   }
+  // The normals are the smooth wave's (turned between the vertices' ones), not the 2.5 mm
+  // facets' (which step by up to 3.3°): within 0.1° of the analytic normal everywhere.
+  double worst = 0.0;
+  for (std::size_t i = 0; i < f.points.size(); ++i) {
+    const double x = f.points[i].x(), k = 2 * M_PI / 0.16;
+    const Eigen::Vector3d n = Eigen::Vector3d(-0.015 * k * std::cos(k * x), 0, 1).normalized();
+    worst = std::max(worst, std::acos(std::min(1.0, n.dot(f.normals[i]))) * 180.0 / M_PI);
+  }
+  EXPECT_LT(worst, 0.1);
 }
 
 TEST(Motion, AShortLinearMoveTimedByItsTurnKeepsItsSpeed) {

@@ -326,7 +326,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
 }
 
 std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
-                                   const Vector3d& reference) {
+                                   const Vector3d& reference, double slab_m) {
   if (cloud.points.empty()) throw StageError("target frames", "the processed cloud is empty");
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
@@ -354,6 +354,21 @@ std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud
       if (std::abs(cloud.normals[static_cast<std::size_t>(k)].dot(t)) < across) along.push_back(k);
     }
     if (along.size() >= 5) face = along;
+    if (slab_m > 0.0) {
+      // On a face curved along the path the normal turns within the sphere; a slab across the
+      // path holds the points whose normal is the path point's (with a surface curved along
+      // the path only, as the wave slab's top). The direction over ± 4 points (± 6 mm at the
+      // 1.5 mm spacing): a neighbour's chord turns with the hand's noise.
+      const std::size_t a4 = i >= 4 ? i - 4 : 0, b4 = std::min(path.size() - 1, i + 4);
+      const Vector3d dir = path[b4] - path[a4];
+      if (dir.norm() > 1e-9) {
+        std::vector<int> slab;
+        for (int k : face)
+          if (std::abs(dir.normalized().dot(cloud.points[static_cast<std::size_t>(k)] - x)) <= slab_m)
+            slab.push_back(k);
+        if (slab.size() >= 20) face = slab;
+      }
+    }
     if (face.empty()) face = nb;
     // A flat face gives a large tight cluster of normals (within 8°). Take the largest
     // cluster, then the largest among the normals left; if the second is at least half as big
@@ -444,23 +459,51 @@ std::vector<Vector3d> smooth_normals(const Points& path, const std::vector<Vecto
   if (half_window_m <= 0.0) return normals;
   std::vector<double> s(path.size(), 0.0);
   for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
+  // Over the window the normal is fitted as a + b·(s − s_i) (least squares) and a taken: the
+  // plain mean where the window is whole, and no bias where it is cut by the path's end on a
+  // face curved along the path (the wave slab's ends: the one-sided mean lay 8° off).
+  auto fit = [&](std::size_t i, std::size_t lo, std::size_t hi, const auto& keep,
+                 Vector3d& slope) {
+    double s0 = 0, s1 = 0, s2 = 0;
+    Vector3d m0 = Vector3d::Zero(), m1 = Vector3d::Zero();
+    for (std::size_t k = lo; k <= hi; ++k) {
+      if (!keep(k)) continue;
+      const double d = s[k] - s[i];
+      s0 += 1, s1 += d, s2 += d * d;
+      m0 += normals[k], m1 += d * normals[k];
+    }
+    const double det = s0 * s2 - s1 * s1;
+    if (s0 < 3 || det < 1e-12 * std::max(1.0, s0 * s2)) {
+      slope = Vector3d::Zero();
+      return Vector3d(s0 > 0 ? Vector3d(m0 / s0) : Vector3d::Zero());
+    }
+    slope = (s0 * m1 - s1 * m0) / det;
+    return Vector3d((s2 * m0 - s1 * m1) / det);
+  };
   std::vector<Vector3d> out(normals.size());
   std::size_t lo = 0, hi = 0;
   for (std::size_t i = 0; i < path.size(); ++i) {
     while (s[i] - s[lo] > half_window_m) ++lo;
     while (hi + 1 < path.size() && s[hi + 1] - s[i] <= half_window_m) ++hi;
-    Vector3d m = Vector3d::Zero();
-    for (std::size_t k = lo; k <= hi; ++k) m += normals[k];
+    Vector3d slope;
+    const Vector3d m = fit(i, lo, hi, [](std::size_t) { return true; }, slope);
     if (m.norm() < 1e-9) {
       out[i] = normals[i];
       continue;
     }
-    // Once more without the normals more than 5° from that mean (a few wrong ones near a
+    // Once more without the normals more than 5° from that line (a few wrong ones near a
     // corner or the path's end would otherwise pull it).
     const Vector3d first = m.normalized();
-    Vector3d m2 = Vector3d::Zero();
-    for (std::size_t k = lo; k <= hi; ++k)
-      if (normals[k].dot(first) > std::cos(5.0 * M_PI / 180.0)) m2 += normals[k];
+    const Vector3d b = slope;
+    Vector3d unused;
+    const Vector3d m2 = fit(
+        i, lo, hi,
+        [&](std::size_t k) {
+          const Vector3d pred = m + b * (s[k] - s[i]);
+          return pred.norm() > 1e-9 &&
+                 normals[k].dot(pred.normalized()) > std::cos(5.0 * M_PI / 180.0);
+        },
+        unused);
     out[i] = m2.norm() > 1e-9 ? Vector3d(m2.normalized()) : first;
   }
   return out;

@@ -110,6 +110,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   auto fr = s.section("frames");
   p.frames.normal_radius_m = mm(fr, "normal_radius_mm", p.frames.normal_radius_m, 0.5, 1000.0);
   p.frames.smoothing_m = mm(fr, "smoothing_mm", p.frames.smoothing_m, 0.0, 1000.0);
+  p.frames.normal_slab_m = mm(fr, "normal_slab_mm", p.frames.normal_slab_m, 0.0, 1000.0);
   p.frames.direction_window_m =
       mm(fr, "direction_window_mm", p.frames.direction_window_m, 0.0, 1000.0);
   p.frames.symmetric_tool = fr.boolean("symmetric_tool", p.frames.symmetric_tool);
@@ -120,6 +121,9 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.scan.max_span_m = mm(sc, "max_span_mm", p.scan.max_span_m, 10.0, 5000.0);
   p.scan.side_tilt_rad =
       M_PI / 180.0 * sc.number("side_tilt_deg", 180.0 / M_PI * p.scan.side_tilt_rad, 0.0, 60.0);
+  p.scan.max_plane_tilt_rad =
+      M_PI / 180.0 *
+      sc.number("max_plane_tilt_deg", 180.0 / M_PI * p.scan.max_plane_tilt_rad, 0.0, 90.0);
   p.scan.joint_speed_fraction =
       sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);

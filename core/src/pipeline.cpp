@@ -386,7 +386,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       });
       stage("target frames", true, [&] {
         r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
-                                 (scanner_origin - pca(r.reconstructed).mean).normalized());
+                                 (scanner_origin - pca(r.reconstructed).mean).normalized(),
+                                 params_.frames.normal_slab_m);
         r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
         ContactFrameOptions co;
         co.direction_window_m = params_.frames.direction_window_m;

@@ -13,13 +13,18 @@ namespace {
 using V3 = Eigen::Vector3d;
 
 // Appends the segment a→b sampled every `h` (a included, b excluded).
-void add_segment(TaskCurve& c, const V3& a, const V3& b, const V3& n, double h) {
+// Points every h from a (included) to b (excluded); the normal turns from na to nb along it.
+void add_segment(TaskCurve& c, const V3& a, const V3& b, const V3& na, const V3& nb, double h) {
   const double L = (b - a).norm();
   const int k = std::max(1, static_cast<int>(std::ceil(L / h)));
   for (int i = 0; i < k; ++i) {
-    c.points.push_back(a + (b - a) * (static_cast<double>(i) / k));
-    c.normals.push_back(n);
+    const double u = static_cast<double>(i) / k;
+    c.points.push_back(a + (b - a) * u);
+    c.normals.push_back((na * (1.0 - u) + nb * u).normalized());
   }
+}
+void add_segment(TaskCurve& c, const V3& a, const V3& b, const V3& n, double h) {
+  add_segment(c, a, b, n, n, h);
 }
 
 TaskCurve polyline(const std::string& name, const std::vector<V3>& corners, const V3& n, double h,
@@ -104,14 +109,29 @@ std::map<std::string, TaskCurve> workpiece_curves(const World& w, double h) {
       for (const auto& p : v)
         if (std::abs(p.y() - ymin) < 1e-6 && p.z() > zmin + 1e-6) edge.push_back(p);
       std::sort(edge.begin(), edge.end(), [](const V3& a, const V3& b) { return a.x() < b.x(); });
+      // The mesh stands for the smooth wave z = 60 + 15 sin(2πx / 160) mm in 2.5 mm facets,
+      // whose normals step by up to 3.3°. The wave's normal at a vertex is the mean of its two
+      // facets' (their chord slopes average to the derivative there, to h² f‴ / 6: 0.004°), and
+      // along a facet it turns from one vertex's to the next: that is the truth the tool's
+      // orientation is judged by, not the facet's (up to 1.65° off the wave mid-way).
       TaskCurve c{"front_top_edge", {}, {}, false};
+      std::vector<V3> facet;
       for (std::size_t i = 0; i + 1 < edge.size(); ++i) {
         const V3 t = (edge[i + 1] - edge[i]).normalized();
-        const V3 n = t.cross(V3::UnitY()).normalized();  // top surface normal, +z side
-        add_segment(c, edge[i], edge[i + 1], n, h);
+        facet.push_back(t.cross(V3::UnitY()).normalized());  // top surface normal, +z side
       }
+      // At the two end vertices the turn is carried on from the neighbouring facets.
+      auto at_vertex = [&](std::size_t i) {
+        const std::size_t n = facet.size();
+        if (n < 2) return facet.front();
+        if (i == 0) return V3((1.5 * facet[0] - 0.5 * facet[1]).normalized());
+        if (i >= n) return V3((1.5 * facet[n - 1] - 0.5 * facet[n - 2]).normalized());
+        return V3((facet[i - 1] + facet[i]).normalized());
+      };
+      for (std::size_t i = 0; i + 1 < edge.size(); ++i)
+        add_segment(c, edge[i], edge[i + 1], at_vertex(i), at_vertex(i + 1), h);
       c.points.push_back(edge.back());
-      c.normals.push_back(c.normals.back());
+      c.normals.push_back(at_vertex(edge.size() - 1));
       out[c.name] = std::move(c);  // the vertices are already in the body frame
       break;
     }

@@ -168,6 +168,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p
       }
       const Eigen::Vector3d n = -T.linear().col(2);
       const double a = std::acos(std::clamp(n.dot(truth.normals[best]), -1.0, 1.0)) * 180.0 / M_PI;
+      ev.orientation_deg.push_back(a);
       if (a > ev.orientation_max_deg) ev.orientation_worst = t;
       ev.orientation_max_deg = std::max(ev.orientation_max_deg, a);
       sum += a;

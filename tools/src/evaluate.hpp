@@ -68,6 +68,7 @@ struct Evaluation {
   double orientation_max_deg = 0.0, orientation_mean_deg = 0.0;
   bool orientation_present = false;
   std::size_t orientation_worst = 0;  ///< target index of the max
+  std::vector<double> orientation_deg;  ///< each target's, in order
   std::size_t targets = 0;
   /// The twin's tracker, per body over the whole run: the share of its marker views that were
   /// partly hidden, and of them the share of rays the reconstruction dropped (residual too

@@ -32,6 +32,11 @@ std::string num(double v) {
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
 }
+std::string list_json(const std::vector<double>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
+  return s + "]";
+}
 std::string str(const std::string& s) {
   std::string o = "\"";
   for (char c : s) {
@@ -91,6 +96,11 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"circles\": " << (p.reconstruct.circles ? "true" : "false") << "}"
     << ", \"scan\": {\"standoff_mm\": " << num(p.scan.standoff_m * 1e3)
     << ", \"max_span_mm\": " << num(p.scan.max_span_m * 1e3)
+    << ", \"side_tilt_deg\": " << num(p.scan.side_tilt_rad * 180.0 / M_PI)
+    << ", \"max_plane_tilt_deg\": " << num(p.scan.max_plane_tilt_rad * 180.0 / M_PI)
+    << ", \"frames_per_scan\": " << p.scan.frames_per_scan
+    << ", \"joint_speed_fraction\": " << num(p.scan.joint_speed_fraction)
+    << ", \"settle_s\": " << num(p.scan.settle_s) << ", \"measure_s\": " << num(p.scan.measure_s)
     << ", \"merge_icp\": " << (p.scan.merge_icp ? "true" : "false")
     << ", \"merge_gain\": " << num(p.scan.merge_gain)
     << ", \"merge_max_move_mm\": " << num(p.scan.merge_max_move_m * 1e3) << "}"
@@ -122,6 +132,11 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
     << ", \"segment_fit\": " << (p.fusion.segment_fit ? "true" : "false")
     << ", \"segment_band_mm\": " << num(p.fusion.segment_band_m * 1e3) << "}"
+    << ", \"frames\": {\"normal_radius_mm\": " << num(p.frames.normal_radius_m * 1e3)
+    << ", \"normal_slab_mm\": " << num(p.frames.normal_slab_m * 1e3)
+    << ", \"smoothing_mm\": " << num(p.frames.smoothing_m * 1e3)
+    << ", \"direction_window_mm\": " << num(p.frames.direction_window_m * 1e3)
+    << ", \"symmetric_tool\": " << (p.frames.symmetric_tool ? "true" : "false") << "}"
     << ", \"program\": {\"speed_mm_s\": " << num(p.program.speed_m_s * 1e3)
     << ", \"approach_mm\": " << num(p.program.approach_m * 1e3)
     << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction)
@@ -195,7 +210,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << (ev.orientation_present ? "{\"max_deg\": " + num(ev.orientation_max_deg) +
                                      ", \"mean_deg\": " + num(ev.orientation_mean_deg) +
                                      ", \"worst_target\": " + std::to_string(ev.orientation_worst) +
-                                     ", \"targets\": " + std::to_string(ev.targets) + "}"
+                                     ", \"targets\": " + std::to_string(ev.targets) +
+                                     ", \"per_target_deg\": " + list_json(ev.orientation_deg) + "}"
                                : std::string("null"))
     << ",\n    \"self_consistency\": {\"initial\": " << stats_json(ev.self_initial)
     << ", \"corrected\": " << stats_json(ev.self_corrected) << "}"

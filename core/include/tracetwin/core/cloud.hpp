@@ -102,6 +102,11 @@ std::vector<Eigen::Vector3d> edge_directions(const SurfaceCloud& cloud, double r
 struct FrameParams {
   double normal_radius_m = 20e-3;     ///< `normal_radius_mm`: path_normals' neighbourhood
   double smoothing_m = 15e-3;         ///< `smoothing_mm`: normals averaged over ± this arc length
+  /// `normal_slab_mm`: path_normals takes the face points within ± this of the path point along
+  /// the path (0: the whole sphere of normal_radius). On a face curved along the path the
+  /// normal turns within the sphere: freeform_edge's orientation mean 3.62° (whole sphere) ->
+  /// 1.77° (3 mm) / 1.82° (6 mm); box_edge 0.89° -> 0.65° (seed 42).
+  double normal_slab_m = 3e-3;
   double direction_window_m = 10e-3;  ///< `direction_window_mm`: D as the chord over ± this
   /// `symmetric_tool`: the tool is symmetric about its axis, so x is kept along the path's
   /// principal direction (made ⊥ N) rather than turning with D along curves.
@@ -144,8 +149,10 @@ std::vector<Eigen::Isometry3d> non_contact_frames(const Points& path,
 /// non-edge cloud points within `radius_m` (the nearest ones when none are), the two largest
 /// tight clusters of normals (flat faces) are candidates; of two comparable ones the one more
 /// aligned with `reference` (e.g. toward the scanner: the face it saw best) is averaged. Throws
-/// StageError("target frames") for an empty cloud.
+/// StageError("target frames") for an empty cloud. With `slab_m` > 0 only the points within
+/// ± slab_m of the path point along the path's direction count (when at least 20 are there).
 std::vector<Eigen::Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud,
-                                          double radius_m, const Eigen::Vector3d& reference);
+                                          double radius_m, const Eigen::Vector3d& reference,
+                                          double slab_m = 0.0);
 
 }  // namespace tracetwin::core
