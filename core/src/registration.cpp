@@ -421,6 +421,14 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
   std::vector<int> idx;
   std::vector<float> d2;
   const auto need = static_cast<std::size_t>(p.degree) + 2;
+  // A path point with edge points within 2r but too few within r lies along an edge whose
+  // scan has a gap there: its nearest surface points are the two faces' round-off along the
+  // edge, no face to project onto (freeform_edge: 1.7 mm off across the front face in a 45 mm
+  // gap of its corner points). It keeps the path's own polynomial.
+  auto edge_beside = [&](const Vector3d& x) {
+    return !edge.empty() && et.nearestKSearch(pt(x), 1, idx, d2) == 1 &&
+           d2[0] <= 4.0 * p.radius_m * p.radius_m;
+  };
   for (std::size_t i = 0; i < path.size(); ++i) {
     std::size_t lo = i, hi = i;
     while (lo > 0 && (path[lo - 1] - path[i]).norm() <= p.radius_m) --lo;
@@ -437,7 +445,7 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
         et.radiusSearch(pt(path[i]), p.radius_m, idx, d2) >= static_cast<int>(need)) {
       for (int k : idx) ns.push_back(edge[static_cast<std::size_t>(k)]);
       near_edge = true;
-    } else if (!surface.empty()) {
+    } else if (!surface.empty() && !edge_beside(path[i])) {
       st.nearestKSearch(pt(path[i]), p.surface_k, idx, d2);
       for (int k : idx) ns.push_back(surface[static_cast<std::size_t>(k)]);
     }
@@ -460,7 +468,50 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
         continue;
       }
     }
-    if (ns.size() >= need && p.alpha < 1.0) {
+    if (near_edge && p.edge_3d && ns.size() >= need && p.alpha < 1.0) {
+      // Along an edge the across-path error has two directions: C_P^y (eq. 6.13) and C_P^z,
+      // out of the path's plane, which eq. 6.13 leaves alone. The edge points within r are a
+      // curve: in their PCA frame both across coordinates are polynomials of the first,
+      // g_y(x̂_S) and g_z(x̂_S); the path point, smoothed in its own plane, moves the (1 − α)
+      // share of the way to that curve across it (its tangent there is dropped: no slide along
+      // the path). A nearly straight set has no distinct second axis: the pair of polynomials
+      // describes it whichever way its frame turns about the first.
+      const Pca sf = pca(ns);
+      std::vector<Eigen::Vector2d> qy, qz;
+      double scale = 0.0, lo_s = std::numeric_limits<double>::infinity(), hi_s = -lo_s;
+      for (const auto& x : ns) {
+        const Vector3d u = sf.axes.transpose() * (x - sf.mean);
+        qy.emplace_back(u.x(), u.y());
+        qz.emplace_back(u.x(), u.z());
+        scale = std::max(scale, std::abs(u.x()));
+        lo_s = std::min(lo_s, u.x()), hi_s = std::max(hi_s, u.x());
+      }
+      scale = scale > 0.0 ? scale : 1.0;
+      const Eigen::VectorXd gy = fit_polynomial(qy, p.degree, scale);
+      const Eigen::VectorXd gz = fit_polynomial(qz, p.degree, scale);
+      const Vector3d full =
+          fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;
+      const double xs = sf.axes.col(0).dot(full - sf.mean);
+      const Vector3d c = sf.mean + sf.axes.col(0) * xs +
+                         sf.axes.col(1) * eval_polynomial(gy, xs, scale) +
+                         sf.axes.col(2) * eval_polynomial(gz, xs, scale);
+      // The curve's tangent at xs, from the polynomials' slopes.
+      auto slope = [&](const Eigen::VectorXd& g) {
+        double d = 0.0, xp = 1.0;
+        for (Eigen::Index j = 1; j < g.size(); ++j) d += static_cast<double>(j) * g(j) * xp, xp *= xs / scale;
+        return d / scale;
+      };
+      const Vector3d t = (sf.axes.col(0) + sf.axes.col(1) * slope(gy) + sf.axes.col(2) * slope(gz))
+                             .normalized();
+      const double outside = std::max({0.0, lo_s - xs, xs - hi_s});
+      const double share =
+          (1.0 - p.alpha) *
+          std::clamp(1.0 - outside / (0.25 * std::min(p.radius_m, hi_s - lo_s) + 1e-12), 0.0, 1.0);
+      const Vector3d d = c - full;
+      out[i] = path[i] + p.beta * (full + share * (d - d.dot(t) * t) - path[i]);
+      continue;
+    }
+    if (near_edge && ns.size() >= need && p.alpha < 1.0) {
       const LocalFit fs = local_fit(ns, p.degree);
       // Orient the surface frame's first axis like the path's, so x̂_S runs the same way.
       Eigen::Matrix3d A = fs.frame.axes;

@@ -131,7 +131,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
     << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
     << ", \"segment_fit\": " << (p.fusion.segment_fit ? "true" : "false")
-    << ", \"segment_band_mm\": " << num(p.fusion.segment_band_m * 1e3) << "}"
+    << ", \"segment_band_mm\": " << num(p.fusion.segment_band_m * 1e3)
+    << ", \"edge_3d\": " << (p.fusion.edge_3d ? "true" : "false") << "}"
     << ", \"frames\": {\"normal_radius_mm\": " << num(p.frames.normal_radius_m * 1e3)
     << ", \"normal_slab_mm\": " << num(p.frames.normal_slab_m * 1e3)
     << ", \"smoothing_mm\": " << num(p.frames.smoothing_m * 1e3)

@@ -111,6 +111,11 @@ struct SurfaceReconstructParams {
   /// across a straight edge over 20–50 mm stretches.
   bool segment_fit = true;
   double segment_band_m = 3e-3;  ///< `segment_band_mm`: edge points this close to the segment
+  /// `edge_3d`: near edge points the path point moves toward the edge curve in both directions
+  /// across the path (eq. 6.13 corrects along C_P^y only; C_P^z, out of the path's plane, kept
+  /// the hand's error: freeform_edge's registered path lay up to 1.7 mm off across the front
+  /// face, its corner points 0.14 mm RMS).
+  bool edge_3d = true;
 };
 
 /// Eq. 6.13 for every path point: N_P the contiguous path points within r, N_S the edge points
