@@ -45,10 +45,9 @@ add_test(NAME scenario_default_runs_and_repeats
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_default -DEXPECT_PASS=1
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
-# The rest of the library that runs through: each completes and writes its report.
-# Those that meet their bounds must keep meeting them (exit 0); the others must complete.
+# The rest of the library: each completes, writes its report and meets its bounds (exit 0).
 foreach(scenario occluded_teaching moved_workpiece two_segment_test_path flat_bump cube_corner
-                 cylinder_arc)
+                 cylinder_arc freeform_edge)
   add_test(NAME scenario_${scenario}_passes
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                    -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml
@@ -59,14 +58,7 @@ endforeach()
 set_tests_properties(scenario_default_runs_and_repeats scenario_occluded_teaching_passes
                      scenario_moved_workpiece_passes scenario_flat_bump_passes
                      scenario_cube_corner_passes scenario_cylinder_arc_passes
-                     PROPERTIES RUN_SERIAL TRUE)
-foreach(scenario freeform_edge)
-  add_test(NAME scenario_${scenario}_completes
-           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
-                   -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}.yaml
-                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_${scenario} -DONCE=1
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
-endforeach()
+                     scenario_freeform_edge_passes PROPERTIES RUN_SERIAL TRUE)
 # A bad value and a missing workpiece file: exit 2 naming the cause, before anything runs.
 add_test(NAME cli_run_bad_value
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>

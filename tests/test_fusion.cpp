@@ -346,6 +346,41 @@ TEST(Fusion, AnEdgeStretchIsNotExtrapolatedPastItsEnd) {
   EXPECT_LT(worst, 0.8e-3);  // the path's 0.3 mm and the points' 0.25 mm, never more
 }
 
+// A curved 3D edge (freeform_edge's: a wave in the front face's plane) and a path 1 mm off it
+// across that plane, wandering slowly: eq. 6.13 moves the path within its own plane, the wave's,
+// and leaves that error alone; edge_3d moves it (1 − α) of the way to the edge points' curve in
+// both directions across the path.
+TEST(Fusion, AcrossAPlanarCurvesPlaneThePathMovesToTheEdgeToo) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 0.1e-3);
+  const Eigen::Isometry3d T = random_pose(rng);
+  const double A = 0.015, k = 2.0 * M_PI / 0.16;
+  auto wave = [&](double x, double off) {
+    return T * Vector3d(x, off, A * std::sin(k * x));
+  };
+  core::Points truth, path, edge;
+  for (double x = -0.1; x <= 0.1 + 1e-9; x += 1.5e-3) {
+    truth.push_back(wave(x, 0.0));
+    path.push_back(wave(x, 1e-3 * std::cos(2.0 * M_PI * x / 0.2)));
+  }
+  for (double x = -0.11; x <= 0.11; x += 0.3e-3)
+    edge.push_back(wave(x, 0.0) + T.linear() * Vector3d(n(rng), n(rng), n(rng)));
+  auto across = [&](const core::Points& p) {
+    double w = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) w = std::max(w, std::abs((T.inverse() * p[i]).y()));
+    return w;
+  };
+  core::SurfaceReconstructParams fp;  // α 0.25
+  const core::Points with = core::reconstruct_with_surface(path, edge, {}, fp);
+  fp.edge_3d = false;
+  const core::Points without = core::reconstruct_with_surface(path, edge, {}, fp);
+  std::printf("across the wave's plane: path %.2f mm, eq. 6.13 %.2f mm, edge_3d %.2f mm\n",
+              across(path) * 1e3, across(without) * 1e3, across(with) * 1e3);
+  EXPECT_GT(across(without), 0.9e-3);  // eq. 6.13 cannot see it
+  EXPECT_LT(across(with), 0.3e-3);     // α · 1 mm, and the points' noise
+  EXPECT_LT(core::distances_to_polyline(with, truth).max_m, 0.4e-3);
+}
+
 // rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
 // factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
 // translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid
