@@ -1,5 +1,7 @@
-# STATUS (session 6): completes; misses the bounds: corrected 2.16 / 0.57 mm, orientation mean
-# 2.56°; no corner point (planned views at 64° and 114° out of reach), path-only.
+# STATUS (session 7): meets its bounds at seed 42: executed corrected 0.94 / 0.38 mm, orientation
+# mean 1.64°. Both side views are reached (the wave's plane is steep: viewed from up), 925 corner
+# points. Seed 2 passes (0.89 / 0.31); seeds 1 and 3 miss the max (1.22; 2.53 mm: the hand's
+# path swings 2.4 mm across the face over its last 12 mm, beyond the last corner points).
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge
