@@ -64,13 +64,13 @@ TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
   // A wave in a vertical plane (freeform_edge's front top edge lies in the front face): its
   // plane's normal is horizontal, and the view is from up made perpendicular to the path.
   core::Points wave;
-  for (double x = 0.45; x <= 0.75 + 1e-9; x += 1.5e-3)
+  for (double x = 0.45; x <= 0.69 + 1e-9; x += 1.5e-3)  // 240 mm, as the wave slab's
     wave.emplace_back(x, 0.1, 0.35 + 0.015 * std::sin(2.0 * M_PI * x / 0.16));
   const auto tw = core::plan_scans(wave, robot, up, sp);
   ASSERT_EQ(tw.size(), 1u);
   EXPECT_GT(-tw[0].linear().col(2).dot(up), std::cos(2.0 * M_PI / 180.0));
   core::ScanParams along_plane = sp;
-  along_plane.max_plane_tilt_rad = 0.0;  // off: the plane's normal, a view from the side
+  along_plane.max_plane_tilt_rad = M_PI / 2;  // off: the plane's normal, a view from the side
   EXPECT_LT(std::abs(core::plan_scans(wave, robot, up, along_plane)[0].linear().col(2).dot(up)),
             0.1);
   // A given normal (from a previous scan) wins.

@@ -61,7 +61,9 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
       // has that plane's normal as its third component: a view along it looks at the face
       // below the edge from the side, the top beyond it at grazing. The scanner looks down on
       // the work: such a path is viewed like a straight one, from up made perpendicular to it.
-      if (std::abs(N.dot(up)) < std::cos(params.max_plane_tilt_rad)) N = up - up.dot(a) * a;
+      if (params.max_plane_tilt_rad < M_PI / 2 &&
+          std::abs(N.dot(up)) < std::cos(params.max_plane_tilt_rad))
+        N = up - up.dot(a) * a;
     }
     if (N.norm() < 1e-9) {
       throw StageError("scan planning", "the path runs along the robot's up axis: no normal");

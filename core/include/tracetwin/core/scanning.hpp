@@ -27,7 +27,8 @@ struct ScanParams {
   /// face is at grazing incidence and the Kinect returns nothing from it). 0: one view along N.
   double side_tilt_rad = 25.0 * M_PI / 180.0;
   /// `max_plane_tilt_deg`: a curved path whose plane is tilted from up by more than this is
-  /// viewed as a straight one (from up made perpendicular to it), not along its plane's normal.
+  /// viewed as a straight one (from up made perpendicular to it), not along its plane's normal
+  /// (90: never).
   double max_plane_tilt_rad = 45.0 * M_PI / 180.0;
   double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
