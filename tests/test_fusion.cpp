@@ -381,6 +381,38 @@ TEST(Fusion, AcrossAPlanarCurvesPlaneThePathMovesToTheEdgeToo) {
   EXPECT_LT(core::distances_to_polyline(with, truth).max_m, 0.4e-3);
 }
 
+// A gap in the corner points along an edge: the path points in it have edge points within 2r
+// but too few within r, and their nearest surface points are the two faces' rounded band along
+// the edge, not a face. They keep the path's own polynomial (projected onto the band as onto a
+// face, freeform_edge's path went 1.7 mm off in a 45 mm gap).
+TEST(Fusion, AGapInTheEdgePointsLeavesThePathAlone) {
+  std::mt19937_64 rng(9);
+  const Eigen::Isometry3d T = random_pose(rng);
+  core::Points path, edge, surface;
+  // The edge along x; the top face z = 0 for y > 0, the front face y = 0 for z < 0, rounded
+  // over 3 mm as moving least squares leaves it.
+  const double rr = 3e-3;
+  for (double x = -0.1; x <= 0.1 + 1e-9; x += 1e-3) {
+    for (double u = 0.0; u <= 0.025; u += 1e-3) {
+      surface.push_back(T * Vector3d(x, u + rr, 0.0));
+      surface.push_back(T * Vector3d(x, 0.0, -u - rr));
+    }
+    for (double a = 0.0; a <= M_PI / 2 + 1e-9; a += M_PI / 12)
+      surface.push_back(T * Vector3d(x, rr - rr * std::cos(a), -rr + rr * std::sin(a)));
+    if (std::abs(x) > 0.03) edge.push_back(T * Vector3d(x, 0.0, 0.0));
+  }
+  for (double x = -0.09; x <= 0.09 + 1e-9; x += 1.5e-3)
+    path.push_back(T * Vector3d(x, -0.6e-3, 0.4e-3));  // off the corner, straight
+  core::SurfaceReconstructParams fp;
+  const core::Points out = core::reconstruct_with_surface(path, edge, surface, fp);
+  double moved_in_gap = 0.0;
+  for (std::size_t i = 0; i < path.size(); ++i)
+    if (std::abs((T.inverse() * path[i]).x()) < 0.01)
+      moved_in_gap = std::max(moved_in_gap, (out[i] - path[i]).norm());
+  std::printf("edge-point gap: the path moved at most %.4f mm in it\n", moved_in_gap * 1e3);
+  EXPECT_LT(moved_in_gap, 1e-6);  // a straight path's own polynomial is the path
+}
+
 // rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
 // factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
 // translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid

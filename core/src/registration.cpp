@@ -511,7 +511,7 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
       out[i] = path[i] + p.beta * (full + share * (d - d.dot(t) * t) - path[i]);
       continue;
     }
-    if (near_edge && ns.size() >= need && p.alpha < 1.0) {
+    if (ns.size() >= need && p.alpha < 1.0) {
       const LocalFit fs = local_fit(ns, p.degree);
       // Orient the surface frame's first axis like the path's, so x̂_S runs the same way.
       Eigen::Matrix3d A = fs.frame.axes;

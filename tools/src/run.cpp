@@ -699,6 +699,12 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
   if (!r.cloud.points.empty())
     write_ply((fs::path(out_dir) / "cloud.ply").string(), r.cloud.points, &r.cloud.normals);
   if (!r.edges.empty()) write_ply((fs::path(out_dir) / "corner_points.ply").string(), r.edges);
+  // The demonstrated path as the filter smoothed it, and resampled (the path stages' input).
+  if (!r.filtered.positions.empty())
+    write_ply((fs::path(out_dir) / "filtered.ply").string(), r.filtered.positions);
+  if (!r.resampled.empty()) write_ply((fs::path(out_dir) / "resampled.ply").string(), r.resampled);
+  if (!r.path_reconstructed.empty())
+    write_ply((fs::path(out_dir) / "path_only.ply").string(), r.path_reconstructed);
   // The path-only reconstruction as registered to the edge points (the fusion's input).
   if (!r.registered.empty())
     write_ply((fs::path(out_dir) / "registered.ply").string(), r.registered);

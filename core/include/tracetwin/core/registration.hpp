@@ -121,8 +121,13 @@ struct SurfaceReconstructParams {
 /// Eq. 6.13 for every path point: N_P the contiguous path points within r, N_S the edge points
 /// within r (else the k nearest surface points); separate PCAs; f_P fitted in the path's
 /// principal plane, f_S in the surface set's; p̃ = μ_P + C_Pˣ x̂ + C_Pʸ (α f_P(x̂) +
-/// (1 − α) f_S(x̂_S)), x̂_S the point's coordinate along the surface set's first axis.
-/// Throws StageError("reconstruct") when the path is shorter than r.
+/// (1 − α) f_S(x̂_S)), x̂_S the point's coordinate along the surface set's first axis. f_S is
+/// not extrapolated: its share fades to 0 beyond the extent of N_S along x̂_S. With `edge_3d`
+/// the edge points' curve is fitted in both across coordinates and the point moves (1 − α) of
+/// the way to it across the path. A point with edge points within 2r but fewer than needed
+/// within r (a gap in them) keeps the path's own polynomial; nearest-surface-point fusion is
+/// only for points away from any edge. Throws StageError("reconstruct") when the path is
+/// shorter than r.
 Points reconstruct_with_surface(const Points& path, const Points& edge_points,
                                 const Points& surface_points,
                                 const SurfaceReconstructParams& params);
