@@ -1,6 +1,6 @@
-# STATUS (session 6): meets its bounds (exit 0): the bump goes (demonstrated max 5.63 mm
-# -> reconstructed 0.60 mm), corrected 0.89 / 0.36 mm; seeds 2, 3 pass, seed 1 misses
-# (1.21 / 0.47). Left: the hand's lateral error, 0.34 mm on average at seed 42, which a flat face
+# STATUS (session 7): meets its bounds (exit 0): the bump goes (demonstrated max 5.63 mm
+# -> reconstructed 0.60 mm), corrected 0.93 / 0.36 mm; seeds 2, 3 pass, seed 1 misses
+# (1.22 / 0.46). Left: the hand's lateral error, 0.34 mm on average at seed 42, which a flat face
 # cannot correct.
 # flat_bump: a user's mistake above a flat surface (paper §V, Fig. 6): the operator traces a
 # line across the 300 x 200 mm plate and, mid-way, lifts the pen 5 mm off it over 40 mm. There
