@@ -413,6 +413,36 @@ TEST(Fusion, AGapInTheEdgePointsLeavesThePathAlone) {
   EXPECT_LT(moved_in_gap, 1e-6);  // a straight path's own polynomial is the path
 }
 
+// Two straight legs at a right angle, the hand 1.2 mm past the corner along the first before it
+// turns (and the break point there): projected onto the first leg's line that point stays
+// 1.2 mm past the corner; it belongs on the second leg (cube_corner seed 2).
+TEST(Fusion, APointPastACornerGoesOnTheOtherLeg) {
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> n(0.0, 0.1e-3);
+  const Eigen::Isometry3d T = random_pose(rng);
+  core::Points leg1, leg2, edge, truth;
+  for (double x = -0.08; x <= 1e-9; x += 1.5e-3) leg1.push_back(T * Vector3d(x, 0.2e-3, 0));
+  leg1.push_back(T * Vector3d(1.2e-3, 0.2e-3, 0));  // the overshoot, the break point
+  for (double y = 1.5e-3; y <= 0.08 + 1e-9; y += 1.5e-3) leg2.push_back(T * Vector3d(-0.2e-3, y, 0));
+  for (double x = -0.09; x <= 0.0; x += 0.3e-3) edge.push_back(T * Vector3d(x, n(rng), n(rng)));
+  for (double y = 0.0; y <= 0.09; y += 0.3e-3) edge.push_back(T * Vector3d(n(rng), y, n(rng)));
+  truth = {T * Vector3d(-0.09, 0, 0), T * Vector3d(0, 0, 0), T * Vector3d(0, 0.09, 0)};
+  core::Points path = leg1;
+  path.insert(path.end(), leg2.begin(), leg2.end());
+  core::Segment a, b;
+  a.first = 0, a.last = leg1.size() - 1, a.kind = core::SegmentClass::Straight;
+  b.first = a.last, b.last = path.size() - 1, b.kind = core::SegmentClass::Straight;
+  a.line = core::fit_line(path, a.first, a.last + 1);
+  b.line = core::fit_line(path, b.first, b.last + 1);
+  core::SurfaceReconstructParams fp;  // α 0.25
+  int fitted = 0;
+  const core::Points fused = core::fuse_segments_with_edges(path, {a, b}, edge, path, fp, &fitted);
+  ASSERT_EQ(fitted, 2);
+  const double worst = core::distances_to_polyline(fused, truth).max_m;
+  std::printf("a point past a corner: worst %.3f mm (the path 1.2 mm there)\n", worst * 1e3);
+  EXPECT_LT(worst, 0.4e-3);  // α · 1.2 mm, and the points' noise
+}
+
 // rotation_gain: the rigid ICP is kept only when it beats the translation-only one by the
 // factor. A straight edge shifted by (1, −0.8, 0.5) mm with 0.4 mm noise on its corner points:
 // translation only, and the shift recovered. A corner turned by 4°: the turn is real, the rigid

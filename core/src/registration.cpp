@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
@@ -556,51 +557,112 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
   if (fitted) *fitted = 0;
   std::vector<int> owners(path.size(), 0);
   std::vector<Vector3d> sum(path.size(), Vector3d::Zero());
-  for (const Segment& seg : segments) {
+  for (const Segment& seg : segments)
     if (seg.last >= path.size() || seg.first >= seg.last)
       throw StageError("reconstruct", "a segment does not index into the path");
-    const bool line = seg.kind == SegmentClass::Straight;
-    if (!line && seg.kind != SegmentClass::CircularArc) continue;
-    const Points sp(path.begin() + static_cast<std::ptrdiff_t>(seg.first),
-                    path.begin() + static_cast<std::ptrdiff_t>(seg.last) + 1);
-    if (sp.size() < 3) continue;
-    const double length = polyline_length(sp);
-    // Edge points along the segment: near it and not beyond its ends; the stretch they cover.
+  auto points_of = [&](const Segment& seg) {
+    return Points(path.begin() + static_cast<std::ptrdiff_t>(seg.first),
+                  path.begin() + static_cast<std::ptrdiff_t>(seg.last) + 1);
+  };
+  // Edge points along a segment: near it and not beyond its ends; the stretch they cover.
+  struct Along {
     Points near;
-    double covered_from = length, covered_to = 0.0;
+    double from = 0.0, to = 0.0;
+  };
+  auto along = [&](const Points& sp) {
+    Along a;
+    const double length = polyline_length(sp);
+    a.from = length;
     for (const auto& e : edge) {
       const PolylinePoint c = closest_on_polyline(e, sp);
       if (c.distance_m <= p.segment_band_m && c.arc_length_m > 1e-3 &&
           c.arc_length_m < length - 1e-3) {
-        near.push_back(e);
-        covered_from = std::min(covered_from, c.arc_length_m);
-        covered_to = std::max(covered_to, c.arc_length_m);
+        a.near.push_back(e);
+        a.from = std::min(a.from, c.arc_length_m);
+        a.to = std::max(a.to, c.arc_length_m);
       }
     }
-    if (near.size() < 10) continue;
-    auto residual = [&](const auto& fit, const Vector3d& x) { return (fit.project(x) - x).norm(); };
-    auto trimmed = [&](const auto& fit) {
-      std::vector<double> r;
-      for (const auto& x : near) r.push_back(residual(fit, x));
-      const double lim = 3.0 * median(r);
-      Points keep;
-      for (std::size_t k = 0; k < near.size(); ++k)
-        if (r[k] <= lim) keep.push_back(near[k]);
-      return keep;
-    };
+    return a;
+  };
+  auto trimmed = [&](const auto& fit, const Points& near) {
+    std::vector<double> r;
+    for (const auto& x : near) r.push_back((fit.project(x) - x).norm());
+    const double lim = 3.0 * median(r);
+    Points keep;
+    for (std::size_t k = 0; k < near.size(); ++k)
+      if (r[k] <= lim) keep.push_back(near[k]);
+    return keep;
+  };
+  // Each straight segment's line through its edge points (refitted without the points beyond
+  // 3× the median residual), directed from the segment's first point to its last; none where
+  // fewer than 10 edge points are near or the line is more than 10° off the path's.
+  std::vector<std::optional<LineFit>> lines(segments.size());
+  std::vector<Along> alongs(segments.size());
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    const Segment& seg = segments[j];
+    if (seg.kind != SegmentClass::Straight && seg.kind != SegmentClass::CircularArc) continue;
+    const Points sp = points_of(seg);
+    if (sp.size() < 3) continue;
+    alongs[j] = along(sp);
+    if (seg.kind != SegmentClass::Straight || alongs[j].near.size() < 10) continue;
+    LineFit f = fit_line(alongs[j].near);
+    const Points keep = trimmed(f, alongs[j].near);
+    if (keep.size() >= 10) f = fit_line(keep);
+    const LineFit fp = fit_line(sp);
+    if (std::abs(f.direction.dot(fp.direction)) < std::cos(10.0 * M_PI / 180.0)) continue;
+    if (f.direction.dot(sp.back() - sp.front()) < 0) f.direction = -f.direction;
+    lines[j] = f;
+  }
+  // Where two fitted lines meet at a shared break point, their corner: the midpoint of their
+  // closest approach (none for lines within 10° of parallel).
+  auto corner = [&](const LineFit& a, const LineFit& b) -> std::optional<Vector3d> {
+    const double c = a.direction.dot(b.direction);
+    if (std::abs(c) > std::cos(10.0 * M_PI / 180.0)) return std::nullopt;
+    const Vector3d w = a.point - b.point;
+    const double da = a.direction.dot(w), db = b.direction.dot(w), den = 1.0 - c * c;
+    const double sa = (c * db - da) / den, sb = (db - c * da) / den;
+    return 0.5 * (a.point + sa * a.direction + b.point + sb * b.direction);
+  };
+  for (std::size_t j = 0; j < segments.size(); ++j) {
+    const Segment& seg = segments[j];
+    const bool line = seg.kind == SegmentClass::Straight;
+    if (!line && seg.kind != SegmentClass::CircularArc) continue;
+    const Points sp = points_of(seg);
+    if (sp.size() < 3) continue;
+    const Along& al = alongs[j];
     std::vector<Vector3d> target(sp.size());
     if (line) {
-      LineFit f = fit_line(near);
-      const Points keep = trimmed(f);
-      if (keep.size() >= 10) f = fit_line(keep);
-      const LineFit fp = fit_line(sp);
-      if (std::abs(f.direction.dot(fp.direction)) < std::cos(10.0 * M_PI / 180.0)) continue;
-      for (std::size_t k = 0; k < sp.size(); ++k) target[k] = f.project(sp[k]);
+      if (!lines[j]) continue;
+      const LineFit& f = *lines[j];
+      // A line ends at its corner with the next (previous) fitted line: a path point projected
+      // past it (the hand overshoots a corner, and the break point may fall a point late)
+      // belongs on the other leg, or on the corner itself (cube_corner seed 2: a point 1.1 mm
+      // along leg 1's extension past the corner).
+      std::optional<Vector3d> c_next, c_prev;
+      if (j + 1 < segments.size() && lines[j + 1] && segments[j + 1].first == seg.last)
+        c_next = corner(f, *lines[j + 1]);
+      if (j > 0 && lines[j - 1] && segments[j - 1].last == seg.first)
+        c_prev = corner(*lines[j - 1], f);
+      for (std::size_t k = 0; k < sp.size(); ++k) {
+        Vector3d t = f.project(sp[k]);
+        if (c_next && (t - *c_next).dot(f.direction) > 0.0) {
+          const LineFit& g = *lines[j + 1];
+          const Vector3d o = g.project(sp[k]);
+          t = (o - *c_next).dot(g.direction) >= 0.0 ? o : *c_next;
+        }
+        if (c_prev && (t - *c_prev).dot(f.direction) < 0.0) {
+          const LineFit& g = *lines[j - 1];
+          const Vector3d o = g.project(sp[k]);
+          t = (o - *c_prev).dot(g.direction) <= 0.0 ? o : *c_prev;
+        }
+        target[k] = t;
+      }
     } else {
+      if (al.near.size() < 10) continue;
       CircleFit f, fp;
       try {
-        f = fit_circle(near);
-        const Points keep = trimmed(f);
+        f = fit_circle(al.near);
+        const Points keep = trimmed(f, al.near);
         if (keep.size() >= 10) f = fit_circle(keep);
         fp = fit_circle(sp);
       } catch (const std::invalid_argument&) {
@@ -620,8 +682,7 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
     double s_k = 0.0;
     for (std::size_t k = 0; k < sp.size(); ++k) {
       if (k > 0) s_k += (sp[k] - sp[k - 1]).norm();
-      const double beyond =
-          line ? 0.0 : std::max({0.0, covered_from - s_k, s_k - covered_to});
+      const double beyond = line ? 0.0 : std::max({0.0, al.from - s_k, s_k - al.to});
       const double w = std::clamp(1.0 - beyond / std::max(p.radius_m, 1e-9), 0.0, 1.0);
       const std::size_t i = seg.first + k;
       const Vector3d fused = p.alpha * sp[k] + (1.0 - p.alpha) * target[k];
