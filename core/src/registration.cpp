@@ -430,6 +430,17 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     return !edge.empty() && et.nearestKSearch(pt(x), 1, idx, d2) == 1 &&
            d2[0] <= 4.0 * p.radius_m * p.radius_m;
   };
+  // f_S holds where its points are: a path point beyond the extent [lo, hi] of N_S along x̂_S
+  // (the end of a scanned stretch of edge, the points within r all on one side) would take a
+  // polynomial extrapolated over up to r. The surface's share fades to 0 beyond that extent,
+  // over a quarter of the extent (at most r/4): a short set's polynomial holds for less
+  // (cylinder_arc turned, seed 2: a quadratic through 12 edge points spanning 2 mm, evaluated
+  // 18 mm away, moved the path 26 mm).
+  auto surface_share = [&](double lo, double hi, double x) {
+    const double outside = std::max({0.0, lo - x, x - hi});
+    const double fade = 0.25 * std::min(p.radius_m, hi - lo) + 1e-12;
+    return (1.0 - p.alpha) * std::clamp(1.0 - outside / fade, 0.0, 1.0);
+  };
   for (std::size_t i = 0; i < path.size(); ++i) {
     std::size_t lo = i, hi = i;
     while (lo > 0 && (path[lo - 1] - path[i]).norm() <= p.radius_m) --lo;
@@ -499,15 +510,15 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
       // The curve's tangent at xs, from the polynomials' slopes.
       auto slope = [&](const Eigen::VectorXd& g) {
         double d = 0.0, xp = 1.0;
-        for (Eigen::Index j = 1; j < g.size(); ++j) d += static_cast<double>(j) * g(j) * xp, xp *= xs / scale;
+        for (Eigen::Index j = 1; j < g.size(); ++j) {
+          d += static_cast<double>(j) * g(j) * xp;
+          xp *= xs / scale;
+        }
         return d / scale;
       };
-      const Vector3d t = (sf.axes.col(0) + sf.axes.col(1) * slope(gy) + sf.axes.col(2) * slope(gz))
-                             .normalized();
-      const double outside = std::max({0.0, lo_s - xs, xs - hi_s});
-      const double share =
-          (1.0 - p.alpha) *
-          std::clamp(1.0 - outside / (0.25 * std::min(p.radius_m, hi_s - lo_s) + 1e-12), 0.0, 1.0);
+      const Vector3d t =
+          (sf.axes.col(0) + sf.axes.col(1) * slope(gy) + sf.axes.col(2) * slope(gz)).normalized();
+      const double share = surface_share(lo_s, hi_s, xs);
       const Vector3d d = c - full;
       out[i] = path[i] + p.beta * (full + share * (d - d.dot(t) * t) - path[i]);
       continue;
@@ -525,21 +536,12 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
         coeff = -coeff;
       }
       const double ys = sign * eval_polynomial(coeff, xs, fs.scale);
-      // f_S holds where its points are: a path point beyond the extent of N_S along x̂_S (the
-      // end of a scanned stretch of edge, the points within r all on one side) would take a
-      // polynomial extrapolated over up to r; its share fades to 0 beyond that extent, over a
-      // quarter of the extent (at most r/4): a short set's polynomial holds for less
-      // (cylinder_arc turned, seed 2: a quadratic through 12 edge points spanning 2 mm,
-      // evaluated 18 mm away, moved the path 26 mm).
       double lo_s = std::numeric_limits<double>::infinity(), hi_s = -lo_s;
       for (const auto& x : ns) {
         const double u = A.col(0).dot(x - fs.frame.mean);
         lo_s = std::min(lo_s, u), hi_s = std::max(hi_s, u);
       }
-      const double outside = std::max({0.0, lo_s - xs, xs - hi_s});
-      const double share =
-          (1.0 - p.alpha) *
-          std::clamp(1.0 - outside / (0.25 * std::min(p.radius_m, hi_s - lo_s) + 1e-12), 0.0, 1.0);
+      const double share = surface_share(lo_s, hi_s, xs);
       y = (1.0 - share) * y + share * ys;
     }
     const Vector3d full = fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;
