@@ -166,6 +166,43 @@ TEST(TargetFrames, NormalsOnAFaceCurvedAlongThePath) {
   EXPECT_LT(smoothed, 1.95);
 }
 
+// The wave slab's top turns 27° over 40 mm at its crests: within corner_points' 20 mm the top
+// splits into several 10° clusters of normals, and the two largest were both of it (parallel:
+// no corner). The second face is sought beyond 30° of the first: the front face.
+TEST(CloudProcessing, ACornerUnderACurvedFaceIsFound) {
+  core::SurfaceCloud c;
+  const double A = 0.015, k = 2.0 * M_PI / 0.16;
+  auto top = [&](double x) { return A * std::sin(k * x); };
+  auto add = [&](const Vector3d& p, const Vector3d& n, bool edge) {
+    c.points.push_back(p);
+    c.normals.push_back(n.normalized());
+    c.curvature.push_back(edge ? 0.1 : 0.0);
+    c.edge.push_back(edge ? 1 : 0);
+  };
+  for (double x = -0.0; x <= 0.08 + 1e-9; x += 1e-3) {
+    const Vector3d nt(-A * k * std::cos(k * x), 0, 1);
+    for (double y = 1e-3; y <= 0.025 + 1e-9; y += 1e-3) add(Vector3d(x, y, top(x)), nt, false);
+    if (std::lround(x * 1e3) % 3 == 0)  // the front face seen at a slant: sampled sparser
+      for (double z = 1e-3; z <= 0.025 + 1e-9; z += 3e-3)
+        add(Vector3d(x, 0, top(x) - z), Vector3d(0, -1, 0), false);
+    add(Vector3d(x, 0, top(x)), Vector3d(0, -1, 1), true);
+  }
+  // Around the crest at x = 40 mm, the face's normal turning fastest.
+  int found = 0, edges = 0;
+  double worst = 0.0;
+  for (const auto& p : core::corner_points(c, 20e-3, 12e-3, 0.1e-3, false)) {
+    if (std::abs(p.x() - 0.04) > 0.01) continue;
+    ++found;
+    worst = std::max(worst, std::hypot(p.y(), p.z() - top(p.x())));
+  }
+  for (std::size_t i = 0; i < c.points.size(); ++i)
+    edges += c.edge[i] && std::abs(c.points[i].x() - 0.04) <= 0.01;
+  std::printf("under a curved top: %d corner points of %d edge points, worst %.3f mm\n", found,
+              edges, worst * 1e3);
+  EXPECT_GE(found, edges);  // every edge point has its corner (one may move in across the end)
+  EXPECT_LT(worst, 0.3e-3);
+}
+
 TEST(Cloud, BadInputIsAClearError) {
   std::mt19937_64 rng(3);
   const core::Points scan = scan_box(rng);

@@ -244,13 +244,17 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
     };
     std::vector<int> f1, f2, rest;
     biggest(pool, f1);
-    // Members of f1 are a subsequence of pool (both in pool's order): one merge-like pass.
-    for (std::size_t a = 0, b = 0; a < pool.size(); ++a) {
-      if (b < f1.size() && f1[b] == pool[a])
-        ++b;
-      else
-        rest.push_back(pool[a]);
-    }
+    // The second face is sought among the normals more than 30° from the first's (the corner
+    // needs faces at least that far apart, below): a face curved across the neighbourhood
+    // (the wave slab's top, its normal turning 27° over 40 mm) splits into several 10° clusters,
+    // and the two largest were often both of it (freeform_edge: 45 mm stretches without a
+    // corner point).
+    Vector3d m1 = Vector3d::Zero();
+    for (int k : f1) m1 += cloud.normals[static_cast<std::size_t>(k)];
+    const Vector3d c1 = m1.norm() > 1e-12 ? Vector3d(m1.normalized()) : Vector3d::UnitZ();
+    const double apart = std::cos(30.0 * M_PI / 180.0);
+    for (int k : pool)
+      if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= apart) rest.push_back(k);
     biggest(rest, f2);
     if (f1.size() < 5 || f2.size() < 5) {
       if (keep_unfitted) out.push_back(e);
