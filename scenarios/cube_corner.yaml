@@ -1,5 +1,5 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.79 / 0.25 mm; seeds 2, 3 too (0.81,
-# 0.50 mm max), seed 1 misses the max (1.06 mm: the path runs 0.9 mm past the edge's end). The cube stands with its corner toward the
+# STATUS (session 7): meets its bounds (exit 0): corrected 0.73 / 0.25 mm; seeds 2, 3 too (0.70,
+# 0.51 mm max), seed 1 misses the max (1.06 mm: the path runs 0.9 mm past the edge's end). The cube stands with its corner toward the
 # robot (yaw 135°): with the corner on the far side the side views need the wrist B beyond its
 # limit (no face beyond the edges is scanned, path-only: 1.62 / 0.69 mm). The side faces, seen at
 # 65°, are sampled sparser than the top: the local outlier removal keeps them (sor_local).

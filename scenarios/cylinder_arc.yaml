@@ -1,5 +1,5 @@
-# STATUS (session 7): meets its bounds at seeds 42 / 1 / 2 / 3: executed corrected 0.67 / 0.65 /
-# 0.82 / 0.53 mm max, 0.23 / 0.24 / 0.27 / 0.17 mean; compute 1.6-1.9 s. Turned 180° (the arc
+# STATUS (session 7): meets its bounds at seeds 42 / 1 / 2 / 3: executed corrected 0.68 / 0.71 /
+# 0.82 / 0.52 mm max, 0.22 / 0.24 / 0.28 / 0.17 mean; compute 1.5-1.9 s. Turned 180° (the arc
 # toward the robot: from beyond the far half the side view needs wrist B past its limit, the wall
 # is never scanned and the run goes path-only), two scan stretches, 1 mm voxels, sor_local.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case

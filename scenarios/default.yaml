@@ -1,5 +1,5 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.53 / 0.16 mm; seeds 1, 2, 3 too
-# (0.51-0.61 mm max).
+# STATUS (session 7): meets its bounds (exit 0): corrected 0.56 / 0.16 mm; seeds 1, 2, 3 too
+# (0.54-0.59 mm max).
 # The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a); the task is
 # its top front edge.
 name: box_edge

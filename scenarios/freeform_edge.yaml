@@ -1,7 +1,7 @@
-# STATUS (session 7): meets its bounds at seed 42: executed corrected 0.94 / 0.38 mm, orientation
-# mean 1.64°. Both side views are reached (the wave's plane is steep: viewed from up), 925 corner
-# points. Seed 2 passes (0.89 / 0.31); seeds 1 and 3 miss the max (1.22; 2.53 mm: the hand's
-# path swings 2.4 mm across the face over its last 12 mm, beyond the last corner points).
+# STATUS (session 7): meets its bounds at seed 42: executed corrected 0.85 / 0.32 mm, orientation
+# mean 1.65°. Both side views are reached (the wave's plane is steep: viewed from up), 1992 corner
+# points. Seed 3 passes (1.00 / 0.30); seeds 1 and 2 miss the max (1.20, 1.09 mm; reconstructed
+# 0.69, 0.82: the local correction from the test run adds the rest).
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge

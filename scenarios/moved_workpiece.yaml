@@ -1,5 +1,5 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.59 / 0.16 mm; seeds 1, 2, 3 too
-# (0.51-0.59 mm max).
+# STATUS (session 7): meets its bounds (exit 0): corrected 0.53 / 0.16 mm; seeds 1, 2, 3 too
+# (0.52-0.59 mm max).
 # moved_workpiece: box_edge, but once the program is made the operator moves the work object
 # (80 mm and 12 degrees on the table) before the test run: exercises the work body's tracking
 # and eq. 7.4's T_T^Wnew (T_T^Wold)^-1 (thesis §7.1).

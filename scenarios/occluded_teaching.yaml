@@ -1,5 +1,5 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.54 / 0.18 mm; seeds 1, 3 too,
-# seed 2 misses the mean (0.74 / 0.43 mm).
+# STATUS (session 7): meets its bounds (exit 0): corrected 0.56 / 0.18 mm; seeds 1, 3 too,
+# seed 2 misses the mean (0.75 / 0.43 mm).
 # occluded_teaching: the box edge of box_edge, taught while the tracker sees reflections
 # (3 ghost markers per frame) and rejects markers more than 30 % hidden: exercises the
 # Kalman filter's gating and gap filling end to end.
