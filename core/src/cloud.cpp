@@ -364,11 +364,12 @@ std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud
       // the path only, as the wave slab's top). The direction over ± 4 points (± 6 mm at the
       // 1.5 mm spacing): a neighbour's chord turns with the hand's noise.
       const std::size_t a4 = i >= 4 ? i - 4 : 0, b4 = std::min(path.size() - 1, i + 4);
-      const Vector3d dir = path[b4] - path[a4];
-      if (dir.norm() > 1e-9) {
+      const Vector3d chord = path[b4] - path[a4];
+      if (chord.norm() > 1e-9) {
+        const Vector3d dir = chord.normalized();
         std::vector<int> slab;
         for (int k : face)
-          if (std::abs(dir.normalized().dot(cloud.points[static_cast<std::size_t>(k)] - x)) <= slab_m)
+          if (std::abs(dir.dot(cloud.points[static_cast<std::size_t>(k)] - x)) <= slab_m)
             slab.push_back(k);
         if (slab.size() >= 20) face = slab;
       }
@@ -498,12 +499,11 @@ std::vector<Vector3d> smooth_normals(const Points& path, const std::vector<Vecto
     // Once more without the normals more than 5° from that line (a few wrong ones near a
     // corner or the path's end would otherwise pull it).
     const Vector3d first = m.normalized();
-    const Vector3d b = slope;
     Vector3d unused;
     const Vector3d m2 = fit(
         i, lo, hi,
         [&](std::size_t k) {
-          const Vector3d pred = m + b * (s[k] - s[i]);
+          const Vector3d pred = m + slope * (s[k] - s[i]);
           return pred.norm() > 1e-9 &&
                  normals[k].dot(pred.normalized()) > std::cos(5.0 * M_PI / 180.0);
         },

@@ -12,8 +12,8 @@ namespace tracetwin::sim {
 namespace {
 using V3 = Eigen::Vector3d;
 
-// Appends the segment a→b sampled every `h` (a included, b excluded).
-// Points every h from a (included) to b (excluded); the normal turns from na to nb along it.
+// Appends the segment a→b sampled every `h` (a included, b excluded); the normal turns from na
+// to nb along it.
 void add_segment(TaskCurve& c, const V3& a, const V3& b, const V3& na, const V3& nb, double h) {
   const double L = (b - a).norm();
   const int k = std::max(1, static_cast<int>(std::ceil(L / h)));
