@@ -32,10 +32,13 @@ std::string num(double v) {
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
 }
-std::string list_json(const std::vector<double>& v) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
-  return s + "]";
+std::string series(const std::vector<double>& v) {
+  std::string s;
+  for (double d : v) {
+    if (!s.empty()) s.push_back(',');
+    s.append(num(d));
+  }
+  return "[" + s + "]";
 }
 std::string str(const std::string& s) {
   std::string o = "\"";
@@ -212,7 +215,7 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
                                      ", \"mean_deg\": " + num(ev.orientation_mean_deg) +
                                      ", \"worst_target\": " + std::to_string(ev.orientation_worst) +
                                      ", \"targets\": " + std::to_string(ev.targets) +
-                                     ", \"per_target_deg\": " + list_json(ev.orientation_deg) + "}"
+                                     ", \"per_target_deg\": " + series(ev.orientation_deg) + "}"
                                : std::string("null"))
     << ",\n    \"self_consistency\": {\"initial\": " << stats_json(ev.self_initial)
     << ", \"corrected\": " << stats_json(ev.self_corrected) << "}"
@@ -266,14 +269,6 @@ std::string xyz_arrays(const core::Points& p, std::size_t max_points = 1u << 30)
     }
   }
   return "x:[" + x + "],y:[" + y + "],z:[" + z + "]";
-}
-std::string series(const std::vector<double>& v) {
-  std::string s;
-  for (double d : v) {
-    if (!s.empty()) s.push_back(',');
-    s.append(num(d));
-  }
-  return "[" + s + "]";
 }
 std::string base64(const std::string& in) {
   static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -397,6 +392,8 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   }
   h << "<h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
     << "<h2>Error along the path</h2><div id=\"err\" class=\"plot\"></div>";
+  if (!ev.orientation_deg.empty())
+    h << "<h2>Orientation error along the path</h2><div id=\"ori\" class=\"plot\"></div>";
   h << "<h2>Depth images</h2>";
   for (const auto& p : pngs)
     h << "<img alt=\"depth\" src=\"data:image/png;base64," << base64(slurp(p)) << "\"> ";
@@ -436,8 +433,17 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   err("reconstructed", ev.reconstructed);
   err("executed initial", ev.executed_initial);
   err("executed corrected", ev.executed_corrected);
-  h << "],{xaxis:{title:'arc length (mm)'},yaxis:{title:'distance to the true curve (mm)'}});\n"
-       "</script></body></html>\n";
+  h << "],{xaxis:{title:'arc length (mm)'},yaxis:{title:'distance to the true curve (mm)'}});\n";
+  if (!ev.orientation_deg.empty()) {
+    // Each target's assigned normal against the true one, along the targets' own arc length.
+    std::vector<double> arc(ev.orientation_deg.size(), 0.0);
+    for (std::size_t i = 1; i < arc.size() && i < r.targets.size(); ++i)
+      arc[i] = arc[i - 1] +
+               1e3 * (r.targets[i].translation() - r.targets[i - 1].translation()).norm();
+    h << "Plotly.newPlot('ori',[E('targets',[" << series(arc) << "," << series(ev.orientation_deg)
+      << "])],{xaxis:{title:'arc length (mm)'},yaxis:{title:'normal error (deg)'}});\n";
+  }
+  h << "</script></body></html>\n";
   return h.str();
 }
 
