@@ -1,7 +1,8 @@
 # STATUS (session 7): meets its bounds at seeds 42 / 1 / 2 / 3: executed corrected 0.68 / 0.71 /
 # 0.82 / 0.52 mm max, 0.22 / 0.24 / 0.28 / 0.17 mean; compute 1.5-1.9 s. Turned 180° (the arc
 # toward the robot: from beyond the far half the side view needs wrist B past its limit, the wall
-# is never scanned and the run goes path-only), two scan stretches, 1 mm voxels, sor_local.
+# is never scanned and the run goes path-only), two scan stretches (the
+# planner cuts the half rim, 180° of turn, in two), 1 mm voxels, sor_local.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc
@@ -41,8 +42,6 @@ pipeline:
   frames:
     symmetric_tool: true  # the contact tool is round: x need not turn with the path
   resample_mm: 1.5        # thesis §6.2, Fig. 6.2
-  scan:                   # the half rim in two stretches: each one's outward side view sees
-    max_span_mm: 120      # the wall along it (one view over the whole arc saw its middle only)
   cloud:
     sor_local: true       # the wall, seen at a slant, is sampled sparsely (core CloudParams)
     voxel_mm: 1.0         # four overlapping views: one view's sampling kept (core CloudParams)

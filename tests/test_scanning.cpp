@@ -73,6 +73,18 @@ TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
   along_plane.max_plane_tilt_rad = M_PI / 2;  // off: the plane's normal, a view from the side
   EXPECT_LT(std::abs(core::plan_scans(wave, robot, up, along_plane)[0].linear().col(2).dot(up)),
             0.1);
+  // A half rim (Ø150 mm, 236 mm of arc, under max_span) turns 180°: two stretches of ±45°, each
+  // viewed at its own centre; a quarter (±45°) stays one.
+  core::Points rim, quarter;
+  for (double a = -M_PI / 2; a <= M_PI / 2 + 1e-9; a += 0.02) {
+    rim.emplace_back(0.65 + 0.075 * std::cos(a), 0.075 * std::sin(a), 0.375);
+    if (a <= 0.0 && a >= -M_PI / 2) quarter.push_back(rim.back());
+  }
+  EXPECT_EQ(core::plan_scans(rim, robot, up, sp).size(), 2u);
+  EXPECT_EQ(core::plan_scans(quarter, robot, up, sp).size(), 1u);
+  core::ScanParams no_turn_limit = sp;
+  no_turn_limit.max_turn_rad = M_PI;
+  EXPECT_EQ(core::plan_scans(rim, robot, up, no_turn_limit).size(), 1u);
   // A given normal (from a previous scan) wins.
   const auto tn = core::plan_scans(arc, robot, up, sp, Vector3d(0, 0, 1));
   EXPECT_LT((tn[0].linear().col(2) + up).norm(), 1e-12);

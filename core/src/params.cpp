@@ -121,6 +121,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.scan.max_span_m = mm(sc, "max_span_mm", p.scan.max_span_m, 10.0, 5000.0);
   p.scan.side_tilt_rad =
       M_PI / 180.0 * sc.number("side_tilt_deg", 180.0 / M_PI * p.scan.side_tilt_rad, 0.0, 60.0);
+  p.scan.max_turn_rad =
+      M_PI / 180.0 * sc.number("max_turn_deg", 180.0 / M_PI * p.scan.max_turn_rad, 10.0, 180.0);
   p.scan.max_plane_tilt_rad =
       M_PI / 180.0 *
       sc.number("max_plane_tilt_deg", 180.0 / M_PI * p.scan.max_plane_tilt_rad, 0.0, 90.0);

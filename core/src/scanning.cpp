@@ -71,9 +71,41 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
     N.normalize();
     if (N.dot(up) < 0) N = -N;
   }
-  // Stretches of at most max_span of arc length.
+  // Stretches of at most max_span of arc length, and as many more (equal in arc length) as it
+  // takes for each one's direction to turn by at most max_turn: a side view sees the face
+  // beyond the edge where it runs across the view, and a half rim (180°) seen from beyond its
+  // middle shows the wall at its middle only (cylinder_arc's path-only ends were 1.8 mm off).
   const double length = polyline_length(path);
-  const int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+  int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+  {
+    std::vector<double> arc(path.size(), 0.0);
+    for (std::size_t j = 1; j < path.size(); ++j) arc[j] = arc[j - 1] + (path[j] - path[j - 1]).norm();
+    // The direction at each point: the chord over ± 7.5 mm of arc (the hand's noise averaged).
+    std::vector<Vector3d> dir(path.size(), Vector3d::Zero());
+    for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {
+      while (arc[j] - arc[a] > 7.5e-3) ++a;
+      while (b + 1 < path.size() && arc[b + 1] - arc[j] <= 7.5e-3) ++b;
+      const std::size_t lo = a == j && j > 0 ? j - 1 : a;  // sparse points: the neighbours
+      const std::size_t hi = b == j && j + 1 < path.size() ? j + 1 : b;
+      if ((path[hi] - path[lo]).norm() > 1e-9) dir[j] = (path[hi] - path[lo]).normalized();
+    }
+    auto turns_too_much = [&](int stretches) {
+      for (int k = 0; k < stretches; ++k) {
+        const double from = length * k / stretches, to = length * (k + 1) / stretches;
+        Vector3d mean = Vector3d::Zero();
+        for (std::size_t j = 0; j < path.size(); ++j)
+          if (arc[j] >= from && arc[j] <= to) mean += dir[j];
+        if (mean.norm() < 1e-9) continue;  // no direction to judge (a point or two)
+        mean.normalize();
+        for (std::size_t j = 0; j < path.size(); ++j)
+          if (arc[j] >= from && arc[j] <= to && dir[j].norm() > 0.5 &&
+              dir[j].dot(mean) < std::cos(0.5 * params.max_turn_rad))
+            return true;
+      }
+      return false;
+    };
+    while (params.max_turn_rad < M_PI && n < 16 && turns_too_much(n)) ++n;
+  }
   std::vector<Isometry3d> out;
   double s = 0.0;
   std::size_t i = 0;

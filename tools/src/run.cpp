@@ -99,6 +99,7 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"circles\": " << (p.reconstruct.circles ? "true" : "false") << "}"
     << ", \"scan\": {\"standoff_mm\": " << num(p.scan.standoff_m * 1e3)
     << ", \"max_span_mm\": " << num(p.scan.max_span_m * 1e3)
+    << ", \"max_turn_deg\": " << num(p.scan.max_turn_rad * 180.0 / M_PI)
     << ", \"side_tilt_deg\": " << num(p.scan.side_tilt_rad * 180.0 / M_PI)
     << ", \"max_plane_tilt_deg\": " << num(p.scan.max_plane_tilt_rad * 180.0 / M_PI)
     << ", \"frames_per_scan\": " << p.scan.frames_per_scan
