@@ -462,8 +462,7 @@ std::vector<Vector3d> smooth_normals(const Points& path, const std::vector<Vecto
                                           std::to_string(path.size()) + " path points");
   }
   if (half_window_m <= 0.0) return normals;
-  std::vector<double> s(path.size(), 0.0);
-  for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
+  const std::vector<double> s = arc_lengths(path);
   // Over the window the normal is fitted as a + b·(s − s_i) (least squares) and a taken: the
   // plain mean where the window is whole, and no bias where it is cut by the path's end on a
   // face curved along the path (the wave slab's ends: the one-sided mean lay 8° off).
@@ -536,8 +535,7 @@ std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
   if (path.size() < 2 || normals.size() != path.size()) {
     throw StageError("target frames", "needs a path of at least 2 points and one normal per point");
   }
-  std::vector<double> s(path.size(), 0.0);
-  for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
+  const std::vector<double> s = arc_lengths(path);
   std::vector<Eigen::Isometry3d> out;
   std::size_t lo = 0, hi = 0;
   for (std::size_t i = 0; i < path.size(); ++i) {

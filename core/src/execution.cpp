@@ -549,9 +549,7 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
   }
   if (!(window_m > 0.0)) throw StageError("local calibration", "the window must be > 0");
   // Arc length of the desired polyline at its points.
-  std::vector<double> s(desired.size(), 0.0);
-  for (std::size_t i = 1; i < desired.size(); ++i)
-    s[i] = s[i - 1] + (desired[i] - desired[i - 1]).norm();
+  const std::vector<double> s = arc_lengths(desired);
   // Each recorded point: its closest point on the desired path, and that point's arc length.
   struct Hit {
     double s;

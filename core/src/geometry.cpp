@@ -217,6 +217,13 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
+std::vector<double> arc_lengths(const Points& points) {
+  std::vector<double> s(points.size(), 0.0);
+  for (std::size_t i = 1; i < points.size(); ++i)
+    s[i] = s[i - 1] + (points[i] - points[i - 1]).norm();
+  return s;
+}
+
 double polyline_length(const Points& points, std::size_t first, std::size_t last) {
   double l = 0.0;
   for (std::size_t i = first + 1; i < last; ++i) l += (points[i] - points[i - 1]).norm();

@@ -173,8 +173,7 @@ PathRegistration register_path(const Points& path, const Points& edge, const Reg
 
 std::vector<Vector3d> path_directions(const Points& path, double half_window_m) {
   if (path.size() < 2) throw StageError("registration", "the path has fewer than 2 points");
-  std::vector<double> s(path.size(), 0.0);
-  for (std::size_t i = 1; i < path.size(); ++i) s[i] = s[i - 1] + (path[i] - path[i - 1]).norm();
+  const std::vector<double> s = arc_lengths(path);
   std::vector<Vector3d> out;
   std::size_t lo = 0, hi = 0;
   for (std::size_t i = 0; i < path.size(); ++i) {
@@ -618,12 +617,10 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
   // Where two fitted lines meet at a shared break point, their corner: the midpoint of their
   // closest approach (none for lines within 10° of parallel).
   auto corner = [&](const LineFit& a, const LineFit& b) -> std::optional<Vector3d> {
-    const double c = a.direction.dot(b.direction);
-    if (std::abs(c) > std::cos(10.0 * M_PI / 180.0)) return std::nullopt;
-    const Vector3d w = a.point - b.point;
-    const double da = a.direction.dot(w), db = b.direction.dot(w), den = 1.0 - c * c;
-    const double sa = (c * db - da) / den, sb = (db - c * da) / den;
-    return 0.5 * (a.point + sa * a.direction + b.point + sb * b.direction);
+    const double sin10 = std::sin(10.0 * M_PI / 180.0);
+    Vector3d c;
+    if (!closest_approach(a, b, c, sin10 * sin10)) return std::nullopt;
+    return c;
   };
   for (std::size_t j = 0; j < segments.size(); ++j) {
     const Segment& seg = segments[j];

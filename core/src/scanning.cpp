@@ -78,8 +78,7 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
   const double length = polyline_length(path);
   int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
   {
-    std::vector<double> arc(path.size(), 0.0);
-    for (std::size_t j = 1; j < path.size(); ++j) arc[j] = arc[j - 1] + (path[j] - path[j - 1]).norm();
+    const std::vector<double> arc = arc_lengths(path);
     // The direction at each point: the chord over ± 7.5 mm of arc (the hand's noise averaged).
     std::vector<Vector3d> dir(path.size(), Vector3d::Zero());
     for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {

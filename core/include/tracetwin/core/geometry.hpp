@@ -89,6 +89,8 @@ double eval_polynomial(const Eigen::VectorXd& c, double x, double scale);
 
 /// Total length of a polyline.
 double polyline_length(const Points& points, std::size_t first, std::size_t last);
+/// The arc length along a polyline at each of its points (0 at the first).
+std::vector<double> arc_lengths(const Points& points);
 
 /// The median of `values` (for an even count the upper of the two middle values), the scale of
 /// the "beyond 3× the median" outlier tests. Throws std::invalid_argument when empty.
