@@ -113,7 +113,6 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     grid.filter(*v);
     c = v;
   }
-  out.after_voxel = c->size();
   // Radius, then statistical outlier removal.
   Cloud::Ptr c2(new Cloud);
   pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;

@@ -66,7 +66,7 @@ struct SurfaceCloud {
   std::vector<Eigen::Vector3d> normals;  ///< unit, toward the scanner
   std::vector<double> curvature;         ///< surface variation λ3 / (λ1 + λ2 + λ3)
   std::vector<std::uint8_t> edge;        ///< 1 for the top `edge_fraction` by curvature
-  std::size_t input = 0, cropped = 0, after_voxel = 0, after_radius = 0, after_statistical = 0;
+  std::size_t input = 0, cropped = 0, after_radius = 0, after_statistical = 0;
   Points edge_points() const;
 };
 
