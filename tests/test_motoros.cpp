@@ -63,7 +63,8 @@ struct Controller {
   std::atomic<bool> stop{false};
   std::thread thread;
 
-  explicit Controller(tools::MotoRosEmulatorSettings s = {}) {
+  /// advance = false: the emulator answers but its robot never moves (a stuck controller).
+  explicit Controller(tools::MotoRosEmulatorSettings s = {}, bool advance = true) {
     sim::CellConfig c;
     c.model = kModels + "/cell.xml";
     c.workpiece = kModels + "/workpieces/box_250x120.xml";
@@ -73,11 +74,14 @@ struct Controller {
     s.motion_port = 0;
     s.state_port = 0;
     emulator = std::make_unique<tools::MotoRosEmulator>(world, *robot, s);
-    thread = std::thread([this] {
+    thread = std::thread([this, advance] {
       const auto t0 = std::chrono::steady_clock::now();
       const double sim0 = world->time();
       while (!stop) {
-        world->advance(0.002);
+        if (advance)
+          world->advance(0.002);
+        else
+          std::this_thread::sleep_for(std::chrono::microseconds(500));
         emulator->step();
         std::this_thread::sleep_until(
             t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -138,6 +142,32 @@ TEST(MotoRosDriver, ABusyQueueIsRetried) {
   EXPECT_GT(r.busy_retries(), 0u);
   c.halt();
   EXPECT_EQ(c.emulator->busy_replies, r.busy_retries());
+}
+
+TEST(MotoRosDriver, AQueueThatNeverDrainsIsAnErrorAtItsDeadline) {
+  // The controller's robot never moves: its one-point queue stays full and every further point
+  // is answered BUSY. The driver gives up timeout_s after the point is due, names the
+  // deadline, and stops the robot (before the fix it resent forever).
+  tools::MotoRosEmulatorSettings s;
+  s.queue_size = 1;
+  Controller c(s, /*advance=*/false);
+  MotoRosSettings m = c.client();
+  m.timeout_s = 0.3;
+  MotoRosRobot r(m);
+  r.connect();
+  const Eigen::VectorXd q0 = r.joint_state().position_rad;
+  Eigen::VectorXd q1 = q0;
+  q1[0] += 0.02;
+  r.start(hal::JointTrajectory{{0.0, q0}, {0.1, q0 + 0.5 * (q1 - q0)}, {0.2, q1}});
+  std::string error;
+  try {
+    r.wait_motion_done();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  EXPECT_NE(error.find("BUSY"), std::string::npos) << error;
+  EXPECT_NE(error.find("timeout_s"), std::string::npos) << error;
+  EXPECT_GT(r.busy_retries(), 0u);
 }
 
 TEST(MotoRosDriver, ABadFirstPointIsRefusedWithTheControllersSubcode) {

@@ -1,5 +1,6 @@
 # The tracetwin command line (a library, so its pieces are testable), and the benchmarks.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(ZLIB REQUIRED)
 
 # plotly.js from Debian's python3-plotly (tools/bootstrap), inlined into every report.html.
 find_file(TRACETWIN_PLOTLY_JS plotly.js PATHS /usr/share/python3-plotly NO_DEFAULT_PATH)
@@ -10,6 +11,8 @@ endif()
 add_library(tracetwin_cli STATIC
   src/evaluate.cpp
   src/run.cpp
+  src/output_folder.cpp
+  src/recording.cpp
   src/images.cpp
   src/probe.cpp
   src/probe_devices.cpp
@@ -21,7 +24,7 @@ target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal
-  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs tracetwin_warnings)
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB tracetwin_warnings)
 
 add_executable(tracetwin src/main.cpp)
 target_link_libraries(tracetwin PRIVATE tracetwin_cli tracetwin_warnings)

@@ -220,8 +220,11 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   };
 
   try {
-    robot_.connect();
-    if (!robot_.servo_on()) robot_.set_servo(true);
+    // The controller first: a run on a robot it cannot reach or power has failed, in a stage.
+    stage("connect robot", false, [&] {
+      robot_.connect();
+      if (!robot_.servo_on()) robot_.set_servo(true);
+    });
     if (setup_.robot_calibration) {
       r.robot_calibration = *setup_.robot_calibration;
     } else {
@@ -475,9 +478,13 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     r.failed_stage = e.stage();
     r.error = e.what();
   } catch (const std::exception& e) {
-    r.failed_stage = current;
+    r.failed_stage = current.empty() ? "pipeline" : current;
     r.error = e.what();
+  } catch (...) {
+    r.failed_stage = current.empty() ? "pipeline" : current;
+    r.error = "an exception that is not a std::exception";
   }
+  if (!current.empty() && !r.failed_stage.empty()) obs.stage_failed(current);
   r.simulated_seconds = first_time < 0.0 ? 0.0 : last_time - first_time;
   return r;
 }

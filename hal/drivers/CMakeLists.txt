@@ -11,7 +11,9 @@ add_library(tracetwin_drivers
   src/simple_message.cpp
 )
 target_include_directories(tracetwin_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(tracetwin_drivers PUBLIC tracetwin_hal PRIVATE tracetwin_warnings)
+# zlib (Debian: zlib1g-dev): the recordings' per-event CRC-32.
+find_package(ZLIB REQUIRED)
+target_link_libraries(tracetwin_drivers PUBLIC tracetwin_hal PRIVATE tracetwin_warnings ZLIB::ZLIB)
 # libfreenect (Debian: libfreenect-dev); at run time the real library, or fakenect's through
 # LD_LIBRARY_PATH. Its header only in freenect.cpp.
 find_package(PkgConfig REQUIRED)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -31,6 +32,31 @@ std::string join_issues(const std::vector<ConfigIssue>& issues) {
     out += i.str();
   }
   return out;
+}
+// Every mapping's keys must be plain scalars and appear once: yaml-cpp keeps both of a
+// duplicated key and a lookup silently returns one of them.
+void check_keys(const YAML::Node& n, const std::string& file, std::vector<ConfigIssue>& out) {
+  if (n.IsSequence()) {
+    for (const auto& e : n) check_keys(e, file, out);
+    return;
+  }
+  if (!n.IsMap()) return;
+  std::map<std::string, int> seen;  // key -> its first line
+  for (const auto& kv : n) {
+    const YAML::Mark m = kv.first.Mark();
+    if (!kv.first.IsScalar()) {
+      out.push_back({file, m.line + 1, m.column + 1, "",
+                     "a key must be a plain name, not a list or a mapping"});
+      continue;
+    }
+    const std::string k = kv.first.Scalar();
+    const auto [it, fresh] = seen.emplace(k, m.line + 1);
+    if (!fresh) {
+      out.push_back({file, m.line + 1, m.column + 1, k,
+                     "duplicate key: already given on line " + std::to_string(it->second)});
+    }
+    check_keys(kv.second, file, out);
+  }
 }
 }  // namespace
 
@@ -127,6 +153,9 @@ ConfigSection ConfigSection::load_string(const std::string& text, const std::str
     throw ConfigError({i});
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  std::vector<ConfigIssue> key_issues;
+  check_keys(root, name, key_issues);
+  if (!key_issues.empty()) throw ConfigError(key_issues);
   if (!root.IsMap()) {
     throw ConfigError({ConfigIssue{name, root.Mark().line + 1, root.Mark().column + 1, "",
                                    "the top level must be a mapping of keys to values"}});

@@ -1,5 +1,7 @@
 #include "tracetwin/hal/scenario.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 
 namespace tracetwin::hal {
@@ -27,7 +29,16 @@ Scenario load_scenario(const std::string& file, const std::vector<std::string>& 
   s.file = file;
   s.root = root;
   s.name = root.text("name", std::filesystem::path(file).stem().string());
-  if (s.name.empty()) root.error("name", "expected a non-empty scenario name");
+  // The name becomes a folder under out/: a name, never a path.
+  const bool name_ok =
+      !s.name.empty() && s.name.size() <= 100 && s.name[0] != '.' &&
+      std::all_of(s.name.begin(), s.name.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+      });
+  if (!name_ok)
+    root.error("name",
+               "expected a name of letters, digits, '_', '-' and '.' (not first), at most 100 "
+               "characters: it names the output folder out/<name>; use --out to write elsewhere");
   s.seed = root.unsigned_integer("seed", 1);
   s.description = root.text("description", "");
   s.cell = root.section("cell");

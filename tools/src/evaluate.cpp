@@ -70,6 +70,9 @@ void TruthRecorder::stage_finished(const std::string& stage, double seconds) {
   }
   if (on_stage) on_stage(stage, false);
 }
+void TruthRecorder::stage_failed(const std::string& /*stage*/) {
+  if (progress) std::cerr << " failed\n";
+}
 void TruthRecorder::on_path(const std::string& run, bool active) {
   state_->active = active ? run : std::string();
 }
@@ -192,10 +195,16 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p
   if (std::isfinite(r.registration.rms_m) && r.registration.starts > 0)
     f["registration_rms_mm"] = r.registration.rms_m * 1e3;
   f["calibration_rms_mm"] = r.robot_calibration.rms_position_m * 1e3;
-  ev.pass = r.failed_stage.empty();
+  ev.pass = r.failed_stage.empty() && r.error.empty();
   for (const auto& [key, bound] : expect.max) {
     const auto it = f.find(key);
-    if (it == f.end()) {
+    if (key == "compute_seconds") {
+      // Wall time depends on the machine and its load: reported against the budget, never a
+      // verdict (tools/bench measures speed).
+      if (it != f.end() && !(it->second <= bound))
+        ev.timing.push_back("compute " + std::to_string(it->second) + " s over the budget of " +
+                            std::to_string(bound) + " s (not a verdict: wall time)");
+    } else if (it == f.end()) {
       ev.misses.push_back(key + (truth_p ? ": not measured (the run stopped before it)"
                                          : ": not measurable on a real cell (no ground truth)"));
       ev.pass = false;

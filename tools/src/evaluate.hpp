@@ -29,7 +29,8 @@ struct ErrorStats {
 ErrorStats error_stats(const core::Points& points, const core::Points& reference);
 
 /// `expect:`: upper bounds on report figures, keys like `reconstructed_max_mm`,
-/// `orientation_mean_deg`, `compute_seconds`. Unknown keys are errors.
+/// `orientation_mean_deg`; unknown keys are errors. `compute_seconds` is a budget: reported
+/// when exceeded (Evaluation::timing), never a missed bound.
 struct Expectations {
   std::map<std::string, double> max;
 };
@@ -43,6 +44,7 @@ struct TruthRecorder : core::PipelineObserver {
   explicit TruthRecorder(std::shared_ptr<sim::World> world);
   void stage_started(const std::string& stage) override;
   void stage_finished(const std::string& stage, double seconds) override;
+  void stage_failed(const std::string& stage) override;
   void on_path(const std::string& run, bool active) override;
   const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run
   /// A replay: the true TCP as the recording kept it.
@@ -88,6 +90,8 @@ struct Evaluation {
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;
+  /// expect.compute_seconds over its budget: reported, not a miss (wall time is no verdict).
+  std::vector<std::string> timing;
 };
 /// `truth` is the task curve (tracker frame); the test run is compared with it moved
 /// `test_offset_m` along its normals (where the test run is meant to be).

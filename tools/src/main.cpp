@@ -1,5 +1,10 @@
 // The tracetwin command line. Only tools/ prints; libraries return values or throw.
+#include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
+#include <limits>
+#include <sstream>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -7,6 +12,7 @@
 
 #include "dump.hpp"
 #include "emulators.hpp"
+#include "output_folder.hpp"
 #include "probe.hpp"
 #include "run.hpp"
 #include "wiring.hpp"
@@ -77,6 +83,34 @@ SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
 )";
 
+// A numeric option parsed strictly: the whole text a finite number in [lo, hi], or an error
+// naming the option.
+double number_option(const std::string& option, const std::string& text, double lo, double hi) {
+  double v = 0.0;
+  const char* end = text.data() + text.size();
+  const auto [p, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec != std::errc() || p != end || !std::isfinite(v))
+    throw std::invalid_argument(option + ": expected a number, got '" + text + "'");
+  if (v < lo || v > hi) {
+    std::ostringstream m;
+    m << option << ": " << text << " is outside [" << lo << ", " << hi << "]";
+    throw std::invalid_argument(m.str());
+  }
+  return v;
+}
+std::uint64_t integer_option(const std::string& option, const std::string& text, std::uint64_t lo,
+                             std::uint64_t hi) {
+  std::uint64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto [p, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec != std::errc() || p != end)
+    throw std::invalid_argument(option + ": expected a whole number, got '" + text + "'");
+  if (v < lo || v > hi)
+    throw std::invalid_argument(option + ": " + text + " is outside [" + std::to_string(lo) +
+                                ", " + std::to_string(hi) + "]");
+  return v;
+}
+
 struct Args {
   std::string scenario = TRACETWIN_DEFAULT_SCENARIO;
   std::vector<std::string> overrides;
@@ -97,7 +131,9 @@ Args parse_scenario_args(const std::vector<std::string>& a, std::size_t from) {
     } else if (s.rfind("--set=", 0) == 0) {
       out.overrides.push_back(s.substr(6));
     } else if (s == "--seed") {
-      out.overrides.push_back("seed=" + value(s));
+      const std::string seed = value(s);
+      integer_option("--seed", seed, 0, std::numeric_limits<std::uint64_t>::max());
+      out.overrides.push_back("seed=" + seed);
     } else if (!s.empty() && s[0] == '-') {
       throw std::invalid_argument("unknown option '" + s + "' (see tracetwin --help)");
     } else if (!have_scenario) {
@@ -143,6 +179,9 @@ int cmd_run(const std::vector<std::string>& a) {
       rest.push_back(a[i]);
     }
   }
+  // An earlier run's report and programs go before anything can fail (a bad config, a
+  // damaged recording): the folder never shows a verdict this run did not reach.
+  if (!out_dir.empty()) tracetwin::tools::remove_previous_outputs(out_dir);
   const auto registry = tracetwin::tools::make_registry();
   if (!opt.replay_dir.empty()) {
     // The recorded run's scenario and overrides; the command line may add none.
@@ -176,7 +215,7 @@ int cmd_probe(const std::vector<std::string>& a) {
     }
     if (a[i] == "--seconds") {
       if (i + 1 >= a.size()) throw std::invalid_argument("--seconds needs a number");
-      seconds = std::stod(a[++i]);
+      seconds = number_option("--seconds", a[++i], 1e-3, 1e6);
       continue;
     }
     if (a[i] == "--out") {
@@ -208,19 +247,28 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   int poses = 20;
   std::string out_file, curve;
   for (std::size_t i = 3; i < a.size(); ++i) {
-    if (a[i] == "--poses" && i + 1 < a.size()) {
-      poses = std::stoi(a[++i]);
-    } else if (a[i] == "--out" && i + 1 < a.size()) {
-      out_file = a[++i];
-    } else if (a[i] == "--curve" && i + 1 < a.size()) {
-      curve = a[++i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
+      return a[++i];
+    };
+    if (a[i] == "--poses") {
+      poses = static_cast<int>(integer_option("--poses", value(), 3, 1000));
+    } else if (a[i] == "--out") {
+      out_file = value();
+    } else if (a[i] == "--curve") {
+      curve = value();
     } else {
       rest.push_back(a[i]);
     }
   }
   const Args args = parse_scenario_args(rest, 2);
+  if (what != "robot" && poses != 20)
+    throw std::invalid_argument("--poses is for calibrate robot only");
+  if (what == "pen" && !out_file.empty())
+    throw std::invalid_argument("calibrate pen prints its result and writes no file: no --out");
+  if (what != "scanner" && !curve.empty())
+    throw std::invalid_argument("--curve is for calibrate scanner only");
   if (what == "robot") {
-    if (poses < 3) throw std::invalid_argument("--poses must be at least 3");
     const auto registry = tracetwin::tools::make_registry();
     const auto loaded =
         tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
@@ -259,16 +307,15 @@ int cmd_serve(const std::vector<std::string>& a) {
       return a[++i];
     };
     if (a[i] == "--port") {
-      o.natnet_port = std::stoi(value());
+      o.natnet_port = static_cast<int>(integer_option("--port", value(), 0, 65535));
     } else if (a[i] == "--motion-port") {
-      o.motion_port = std::stoi(value());
+      o.motion_port = static_cast<int>(integer_option("--motion-port", value(), 0, 65535));
     } else if (a[i] == "--state-port") {
-      o.state_port = std::stoi(value());
+      o.state_port = static_cast<int>(integer_option("--state-port", value(), 0, 65535));
     } else if (a[i] == "--speed") {
-      o.speed = std::stod(value());
-      if (o.speed < 0.0) throw std::invalid_argument("--speed must be >= 0");
+      o.speed = number_option("--speed", value(), 0.0, 1e4);
     } else if (a[i] == "--seconds") {
-      o.seconds = std::stod(value());
+      o.seconds = number_option("--seconds", value(), 0.0, 1e7);
     } else if (a[i] == "--natnet-version") {
       o.natnet_version = value();
       if (o.natnet_version != "3.0" && o.natnet_version != "3.1" && o.natnet_version != "4.0" &&
@@ -300,8 +347,7 @@ int cmd_dump(const std::vector<std::string>& a) {
   for (std::size_t i = 3; i < a.size(); ++i) {
     if (a[i] == "--frames") {
       if (i + 1 >= a.size()) throw std::invalid_argument("--frames needs a number");
-      frames = std::stoi(a[++i]);
-      if (frames < 1) throw std::invalid_argument("--frames must be at least 1");
+      frames = static_cast<int>(integer_option("--frames", a[++i], 1, 100000));
     } else if (a[i] == "--set" || a[i] == "--seed") {
       rest.push_back(a[i]);
       if (i + 1 < a.size()) rest.push_back(a[++i]);

@@ -12,6 +12,8 @@
 
 #include "evaluate.hpp"
 #include "images.hpp"
+#include "output_folder.hpp"
+#include "recording.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
@@ -252,6 +254,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     o << (first ? "" : ", ") << str(k) << ": " << num(v), first = false;
   o << "},\n  \"misses\": [";
   for (std::size_t i = 0; i < ev.misses.size(); ++i) o << (i ? ", " : "") << str(ev.misses[i]);
+  o << "],\n  \"timing\": [";
+  for (std::size_t i = 0; i < ev.timing.size(); ++i) o << (i ? ", " : "") << str(ev.timing[i]);
   o << "],\n  \"pass\": " << (ev.pass ? "true" : "false") << "\n}\n";
   return o.str();
 }
@@ -300,6 +304,10 @@ std::string html_text(const std::string& t) {
       o += "&gt;";
     else if (c == '&')
       o += "&amp;";
+    else if (c == '"')
+      o += "&quot;";
+    else if (c == '\'')
+      o += "&#39;";
     else
       o += c;
   }
@@ -318,12 +326,12 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
                         const std::vector<std::string>& pngs) {
   std::ostringstream h;
-  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: " << ls.scenario.name
+  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: " << html_text(ls.scenario.name)
     << "</title><style>body{font-family:sans-serif;margin:1em}"
     << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
     << "text-align:right}.plot{width:100%;height:600px}</style><script>"
-    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << ls.scenario.name << "</h1><p>"
-    << ls.scenario.description << " — seed " << ls.scenario.seed << ", "
+    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << html_text(ls.scenario.name) << "</h1><p>"
+    << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed << ", "
     << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
     << (r.error.empty() ? "" : " — error: " + html_text(r.error)) << "</p>";
   if (!r.warnings.empty()) {
@@ -351,10 +359,11 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   h << "</table><p>orientation: max " << num(ev.orientation_max_deg) << "°, mean "
     << num(ev.orientation_mean_deg) << "°; compute " << num(r.compute_seconds) << " s; simulated "
     << num(r.simulated_seconds) << " s</p>";
-  for (const auto& m : ev.misses) h << "<p>missed: " << m << "</p>";
+  for (const auto& m : ev.misses) h << "<p>missed: " << html_text(m) << "</p>";
+  for (const auto& t : ev.timing) h << "<p>timing: " << html_text(t) << "</p>";
   h << "<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th><th>kind</th></tr>";
   for (const auto& s : r.stages)
-    h << "<tr><td>" << s.name << "</td><td>" << num(s.seconds) << "</td><td>"
+    h << "<tr><td>" << html_text(s.name) << "</td><td>" << num(s.seconds) << "</td><td>"
       << (s.compute ? "compute" : "motion / operator") << "</td></tr>";
   h << "</table>";
   if (!r.scan_views.empty()) {
@@ -474,79 +483,6 @@ void write_ply(const std::string& file, const core::Points& points,
 
 }  // namespace
 
-RecordedRun read_recorded_run(const std::string& dir) {
-  const std::string file = (std::filesystem::path(dir) / "run.txt").string();
-  std::ifstream in(file);
-  if (!in) throw std::runtime_error("replay: no recording in " + dir + " (" + file + " missing)");
-  RecordedRun r;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("scenario ", 0) == 0)
-      r.scenario = line.substr(9);
-    else if (line.rfind("set ", 0) == 0)
-      r.overrides.push_back(line.substr(4));
-    else if (line == "twin 1")
-      r.twin = true;
-  }
-  if (r.scenario.empty()) throw std::runtime_error("replay: " + file + " names no scenario");
-  return r;
-}
-
-namespace {
-// The evaluator's inputs a replay cannot recompute: the true curve and TCP of the twin.
-void write_truth(const std::string& file, const sim::TaskCurve& curve,
-                 const sim::TaskCurve& curve_now, const TruthRecorder& rec) {
-  std::ofstream o(file, std::ios::binary);
-  auto put_points = [&](const core::Points& p) {
-    const std::uint64_t n = p.size();
-    o.write(reinterpret_cast<const char*>(&n), sizeof n);
-    for (const auto& v : p) o.write(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
-  };
-  for (const auto* c : {&curve, &curve_now}) {
-    put_points(c->points);
-    put_points(c->normals);
-  }
-  const std::uint64_t runs = rec.tcp().size();
-  o.write(reinterpret_cast<const char*>(&runs), sizeof runs);
-  for (const auto& [name, pts] : rec.tcp()) {
-    const std::uint64_t n = name.size();
-    o.write(reinterpret_cast<const char*>(&n), sizeof n);
-    o.write(name.data(), static_cast<std::streamsize>(n));
-    put_points(pts);
-  }
-  if (!o) throw std::runtime_error("record: cannot write " + file);
-}
-void read_truth(const std::string& file, sim::TaskCurve& curve, sim::TaskCurve& curve_now,
-                TruthRecorder& rec) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error("replay: " + file + " missing (the twin's ground truth)");
-  auto get_n = [&] {
-    std::uint64_t n = 0;
-    if (!in.read(reinterpret_cast<char*>(&n), sizeof n) || n > (1u << 26))
-      throw std::runtime_error("replay: " + file + " is truncated or corrupt");
-    return n;
-  };
-  auto get_points = [&] {
-    core::Points p(get_n());
-    for (auto& v : p) in.read(reinterpret_cast<char*>(v.data()), 3 * sizeof(double));
-    return p;
-  };
-  for (auto* c : {&curve, &curve_now}) {
-    c->points = get_points();
-    c->normals = get_points();
-  }
-  std::map<std::string, core::Points> tcp;
-  const auto runs = get_n();
-  for (std::uint64_t k = 0; k < runs; ++k) {
-    std::string name(get_n(), '\0');
-    in.read(name.data(), static_cast<std::streamsize>(name.size()));
-    tcp[name] = get_points();
-  }
-  if (!in) throw std::runtime_error("replay: " + file + " is truncated");
-  rec.set_tcp(std::move(tcp));
-}
-}  // namespace
-
 namespace {
 // The true curve of a given path (calibration.given_path): its waypoints placed by the work
 // body's true pose, every millimetre; normals the tool axis reversed.
@@ -563,40 +499,45 @@ sim::TaskCurve given_path_truth(const sim::World& world, const sim::GroundTruth&
 }
 }  // namespace
 
-int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const RunOptions& opt) {
+namespace {
+// The run behind run_scenario; `phase` names what it is doing for an error that escapes it.
+int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions& opt,
+                  std::string& phase) {
   namespace fs = std::filesystem;
-  fs::create_directories(out_dir);
+  phase = "devices";
   const bool replay = !opt.replay_dir.empty(), record = !opt.record_dir.empty();
   if (replay && record) throw std::invalid_argument("run: --record and --replay together");
   std::unique_ptr<Devices> devices;
+  RecordedRun recording;
   if (replay) {
+    phase = "replay";
+    recording = read_recorded_run(opt.replay_dir);
     const drivers::RecordingFiles files(opt.replay_dir);
     devices = std::make_unique<Devices>();
-    devices->tracker = drivers::replay_tracker(files.tracker);
-    devices->camera = drivers::replay_camera(files.camera);
-    devices->robot = drivers::replay_robot(files.robot);
+    devices->tracker = drivers::replay_tracker(files.tracker, recording.id);
+    devices->camera = drivers::replay_camera(files.camera, recording.id);
+    devices->robot = drivers::replay_robot(files.robot, recording.id);
   } else {
     DeviceWrappers wrap = opt.wrap;
     if (record) {
-      fs::create_directories(opt.record_dir);
+      recording = begin_recording(opt.record_dir, ls.scenario.file, ls.overrides, ls.twin);
       const drivers::RecordingFiles files(opt.record_dir);
       auto inner_t = wrap.tracker;
       auto inner_c = wrap.camera;
       auto inner_r = wrap.robot;
+      const std::string id = recording.id;
       wrap.tracker = [=](std::unique_ptr<hal::Tracker> t) {
         return drivers::record_tracker(inner_t ? inner_t(std::move(t)) : std::move(t),
-                                       files.tracker);
+                                       files.tracker, id);
       };
       wrap.camera = [=](std::unique_ptr<hal::DepthCamera> c) {
-        return drivers::record_camera(inner_c ? inner_c(std::move(c)) : std::move(c), files.camera);
+        return drivers::record_camera(inner_c ? inner_c(std::move(c)) : std::move(c), files.camera,
+                                      id);
       };
       wrap.robot = [=](std::unique_ptr<hal::Robot> r) {
-        return drivers::record_robot(inner_r ? inner_r(std::move(r)) : std::move(r), files.robot);
+        return drivers::record_robot(inner_r ? inner_r(std::move(r)) : std::move(r), files.robot,
+                                     id);
       };
-      std::ofstream run_txt(fs::path(opt.record_dir) / "run.txt");
-      run_txt << "scenario " << fs::absolute(ls.scenario.file).string() << "\n";
-      for (const auto& o : ls.overrides) run_txt << "set " << o << "\n";
-      run_txt << "twin " << (ls.twin ? 1 : 0) << "\n";
     }
     devices = make_devices(ls, wrap);
   }
@@ -606,19 +547,27 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
   auto& camera = devices->camera;
   TruthRecorder rec(world);
   rec.progress = opt.progress;
+  phase = "pipeline";
   core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
   core::PipelineResult r;
   sim::TaskCurve curve, curve_now;
   bool have_truth = world != nullptr;
   if (replay) {
-    const RecordedRun run = read_recorded_run(opt.replay_dir);
-    if (run.twin) {
-      r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
-      read_truth((fs::path(opt.replay_dir) / "truth.rec").string(), curve, curve_now, rec);
+    if (recording.twin) {
+      // The truth first: another recording's is refused before anything runs.
+      phase = "replay";
+      read_truth((fs::path(opt.replay_dir) / "truth.rec").string(), recording.id, curve,
+                 curve_now, rec);
       have_truth = true;
+      phase = "pipeline";
+      r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
     } else {
       r = pipeline.run({}, &rec);
     }
+    // A run that completed must have used every recorded event: bytes left over are appended
+    // or another run's.
+    phase = "replay";
+    if (r.failed_stage.empty()) drivers::check_replay_finished(*tracker, *camera, *robot);
   } else if (world) {
     const sim::GroundTruth truth(world);
     const bool given = !ls.setup.given_path.empty();
@@ -645,11 +594,13 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     curve_now = given ? given_path_truth(*world, truth, ls.setup.given_path)
                       : truth.curve(ls.cell.task);  // where the object is now
     if (record)
-      write_truth((fs::path(opt.record_dir) / "truth.rec").string(), curve, curve_now, rec);
+      write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id, curve,
+                  curve_now, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
   }
+  phase = "evaluation";
   Evaluation ev = evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,
                            ls.setup.test_offset_m, ls.expect);
 
@@ -683,59 +634,63 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     }
   }
 
+  phase = "outputs";
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {
-    const std::string base = (fs::path(out_dir) / ("scan" + std::to_string(k))).string();
-    write_depth_png16(r.scans[k].frame, base + "_depth_mm.png");
-    write_depth_preview(r.scans[k].frame, base + "_preview.png");
-    pngs.push_back(base + "_preview.png");
+    const std::string base = "scan" + std::to_string(k);
+    write_depth_png16(r.scans[k].frame, out.file(base + "_depth_mm.png"));
+    write_depth_preview(r.scans[k].frame, out.file(base + "_preview.png"));
+    pngs.push_back(out.file(base + "_preview.png"));
   }
   const std::time_t now = std::time(nullptr);
   char date[32];
   std::strftime(date, sizeof date, "%Y/%m/%d %H:%M", std::gmtime(&now));
   for (const auto& [name, run] :
        {std::pair{"TEST", &r.test_run}, std::pair{"FINAL", &r.final_run}}) {
-    if (run->program.points.empty()) continue;
+    // A failed run writes no program: nothing that looks runnable is left behind.
+    if (run->program.points.empty() || !r.failed_stage.empty()) continue;
     core::RobotProgram p = run->program;
     p.name = std::string("TT_") + name;
-    write_file((fs::path(out_dir) / (p.name + ".JBI")).string(), core::to_jbi(p, date));
-    write_file((fs::path(out_dir) / (p.name + ".csv")).string(), core::to_csv(p));
+    write_file(out.file((p.name + ".JBI")), core::to_jbi(p, date));
+    write_file(out.file((p.name + ".csv")), core::to_csv(p));
   }
   // The geometry behind the figures, for a point-cloud viewer (tracker frame). The executed_*
   // files are the twin's true TCP on the runs: only the twin writes them, as the true curves.
   if (!r.cloud.points.empty())
-    write_ply((fs::path(out_dir) / "cloud.ply").string(), r.cloud.points, &r.cloud.normals);
-  if (!r.edges.empty()) write_ply((fs::path(out_dir) / "corner_points.ply").string(), r.edges);
+    write_ply(out.file("cloud.ply"), r.cloud.points, &r.cloud.normals);
+  if (!r.edges.empty()) write_ply(out.file("corner_points.ply"), r.edges);
   // The demonstrated path as the filter smoothed it, and resampled (the path stages' input).
   if (!r.filtered.positions.empty())
-    write_ply((fs::path(out_dir) / "filtered.ply").string(), r.filtered.positions);
-  if (!r.resampled.empty()) write_ply((fs::path(out_dir) / "resampled.ply").string(), r.resampled);
+    write_ply(out.file("filtered.ply"), r.filtered.positions);
+  if (!r.resampled.empty()) write_ply(out.file("resampled.ply"), r.resampled);
   if (!r.path_reconstructed.empty())
-    write_ply((fs::path(out_dir) / "path_only.ply").string(), r.path_reconstructed);
+    write_ply(out.file("path_only.ply"), r.path_reconstructed);
   // The path-only reconstruction as registered to the edge points (the fusion's input).
   if (!r.registered.empty())
-    write_ply((fs::path(out_dir) / "registered.ply").string(), r.registered);
+    write_ply(out.file("registered.ply"), r.registered);
   if (!r.reconstructed.empty())
-    write_ply((fs::path(out_dir) / "reconstructed.ply").string(), r.reconstructed);
+    write_ply(out.file("reconstructed.ply"), r.reconstructed);
   for (const auto& [stage, file] : {std::pair{"test run", "executed_initial.ply"},
                                     std::pair{"final run", "executed_corrected.ply"}})
     if (auto it = rec.tcp().find(stage); it != rec.tcp().end() && !it->second.empty())
-      write_ply((fs::path(out_dir) / file).string(), it->second);
+      write_ply(out.file(file), it->second);
   // The runs as the tracker measured the TCP (what the local correction used).
   if (!r.test_run.measured.empty())
-    write_ply((fs::path(out_dir) / "measured_test_run.ply").string(), r.test_run.measured);
+    write_ply(out.file("measured_test_run.ply"), r.test_run.measured);
   if (!r.final_run.measured.empty())
-    write_ply((fs::path(out_dir) / "measured_final_run.ply").string(), r.final_run.measured);
+    write_ply(out.file("measured_final_run.ply"), r.final_run.measured);
   if (!curve.points.empty())
-    write_ply((fs::path(out_dir) / "true_curve.ply").string(), curve.points, &curve.normals);
+    write_ply(out.file("true_curve.ply"), curve.points, &curve.normals);
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
-    write_ply((fs::path(out_dir) / "true_curve_final.ply").string(), curve_now.points,
+    write_ply(out.file("true_curve_final.ply"), curve_now.points,
               &curve_now.normals);
-  write_file((fs::path(out_dir) / "report.json").string(), report_json(ls, r, ev, ls.expect));
-  write_file((fs::path(out_dir) / "report.html").string(),
+  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect));
+  write_file(out.file("report.html"),
              report_html(ls, r, ev, curve, rec, pngs));
+  out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
-  std::cerr << "tracetwin: report written to " << out_dir << "/report.json and report.html\n";
+  for (const auto& t : ev.timing) std::cerr << "tracetwin: timing: " << t << "\n";
+  std::cerr << "tracetwin: report written to " << out.dir() << "/report.json and report.html\n";
   if (!r.failed_stage.empty()) {
     std::cerr << "tracetwin: run stopped in stage '" << r.failed_stage << "': " << r.error << "\n";
     return 2;
@@ -755,6 +710,34 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
             << num(ev.orientation_mean_deg) << " deg, compute " << num(r.compute_seconds)
             << " s)\n";
   return ev.pass ? 0 : 1;
+}
+}  // namespace
+
+int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const RunOptions& opt) {
+  std::string phase = "outputs";
+  std::string error;
+  try {
+    OutputFolder out(out_dir);
+    try {
+      return run_and_write(ls, out, opt, phase);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    // Whatever was staged goes; the report says where the run stopped and why.
+    out.discard();
+    core::PipelineResult failed;
+    failed.failed_stage = phase;
+    failed.error = error;
+    Evaluation ev;
+    ev.pass = false;
+    write_file(out.file("report.json"), report_json(ls, failed, ev, ls.expect));
+    out.commit();
+  } catch (const std::exception& e) {
+    if (error.empty()) error = e.what();
+    else error += "; and the report could not be written: " + std::string(e.what());
+  }
+  std::cerr << "tracetwin: run stopped in " << phase << ": " << error << "\n";
+  return 2;
 }
 
 }  // namespace tracetwin::tools

@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "recording.hpp"
 #include "wiring.hpp"
 
 namespace tracetwin::tools {
@@ -11,25 +12,19 @@ struct RunOptions {
   bool progress = true;  ///< stage progress on stderr
   DeviceWrappers wrap;   ///< decorators around the devices (dumping)
   /// `--record DIR`: every device call and its result to DIR (tracker.rec, camera.rec,
-  /// robot.rec), with run.txt (scenario, overrides) and, in the twin, truth.rec.
+  /// robot.rec), with run.txt, scenario.yaml and, in the twin, truth.rec (recording.hpp).
   std::string record_dir;
   /// `--replay DIR`: the devices replay DIR; the scenario is the recorded one.
   std::string replay_dir;
 };
 
-/// The scenario a recording was made with (DIR/run.txt): its file and overrides.
-struct RecordedRun {
-  std::string scenario;
-  std::vector<std::string> overrides;
-  bool twin = false;
-};
-RecordedRun read_recorded_run(const std::string& dir);
-
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,
 /// .csv) and the depth PNGs. In the twin the report holds the ground-truth figures; on real
 /// devices only what the pipeline measures itself. Returns 0 when the run completes and meets
-/// `expect:`, 1 when it completes but misses a bound, 2 when a stage failed (the report says
-/// which).
+/// `expect:`, 1 when it completes but misses a bound, 2 on any error (devices, a stage, the
+/// replay, the outputs): the report then says pass false, the error and where it happened.
+/// Outputs are staged and moved into place at the end (output_folder.hpp); a failed run
+/// writes no program.
 int run_scenario(const LoadedScenario& scenario, const std::string& out_dir,
                  const RunOptions& options = {});
 

@@ -19,6 +19,10 @@ sm::Message read_message(TcpStream& s, double timeout_s) {
   const std::size_t n = sm::body_length(s.receive_exact(4, timeout_s));
   return sm::parse(s.receive_exact(n, timeout_s));
 }
+// A wait on the controller that ran past its deadline (the message names it).
+struct DeadlineExceeded : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 }  // namespace
 
 MotoRosSettings load_motoros_settings(hal::ConfigSection s) {
@@ -148,8 +152,15 @@ void MotoRosRobot::require_state() const {
 sm::MotionReply MotoRosRobot::request(const sm::Message& m, std::int32_t cmd, int sequence) {
   if (!motion_) throw std::runtime_error(where() + ": not connected");
   motion_->send_all(sm::frame(m));
+  // Other replies (a stale answer, another message type) do not extend the wait.
+  const double until = wall_now() + settings_.timeout_s;
   for (;;) {
-    const sm::Message r = read_message(*motion_, settings_.timeout_s);
+    const double left = until - wall_now();
+    if (left <= 0.0)
+      throw DeadlineExceeded(where() + ": no reply to " + sm::command_name(cmd) + " (sequence " +
+                             std::to_string(sequence) + ") within timeout_s " +
+                             std::to_string(settings_.timeout_s) + " s");
+    const sm::Message r = read_message(*motion_, left);
     if (r.header.msg_type != sm::kMotoMotionReply) continue;  // nothing else comes here
     const sm::MotionReply rep = sm::decode_reply(r);
     if (rep.command == cmd && rep.sequence == sequence) return rep;
@@ -239,10 +250,21 @@ void MotoRosRobot::start(const hal::ToolPoseTrajectory& traj) {
 }
 
 sm::MotionReply MotoRosRobot::send_point(const sm::JointTrajPtFull& p) {
+  // The controller's queue drains as the robot reaches the queued points: timeout_s after
+  // point k is due (its time from the start), nothing ahead of it can still fill the queue.
+  const double until = stream_start_wall_ + static_cast<double>(p.time) + settings_.timeout_s;
   for (;;) {
     const sm::MotionReply r = request(sm::encode(p), sm::kJointTrajPtFull, p.sequence);
     if (r.result != sm::kBusy) return r;
     ++busy_;
+    if (wall_now() > until) {
+      std::ostringstream m;
+      m << where() << ": trajectory point " << p.sequence << " still answered BUSY "
+        << wall_now() - stream_start_wall_ << " s after the start (deadline: its time "
+        << p.time << " s + timeout_s " << settings_.timeout_s
+        << " s): the controller's motion queue does not drain";
+      throw DeadlineExceeded(m.str());
+    }
     sleep_s(settings_.busy_retry_s);
   }
 }
@@ -288,6 +310,7 @@ void MotoRosRobot::start(const hal::JointTrajectory& traj) {
   command(sm::kCheckMotionReady);
   command(sm::kStartTrajMode);
   traj_mode_ = true;
+  stream_start_wall_ = wall_now();
   const sm::MotionReply first = send_point(points.front());
   if (first.result != sm::kSuccess) {
     try {
@@ -327,6 +350,20 @@ void MotoRosRobot::stream(std::vector<sm::JointTrajPtFull> points) {
       c.sequence = -1;
       c.command = sm::kStopMotion;
       request(sm::encode(c), sm::kStopMotion, -1);
+    }
+  } catch (const DeadlineExceeded& e) {
+    {
+      std::lock_guard<std::mutex> lock(error_mutex_);
+      if (stream_error_.empty()) stream_error_ = e.what();
+    }
+    try {  // stop the robot where it is; the deadline is the error that matters
+      sm::MotionCtrl c;
+      c.group = settings_.group;
+      c.sequence = -1;
+      c.command = sm::kStopMotion;
+      request(sm::encode(c), sm::kStopMotion, -1);
+    } catch (const std::exception&) {
+      motion_.reset();
     }
   } catch (const std::exception& e) {
     std::lock_guard<std::mutex> lock(error_mutex_);

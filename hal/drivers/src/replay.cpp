@@ -4,14 +4,20 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <system_error>
+
+#include <zlib.h>
 
 namespace tracetwin::drivers {
 
 namespace {
-constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '2', '\n'};  // 02: joint speeds
+constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '3', '\n'};  // 03: checksummed blocks
+// The largest event (a depth frame of 4096 x 4096 at float + u16 + u8 is 112 MiB).
+constexpr std::uint32_t kMaxBlock = 1u << 28;
 
 // Event kinds, one per device call.
 enum Kind : std::uint8_t {
+  kHeader = 0,
   kFrame = 1,
   kMeasure,
   kStartRecording,
@@ -39,6 +45,8 @@ enum Kind : std::uint8_t {
 };
 const char* kind_name(std::uint8_t k) {
   switch (k) {
+    case kHeader:
+      return "the file header";
     case kFrame:
       return "next_frame";
     case kMeasure:
@@ -92,20 +100,34 @@ const char* kind_name(std::uint8_t k) {
   }
 }
 
+// File layout (format 3): the magic, then blocks. A block is one event: kind (u8), ok (u8),
+// payload length (u32), the payload, and a CRC-32 (zlib) of all that. The first block
+// (kHeader) carries the recording's id, shared by every file of one recording. Integers and
+// doubles are little-endian as the machine writes them.
 class Out {
  public:
-  explicit Out(const std::string& file)
+  Out(const std::string& file, const std::string& recording_id)
       : file_(file), f_(file, std::ios::binary | std::ios::trunc) {
     if (!f_) throw std::runtime_error("record: cannot write " + file);
     f_.write(kMagic, sizeof kMagic);
+    begin(kHeader);
+    str(recording_id);
   }
+  ~Out() {
+    try {
+      flush();
+    } catch (...) {  // a destructor cannot report; the next read of the file will
+    }
+  }
+  Out(const Out&) = delete;
+  Out& operator=(const Out&) = delete;
   template <class T>
   void put(T v) {
-    f_.write(reinterpret_cast<const char*>(&v), sizeof v);
+    block_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
   void str(const std::string& s) {
     put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
-    f_.write(s.data(), static_cast<std::streamsize>(s.size()));
+    block_.append(s);
   }
   void strings(const std::vector<std::string>& v) {
     put<std::uint32_t>(static_cast<std::uint32_t>(v.size()));
@@ -122,13 +144,14 @@ class Out {
   template <class T>
   void array(const std::vector<T>& a) {
     put<std::uint64_t>(a.size());
-    f_.write(reinterpret_cast<const char*>(a.data()),
-             static_cast<std::streamsize>(a.size() * sizeof(T)));
+    block_.append(reinterpret_cast<const char*>(a.data()), a.size() * sizeof(T));
   }
-  /// An event: kind, then ok (0: the call threw, followed by the message).
+  /// An event: kind, then ok (0: the call threw, followed by the message). Ends the last one.
   void begin(std::uint8_t kind, bool ok = true) {
-    put<std::uint8_t>(kind);
-    put<std::uint8_t>(ok ? 1 : 0);
+    end_block();
+    kind_ = kind;
+    ok_ = ok ? 1 : 0;
+    open_ = true;
   }
   void failed(std::uint8_t kind, const std::exception& e, bool end_of_stream) {
     begin(kind, false);
@@ -136,42 +159,89 @@ class Out {
     str(e.what());
     flush();
   }
-  void flush() { f_.flush(); }
+  void flush() {
+    end_block();
+    f_.flush();
+    if (!f_) throw std::runtime_error("record: cannot write " + file_);
+  }
 
  private:
+  void end_block() {
+    if (!open_) return;
+    if (block_.size() > kMaxBlock)
+      throw std::runtime_error("record: an event of " + std::to_string(block_.size()) +
+                               " bytes is larger than a block may be (" + file_ + ")");
+    std::string head(6, '\0');
+    head[0] = static_cast<char>(kind_);
+    head[1] = static_cast<char>(ok_);
+    const auto n = static_cast<std::uint32_t>(block_.size());
+    std::memcpy(head.data() + 2, &n, sizeof n);
+    uLong crc = crc32(0L, Z_NULL, 0);
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(head.data()), 6);
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(block_.data()), static_cast<uInt>(n));
+    const auto c = static_cast<std::uint32_t>(crc);
+    f_.write(head.data(), 6);
+    f_.write(block_.data(), static_cast<std::streamsize>(n));
+    f_.write(reinterpret_cast<const char*>(&c), sizeof c);
+    block_.clear();
+    open_ = false;
+  }
+
   std::string file_;
   std::ofstream f_;
+  std::string block_;
+  std::uint8_t kind_ = 0, ok_ = 1;
+  bool open_ = false;
 };
 
 class In {
  public:
-  explicit In(const std::string& file) : file_(file), f_(file, std::ios::binary) {
+  /// expected_id: the recording the file must belong to (empty: any).
+  In(const std::string& file, const std::string& expected_id)
+      : file_(file), f_(file, std::ios::binary) {
+    std::error_code ec;
+    size_ = std::filesystem::file_size(file, ec);
     char m[sizeof kMagic] = {};
-    if (!f_ || !f_.read(m, sizeof m) || std::memcmp(m, kMagic, sizeof m) != 0)
-      throw std::runtime_error("replay: " + file +
-                               " is not a tracetwin recording of this version (TTREC02)");
+    if (!f_ || ec) throw std::runtime_error("replay: cannot read " + file);
+    if (!f_.read(m, sizeof m) || std::memcmp(m, kMagic, sizeof m) != 0) {
+      const bool older = std::memcmp(m, "TTREC", 5) == 0;
+      throw std::runtime_error("replay: " + file + " is not a tracetwin recording of format 3" +
+                               (older ? " (an older format: record the run again)" : ""));
+    }
+    offset_ = sizeof m;
+    expect(kHeader);
+    id_ = str();
+    if (!expected_id.empty() && id_ != expected_id)
+      throw std::runtime_error("replay: " + file + " belongs to recording " + id_ +
+                               ", not to the folder's recording " + expected_id +
+                               " (files from different recordings)");
   }
   template <class T>
   T get() {
     T v;
-    if (!f_.read(reinterpret_cast<char*>(&v), sizeof v))
-      throw std::runtime_error("replay: " + file_ + " is truncated at event " +
-                               std::to_string(events_));
+    need(sizeof v, "a value");
+    std::memcpy(&v, block_.data() + pos_, sizeof v);
+    pos_ += sizeof v;
     return v;
   }
   std::string str() {
     const auto n = get<std::uint32_t>();
-    std::string s(n, '\0');
-    f_.read(s.data(), n);
+    need(n, "a text");
+    std::string s(block_.data() + pos_, n);
+    pos_ += n;
     return s;
   }
   std::vector<std::string> strings() {
-    std::vector<std::string> v(get<std::uint32_t>());
+    const auto n = get<std::uint32_t>();
+    need(std::size_t{n} * 4, "a list of texts");
+    std::vector<std::string> v(n);
     for (auto& s : v) s = str();
     return v;
   }
   Eigen::VectorXd vec() {
-    Eigen::VectorXd v(get<std::uint32_t>());
+    const auto n = get<std::uint32_t>();
+    need(std::size_t{n} * sizeof(double), "a vector");
+    Eigen::VectorXd v(n);
     for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = get<double>();
     return v;
   }
@@ -183,21 +253,54 @@ class In {
   }
   template <class T>
   std::vector<T> array() {
-    std::vector<T> a(get<std::uint64_t>());
-    f_.read(reinterpret_cast<char*>(a.data()), static_cast<std::streamsize>(a.size() * sizeof(T)));
+    const auto n = get<std::uint64_t>();
+    if (n > (block_.size() - pos_) / sizeof(T)) damaged("an array of " + std::to_string(n) +
+                                                        " elements is longer than its event");
+    std::vector<T> a(n);
+    std::memcpy(a.data(), block_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
     return a;
   }
-  bool at_end() { return f_.peek() == std::char_traits<char>::eof(); }
+  bool at_end() const { return offset_ >= size_; }
+  /// What is left after the last event the run asked for ("" when nothing).
+  std::string unread() const {
+    if (at_end()) return "";
+    return file_ + " has " + std::to_string(size_ - offset_) + " bytes from offset " +
+           std::to_string(offset_) + " that the replayed run did not ask for (appended, or " +
+           "another run's)";
+  }
+  const std::string& id() const { return id_; }
   /// The next event must be `kind` (the call being replayed); rethrows a recorded failure.
   void expect(std::uint8_t kind) {
+    if (pos_ != block_.size())
+      damaged(std::to_string(block_.size() - pos_) + " bytes of the event were not read");
     if (at_end()) {
       throw std::runtime_error(std::string("replay: the pipeline called ") + kind_name(kind) +
                                " after the end of " + file_ + " (" + std::to_string(events_) +
                                " events): the replay asks for more than the run did");
     }
-    const auto k = get<std::uint8_t>();
-    const auto ok = get<std::uint8_t>();
+    block_offset_ = offset_;
     ++events_;
+    char head[6];
+    if (size_ - offset_ < 10 || !f_.read(head, sizeof head))
+      truncated("its block header");
+    std::uint32_t n = 0;
+    std::memcpy(&n, head + 2, sizeof n);
+    if (n > kMaxBlock || n > size_ - offset_ - 10)
+      truncated("a block of " + std::to_string(n) + " bytes");
+    block_.resize(n);
+    std::uint32_t stored = 0;
+    if (!f_.read(block_.data(), static_cast<std::streamsize>(n)) ||
+        !f_.read(reinterpret_cast<char*>(&stored), sizeof stored))
+      truncated("its block");
+    uLong crc = crc32(0L, Z_NULL, 0);
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(head), 6);
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(block_.data()), static_cast<uInt>(n));
+    if (static_cast<std::uint32_t>(crc) != stored) damaged("checksum mismatch");
+    offset_ += 10 + std::uint64_t{n};
+    pos_ = 0;
+    const auto k = static_cast<std::uint8_t>(head[0]);
+    const auto ok = static_cast<std::uint8_t>(head[1]);
     if (k != kind) {
       throw std::runtime_error(std::string("replay: event ") + std::to_string(events_) + " of " +
                                file_ + ": the pipeline called " + kind_name(kind) +
@@ -213,9 +316,31 @@ class In {
   }
 
  private:
+  [[noreturn]] void truncated(const std::string& what) const {
+    throw std::runtime_error("replay: " + file_ + " is truncated at offset " +
+                             std::to_string(block_offset_) + " (event " +
+                             std::to_string(events_) + "): " + what + " runs past its end (" +
+                             std::to_string(size_) + " bytes)");
+  }
+  [[noreturn]] void damaged(const std::string& what) const {
+    throw std::runtime_error("replay: " + file_ + " is damaged at offset " +
+                             std::to_string(block_offset_) + " (event " +
+                             std::to_string(events_) + "): " + what);
+  }
+  void need(std::size_t bytes, const char* what) const {
+    if (bytes > block_.size() - pos_)
+      damaged(std::string(what) + " runs past the end of its event (" + block_size_text() +
+              ")");
+  }
+  std::string block_size_text() const { return std::to_string(block_.size()) + " bytes"; }
+
   std::string file_;
   std::ifstream f_;
+  std::uint64_t size_ = 0, offset_ = 0, block_offset_ = 0;
+  std::string block_;
+  std::size_t pos_ = 0;
   std::size_t events_ = 0;
+  std::string id_;
 };
 
 void put_sample(Out& o, const hal::RigidBodySample& s) {
@@ -286,8 +411,9 @@ void recorded_void(Out& o, std::uint8_t kind, F&& call) {
 
 class RecordingTracker final : public hal::Tracker {
  public:
-  RecordingTracker(std::unique_ptr<hal::Tracker> inner, const std::string& file)
-      : inner_(std::move(inner)), out_(std::make_shared<Out>(file)) {
+  RecordingTracker(std::unique_ptr<hal::Tracker> inner, const std::string& file,
+                   const std::string& id)
+      : inner_(std::move(inner)), out_(std::make_shared<Out>(file, id)) {
     out_->begin(kBodyNames);
     out_->strings(inner_->body_names());
     out_->begin(kRate);
@@ -323,7 +449,8 @@ class RecordingTracker final : public hal::Tracker {
 
 class ReplayTracker final : public hal::Tracker {
  public:
-  explicit ReplayTracker(const std::string& file) : in_(std::make_shared<In>(file)) {
+  ReplayTracker(const std::string& file, const std::string& id)
+      : in_(std::make_shared<In>(file, id)) {
     in_->expect(kBodyNames);
     names_ = in_->strings();
     in_->expect(kRate);
@@ -347,6 +474,7 @@ class ReplayTracker final : public hal::Tracker {
   }
   void start_recording() override { in_->expect(kStartRecording); }
   std::shared_ptr<In> in_shared() const { return in_; }
+  const In& in() const { return *in_; }
 
  private:
   std::shared_ptr<In> in_;
@@ -358,8 +486,9 @@ class ReplayTracker final : public hal::Tracker {
 
 class RecordingCamera final : public hal::DepthCamera {
  public:
-  RecordingCamera(std::unique_ptr<hal::DepthCamera> inner, const std::string& file)
-      : inner_(std::move(inner)), out_(file) {
+  RecordingCamera(std::unique_ptr<hal::DepthCamera> inner, const std::string& file,
+                  const std::string& id)
+      : inner_(std::move(inner)), out_(file, id) {
     out_.begin(kIntrinsics);
     put_intrinsics(out_, inner_->intrinsics());
   }
@@ -384,11 +513,12 @@ class RecordingCamera final : public hal::DepthCamera {
 
 class ReplayCamera final : public hal::DepthCamera {
  public:
-  explicit ReplayCamera(const std::string& file) : in_(file) {
+  ReplayCamera(const std::string& file, const std::string& id) : in_(file, id) {
     in_.expect(kIntrinsics);
     K_ = get_intrinsics(in_);
   }
   hal::CameraIntrinsics intrinsics() const override { return K_; }
+  const In& in() const { return in_; }
   hal::DepthFrame capture() override {
     in_.expect(kCapture);
     hal::DepthFrame f;
@@ -420,8 +550,9 @@ void put_tool_traj(Out& o, const hal::ToolPoseTrajectory& t) {
 
 class RecordingRobot final : public hal::Robot {
  public:
-  RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file)
-      : inner_(std::move(inner)), out_(std::make_unique<Out>(file)) {
+  RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file,
+                 const std::string& id)
+      : inner_(std::move(inner)), out_(std::make_unique<Out>(file, id)) {
     out_->begin(kJointNames);
     out_->strings(inner_->joint_names());
     out_->begin(kLower);
@@ -509,7 +640,8 @@ class RecordingRobot final : public hal::Robot {
 
 class ReplayRobot final : public hal::Robot {
  public:
-  explicit ReplayRobot(const std::string& file) : in_(std::make_unique<In>(file)) {
+  ReplayRobot(const std::string& file, const std::string& id)
+      : in_(std::make_unique<In>(file, id)) {
     in_->expect(kJointNames);
     names_ = in_->strings();
     in_->expect(kLower);
@@ -585,6 +717,7 @@ class ReplayRobot final : public hal::Robot {
     return in_->get<std::uint8_t>() != 0;
   }
   void wait_motion_done() override { in_->expect(kWaitDone); }
+  const In& in() const { return *in_; }
 
  private:
   std::unique_ptr<In> in_;
@@ -599,16 +732,16 @@ RecordingFiles::RecordingFiles(const std::string& dir)
       robot((std::filesystem::path(dir) / "robot.rec").string()) {}
 
 std::unique_ptr<hal::Tracker> record_tracker(std::unique_ptr<hal::Tracker> inner,
-                                             const std::string& file) {
-  return std::make_unique<RecordingTracker>(std::move(inner), file);
+                                             const std::string& file, const std::string& id) {
+  return std::make_unique<RecordingTracker>(std::move(inner), file, id);
 }
 std::unique_ptr<hal::DepthCamera> record_camera(std::unique_ptr<hal::DepthCamera> inner,
-                                                const std::string& file) {
-  return std::make_unique<RecordingCamera>(std::move(inner), file);
+                                                const std::string& file, const std::string& id) {
+  return std::make_unique<RecordingCamera>(std::move(inner), file, id);
 }
 std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner,
-                                         const std::string& file) {
-  return std::make_unique<RecordingRobot>(std::move(inner), file);
+                                         const std::string& file, const std::string& id) {
+  return std::make_unique<RecordingRobot>(std::move(inner), file, id);
 }
 
 std::function<bool()> record_demonstration_done(hal::Tracker& t, std::function<bool()> done) {
@@ -623,14 +756,25 @@ std::function<bool()> record_demonstration_done(hal::Tracker& t, std::function<b
   };
 }
 
-std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file) {
-  return std::make_unique<ReplayTracker>(file);
+std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file, const std::string& id) {
+  return std::make_unique<ReplayTracker>(file, id);
 }
-std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file) {
-  return std::make_unique<ReplayCamera>(file);
+std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file, const std::string& id) {
+  return std::make_unique<ReplayCamera>(file, id);
 }
-std::unique_ptr<hal::Robot> replay_robot(const std::string& file) {
-  return std::make_unique<ReplayRobot>(file);
+std::unique_ptr<hal::Robot> replay_robot(const std::string& file, const std::string& id) {
+  return std::make_unique<ReplayRobot>(file, id);
+}
+
+void check_replay_finished(const hal::Tracker& t, const hal::DepthCamera& c, const hal::Robot& r) {
+  std::string left;
+  auto add = [&](const std::string& u) {
+    if (!u.empty()) left += (left.empty() ? "" : "; ") + u;
+  };
+  if (const auto* x = dynamic_cast<const ReplayTracker*>(&t)) add(x->in().unread());
+  if (const auto* x = dynamic_cast<const ReplayCamera*>(&c)) add(x->in().unread());
+  if (const auto* x = dynamic_cast<const ReplayRobot*>(&r)) add(x->in().unread());
+  if (!left.empty()) throw std::runtime_error("replay: " + left);
 }
 
 std::function<bool()> replay_demonstration_done(hal::Tracker& t) {

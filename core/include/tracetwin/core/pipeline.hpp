@@ -74,6 +74,8 @@ class PipelineObserver {
   virtual ~PipelineObserver() = default;
   virtual void stage_started(const std::string& /*stage*/) {}
   virtual void stage_finished(const std::string& /*stage*/, double /*seconds*/) {}
+  /// The stage threw: the run stops with its error (PipelineResult::error).
+  virtual void stage_failed(const std::string& /*stage*/) {}
   /// `run` is "test run" or "final run"; active while the robot moves along the path targets.
   virtual void on_path(const std::string& /*run*/, bool /*active*/) {}
 };

@@ -27,7 +27,8 @@ struct MotoRosSettings {
   int motion_port = simple_message::kMotionPort;  ///< `motion_port`
   int state_port = simple_message::kStatePort;    ///< `state_port`
   int group = 0;                                  ///< `group`: control group (0: R1)
-  double timeout_s = 5.0;              ///< `timeout_s`: connect, a reply, the first state message
+  double timeout_s = 5.0;  ///< `timeout_s`: connect, a reply, the first state message; a
+                           ///< point answered BUSY this long after it is due
   double point_period_s = 0.04;        ///< `point_period_ms`: streamed points of a planned move
   double busy_retry_s = 0.005;         ///< `busy_retry_ms`: wait before resending a BUSY point
   double settle_tolerance_rad = 2e-4;  ///< `settle_tolerance_mrad`: done within this
@@ -75,7 +76,8 @@ class MotoRosRobot final : public hal::Robot {
   simple_message::MotionReply request(const simple_message::Message& m, std::int32_t command,
                                       int sequence);
   void command(std::int32_t cmd);
-  /// Sends one point, resending while BUSY; returns the final reply.
+  /// Sends one point, resending while BUSY until timeout_s after the point is due; returns the
+  /// final reply.
   simple_message::MotionReply send_point(const simple_message::JointTrajPtFull& p);
   void stream(std::vector<simple_message::JointTrajPtFull> points);
   void join_stream();
@@ -94,6 +96,7 @@ class MotoRosRobot final : public hal::Robot {
   Eigen::VectorXd last_target_;
   bool traj_mode_ = false;
   double planned_s_ = 0.0;
+  double stream_start_wall_ = 0.0;  ///< wall time the trajectory's first point was sent
   std::atomic<std::uint64_t> busy_{0};
   int ctrl_sequence_ = 0;
 };

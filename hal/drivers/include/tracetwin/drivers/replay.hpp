@@ -21,21 +21,36 @@ struct RecordingFiles {
   explicit RecordingFiles(const std::string& dir);
 };
 
+/// Each file is checksummed per event and carries `recording_id`, the same in every file of
+/// one recording (files of different recordings are refused together).
 std::unique_ptr<hal::Tracker> record_tracker(std::unique_ptr<hal::Tracker> inner,
-                                             const std::string& file);
+                                             const std::string& file,
+                                             const std::string& recording_id);
 std::unique_ptr<hal::DepthCamera> record_camera(std::unique_ptr<hal::DepthCamera> inner,
-                                                const std::string& file);
+                                                const std::string& file,
+                                                const std::string& recording_id);
 std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner,
-                                         const std::string& file);
+                                         const std::string& file,
+                                         const std::string& recording_id);
 /// The end-of-demonstration callback, recorded in the tracker's stream (the tracker must come
 /// from record_tracker).
 std::function<bool()> record_demonstration_done(hal::Tracker& recording_tracker,
                                                 std::function<bool()> done);
 
-/// Throw std::runtime_error naming the file when it cannot be read or is not a recording.
-std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file);
-std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file);
-std::unique_ptr<hal::Robot> replay_robot(const std::string& file);
+/// Throw std::runtime_error naming the file when it cannot be read, is not a recording or
+/// belongs to another recording than `recording_id` (empty: any). A damaged or truncated event
+/// is an error naming the file, the offset and the event, when the replay reaches it.
+std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file,
+                                             const std::string& recording_id);
+std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file,
+                                                const std::string& recording_id);
+std::unique_ptr<hal::Robot> replay_robot(const std::string& file,
+                                         const std::string& recording_id);
+/// After a replayed run: throws when any replay device has events the run did not ask for
+/// (bytes appended to a file, or a longer run's recording), naming the file and offset.
+/// Devices that are not replays are ignored.
+void check_replay_finished(const hal::Tracker& tracker, const hal::DepthCamera& camera,
+                           const hal::Robot& robot);
 /// The recorded end-of-demonstration answers (from a replay_tracker), for a run recorded with
 /// such a callback (the twin); a real cell's run taught by the recording flag had none.
 std::function<bool()> replay_demonstration_done(hal::Tracker& replay_tracker);

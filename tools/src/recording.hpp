@@ -1,0 +1,42 @@
+// A recording folder (`run --record DIR`) besides the device streams: run.txt (format, the
+// recording's id, the scenario file and a hash of its content, the overrides, twin or real),
+// scenario.yaml (the scenario's text as recorded) and, in the twin, truth.rec (the evaluator's
+// ground truth). A replay refuses a folder whose pieces do not belong together.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "evaluate.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+
+namespace tracetwin::tools {
+
+/// 64-bit FNV-1a of `text`, as 16 hex digits: the scenario's content hash.
+std::string content_hash(const std::string& text);
+
+/// The scenario a recording was made with, and what ties the folder's files together.
+struct RecordedRun {
+  std::string id;        ///< every stream and the truth carry it
+  std::string scenario;  ///< the scenario file (absolute)
+  std::string scenario_hash;
+  std::vector<std::string> overrides;
+  bool twin = false;
+};
+/// Reads DIR/run.txt and checks that the scenario file still has the recorded content
+/// (an edited scenario is refused, naming both hashes). Throws std::runtime_error.
+RecordedRun read_recorded_run(const std::string& dir);
+/// Starts a recording in DIR: a fresh id, run.txt and scenario.yaml.
+RecordedRun begin_recording(const std::string& dir, const std::string& scenario_file,
+                            const std::vector<std::string>& overrides, bool twin);
+
+/// truth.rec: the true curve before and after a move, and the true TCP of each run.
+void write_truth(const std::string& file, const std::string& recording_id,
+                 const sim::TaskCurve& curve, const sim::TaskCurve& curve_now,
+                 const TruthRecorder& rec);
+/// Refuses another recording's truth, a damaged or truncated file and appended bytes.
+void read_truth(const std::string& file, const std::string& recording_id, sim::TaskCurve& curve,
+                sim::TaskCurve& curve_now, TruthRecorder& rec);
+
+}  // namespace tracetwin::tools
