@@ -172,6 +172,11 @@ add_test(NAME record_replay_reproduces_the_run
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/record_replay
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/record_replay.cmake)
+# No false pass: an unreachable controller, stale outputs, a name that is a path.
+add_test(NAME run_never_a_false_pass
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DSRC=${TRACETWIN_SOURCE_DIR}
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/false_pass
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/false_pass.cmake)
 # The hardware configs validate without any device.
 foreach(cfg real_cell loopback)
   add_test(NAME cli_check_hardware_${cfg}

@@ -1,13 +1,18 @@
 # `tracetwin run --record` then `run --replay`: the replay's report metrics equal the recorded
 # run's exactly; a cut recording is an error (exit 2) that names the file.
 file(REMOVE_RECURSE ${OUT})
-# The exit codes are compared: the wall-time bound (compute_seconds, which a loaded machine can
-# miss on one run and not the other) is lifted; the replay carries the recording's overrides.
+# The exit codes are compared; the replay carries the recording's overrides. A compute budget
+# no machine meets changes no exit: wall time is reported, never a verdict.
 execute_process(COMMAND ${EXE} run ${SCENARIO} --record ${OUT}/rec --out ${OUT}/recorded
-                        --set expect.compute_seconds=600
+                        --set expect.compute_seconds=0.001
                 RESULT_VARIABLE rc ERROR_VARIABLE err)
-if(NOT (rc EQUAL 0 OR rc EQUAL 1))
-  message(FATAL_ERROR "recording run: exit ${rc}\n${err}")
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "recording run: exit ${rc} (a 1 ms compute budget must not fail it)\n${err}")
+endif()
+file(READ ${OUT}/recorded/report.json a)
+string(JSON timing GET "${a}" timing 0)
+if(NOT timing MATCHES "not a verdict")
+  message(FATAL_ERROR "report.json does not report the compute time over its budget: ${timing}")
 endif()
 execute_process(COMMAND ${EXE} run --replay ${OUT}/rec --out ${OUT}/replayed
                 RESULT_VARIABLE rc2 ERROR_VARIABLE err2)
@@ -41,3 +46,67 @@ if(NOT rc3 EQUAL 2 OR NOT err3 MATCHES "tracker.rec is truncated")
   message(FATAL_ERROR "a cut recording: exit ${rc3} (expected 2) and\n${err3}")
 endif()
 message("a cut recording stops the replay with: ${err3}")
+
+# Each damage is exit 2, a report that does not pass, and an error naming the cause.
+function(replay_must_fail name expect)
+  execute_process(COMMAND ${EXE} run --replay ${OUT}/${name} --out ${OUT}/${name}_out
+                  RESULT_VARIABLE r ERROR_VARIABLE e)
+  if(NOT r EQUAL 2 OR NOT e MATCHES "${expect}")
+    message(FATAL_ERROR "${name}: exit ${r} (expected 2) and no '${expect}' in\n${e}")
+  endif()
+  if(EXISTS ${OUT}/${name}_out/report.json)
+    file(READ ${OUT}/${name}_out/report.json j)
+    string(JSON p GET "${j}" pass)
+    if(p)
+      message(FATAL_ERROR "${name}: the report says pass")
+    endif()
+  endif()
+  if(EXISTS ${OUT}/${name}_out/TT_FINAL.JBI)
+    message(FATAL_ERROR "${name}: a failed replay wrote a program")
+  endif()
+  message("${name}: ${e}")
+endfunction()
+# The camera stream cut short by 100 kB.
+file(COPY ${OUT}/rec/ DESTINATION ${OUT}/short)
+file(SIZE ${OUT}/short/camera.rec csize)
+math(EXPR cut "${csize} - 100000")
+execute_process(COMMAND truncate -s ${cut} ${OUT}/short/camera.rec)
+replay_must_fail(short "camera.rec is truncated at offset")
+# One byte flipped in the middle of the tracker stream.
+file(COPY ${OUT}/rec/ DESTINATION ${OUT}/flipped)
+file(SIZE ${OUT}/flipped/tracker.rec tsize)
+math(EXPR mid "${tsize} / 2")
+execute_process(COMMAND python3 -c "import sys; f=open(sys.argv[1],'r+b'); f.seek(int(sys.argv[2])); b=f.read(1); f.seek(int(sys.argv[2])); f.write(bytes([b[0]^1]))" ${OUT}/flipped/tracker.rec ${mid})
+replay_must_fail(flipped "tracker.rec is damaged at offset .*checksum mismatch")
+# Bytes appended to the robot stream.
+file(COPY ${OUT}/rec/ DESTINATION ${OUT}/appended)
+file(APPEND ${OUT}/appended/robot.rec "tail")
+replay_must_fail(appended "robot.rec has 4 bytes from offset .* did not ask for")
+# The truth of another recording (a short one: its robot controller cannot be reached).
+execute_process(COMMAND ${EXE} run ${SCENARIO} --record ${OUT}/other --out ${OUT}/other_out
+                        --set "devices.robot={driver: motoros, motion_port: 9, state_port: 9, timeout_s: 0.5}"
+                RESULT_VARIABLE ro ERROR_VARIABLE eo)
+if(NOT ro EQUAL 2)
+  message(FATAL_ERROR "the unreachable controller's run: exit ${ro}\n${eo}")
+endif()
+file(COPY ${OUT}/rec/ DESTINATION ${OUT}/swapped)
+file(COPY ${OUT}/other/truth.rec DESTINATION ${OUT}/swapped)
+replay_must_fail(swapped "truth.rec is the truth of recording")
+# The scenario edited after recording: a copy of it (beside a link to the models it names),
+# recorded, then changed.
+get_filename_component(sdir ${SCENARIO} DIRECTORY)
+file(MAKE_DIRECTORY ${OUT}/tree/scenarios)
+file(CREATE_LINK ${sdir}/../models ${OUT}/tree/models SYMBOLIC)
+set(copy ${OUT}/tree/scenarios/edited.yaml)
+file(READ ${SCENARIO} text)
+file(WRITE ${copy} "${text}")
+execute_process(COMMAND ${EXE} run ${copy} --record ${OUT}/edited --out ${OUT}/edited_rec
+                        --set "devices.robot={driver: motoros, motion_port: 9, state_port: 9, timeout_s: 0.5}"
+                RESULT_VARIABLE re)
+file(APPEND ${copy} "# edited after recording\n")
+execute_process(COMMAND ${EXE} run --replay ${OUT}/edited --out ${OUT}/edited_out
+                RESULT_VARIABLE r ERROR_VARIABLE e)
+if(NOT r EQUAL 2 OR NOT e MATCHES "has changed since it was recorded")
+  message(FATAL_ERROR "edited scenario: exit ${r}\n${e}")
+endif()
+message("edited: ${e}")

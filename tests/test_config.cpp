@@ -155,3 +155,51 @@ TEST(Scenario, MissingDevicesAndDriversAreReported) {
   auto s3 = tracetwin::hal::load_scenario(file, {"seed=-4"});
   EXPECT_FALSE(s3.diagnostics()->empty());
 }
+
+TEST(Config, ADuplicateKeyOrSectionNamesBothLines) {
+  // yaml-cpp keeps both and a lookup returns one: the second pipeline: was never validated.
+  std::shared_ptr<ConfigDiagnostics> d;
+  try {
+    parse("pipeline:\n  resample_mm: 1\nseed: 3\npipeline:\n  resample_mm: -5\n", d);
+    FAIL() << "a duplicate section was accepted";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.issues().size(), 1u);
+    EXPECT_EQ(e.issues()[0].file, "test.yaml");
+    EXPECT_EQ(e.issues()[0].line, 4);
+    EXPECT_NE(e.issues()[0].message.find("already given on line 1"), std::string::npos)
+        << e.what();
+  }
+  try {
+    parse("a:\n  k: 1\n  j: 2\n  k: 3\n", d);
+    FAIL() << "a duplicate key was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.yaml:4:3: k: duplicate key: already given on line 2"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Config, AComplexKeyIsAnErrorNamingTheFile) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  try {
+    parse("? [a, b]\n: 1\n", d);
+    FAIL() << "a list as a key was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.yaml:1:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("a key must be a plain name"), std::string::npos);
+  }
+}
+
+TEST(Config, AScenarioNameIsANameNotAPath) {
+  for (const char* bad : {"../x", "a/b", ".hidden", "", "with space"}) {
+    try {
+      const auto sc = tracetwin::hal::load_scenario(TRACETWIN_TEST_DATA "/valid.yaml",
+                                                    {std::string("name=\"") + bad + "\""});
+      sc.root.diagnostics()->throw_if_any();
+      FAIL() << "name '" << bad << "' accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("name: expected a name"), std::string::npos)
+          << e.what();
+    }
+  }
+}

@@ -736,7 +736,7 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     if (error.empty()) error = e.what();
     else error += "; and the report could not be written: " + std::string(e.what());
   }
-  std::cerr << "tracetwin: run stopped in " << phase << ": " << error << "\n";
+  std::cerr << "tracetwin: run stopped (" << phase << "): " << error << "\n";
   return 2;
 }
 
