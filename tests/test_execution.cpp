@@ -411,3 +411,36 @@ TEST(LocalCorrection, ACornerDoesNotDiluteTheErrorAcrossTheNextLeg) {
               err.norm() * 1e3);
   EXPECT_LT(worst, 0.05e-3);
 }
+
+TEST(RobotCalibration, AResidualNoWorkingCellLeavesStopsTheCalibration) {
+  // The same recording with one tracker sample 77 mm off (a swapped body, a knocked camera),
+  // and one with a non-finite sample: each stops with the residual and the bound named.
+  Cell c(exact());
+  const Isometry3d centre = sim::tool_down_flange_target(*c.robot, Vector3d(0.6, 0.0, 0.5));
+  const auto plan =
+      core::plan_calibration_poses(*c.robot, centre, 12, 0.12, 25.0 * M_PI / 180.0, 3);
+  auto rec = core::record_calibration(*c.robot, *c.tracker, plan, "tool", 0.25);
+  const core::RobotTrackerCalibration good = core::calibrate_robot_tracker(rec.A, rec.B);
+  EXPECT_NO_THROW(core::check_calibration_residual(good, core::kCalibrationMaxRms));
+  EXPECT_LT(good.rms_position_m, 0.1 * core::kCalibrationMaxRms);
+  auto far = rec;
+  far.B[4].translation() += Vector3d(0.077, 0.0, 0.0);
+  try {
+    core::check_calibration_residual(core::calibrate_robot_tracker(far.A, far.B),
+                                     core::kCalibrationMaxRms);
+    FAIL() << "a 77 mm outlier passed";
+  } catch (const core::StageError& e) {
+    EXPECT_EQ(e.stage(), "robot calibration");
+    EXPECT_NE(std::string(e.what()).find("more than the 5 mm"), std::string::npos) << e.what();
+  }
+  auto nan = rec;
+  nan.B[2].translation().x() = std::nan("");
+  bool stopped = false;
+  try {
+    core::check_calibration_residual(core::calibrate_robot_tracker(nan.A, nan.B),
+                                     core::kCalibrationMaxRms);
+  } catch (const core::StageError&) {
+    stopped = true;
+  }
+  EXPECT_TRUE(stopped) << "a non-finite tracker sample passed the calibration";
+}

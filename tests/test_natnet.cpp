@@ -2,6 +2,7 @@
 // end over loopback, fed by the simulated tracker (REFERENCE.md §5).
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -345,4 +346,32 @@ TEST(NatNetDriver, MulticastStreamOverLoopback) {
                 2e-7);
     }
   }
+}
+
+TEST(NatNetDriver, ANonFiniteOrFarPoseIsNotValid) {
+  // A server that marks NaN and -5.9e39 mm positions valid: the driver does not believe it.
+  Loopback l(kV41, false);
+  std::thread serve([&] {
+    while (!l.stop) l.server->poll(0.01);
+  });
+  NatNetTracker client(client_for(l, false));
+  l.stop = true;
+  serve.join();
+  UdpSocket sender("127.0.0.1", 0);
+  const Endpoint to = endpoint("127.0.0.1", client.local_port());
+  natnet::FrameOfData raw = to_natnet(l.tracker->next_frame());
+  ASSERT_FALSE(raw.rigid_bodies.empty());
+  ASSERT_TRUE(raw.rigid_bodies[0].tracking_valid());
+  const float bad[] = {std::numeric_limits<float>::quiet_NaN(), -5.9e36f};
+  for (float v : bad) {
+    natnet::FrameOfData f = raw;
+    f.rigid_bodies[0].position[1] = v;
+    sender.send_to(to, natnet::pack(natnet::kFrameOfData, natnet::encode_frame(f, kV41)));
+  }
+  for (int k = 0; k < 2; ++k) {
+    const hal::TrackerFrame f = client.next_frame();
+    ASSERT_EQ(f.bodies.size(), 2u);
+    EXPECT_FALSE(f.bodies[0].valid) << "frame " << k;
+  }
+  EXPECT_EQ(client.stats().implausible, 2u);
 }

@@ -267,13 +267,28 @@ CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker
   return rec;
 }
 
+void check_calibration_residual(const RobotTrackerCalibration& c, double max_rms_m) {
+  if (std::isfinite(c.max_position_m) && std::isfinite(c.rms_rotation_rad) &&
+      c.rms_position_m <= max_rms_m)
+    return;
+  std::ostringstream m;
+  m << "the residual is " << c.rms_position_m * 1e3 << " mm RMS (max " << c.max_position_m * 1e3
+    << " mm) over " << c.position_residuals_m.size() << " poses, more than the "
+    << max_rms_m * 1e3
+    << " mm a working cell leaves (the robot's absolute error plus the tracker's noise): "
+       "the tracked body is not the one on the flange, the tracker moved, or its data is wrong";
+  throw StageError("robot calibration", m.str());
+}
+
 RobotTrackerCalibration calibrate_robot_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                                  const std::string& body, int n, double spread_m,
-                                                 double tilt_rad, std::uint64_t seed) {
+                                                 double tilt_rad, std::uint64_t seed,
+                                                 double max_rms_m) {
   const Isometry3d home = robot.flange_pose();
   const auto plan = plan_calibration_poses(robot, home, n, spread_m, tilt_rad, seed);
   const auto rec = record_calibration(robot, tracker, plan, body, 0.25);
   const RobotTrackerCalibration c = calibrate_robot_tracker(rec.A, rec.B);
+  check_calibration_residual(c, max_rms_m);
   hal::ToolPoseWaypoint w;
   w.pose = home;
   w.motion = hal::MotionType::Joint;

@@ -28,6 +28,18 @@ constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
 
+// A sample the tracker marks valid must have a finite pose: NaN or inf from a device (or a
+// damaged recording) is a fault that would otherwise reach the robot program.
+const hal::RigidBodySample& plausible(const hal::RigidBodySample& s, const std::string& stage) {
+  if (s.valid && !s.pose.matrix().allFinite()) {
+    std::ostringstream m;
+    m << "the tracker marked a non-finite pose of '" << s.name << "' valid at t = " << s.time_s
+      << " s (position " << s.pose.translation().transpose() << ")";
+    throw StageError(stage, m.str());
+  }
+  return s;
+}
+
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
   p.reserve(T.size());
@@ -86,6 +98,8 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
       1e-3 * robot.number("spread_mm", 1e3 * s.calibration_spread_m, 1.0, 2000.0);
   s.calibration_tilt_rad =
       M_PI / 180.0 * robot.number("tilt_deg", 180.0 / M_PI * s.calibration_tilt_rad, 0.0, 90.0);
+  s.calibration_max_rms_m =
+      1e-3 * robot.number("max_rms_mm", 1e3 * s.calibration_max_rms_m, 0.01, 100.0);
   robot.finish();
   auto sc = c.section("scanner");
   const std::string sfile = sc.has("file") ? sc.existing_file("file", "") : "";
@@ -146,7 +160,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   frames.T_flange_tcp = setup_.T_flange_tcp;
   const Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
   auto measure_work = [&](const std::string& stage_name) -> Isometry3d {
-    const hal::RigidBodySample s = tracker_.measure(setup_.work_body, kWorkMeasureSeconds);
+    const hal::RigidBodySample s =
+        plausible(tracker_.measure(setup_.work_body, kWorkMeasureSeconds), stage_name);
     note_time(s.time_s);
     if (!s.valid) {
       throw StageError(stage_name,
@@ -176,7 +191,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     robot_.start(hal::ToolPoseTrajectory(t.begin(), t.begin() + static_cast<long>(first) + 1));
     robot_.wait_motion_done();
     auto rest = [&]() -> Vector3d {
-      const hal::RigidBodySample s = tracker_.measure(setup_.tool_body, 0.2);
+      const hal::RigidBodySample s = plausible(tracker_.measure(setup_.tool_body, 0.2), run);
       note_time(s.time_s);
       if (!s.valid) {
         throw StageError(run, "the tracker does not see the tool body '" + setup_.tool_body +
@@ -204,7 +219,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
                                   std::to_string(f.time_s - started) + " s (" +
                                   std::to_string(budget) + " s allowed): stalled");
       }
-      const auto& tool = f.body(setup_.tool_body);
+      const auto& tool = plausible(f.body(setup_.tool_body), run);
       if (tool.valid) rec.measured.push_back((tool.pose * T_body_tcp).translation());
     }
     obs.on_path(run, false);
@@ -231,7 +246,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       stage("robot calibration", false, [&] {
         r.robot_calibration = calibrate_robot_in_place(
             robot_, tracker_, setup_.tool_body, setup_.calibration_poses,
-            setup_.calibration_spread_m, setup_.calibration_tilt_rad, setup_.seed);
+            setup_.calibration_spread_m, setup_.calibration_tilt_rad, setup_.seed,
+            setup_.calibration_max_rms_m);
       });
     }
     frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
@@ -257,7 +273,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           while (!demonstration_done()) {
             const hal::TrackerFrame f = tracker_.next_frame();
             note_time(f.time_s);
-            r.pen.push_back(f.body(setup_.pen_body));
+            r.pen.push_back(plausible(f.body(setup_.pen_body), "teach"));
           }
         } else {
           // A real cell: the tracking system records a take; the demonstration is the frames
@@ -275,7 +291,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             if (first < 0.0) first = f.time_s;
             if (f.recording) {
               began = true;
-              r.pen.push_back(f.body(setup_.pen_body));
+              r.pen.push_back(plausible(f.body(setup_.pen_body), "teach"));
             } else if (began) {
               break;
             } else if (f.time_s - first > kRecordingStartTimeout) {

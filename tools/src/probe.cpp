@@ -263,6 +263,7 @@ int calibrate_robot(const LoadedScenario& ls, int poses, const std::string& out_
                                                  ls.scenario.seed);
   const auto rec = core::record_calibration(*robot, *tracker, plan, "tool", 0.25);
   const core::RobotTrackerCalibration c = core::calibrate_robot_tracker(rec.A, rec.B);
+  core::check_calibration_residual(c, ls.setup.calibration_max_rms_m);
   const std::string yaml = core::robot_calibration_yaml(c);
   std::filesystem::create_directories(std::filesystem::path(out_file).parent_path());
   std::ofstream f(out_file);
@@ -293,7 +294,7 @@ int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
   } else {
     cal = core::calibrate_robot_in_place(*robot, *tracker, setup.tool_body, setup.calibration_poses,
                                          setup.calibration_spread_m, setup.calibration_tilt_rad,
-                                         setup.seed);
+                                         setup.seed, setup.calibration_max_rms_m);
   }
   // The operator indicates the features: traces the corner's edges with the pen.
   const sim::GroundTruth truth(world);

@@ -38,6 +38,7 @@ NatNetSettings load_natnet_settings(hal::ConfigSection s) {
   n.timeout_s = s.number("timeout_s", n.timeout_s, 0.01, 600.0);
   n.keepalive_s = s.number("keepalive_s", n.keepalive_s, 0.01, 60.0);
   n.max_backlog_s = s.number("max_backlog_s", n.max_backlog_s, 0.0, 60.0);
+  n.volume_radius_m = 1e-3 * s.number("volume_radius_mm", 1e3 * n.volume_radius_m, 100.0, 1e6);
   n.left_handed = s.boolean("left_handed", n.left_handed);
   if (s.has("bodies")) {
     n.bodies.clear();
@@ -191,8 +192,14 @@ hal::TrackerFrame NatNetTracker::convert(const natnet::FrameOfData& raw) const {
       if (!rb.tracking_valid()) break;  // the pose is meaningless without the valid bit
       const Eigen::Quaterniond q(rb.quat[3], rb.quat[0], rb.quat[1], rb.quat[2]);
       if (!(q.norm() > 0.5)) break;
+      const Eigen::Vector3d p(rb.position[0], rb.position[1], rb.position[2]);
+      // A pose no tracked body can have (NaN, 1e39 m) is a fault, not a measurement.
+      if (!p.allFinite() || !q.coeffs().allFinite() || !(p.norm() <= settings_.volume_radius_m)) {
+        ++implausible_;
+        break;
+      }
       smp.pose.linear() = q.normalized().toRotationMatrix();
-      smp.pose.translation() = Eigen::Vector3d(rb.position[0], rb.position[1], rb.position[2]);
+      smp.pose.translation() = p;
       smp.valid = true;
       smp.mean_marker_error_m = rb.mean_error;
       break;
@@ -254,7 +261,9 @@ std::optional<natnet::Message> NatNetTracker::receive(UdpSocket& s, double timeo
 
 NatNetStats NatNetTracker::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return stats_;
+  NatNetStats s = stats_;
+  s.implausible = implausible_;
+  return s;
 }
 
 hal::TrackerFrame NatNetTracker::next_frame() {

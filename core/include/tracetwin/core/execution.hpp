@@ -44,6 +44,15 @@ struct RobotTrackerCalibration {
   double rms_position_m = 0.0, max_position_m = 0.0;
   double rms_rotation_rad = 0.0, max_rotation_rad = 0.0;
 };
+/// The largest RMS position residual of a robot–tracker calibration that a working cell can
+/// leave: the residual of Y·A·X = B is the robot's absolute position error over the poses plus
+/// the tracker's noise, and an uncalibrated industrial robot is within 1–5 mm over its
+/// workspace (thesis §3.4; REFERENCE.md §8). More means a wrong body, a tracker that moved,
+/// or damaged data.
+constexpr double kCalibrationMaxRms = 5e-3;
+/// Throws StageError("robot calibration") naming the residual and the bound when
+/// c.rms_position_m > max_rms_m or any residual is not finite.
+void check_calibration_residual(const RobotTrackerCalibration& c, double max_rms_m);
 /// Throws StageError("robot calibration") with fewer than 3 poses or degenerate motions.
 RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Eigen::Isometry3d>& A,
                                                 const std::vector<Eigen::Isometry3d>& B);
@@ -78,9 +87,12 @@ CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker
 /// The whole calibration run from where the robot stands: `n` poses planned around its current
 /// flange pose (plan_calibration_poses), recorded (record_calibration, 0.25 s per pose),
 /// solved (calibrate_robot_tracker), and a MOVJ back to the start.
+/// Throws StageError("robot calibration") when the residual's RMS exceeds max_rms_m (or is
+/// not finite), before anything uses the result.
 RobotTrackerCalibration calibrate_robot_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                                  const std::string& body, int n, double spread_m,
-                                                 double tilt_rad, std::uint64_t seed);
+                                                 double tilt_rad, std::uint64_t seed,
+                                                 double max_rms_m = kCalibrationMaxRms);
 
 /// Program generation (`pipeline.program`).
 struct ProgramParams {

@@ -37,6 +37,8 @@ struct PipelineSetup {
   std::optional<RobotTrackerCalibration> robot_calibration;
   int calibration_poses = 20;
   double calibration_spread_m = 0.12, calibration_tilt_rad = 25.0 * M_PI / 180.0;
+  /// `calibration.robot.max_rms_mm`: the calibration stops above this residual RMS.
+  double calibration_max_rms_m = kCalibrationMaxRms;
   std::uint64_t seed = 1;  ///< calibration pose draw
   ScannerCalibration scanner;
   bool contact_task = true;            ///< contact frames (§6.6) or non-contact

@@ -43,6 +43,10 @@ struct NatNetSettings {
   /// `left_handed`: the stream is left-handed (old Tracking Tools, thesis §4.1): z and the
   /// quaternion's z and w are negated on the way in.
   bool left_handed = false;
+  /// `volume_radius_mm`: a rigid body farther than this from the tracking origin, or with a
+  /// non-finite pose, is implausible and not valid (counted in implausible()). The default is
+  /// beyond any room-sized capture volume; set your volume's size for a tighter check.
+  double volume_radius_m = 30.0;
   std::vector<NatNetBody> bodies = {
       {"pen", "pen"}, {"tool", "tool"}, {"scanner", "scanner"}, {"work", "work"}};
 };
@@ -63,6 +67,7 @@ struct NatNetStats {
   std::uint64_t rejected = 0;  ///< packets that failed to decode (truncated, oversized, ...)
   std::uint64_t other = 0;     ///< other messages received
   std::uint64_t skipped = 0;   ///< stale frames dropped after the client fell behind
+  std::uint64_t implausible = 0;  ///< body poses not finite or outside volume_radius_mm
   std::string last_error;      ///< why the last rejected packet was rejected
 };
 
@@ -105,6 +110,7 @@ class NatNetTracker final : public hal::Tracker {
   std::unique_ptr<UdpSocket> command_, data_;
   natnet::ServerInfo info_;
   std::map<std::string, int> ids_;  // pipeline name → streaming id
+  mutable std::atomic<std::uint64_t> implausible_{0};
   natnet::FrameOfData last_;
   mutable std::mutex mutex_;  // guards what the receiver thread fills
   std::condition_variable arrived_;
