@@ -39,6 +39,37 @@ add_test(NAME cli_check_bad_override
                  -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/valid.yaml\;--set\;pipeline.resample_mm=abc
                  -DEXPECT_RC=2 -DEXPECT_OUT=--set: pipeline.resample_mm: expected a number
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# A second pipeline: section is an error naming both lines (yaml-cpp would keep one silently).
+add_test(NAME cli_check_duplicate_section
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=check\;${CMAKE_CURRENT_SOURCE_DIR}/data/duplicate_section.yaml
+                 -DEXPECT_RC=2 -DEXPECT_OUT=duplicate_section.yaml:15:1: pipeline: duplicate key: already given on line 13
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# A given path 1e9 mm long: check refuses it (run exhausted memory) ...
+add_test(NAME cli_check_far_given_path
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=check|${TRACETWIN_SOURCE_DIR}/scenarios/two_segment_test_path.yaml|--set|calibration.given_path.waypoints=[{xyz_mm: [0,0,100]}, {xyz_mm: [1e9,0,100]}]"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=more than 100000 targets"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# ... and a waypoint beyond the arm's reach where the cell places the work body.
+add_test(NAME cli_check_given_path_out_of_reach
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=check|${TRACETWIN_SOURCE_DIR}/scenarios/two_segment_test_path.yaml|--set|calibration.given_path.waypoints=[{xyz_mm: [0,0,100]}, {xyz_mm: [1500,0,100]}]"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=waypoint 1 cannot be reached where the cell places the work body: beyond reach"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# Numeric options are parsed whole, with the option named.
+function(strict_option_test name expect)
+  string(REPLACE ";" "|" args "${ARGN}")
+  add_test(NAME cli_strict_option_${name}
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> "-DARGS_PIPE=${args}"
+                   -DEXPECT_RC=2 "-DEXPECT_OUT=${expect}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endfunction()
+strict_option_test(seed "--seed: expected a whole number, got '12abc'" run --seed 12abc)
+strict_option_test(seconds "--seconds: expected a number, got 'abc'" probe tracker --seconds abc)
+strict_option_test(poses "--poses: expected a whole number, got '1e11'" calibrate robot --poses 1e11)
+strict_option_test(speed "--speed: expected a number, got 'nan'" serve natnet --speed nan)
+strict_option_test(port "--port: expected a whole number, got 'abc'" serve natnet --port abc)
 # The main job on the default scenario: completes, writes the report, same seed = same metrics.
 add_test(NAME scenario_default_runs_and_repeats
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>

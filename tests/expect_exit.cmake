@@ -1,5 +1,9 @@
-# Runs EXE with ARGS (a ;-list) and checks its exit code and that EXPECT_OUT appears in its
+# Runs EXE with ARGS (a ;-list, or ARGS_PIPE) and checks its exit code and that EXPECT_OUT appears in its
 # combined output.
+# ARGS_PIPE: the arguments separated by '|' (for arguments that hold spaces or brackets).
+if(DEFINED ARGS_PIPE)
+  string(REPLACE "|" ";" ARGS "${ARGS_PIPE}")
+endif()
 execute_process(COMMAND ${EXE} ${ARGS} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 message("${out}${err}")
 if(NOT rc EQUAL EXPECT_RC)

@@ -25,6 +25,8 @@ constexpr double kDemonstrationTimeout = 900.0;
 // Joint margin a turn of the tool about its axis must gain over the first feasible turn to be
 // chosen instead (rad): 5°.
 constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
+// The most targets a given path may be sampled into.
+constexpr double kMaxGivenPathTargets = 1e5;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
 
@@ -123,6 +125,16 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
       w.finish();
     }
     if (s.given_path.size() < 2) g.error("waypoints", "expected at least two waypoints");
+    // Sampled every spacing_mm, the path becomes one target per sample: a bound keeps a wrong
+    // unit or a stray waypoint from exhausting memory (1e5 targets: 100 m at 1 mm).
+    double length = 0.0;
+    for (std::size_t k = 1; k < s.given_path.size(); ++k)
+      length += (s.given_path[k].translation() - s.given_path[k - 1].translation()).norm();
+    if (!(length / s.given_path_spacing_m <= kMaxGivenPathTargets))
+      g.error("waypoints", "the path is " + std::to_string(length) + " m long: at spacing_mm " +
+                               std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
+                               std::to_string(static_cast<long>(kMaxGivenPathTargets)) +
+                               " targets");
     g.finish();
   }
   s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);

@@ -1,6 +1,7 @@
 #include "wiring.hpp"
 
 #include "tracetwin/drivers/register.hpp"
+#include "tracetwin/hal/kinematics.hpp"
 
 namespace tracetwin::tools {
 
@@ -27,6 +28,30 @@ std::unique_ptr<Devices> make_devices(const LoadedScenario& ls, const DeviceWrap
   return d;
 }
 
+namespace {
+// A given path's waypoints must lie within the arm's reach where the cell places the work body:
+// a flange target farther from the shoulder than the links reach fails in every configuration.
+// (Joint limits depend on the configuration and are checked by the program stage.)
+void check_given_path_reach(const sim::World& world, const core::PipelineSetup& setup,
+                            hal::ConfigSection& calibration) {
+  if (setup.given_path.empty()) return;
+  const Eigen::Isometry3d T_world_work = world.body_pose(world.body_id("work"));
+  const Eigen::Isometry3d T_base_world = world.site_pose(world.site_id("base")).inverse();
+  const hal::SerialChain chain = hal::ia20_nominal();
+  const Eigen::VectorXd seed = Eigen::VectorXd::Zero(chain.dof());
+  for (std::size_t k = 0; k < setup.given_path.size(); ++k) {
+    const Eigen::Isometry3d flange =
+        T_base_world * T_world_work * setup.given_path[k] * setup.T_flange_tcp.inverse();
+    const hal::IkSolution ik = chain.inverse(flange, seed, hal::IkOptions{});
+    if (!ik.ok && ik.error.rfind("beyond reach", 0) == 0)
+      calibration.error("given_path", "waypoint " + std::to_string(k) +
+                                          " cannot be reached where the cell places the work "
+                                          "body: " +
+                                          ik.error);
+  }
+}
+}  // namespace
+
 LoadedScenario load_and_validate(const std::string& file, const std::vector<std::string>& overrides,
                                  const hal::DeviceRegistry& registry) {
   hal::Scenario s = hal::load_scenario(file, overrides);
@@ -43,7 +68,8 @@ LoadedScenario load_and_validate(const std::string& file, const std::vector<std:
   if (!has_cell) return out;
   // The model must load and the task curve must exist on the workpiece.
   try {
-    sim::make_world(out.cell, s.seed);
+    const auto world = sim::make_world(out.cell, s.seed);
+    check_given_path_reach(*world, out.setup, s.calibration);
   } catch (const std::invalid_argument& e) {
     s.cell.error("task", e.what());
   } catch (const std::exception& e) {
