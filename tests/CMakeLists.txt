@@ -169,8 +169,14 @@ target_link_libraries(test_scanning PRIVATE tracetwin_core)
 tracetwin_test(test_natnet test_natnet.cpp)
 target_link_libraries(test_natnet PRIVATE tracetwin_drivers tracetwin_sim)
 # The NatNet decoder under AddressSanitizer, briefly (a fixed seed: the same inputs each run).
+# The fuzz targets (ASan + UBSan), a bounded number of seeded inputs each (a few seconds).
 add_test(NAME fuzz_natnet_brief COMMAND fuzz_natnet --iterations 50000 --seed 1)
-set_tests_properties(fuzz_natnet_brief PROPERTIES PASS_REGULAR_EXPRESSION "no crash")
+add_test(NAME fuzz_simple_message_brief COMMAND fuzz_simple_message --iterations 100000 --seed 1)
+add_test(NAME fuzz_recording_brief COMMAND fuzz_recording --iterations 20000 --seed 1)
+add_test(NAME fuzz_scenario_brief COMMAND fuzz_scenario --iterations 5000 --seed 1
+         ${TRACETWIN_SOURCE_DIR}/scenarios ${CMAKE_CURRENT_SOURCE_DIR}/data)
+set_tests_properties(fuzz_natnet_brief fuzz_simple_message_brief fuzz_recording_brief
+                     fuzz_scenario_brief PROPERTIES PASS_REGULAR_EXPRESSION "no crash")
 
 tracetwin_test(test_motoros test_motoros.cpp)
 target_link_libraries(test_motoros PRIVATE tracetwin_cli)

@@ -22,7 +22,17 @@ DeviceConfig read_device(ConfigSection& devices, const std::string& kind) {
 
 Scenario load_scenario(const std::string& file, const std::vector<std::string>& overrides) {
   auto diagnostics = std::make_shared<ConfigDiagnostics>();
-  ConfigSection root = ConfigSection::load_file(file, diagnostics);
+  return read_scenario(ConfigSection::load_file(file, diagnostics), file, overrides);
+}
+
+Scenario parse_scenario(const std::string& text, const std::string& file,
+                        const std::vector<std::string>& overrides) {
+  auto diagnostics = std::make_shared<ConfigDiagnostics>();
+  return read_scenario(ConfigSection::load_string(text, file, diagnostics), file, overrides);
+}
+
+Scenario read_scenario(ConfigSection root, const std::string& file,
+                       const std::vector<std::string>& overrides) {
   for (const auto& o : overrides) root.apply_override(o);
 
   Scenario s;

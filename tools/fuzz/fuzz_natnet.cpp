@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz_driver.hpp"
 #include "tracetwin/drivers/natnet_protocol.hpp"
 
 using namespace tracetwin::drivers::natnet;
@@ -58,7 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
 #ifndef TRACETWIN_LIBFUZZER
 namespace {
-std::vector<std::vector<std::uint8_t>> seeds() {
+std::vector<tracetwin::fuzz::Bytes> seeds() {
   FrameOfData f;
   f.frame_number = 7;
   f.rigid_bodies.resize(3);
@@ -71,7 +72,7 @@ std::vector<std::vector<std::uint8_t>> seeds() {
   d.id = 2;
   d.markers.resize(3);
   md.rigid_bodies.push_back(d);
-  std::vector<std::vector<std::uint8_t>> out;
+  std::vector<tracetwin::fuzz::Bytes> out;
   for (const Version& v : kVersions) {
     out.push_back(pack(kFrameOfData, encode_frame(f, v)));
     out.push_back(pack(kModelDef, encode_model_def(md, v)));
@@ -86,61 +87,18 @@ std::vector<std::vector<std::uint8_t>> seeds() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::uint64_t iterations = 100000, seed = 1;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--iterations")
-      iterations = std::strtoull(argv[i + 1], nullptr, 10);
-    else if (a == "--seed")
-      seed = std::strtoull(argv[i + 1], nullptr, 10);
-    else {
-      std::fprintf(stderr, "usage: fuzz_natnet [--iterations N] [--seed S]\n");
-      return 2;
-    }
-  }
-  const auto corpus = seeds();
-  std::mt19937_64 rng(seed);
-  auto pick = [&](std::size_t n) {
-    return static_cast<std::size_t>(rng() % std::max<std::size_t>(1, n));
-  };
-  for (std::uint64_t it = 0; it < iterations; ++it) {
-    std::vector<std::uint8_t> p = corpus[pick(corpus.size())];
-    const int edits = 1 + static_cast<int>(pick(4));
-    for (int e = 0; e < edits; ++e) {
-      switch (pick(6)) {
-        case 0:
-          if (!p.empty()) p[pick(p.size())] ^= static_cast<std::uint8_t>(1u << pick(8));
-          break;
-        case 1:
-          if (!p.empty()) p[pick(p.size())] = static_cast<std::uint8_t>(rng());
-          break;
-        case 2:
-          p.resize(pick(p.size() + 1));
-          break;  // truncate
-        case 3:
-          p.insert(p.begin() + static_cast<long>(pick(p.size() + 1)),
-                   static_cast<std::uint8_t>(rng()));
-          break;
-        case 4:
-          if (p.size() >= 8) {  // a wild 32-bit count somewhere
-            const std::int32_t v = static_cast<std::int32_t>(rng());
-            std::memcpy(p.data() + pick(p.size() - 3), &v, 4);
-          }
-          break;
-        case 5:
-          if (p.size() >= 4) {  // keep the header consistent with the new length
-            const auto n = static_cast<std::uint16_t>(p.size() - 4);
-            std::memcpy(p.data() + 2, &n, 2);
-          }
-          break;
-      }
-    }
-    LLVMFuzzerTestOneInput(p.data(), p.size());
-  }
-  std::printf("fuzz_natnet: %llu inputs, %llu decodes, %llu rejections, no crash\n",
-              static_cast<unsigned long long>(iterations),
-              static_cast<unsigned long long>(g_decoded),
-              static_cast<unsigned long long>(g_rejected));
-  return 0;
+  const auto o = tracetwin::fuzz::parse_options(argc, argv, "fuzz_natnet");
+  return tracetwin::fuzz::run(
+      "fuzz_natnet", o, seeds(),
+      [](tracetwin::fuzz::Bytes& p) {
+        if (p.size() >= 4) {  // keep the header consistent with the new length
+          const auto n = static_cast<std::uint16_t>(p.size() - 4);
+          std::memcpy(p.data() + 2, &n, 2);
+        }
+      },
+      [] {
+        return std::to_string(g_decoded) + " decodes, " + std::to_string(g_rejected) +
+               " rejections";
+      });
 }
 #endif

@@ -315,6 +315,9 @@ class In {
     }
   }
 
+  /// The last event read is well-formed but impossible (e.g. arrays of the wrong size).
+  [[noreturn]] void refuse(const std::string& what) const { damaged(what); }
+
  private:
   [[noreturn]] void truncated(const std::string& what) const {
     throw std::runtime_error("replay: " + file_ + " is truncated at offset " +
@@ -527,6 +530,12 @@ class ReplayCamera final : public hal::DepthCamera {
     f.depth_m = in_.array<float>();
     f.raw = in_.array<std::uint16_t>();
     f.valid = in_.array<std::uint8_t>();
+    const auto& K = f.intrinsics;
+    const bool sized = K.width > 0 && K.height > 0 && K.width <= 8192 && K.height <= 8192 &&
+                       f.depth_m.size() == f.pixel_count() && f.valid.size() == f.pixel_count() &&
+                       (f.raw.empty() || f.raw.size() == f.pixel_count());
+    if (!sized) in_.refuse("a depth frame whose arrays do not match its " +
+                           std::to_string(K.width) + " x " + std::to_string(K.height) + " pixels");
     f.derive_from_depth_m();
     return f;
   }
@@ -650,6 +659,18 @@ class ReplayRobot final : public hal::Robot {
     upper_ = in_->vec();
     in_->expect(kMaxSpeed);
     max_speed_ = in_->vec();
+    const auto n = static_cast<Eigen::Index>(names_.size());
+    if (lower_.size() != n || upper_.size() != n || max_speed_.size() != n)
+      in_->refuse("joint limits and speeds for another number of joints than the " +
+                  std::to_string(n) + " named");
+  }
+  // A joint vector the pipeline indexes by joint: it must have one value per joint.
+  Eigen::VectorXd joints() const {
+    Eigen::VectorXd q = in_->vec();
+    if (q.size() != static_cast<Eigen::Index>(names_.size()))
+      in_->refuse(std::to_string(q.size()) + " joint values for " +
+                  std::to_string(names_.size()) + " joints");
+    return q;
   }
   void connect() override { in_->expect(kConnect); }
   void disconnect() override { in_->expect(kDisconnect); }
@@ -667,8 +688,8 @@ class ReplayRobot final : public hal::Robot {
     hal::JointState s;
     s.time_s = in_->get<double>();
     s.names = in_->strings();
-    s.position_rad = in_->vec();
-    s.velocity_rad_s = in_->vec();
+    s.position_rad = joints();
+    s.velocity_rad_s = joints();
     return s;
   }
   Eigen::Isometry3d flange_pose() override {
@@ -684,7 +705,7 @@ class ReplayRobot final : public hal::Robot {
     in_->expect(kInverse);
     hal::IkResult r;
     r.ok = in_->get<std::uint8_t>() != 0;
-    r.position_rad = in_->vec();
+    r.position_rad = r.ok ? joints() : in_->vec();
     r.error = in_->str();
     return r;
   }

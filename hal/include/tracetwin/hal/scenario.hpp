@@ -41,5 +41,11 @@ struct Scenario {
 /// Problems in the top level are collected in the returned scenario's diagnostics; a file
 /// that cannot be read or parsed, or a malformed override, throws ConfigError.
 Scenario load_scenario(const std::string& file, const std::vector<std::string>& overrides = {});
+/// As load_scenario, from the file's text (`file` names it in messages and resolves paths).
+Scenario parse_scenario(const std::string& text, const std::string& file,
+                        const std::vector<std::string>& overrides = {});
+/// The scenario's top level from a loaded root section.
+Scenario read_scenario(ConfigSection root, const std::string& file,
+                       const std::vector<std::string>& overrides);
 
 }  // namespace tracetwin::hal
