@@ -85,11 +85,6 @@ foreach(scenario occluded_teaching moved_workpiece two_segment_test_path flat_bu
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/scenario_${scenario} -DONCE=1
                    -DEXPECT_PASS=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/scenario_run.cmake)
 endforeach()
-# compute_seconds is wall time: a run sharing the 2 cores with other tests can miss its 3 s.
-set_tests_properties(scenario_default_runs_and_repeats scenario_occluded_teaching_passes
-                     scenario_moved_workpiece_passes scenario_flat_bump_passes
-                     scenario_cube_corner_passes scenario_cylinder_arc_passes
-                     scenario_freeform_edge_passes PROPERTIES RUN_SERIAL TRUE)
 # A bad value and a missing workpiece file: exit 2 naming the cause, before anything runs.
 add_test(NAME cli_run_bad_value
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
