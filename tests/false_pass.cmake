@@ -37,6 +37,15 @@ execute_process(COMMAND ${EXE} run ${SRC}/scenarios/default.yaml --out ${OUT}/ru
 if(NOT rc EQUAL 2 OR EXISTS ${OUT}/run/report.json)
   message(FATAL_ERROR "a bad config: exit ${rc}, or an earlier report left in place")
 endif()
+# ... also in the scenario's default folder out/<name> (no --out).
+file(WRITE ${OUT}/cwd2/out/valid/report.json "{\"pass\": true}")
+file(WRITE ${OUT}/cwd2/out/valid/TT_FINAL.JBI "/JOB")
+execute_process(COMMAND ${EXE} run ${SRC}/tests/data/valid.yaml --set pipeline.resample_mm=-5
+                WORKING_DIRECTORY ${OUT}/cwd2 RESULT_VARIABLE rc)
+if(NOT rc EQUAL 2 OR EXISTS ${OUT}/cwd2/out/valid/report.json
+   OR EXISTS ${OUT}/cwd2/out/valid/TT_FINAL.JBI)
+  message(FATAL_ERROR "a bad config (default folder): exit ${rc}, or an earlier report left")
+endif()
 # A name is a name: nothing is written outside out/.
 execute_process(COMMAND ${EXE} check ${SRC}/scenarios/default.yaml --set name=../escaped
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out)

@@ -20,6 +20,24 @@ DeviceConfig read_device(ConfigSection& devices, const std::string& kind) {
 }
 }  // namespace
 
+bool is_scenario_name(const std::string& n) {
+  return !n.empty() && n.size() <= 100 && n[0] != '.' &&
+         std::all_of(n.begin(), n.end(), [](char c) {
+           return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+         });
+}
+
+std::string scenario_name_of(const std::string& file, const std::vector<std::string>& overrides) {
+  std::string name = std::filesystem::path(file).stem().string();
+  try {
+    ConfigSection root = ConfigSection::load_file(file, std::make_shared<ConfigDiagnostics>());
+    for (const auto& o : overrides) root.apply_override(o);
+    name = root.text("name", name);
+  } catch (const ConfigError&) {  // unreadable: the file's stem, as the default name is
+  }
+  return is_scenario_name(name) ? name : "";
+}
+
 Scenario load_scenario(const std::string& file, const std::vector<std::string>& overrides) {
   auto diagnostics = std::make_shared<ConfigDiagnostics>();
   return read_scenario(ConfigSection::load_file(file, diagnostics), file, overrides);
@@ -40,12 +58,7 @@ Scenario read_scenario(ConfigSection root, const std::string& file,
   s.root = root;
   s.name = root.text("name", std::filesystem::path(file).stem().string());
   // The name becomes a folder under out/: a name, never a path.
-  const bool name_ok =
-      !s.name.empty() && s.name.size() <= 100 && s.name[0] != '.' &&
-      std::all_of(s.name.begin(), s.name.end(), [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
-      });
-  if (!name_ok)
+  if (!is_scenario_name(s.name))
     root.error("name",
                "expected a name of letters, digits, '_', '-' and '.' (not first), at most 100 "
                "characters: it names the output folder out/<name>; use --out to write elsewhere");

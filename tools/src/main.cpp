@@ -195,7 +195,15 @@ int cmd_run(const std::vector<std::string>& a) {
     return tracetwin::tools::run_scenario(loaded, out_dir, opt);
   }
   const Args args = parse_scenario_args(rest, 2);
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  tracetwin::tools::LoadedScenario loaded;
+  try {
+    loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  } catch (const tracetwin::hal::ConfigError&) {
+    // The scenario's own output folder must not go on showing an earlier run's verdict.
+    const std::string name = tracetwin::hal::scenario_name_of(args.scenario, args.overrides);
+    if (out_dir.empty() && !name.empty()) tracetwin::tools::remove_previous_outputs("out/" + name);
+    throw;
+  }
   if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
   return tracetwin::tools::run_scenario(loaded, out_dir, opt);
 }

@@ -130,7 +130,7 @@ void MotoRosRobot::disconnect() {
       sm::MotionCtrl c;
       c.group = settings_.group;
       c.command = sm::kDisconnect;
-      motion_->send_all(sm::frame(sm::encode(c)));
+      motion_->send_all(sm::frame(sm::encode(c)), settings_.timeout_s);
     }
   } catch (const NetError&) {  // already gone
   }
@@ -151,7 +151,7 @@ void MotoRosRobot::require_state() const {
 
 sm::MotionReply MotoRosRobot::request(const sm::Message& m, std::int32_t cmd, int sequence) {
   if (!motion_) throw std::runtime_error(where() + ": not connected");
-  motion_->send_all(sm::frame(m));
+  motion_->send_all(sm::frame(m), settings_.timeout_s);
   // Other replies (a stale answer, another message type) do not extend the wait.
   const double until = wall_now() + settings_.timeout_s;
   for (;;) {

@@ -179,7 +179,7 @@ void TcpStream::close() {
   fd_ = -1;
 }
 
-void TcpStream::send_all(const std::vector<std::uint8_t>& bytes) {
+void TcpStream::send_all(const std::vector<std::uint8_t>& bytes, double timeout_s) {
   if (fd_ < 0) throw NetError("tcp send: the connection is closed");
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -187,7 +187,9 @@ void TcpStream::send_all(const std::vector<std::uint8_t>& bytes) {
     if (n < 0) {
       if (errno == EINTR) continue;
       if (errno == EAGAIN) {
-        wait_fd(fd_, POLLOUT, 1.0);
+        if (wait_fd(fd_, POLLOUT, timeout_s < 0.0 ? 1.0 : timeout_s) == 0 && timeout_s >= 0.0)
+          throw NetError("tcp send: the peer has read nothing for " + std::to_string(timeout_s) +
+                         " s (its receive buffer is full)");
         continue;
       }
       fail("tcp send");

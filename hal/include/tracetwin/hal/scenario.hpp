@@ -37,6 +37,14 @@ struct Scenario {
   std::shared_ptr<ConfigDiagnostics> diagnostics() const { return root.diagnostics(); }
 };
 
+/// A scenario name names its output folder: letters, digits, '_', '-' and '.' (not first), at
+/// most 100 characters.
+bool is_scenario_name(const std::string& name);
+/// The name a scenario file gives itself (its `name:` with the overrides, else its stem), as
+/// far as the file can be read; "" when that is not a valid name. For finding the output
+/// folder of a scenario that does not load.
+std::string scenario_name_of(const std::string& file, const std::vector<std::string>& overrides);
+
 /// Loads the top level of `file` with command-line overrides ("a.b=v") applied first.
 /// Problems in the top level are collected in the returned scenario's diagnostics; a file
 /// that cannot be read or parsed, or a malformed override, throws ConfigError.

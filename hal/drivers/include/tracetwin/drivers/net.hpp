@@ -59,7 +59,9 @@ class TcpStream {
   bool open() const { return fd_ >= 0; }
   void close();
   /// Sends everything; throws NetError when the peer has gone.
-  void send_all(const std::vector<std::uint8_t>& bytes);
+  /// Sends every byte; with timeout_s >= 0, a peer that reads nothing for that long (its
+  /// buffer full) is a NetError naming the wait, else it waits as long as it takes.
+  void send_all(const std::vector<std::uint8_t>& bytes, double timeout_s = -1.0);
   /// Reads exactly n bytes within timeout_s. Throws NetError on a closed connection or on
   /// timeout (the message says which).
   std::vector<std::uint8_t> receive_exact(std::size_t n, double timeout_s);
