@@ -30,6 +30,13 @@ endforeach()
 if(NOT EXISTS ${OUT}/run/mine.txt)
   message(FATAL_ERROR "the run removed a file it did not write")
 endif()
+# The calibration entry: an unreachable controller is exit 2 and no calibration file.
+execute_process(COMMAND ${EXE} calibrate robot ${SRC}/scenarios/default.yaml --out ${OUT}/cal.yaml
+                        --set "devices.robot={driver: motoros, motion_port: 9, state_port: 9, timeout_s: 0.5}"
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 2 OR NOT err MATCHES "Connection refused" OR EXISTS ${OUT}/cal.yaml)
+  message(FATAL_ERROR "calibrate robot, unreachable controller: exit ${rc}\n${err}")
+endif()
 # A config error before any run: the earlier report is gone all the same.
 file(WRITE ${OUT}/run/report.json "{\"pass\": true}")
 execute_process(COMMAND ${EXE} run ${SRC}/scenarios/default.yaml --out ${OUT}/run

@@ -144,7 +144,7 @@ class Out {
   template <class T>
   void array(const std::vector<T>& a) {
     put<std::uint64_t>(a.size());
-    block_.append(reinterpret_cast<const char*>(a.data()), a.size() * sizeof(T));
+    if (!a.empty()) block_.append(reinterpret_cast<const char*>(a.data()), a.size() * sizeof(T));
   }
   /// An event: kind, then ok (0: the call threw, followed by the message). Ends the last one.
   void begin(std::uint8_t kind, bool ok = true) {
@@ -257,7 +257,7 @@ class In {
     if (n > (block_.size() - pos_) / sizeof(T)) damaged("an array of " + std::to_string(n) +
                                                         " elements is longer than its event");
     std::vector<T> a(n);
-    std::memcpy(a.data(), block_.data() + pos_, n * sizeof(T));
+    if (n > 0) std::memcpy(a.data(), block_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
     return a;
   }
