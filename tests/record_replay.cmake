@@ -32,21 +32,6 @@ if(NOT sa STREQUAL sb)
   message(FATAL_ERROR "simulated_seconds differ: ${sa} vs ${sb}")
 endif()
 message("replay reproduces the recorded metrics exactly (simulated ${sa} s)")
-# Cut the tracker stream in half: the replay must stop with an error naming the file.
-file(SIZE ${OUT}/rec/tracker.rec size)
-math(EXPR half "${size} / 2")
-file(COPY ${OUT}/rec/ DESTINATION ${OUT}/cut)
-execute_process(COMMAND truncate -s ${half} ${OUT}/cut/tracker.rec RESULT_VARIABLE trc)
-if(NOT trc EQUAL 0)
-  message(FATAL_ERROR "truncate failed")
-endif()
-execute_process(COMMAND ${EXE} run --replay ${OUT}/cut --out ${OUT}/cut_out
-                RESULT_VARIABLE rc3 ERROR_VARIABLE err3)
-if(NOT rc3 EQUAL 2 OR NOT err3 MATCHES "tracker.rec is truncated")
-  message(FATAL_ERROR "a cut recording: exit ${rc3} (expected 2) and\n${err3}")
-endif()
-message("a cut recording stops the replay with: ${err3}")
-
 # Each damage is exit 2, a report that does not pass, and an error naming the cause.
 function(replay_must_fail name expect)
   execute_process(COMMAND ${EXE} run --replay ${OUT}/${name} --out ${OUT}/${name}_out
@@ -66,6 +51,13 @@ function(replay_must_fail name expect)
   endif()
   message("${name}: ${e}")
 endfunction()
+# The tracker stream cut in half.
+file(SIZE ${OUT}/rec/tracker.rec size)
+math(EXPR half "${size} / 2")
+file(COPY ${OUT}/rec/ DESTINATION ${OUT}/cut)
+execute_process(COMMAND truncate -s ${half} ${OUT}/cut/tracker.rec)
+replay_must_fail(cut "tracker.rec is truncated")
+
 # The camera stream cut short by 100 kB.
 file(COPY ${OUT}/rec/ DESTINATION ${OUT}/short)
 file(SIZE ${OUT}/short/camera.rec csize)
@@ -104,9 +96,4 @@ execute_process(COMMAND ${EXE} run ${copy} --record ${OUT}/edited --out ${OUT}/e
                         --set "devices.robot={driver: motoros, motion_port: 9, state_port: 9, timeout_s: 0.5}"
                 RESULT_VARIABLE re)
 file(APPEND ${copy} "# edited after recording\n")
-execute_process(COMMAND ${EXE} run --replay ${OUT}/edited --out ${OUT}/edited_out
-                RESULT_VARIABLE r ERROR_VARIABLE e)
-if(NOT r EQUAL 2 OR NOT e MATCHES "has changed since it was recorded")
-  message(FATAL_ERROR "edited scenario: exit ${r}\n${e}")
-endif()
-message("edited: ${e}")
+replay_must_fail(edited "has changed since it was recorded")

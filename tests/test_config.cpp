@@ -156,38 +156,28 @@ TEST(Scenario, MissingDevicesAndDriversAreReported) {
   EXPECT_FALSE(s3.diagnostics()->empty());
 }
 
-TEST(Config, ADuplicateKeyOrSectionNamesBothLines) {
-  // yaml-cpp keeps both and a lookup returns one: the second pipeline: was never validated.
+// The error a text is refused with ("" when it loads).
+std::string refusal(const std::string& text) {
   std::shared_ptr<ConfigDiagnostics> d;
   try {
-    parse("pipeline:\n  resample_mm: 1\nseed: 3\npipeline:\n  resample_mm: -5\n", d);
-    FAIL() << "a duplicate section was accepted";
+    parse(text, d);
   } catch (const ConfigError& e) {
-    ASSERT_EQ(e.issues().size(), 1u);
-    EXPECT_EQ(e.issues()[0].file, "test.yaml");
-    EXPECT_EQ(e.issues()[0].line, 4);
-    EXPECT_NE(e.issues()[0].message.find("already given on line 1"), std::string::npos)
-        << e.what();
+    return e.what();
   }
-  try {
-    parse("a:\n  k: 1\n  j: 2\n  k: 3\n", d);
-    FAIL() << "a duplicate key was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("test.yaml:4:3: k: duplicate key: already given on line 2"),
-              std::string::npos)
-        << e.what();
-  }
+  return "";
+}
+
+TEST(Config, ADuplicateKeyOrSectionNamesBothLines) {
+  // yaml-cpp keeps both and a lookup returns one: the second pipeline: was never validated.
+  EXPECT_EQ(refusal("pipeline:\n  resample_mm: 1\nseed: 3\npipeline:\n  resample_mm: -5\n"),
+            "test.yaml:4:1: pipeline: duplicate key: already given on line 1");
+  EXPECT_EQ(refusal("a:\n  k: 1\n  j: 2\n  k: 3\n"),
+            "test.yaml:4:3: k: duplicate key: already given on line 2");
 }
 
 TEST(Config, AComplexKeyIsAnErrorNamingTheFile) {
-  std::shared_ptr<ConfigDiagnostics> d;
-  try {
-    parse("? [a, b]\n: 1\n", d);
-    FAIL() << "a list as a key was accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("test.yaml:1:"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("a key must be a plain name"), std::string::npos);
-  }
+  EXPECT_EQ(refusal("? [a, b]\n: 1\n"),
+            "test.yaml:1:3: a key must be a plain name, not a list or a mapping");
 }
 
 TEST(Config, AScenarioNameIsANameNotAPath) {

@@ -213,6 +213,17 @@ NatNetSettings client_for(const Loopback& l, bool left_handed) {
   s.bodies = {{"pen", "pen"}, {"sympen", "sympen"}};
   return s;
 }
+// A client connected to l (the server answers its requests while it connects), and the
+// server stopped: the test sends its own datagrams to the client's port.
+std::unique_ptr<NatNetTracker> connected_client(Loopback& l) {
+  std::thread serve([&] {
+    while (!l.stop) l.server->poll(0.01);
+  });
+  auto client = std::make_unique<NatNetTracker>(client_for(l, false));
+  l.stop = true;
+  serve.join();
+  return client;
+}
 }  // namespace
 
 TEST(NatNetDriver, PosesOverLoopbackEqualTheSimulatorsToFloatPrecision) {
@@ -251,12 +262,8 @@ TEST(NatNetDriver, PosesOverLoopbackEqualTheSimulatorsToFloatPrecision) {
 
 TEST(NatNetDriver, BadPacketsOnTheWireAreCountedAndSkipped) {
   Loopback l(kV41, false);
-  std::thread serve([&] {
-    while (!l.stop) l.server->poll(0.01);
-  });
-  NatNetTracker client(client_for(l, false));
-  l.stop = true;
-  serve.join();
+  auto connected = connected_client(l);
+  NatNetTracker& client = *connected;
   // Truncated, oversized and a 3.0 frame sent to the client's port, then a good frame.
   const auto good = natnet::pack(natnet::kFrameOfData, natnet::encode_frame(sample_frame(), kV41));
   auto truncated = good;
@@ -351,12 +358,8 @@ TEST(NatNetDriver, MulticastStreamOverLoopback) {
 TEST(NatNetDriver, ANonFiniteOrFarPoseIsNotValid) {
   // A server that marks NaN and -5.9e39 mm positions valid: the driver does not believe it.
   Loopback l(kV41, false);
-  std::thread serve([&] {
-    while (!l.stop) l.server->poll(0.01);
-  });
-  NatNetTracker client(client_for(l, false));
-  l.stop = true;
-  serve.join();
+  auto connected = connected_client(l);
+  NatNetTracker& client = *connected;
   UdpSocket sender("127.0.0.1", 0);
   const Endpoint to = endpoint("127.0.0.1", client.local_port());
   natnet::FrameOfData raw = to_natnet(l.tracker->next_frame());
