@@ -141,8 +141,9 @@ set_tests_properties(cli_probe_tracker PROPERTIES PASS_REGULAR_EXPRESSION
   "\"rate_hz\": 120.*\"realtime_factor\".*\"name\": \"pen\", \"frames\": 120, \"valid_fraction\": 1")
 add_test(NAME cli_calibrate_pen COMMAND tracetwin calibrate pen scenarios/default.yaml
          WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
+# The real tip is off its drawing (cell.errors.pen_tip_sigma): the pivot finds it within 0.1 mm.
 set_tests_properties(cli_calibrate_pen PROPERTIES PASS_REGULAR_EXPRESSION
-  "\"tip_offset_mm\": \\[[-0-9.e]+, [-0-9.e]+, -1(49\\.[5-9]|50\\.[0-4])")
+  "\"tip_error_mm\": 0\\.0[0-9]")
 
 tracetwin_test(test_execution test_execution.cpp)
 target_link_libraries(test_execution PRIVATE tracetwin_sim tracetwin_core)
@@ -204,6 +205,12 @@ add_test(NAME record_replay_reproduces_the_run
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/record_replay
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/record_replay.cmake)
+# The pen's pivot calibration in the run recovers a real tip 1 mm off its drawing.
+add_test(NAME run_calibrates_the_pen
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/pen_calibration
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/pen_calibration.cmake)
 # No false pass: an unreachable controller, stale outputs, a name that is a path.
 add_test(NAME run_never_a_false_pass
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DSRC=${TRACETWIN_SOURCE_DIR}

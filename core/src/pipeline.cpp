@@ -6,6 +6,7 @@
 #include <optional>
 #include <sstream>
 
+#include "tracetwin/core/calibration.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -83,7 +84,8 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.seed = seed;
   auto pen = c.section("pen");
   s.pen_body = pen.text("body", s.pen_body);
-  s.pen_tip_offset = 1e-3 * pen.vector3("tip_mm", 1e3 * s.pen_tip_offset);
+  if (pen.has("tip_mm")) s.pen_tip_offset = 1e-3 * pen.vector3("tip_mm", Vector3d::Zero());
+  s.pen_max_rms_m = 1e-3 * pen.number("max_rms_mm", 1e3 * s.pen_max_rms_m, 0.01, 20.0);
   pen.finish();
   auto tool = c.section("tool");
   s.tool_body = tool.text("body", s.tool_body);
@@ -180,6 +182,48 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
                        "the tracker does not see the work body '" + setup_.work_body + "'");
     }
     return s.pose;
+  };
+
+  // The pen's samples while the operator does what a stage asks (pivots it, demonstrates):
+  // until demonstration_done says so (the twin), or the tracker's recorded take (a real cell:
+  // StartRecording, then the frames that carry the recording flag).
+  auto operator_take = [&](const std::string& stage_name) {
+    std::vector<hal::RigidBodySample> pen;
+    if (demonstration_done) {
+      while (!demonstration_done()) {
+        const hal::TrackerFrame f = tracker_.next_frame();
+        note_time(f.time_s);
+        pen.push_back(plausible(f.body(setup_.pen_body), stage_name));
+      }
+    } else {
+      try {
+        tracker_.start_recording();
+      } catch (const std::exception& e) {
+        throw StageError(stage_name, e.what());
+      }
+      double first = -1.0;
+      bool began = false;
+      for (;;) {
+        const hal::TrackerFrame f = tracker_.next_frame();
+        note_time(f.time_s);
+        if (first < 0.0) first = f.time_s;
+        if (f.recording) {
+          began = true;
+          pen.push_back(plausible(f.body(setup_.pen_body), stage_name));
+        } else if (began) {
+          break;
+        } else if (f.time_s - first > kRecordingStartTimeout) {
+          throw StageError(stage_name, "the tracker has not started recording " +
+                                           std::to_string(kRecordingStartTimeout) +
+                                           " s after StartRecording");
+        }
+        if (f.time_s - first > kDemonstrationTimeout)
+          throw StageError(stage_name, "the take has not ended after " +
+                                           std::to_string(kDemonstrationTimeout) + " s");
+      }
+    }
+    if (pen.empty()) throw StageError(stage_name, "the take recorded no frame");
+    return pen;
   };
 
   // Executes targets (TCP frames, tracker frame): approach, the path recorded by the tracker
@@ -280,47 +324,29 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         }
       });
     } else {
+      if (setup_.pen_tip_offset) {
+        r.pen_tip_offset = *setup_.pen_tip_offset;
+      } else {
+        stage("pen calibration", false, [&] {  // the operator pivots the pen about its tip
+          const PivotCalibration c = pivot_calibrate(operator_take("pen calibration"));
+          if (!(c.rms_residual_m <= setup_.pen_max_rms_m)) {
+            std::ostringstream m;
+            m << "the pivot residual is " << c.rms_residual_m * 1e3 << " mm RMS (max "
+              << c.max_residual_m * 1e3 << " mm over " << c.samples << " samples), more than "
+              << setup_.pen_max_rms_m * 1e3
+              << " mm (pen.max_rms_mm): the tip moved while the pen was turned; pivot again";
+            throw StageError("pen calibration", m.str());
+          }
+          r.pen_calibration = c;
+          r.pen_tip_offset = c.tip_offset;
+        });
+      }
       stage("teach", false, [&] {
-        if (demonstration_done) {
-          while (!demonstration_done()) {
-            const hal::TrackerFrame f = tracker_.next_frame();
-            note_time(f.time_s);
-            r.pen.push_back(plausible(f.body(setup_.pen_body), "teach"));
-          }
-        } else {
-          // A real cell: the tracking system records a take; the demonstration is the frames
-          // that carry its recording flag.
-          try {
-            tracker_.start_recording();
-          } catch (const std::exception& e) {
-            throw StageError("teach", e.what());
-          }
-          double first = -1.0;
-          bool began = false;
-          for (;;) {
-            const hal::TrackerFrame f = tracker_.next_frame();
-            note_time(f.time_s);
-            if (first < 0.0) first = f.time_s;
-            if (f.recording) {
-              began = true;
-              r.pen.push_back(plausible(f.body(setup_.pen_body), "teach"));
-            } else if (began) {
-              break;
-            } else if (f.time_s - first > kRecordingStartTimeout) {
-              throw StageError("teach", "the tracker has not started recording " +
-                                            std::to_string(kRecordingStartTimeout) +
-                                            " s after StartRecording");
-            }
-            if (f.time_s - first > kDemonstrationTimeout)
-              throw StageError("teach", "the demonstration has not ended after " +
-                                            std::to_string(kDemonstrationTimeout) + " s");
-          }
-        }
-        if (r.pen.empty()) throw StageError("teach", "the demonstration recorded no frame");
+        r.pen = operator_take("teach");
         if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
       });
       stage("filter", true, [&] {
-        r.demonstrated = tip_path(r.pen, setup_.pen_tip_offset);
+        r.demonstrated = tip_path(r.pen, r.pen_tip_offset);
         r.filtered = smooth_path(r.demonstrated, params_.filter);
       });
       stage("segment", true, [&] {

@@ -1,5 +1,6 @@
 #include "tracetwin/sim/devices.hpp"
 
+#include <random>
 #include <stdexcept>
 
 #include "tracetwin/sim/ground_truth.hpp"
@@ -8,6 +9,11 @@
 #include "tracetwin/sim/sim_tracker.hpp"
 
 namespace tracetwin::sim {
+
+namespace {
+// A pen tip is 0.3-1 mm off its drawing from mounting and wear (REFERENCE.md section 8).
+constexpr double kPenTipSigmaMm = 0.5;
+}  // namespace
 
 CellConfig load_cell(hal::ConfigSection cell) {
   CellConfig c;
@@ -31,6 +37,14 @@ CellConfig load_cell(hal::ConfigSection cell) {
   }
   if (cell.has("work_pose_after_programming"))
     c.T_world_work_moved = platform_pose("work_pose_after_programming");
+  auto e = cell.section("errors");
+  auto tip = e.section("pen_tip");
+  c.errors.pen_tip_m = 1e-3 * tip.vector3("xyz_mm", Eigen::Vector3d::Zero());
+  tip.finish();
+  auto tip_sigma = e.section("pen_tip_sigma");
+  c.errors.pen_tip_sigma_m = 1e-3 * tip_sigma.number("mm", kPenTipSigmaMm, 0.0, 20.0);
+  tip_sigma.finish();
+  e.finish();
   cell.finish();
   return c;
 }
@@ -44,6 +58,13 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed) {
   wc.T_world_work = cell.T_world_work;
   auto world = std::make_shared<World>(wc);
   GroundTruth(world).curve_in_workpiece(cell.task, 1e-2);  // throws naming the known curves
+  // The real pen tip: the drawing's, off by the set error and a seeded draw.
+  const int tip = world->site_id("pen_tip");
+  std::mt19937_64 rng = world->rng("cell.errors.pen_tip");
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Vector3d d = cell.errors.pen_tip_m;
+  for (int a = 0; a < 3; ++a) d[a] += cell.errors.pen_tip_sigma_m * n(rng);
+  world->set_site_offset(tip, world->site_offset(tip) + d);
   return world;
 }
 

@@ -114,6 +114,14 @@ int World::actuator_id(const std::string& n) const {
   return find(model_, mjOBJ_ACTUATOR, n, "actuator", config_.cell_model);
 }
 
+Eigen::Vector3d World::site_offset(int s) const {
+  return {model_->site_pos[3 * s], model_->site_pos[3 * s + 1], model_->site_pos[3 * s + 2]};
+}
+void World::set_site_offset(int s, const Eigen::Vector3d& p) {
+  for (int a = 0; a < 3; ++a) model_->site_pos[3 * s + a] = p[a];
+  mj_kinematics(model_, data_);
+}
+
 Eigen::Isometry3d World::site_pose(int s) const {
   return pose_from(data_->site_xpos + 3 * s, data_->site_xmat + 9 * s);
 }

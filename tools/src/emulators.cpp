@@ -10,6 +10,7 @@
 #include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/operator.hpp"
 #include "tracetwin/sim/sim_tracker.hpp"
+#include "twin_operator.hpp"
 #include "wiring.hpp"
 
 namespace tracetwin::tools {
@@ -241,9 +242,13 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
   const sim::GroundTruth truth(world);
   const sim::TaskCurve curve = truth.curve(ls.cell.task);
   sim::Operator op(world, ls.operator_settings);
-  const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
+  const Eigen::Vector3d pen_away = twin_operator::pen_away();
   op.hold(pen_away);
   bool recording = false;
+  // The operator acts out the takes the run's guided procedure asks for, in its order: the
+  // pen's pivot calibration first (unless the scenario gives a calibrated tip), then the
+  // demonstration, for every further take.
+  bool pivot_next = !ls.setup.pen_tip_offset;
 
   std::unique_ptr<drivers::NatNetServer> natnet;
   if (o.natnet) {
@@ -257,7 +262,11 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
     natnet = std::make_unique<drivers::NatNetServer>(ns, drivers::model_def(tracker.body_names()));
     natnet->on_command = [&](const std::string& cmd) -> std::string {
       if (cmd == "StartRecording") {
-        if (!recording) op.start(curve);
+        if (!recording && pivot_next)
+          twin_operator::pivot(op);
+        else if (!recording)
+          op.start(curve);
+        pivot_next = false;
         recording = true;
         return "OK";
       }

@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -87,6 +88,8 @@ struct Evaluation {
     double position_mm = 0.0, angle_deg = 0.0, at_standoff_mm = 0.0;
   };
   std::vector<ScanPose> scan_poses;
+  /// The twin only: the pen tip the run used against the real one (cell.errors.pen_tip), mm.
+  std::optional<double> pen_tip_error_mm;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

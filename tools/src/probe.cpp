@@ -1,5 +1,6 @@
 // `tracetwin probe DEVICE SCENARIO --json`: measure one simulated device and print JSON.
 #include "probe.hpp"
+#include "twin_operator.hpp"
 
 #include <chrono>
 #include <iomanip>
@@ -229,23 +230,34 @@ int probe_tracker(const LoadedScenario& ls, double seconds, bool still, std::ost
   return 0;
 }
 
+namespace {
+// The operator sets the tip on the table beside the workpiece and turns the pen about it.
+core::PivotCalibration pivot_in_twin(sim::Operator& op, hal::Tracker& tracker,
+                                     const std::string& pen_body) {
+  twin_operator::pivot(op);
+  std::vector<hal::RigidBodySample> pen;
+  while (!op.done()) pen.push_back(tracker.next_frame().body(pen_body));
+  op.hold(twin_operator::pen_away());
+  return core::pivot_calibrate(pen);
+}
+}  // namespace
+
 int calibrate_pen(const LoadedScenario& ls, std::ostream& out) {
   auto world = sim::make_world(ls.cell, ls.scenario.seed);
   sim::SimRobot robot(world, sim::load_sim_robot_settings(ls.scenario.robot.settings));
   sim::SimTracker tracker(world, sim::load_tracker_settings(ls.scenario.tracker.settings));
   sim::Operator op(world, ls.operator_settings);
-  // The operator sets the tip on the table beside the workpiece and turns the pen about it.
-  op.pivot(Eigen::Vector3d(0.55, 0.25, 0.30), 8.0, 30.0 * M_PI / 180.0);
-  std::vector<hal::RigidBodySample> pen;
-  while (!op.done()) pen.push_back(tracker.next_frame().body("pen"));
-  const core::PivotCalibration c = core::pivot_calibrate(pen);
+  const core::PivotCalibration c = pivot_in_twin(op, tracker, ls.setup.pen_body);
   out << std::setprecision(6) << "{\n  \"tip_offset_mm\": [" << c.tip_offset.x() * 1e3 << ", "
       << c.tip_offset.y() * 1e3 << ", " << c.tip_offset.z() * 1e3 << "],\n"
       << "  \"pivot_point_mm\": [" << c.pivot_point.x() * 1e3 << ", " << c.pivot_point.y() * 1e3
       << ", " << c.pivot_point.z() * 1e3 << "],\n"
       << "  \"rms_residual_mm\": " << c.rms_residual_m * 1e3 << ",\n"
       << "  \"max_residual_mm\": " << c.max_residual_m * 1e3 << ",\n"
-      << "  \"samples\": " << c.samples << ",\n  \"rejected\": " << c.rejected << "\n}\n";
+      << "  \"samples\": " << c.samples << ",\n  \"rejected\": " << c.rejected << ",\n"
+      << "  \"tip_error_mm\": "
+      << (c.tip_offset - world->site_offset(world->site_id("pen_tip"))).norm() * 1e3
+      << "\n}\n";  // against the twin's real tip (cell.errors.pen_tip)
   return 0;
 }
 
@@ -296,14 +308,18 @@ int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
                                          setup.calibration_spread_m, setup.calibration_tilt_rad,
                                          setup.seed, setup.calibration_max_rms_m);
   }
-  // The operator indicates the features: traces the corner's edges with the pen.
+  // The operator indicates the features: traces the corner's edges with the pen (its tip
+  // calibrated first unless the scenario gives it).
   const sim::GroundTruth truth(world);
   sim::Operator op(world, ls.operator_settings);
+  const Eigen::Vector3d tip = setup.pen_tip_offset
+                                  ? *setup.pen_tip_offset
+                                  : pivot_in_twin(op, *tracker, setup.pen_body).tip_offset;
   op.start(truth.curve(curve_name));
   std::vector<hal::RigidBodySample> pen;
   while (!op.done()) pen.push_back(tracker->next_frame().body(setup.pen_body));
-  op.hold(Eigen::Vector3d(0.35, 0.75, 0.45));  // and puts the pen down
-  const auto filtered = core::smooth_path(core::tip_path(pen, setup.pen_tip_offset), params.filter);
+  op.hold(twin_operator::pen_away());  // and puts the pen down
+  const auto filtered = core::smooth_path(core::tip_path(pen, tip), params.filter);
   const core::Points indicated = core::resample(filtered.positions, params.resample.spacing_m);
   // Scan it (as the pipeline does), with the current calibration.
   const Eigen::Isometry3d T_base_tracker = cal.T_tracker_base.inverse();

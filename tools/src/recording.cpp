@@ -116,8 +116,7 @@ RecordedRun read_recorded_run(const std::string& dir) {
 }
 
 void write_truth(const std::string& file, const std::string& recording_id,
-                 const sim::TaskCurve& curve, const sim::TaskCurve& curve_now,
-                 const TruthRecorder& rec) {
+                 const RecordedTruth& truth, const TruthRecorder& rec) {
   std::string b(kTruthMagic, sizeof kTruthMagic);
   auto put_n = [&](std::uint64_t n) { b.append(reinterpret_cast<const char*>(&n), sizeof n); };
   auto put_text = [&](const std::string& s) {
@@ -129,10 +128,11 @@ void write_truth(const std::string& file, const std::string& recording_id,
     for (const auto& v : p) b.append(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
   };
   put_text(recording_id);
-  for (const auto* c : {&curve, &curve_now}) {
+  for (const auto* c : {&truth.curve, &truth.curve_now}) {
     put_points(c->points);
     put_points(c->normals);
   }
+  put_points({truth.pen_tip});
   put_n(rec.tcp().size());
   for (const auto& [name, pts] : rec.tcp()) {
     put_text(name);
@@ -144,8 +144,9 @@ void write_truth(const std::string& file, const std::string& recording_id,
   if (!(o << b)) throw std::runtime_error("record: cannot write " + file);
 }
 
-void read_truth(const std::string& file, const std::string& recording_id, sim::TaskCurve& curve,
-                sim::TaskCurve& curve_now, TruthRecorder& rec) {
+RecordedTruth read_truth(const std::string& file, const std::string& recording_id,
+                         TruthRecorder& rec) {
+  RecordedTruth truth;
   const std::string b = read_all(file, "the twin's ground truth");
   if (b.size() < sizeof kTruthMagic + 4 || std::memcmp(b.data(), kTruthMagic, 8) != 0)
     throw std::runtime_error("replay: " + file + " is not a tracetwin truth file of format 3");
@@ -185,11 +186,14 @@ void read_truth(const std::string& file, const std::string& recording_id, sim::T
   if (id != recording_id)
     throw std::runtime_error("replay: " + file + " is the truth of recording " + id +
                              ", not of this folder's recording " + recording_id);
-  for (auto* c : {&curve, &curve_now}) {
+  for (auto* c : {&truth.curve, &truth.curve_now}) {
     c->points = get_points();
     c->normals = get_points();
     if (c->normals.size() != c->points.size()) throw fail("a curve with fewer normals than points");
   }
+  const core::Points tip = get_points();
+  if (tip.size() != 1) throw fail("the pen tip is not one point");
+  truth.pen_tip = tip.front();
   std::map<std::string, core::Points> tcp;
   const auto runs = get_n(16);
   for (std::uint64_t k = 0; k < runs; ++k) {
@@ -199,6 +203,7 @@ void read_truth(const std::string& file, const std::string& recording_id, sim::T
   if (pos != body.size())
     throw fail(std::to_string(body.size() - pos) + " bytes after the truth's end");
   rec.set_tcp(std::move(tcp));
+  return truth;
 }
 
 }  // namespace tracetwin::tools

@@ -31,12 +31,16 @@ RecordedRun read_recorded_run(const std::string& dir);
 RecordedRun begin_recording(const std::string& dir, const std::string& scenario_file,
                             const std::vector<std::string>& overrides, bool twin);
 
-/// truth.rec: the true curve before and after a move, and the true TCP of each run.
+/// What the evaluator knows of the twin that a replay cannot recompute.
+struct RecordedTruth {
+  sim::TaskCurve curve, curve_now;   ///< the true curve when taught and at the final run
+  Eigen::Vector3d pen_tip = Eigen::Vector3d::Zero();  ///< the real tip, pen frame
+};
+/// truth.rec: the RecordedTruth and the true TCP of each run.
 void write_truth(const std::string& file, const std::string& recording_id,
-                 const sim::TaskCurve& curve, const sim::TaskCurve& curve_now,
-                 const TruthRecorder& rec);
+                 const RecordedTruth& truth, const TruthRecorder& rec);
 /// Refuses another recording's truth, a damaged or truncated file and appended bytes.
-void read_truth(const std::string& file, const std::string& recording_id, sim::TaskCurve& curve,
-                sim::TaskCurve& curve_now, TruthRecorder& rec);
+RecordedTruth read_truth(const std::string& file, const std::string& recording_id,
+                         TruthRecorder& rec);
 
 }  // namespace tracetwin::tools

@@ -14,6 +14,7 @@
 #include "images.hpp"
 #include "output_folder.hpp"
 #include "recording.hpp"
+#include "twin_operator.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
@@ -148,7 +149,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"approach_mm\": " << num(p.program.approach_m * 1e3)
     << ", \"joint_speed_fraction\": " << num(p.program.joint_speed_fraction)
     << ", \"joint_speed_margin\": " << num(p.program.joint_speed_margin) << "}"
-    << ", \"calibration\": {\"pen_tip_mm\": " << vec_mm(s.pen_tip_offset)
+    << ", \"calibration\": {\"pen_tip_mm\": "
+    << (s.pen_tip_offset ? vec_mm(*s.pen_tip_offset) : std::string("\"calibrated in the run\""))
     << ", \"tool_body_tcp_mm\": " << vec_mm(s.T_toolbody_tcp.translation())
     << ", \"flange_tcp_mm\": " << vec_mm(s.T_flange_tcp.translation())
     << ", \"robot\": " << (s.robot_calibration ? "\"file\"" : "\"calibrated in the run\"")
@@ -245,7 +247,12 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << num(r.robot_calibration.rms_position_m * 1e3)
     << ", \"robot_max_mm\": " << num(r.robot_calibration.max_position_m * 1e3)
     << ", \"robot_rms_deg\": " << num(r.robot_calibration.rms_rotation_rad * 180.0 / M_PI)
-    << ", \"correction_max_mm\": " << num(correction_max_mm(r)) << "}"
+    << ", \"correction_max_mm\": " << num(correction_max_mm(r))
+    << ", \"pen_tip_mm\": " << (r.pen.empty() ? std::string("null") : vec_mm(r.pen_tip_offset))
+    << ", \"pen_rms_mm\": "
+    << (r.pen_calibration ? num(r.pen_calibration->rms_residual_m * 1e3) : std::string("null"))
+    << ", \"pen_tip_error_mm\": "
+    << (ev.pen_tip_error_mm ? num(*ev.pen_tip_error_mm) : std::string("null")) << "}"
     << ",\n    \"program\": {\"tool_spin_deg\": " << num(r.tool_spin_deg)
     << ", \"joint_margin_deg\": " << num(r.joint_margin_rad * 180.0 / M_PI)
     << ", \"targets\": " << r.targets.size() << "}\n  },\n  \"expect\": {";
@@ -552,12 +559,17 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   core::PipelineResult r;
   sim::TaskCurve curve, curve_now;
   bool have_truth = world != nullptr;
+  std::optional<Eigen::Vector3d> true_pen_tip;  // the real tip (cell.errors.pen_tip), pen frame
+  if (world) true_pen_tip = world->site_offset(world->site_id("pen_tip"));
   if (replay) {
     if (recording.twin) {
       // The truth first: another recording's is refused before anything runs.
       phase = "replay";
-      read_truth((fs::path(opt.replay_dir) / "truth.rec").string(), recording.id, curve,
-                 curve_now, rec);
+      const RecordedTruth t =
+          read_truth((fs::path(opt.replay_dir) / "truth.rec").string(), recording.id, rec);
+      curve = t.curve;
+      curve_now = t.curve_now;
+      true_pen_tip = t.pen_tip;
       have_truth = true;
       phase = "pipeline";
       r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
@@ -574,19 +586,20 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     curve =
         given ? given_path_truth(*world, truth, ls.setup.given_path) : truth.curve(ls.cell.task);
     sim::Operator op(world, ls.operator_settings);
-    // The pen lies beside the table until the operator picks it up to teach.
-    const Eigen::Vector3d pen_away(0.35, 0.75, 0.45);
-    op.hold(pen_away);
+    // The pen lies beside the table until the operator picks it up to calibrate or teach.
+    op.hold(twin_operator::pen_away());
     rec.on_stage = [&](const std::string& stage, bool started) {
       if (stage == "test run" && started && ls.cell.T_world_work_moved) {
         world->set_mocap_pose(world->body_id("work"), *ls.cell.T_world_work_moved);
         world->advance(0.05);  // let the platform settle where the operator put it
       }
-      if (stage != "teach") return;
-      if (started)
+      if (stage != "teach" && stage != "pen calibration") return;
+      if (!started)
+        op.hold(twin_operator::pen_away());
+      else if (stage == "teach")
         op.start(curve);
       else
-        op.hold(pen_away);
+        twin_operator::pivot(op);
     };
     std::function<bool()> done = [&] { return op.done(); };
     if (record) done = drivers::record_demonstration_done(*tracker, done);
@@ -594,8 +607,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     curve_now = given ? given_path_truth(*world, truth, ls.setup.given_path)
                       : truth.curve(ls.cell.task);  // where the object is now
     if (record)
-      write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id, curve,
-                  curve_now, rec);
+      write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id,
+                  {curve, curve_now, *true_pen_tip}, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
@@ -604,6 +617,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   Evaluation ev = evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,
                            ls.setup.test_offset_m, ls.expect);
 
+  if (true_pen_tip && (r.pen_calibration || ls.setup.pen_tip_offset) && !r.pen.empty())
+    ev.pen_tip_error_mm = (r.pen_tip_offset - *true_pen_tip).norm() * 1e3;
   if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
     for (const auto& v : st->view_stats()) {
       const double n = v.views ? static_cast<double>(v.views) : 1.0;

@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 
+#include "tracetwin/core/calibration.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/core/kalman.hpp"
@@ -29,7 +30,13 @@ namespace tracetwin::core {
 /// The cell's fixed facts and calibrations (the scenario's `calibration:` section).
 struct PipelineSetup {
   std::string pen_body = "pen";
-  Eigen::Vector3d pen_tip_offset = Eigen::Vector3d(0, 0, -0.15);  ///< pen frame (pivot cal.)
+  /// `pen.tip_mm`: a tip offset calibrated before (e.g. by `tracetwin calibrate pen`), pen frame.
+  /// Absent, the run calibrates the pen itself (stage "pen calibration": the operator pivots
+  /// it about its tip) and pen_tip_offset is unused.
+  std::optional<Eigen::Vector3d> pen_tip_offset;
+  /// `pen.max_rms_mm`: the pivot calibration stops above this residual RMS. A pivot leaves
+  /// 0.1-0.3 mm (REFERENCE.md section 8, typical); 1 mm means the tip slipped while turning.
+  double pen_max_rms_m = 1e-3;
   std::string tool_body = "tool";  ///< the tracked body on the robot's tool
   Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();  ///< the tool's own cal.
   Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();    ///< the program's tool
@@ -103,6 +110,9 @@ struct PipelineResult {
   std::string failed_stage, error;  ///< set when a stage threw
 
   RobotTrackerCalibration robot_calibration;
+  /// The pen's pivot calibration when the run made it (no pen.tip_mm given).
+  std::optional<PivotCalibration> pen_calibration;
+  Eigen::Vector3d pen_tip_offset = Eigen::Vector3d::Zero();  ///< the tip the run used
   std::vector<hal::RigidBodySample> pen;
   std::vector<TipSample> demonstrated;
   FilteredPath filtered;
@@ -136,9 +146,10 @@ class Pipeline {
  public:
   Pipeline(hal::Tracker& tracker, hal::DepthCamera& camera, hal::Robot& robot,
            const PipelineParams& params, const PipelineSetup& setup);
-  /// Runs every stage. `demonstration_done` tells the teach stage when the operator has
-  /// finished; left empty (a real cell), the teach stage asks the tracker to record a take
-  /// and the demonstration is the frames flagged as recording. Never throws a StageError: it is
+  /// Runs every stage. `demonstration_done` tells the stages the operator takes part in (pen
+  /// calibration: pivoting the pen; teach: the demonstration) when the operator has finished;
+  /// left empty (a real cell), each asks the tracker to record a take and uses the frames
+  /// flagged as recording. Never throws a StageError: it is
   /// recorded in the result (failed_stage, error).
   PipelineResult run(const std::function<bool()>& demonstration_done,
                      PipelineObserver* observer = nullptr);

@@ -11,6 +11,18 @@
 namespace tracetwin::sim {
 
 /// The `cell:` section.
+/// `cell.errors`: where the twin's truth departs from the drawings the pipeline starts from
+/// (set exactly, or drawn with a sigma from the scenario seed). The pipeline never reads
+/// these: it calibrates.
+struct CellErrors {
+  /// `pen_tip: {xyz_mm}`: the real tip against the pen drawing (models/pen.xml), pen frame.
+  Eigen::Vector3d pen_tip_m = Eigen::Vector3d::Zero();
+  /// `pen_tip_sigma: {mm}`: per axis, drawn on top. A scenario's default is 0.5 mm (a tip is
+  /// 0.3-1 mm off its drawing from mounting and wear: REFERENCE.md section 8, typical); a
+  /// CellConfig built in code is exact unless it says otherwise.
+  double pen_tip_sigma_m = 0.0;
+};
+
 struct CellConfig {
   std::string model;      ///< `model`: the cell MJCF, relative to the scenario file
   std::string workpiece;  ///< `workpiece`: the workpiece MJCF
@@ -20,6 +32,7 @@ struct CellConfig {
   /// `work_pose_after_programming`: where the operator moves the work object once the
   /// program is made (before the test run); the pipeline follows it through the work body.
   std::optional<Eigen::Isometry3d> T_world_work_moved;
+  CellErrors errors;  ///< `errors`
 };
 /// Reads and validates `cell:` (files must exist); problems go to its diagnostics.
 CellConfig load_cell(hal::ConfigSection cell);

@@ -70,6 +70,11 @@ class World {
   int joint_id(const std::string& name) const;
   int actuator_id(const std::string& name) const;
 
+  /// A site's position in its body's frame (the model's, or as moved), and moving it there:
+  /// how the twin's truth departs from a drawing (e.g. the pen's real tip).
+  Eigen::Vector3d site_offset(int site) const;
+  void set_site_offset(int site, const Eigen::Vector3d& position_in_body);
+
   /// Poses in the world frame.
   Eigen::Isometry3d site_pose(int site) const;
   Eigen::Isometry3d body_pose(int body) const;
