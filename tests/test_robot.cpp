@@ -339,3 +339,52 @@ TEST(Motion, AShortLinearMoveTimedByItsTurnKeepsItsSpeed) {
   EXPECT_LE(peak_v, 1.02 * w.speed_m_s);
   EXPECT_LE(peak_w, 1.02 * ms.rotation_speed_rad_s);
 }
+
+TEST(SimRobot, AStiffTransmissionSagsByTheHeldTorqueUnseenByTheEncoders) {
+  // Joint stiffness k: the encoders reach their setpoint, the links behind the gears hang by
+  // the torque they hold over k. The controller's belief (its encoders) and the truth differ
+  // by exactly that; with rigid joints they agree.
+  sim::SimRobotSettings s = exact();
+  s.stiffness_nm_rad << 1e5, 1e5, 5e4, 5e4, 1e4, 1e4, 5e3;
+  auto w = make_world();
+  sim::SimRobot robot(w, s);
+  robot.connect();
+  hal::ToolPoseWaypoint p;
+  p.pose = sim::tool_down_flange_target(robot, Eigen::Vector3d(0.7, 0.1, 0.45));
+  p.motion = hal::MotionType::Joint;
+  robot.move_to(p);
+  const Eigen::VectorXd q_enc = robot.joint_state().position_rad;
+  Eigen::VectorXd sag(7);
+  const mjModel* m = w->model();
+  for (int i = 0; i < 7; ++i) {
+    const int dof = m->jnt_dofadr[w->joint_id(std::string(1, "SLEURBT"[i]))];
+    sag[i] = w->data()->qfrc_bias[dof] / s.stiffness_nm_rad[i];
+  }
+  const Eigen::Isometry3d truth = w->site_pose(w->site_id("tool0"));
+  const Eigen::Isometry3d belief = robot.T_world_base() * robot.flange_pose();
+  const Eigen::Isometry3d sagged = robot.T_world_base() * robot.actual_flange_pose(q_enc - sag);
+  std::cout << "sag: " << hal::position_distance(truth, belief) * 1e3 << " mm at the flange\n";
+  EXPECT_GT(hal::position_distance(truth, belief), 0.05e-3);
+  EXPECT_LT(hal::position_distance(truth, sagged), 1e-6);
+}
+
+TEST(SimRobot, PartialVelocityFeedForwardLagsBySpeedTimesTheServoTimeConstant) {
+  // Feeding forward a share f of the velocity term leaves a lag of (1 - f)·kv/kp per joint:
+  // 0.05–0.07 s on the main axes (models/ia20: kv/kp 1400/20000, 400/8000), so at 50 mm/s
+  // and f = 0.5 the TCP runs 1.25–1.75 mm behind the lag-free run.
+  auto w0 = make_world();
+  sim::SimRobot r0(w0, exact());
+  const LineRun ideal = run_line(r0, *w0);
+  sim::SimRobotSettings s = exact();
+  s.velocity_feedforward = 0.5;
+  auto w1 = make_world();
+  sim::SimRobot r1(w1, s);
+  const LineRun lag = run_line(r1, *w1);
+  const std::size_t mid = ideal.tcp.size() / 2;
+  ASSERT_GT(lag.tcp.size(), mid);
+  const Eigen::Vector3d dir = (ideal.b - ideal.a).normalized();
+  const double behind = (ideal.tcp[mid] - lag.tcp[mid]).dot(dir);
+  std::cout << "lag at 50 mm/s, f = 0.5: " << behind * 1e3 << " mm\n";
+  EXPECT_GT(behind, 1.0e-3);
+  EXPECT_LT(behind, 2.0e-3);
+}

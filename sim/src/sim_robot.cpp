@@ -29,6 +29,19 @@ SimRobotSettings load_sim_robot_settings(hal::ConfigSection s) {
   r.vibration_rad = 1e-3 * s.number("vibration_mrad", 1e3 * r.vibration_rad, 0.0, 10.0);
   r.settle_tolerance_rad =
       1e-3 * s.number("settle_tolerance_mrad", 1e3 * r.settle_tolerance_rad, 1e-4, 10.0);
+  auto servo = s.section("servo");
+  r.velocity_feedforward =
+      servo.number("velocity_feedforward", r.velocity_feedforward, 0.0, 1.0);
+  if (servo.has("stiffness_knm_rad")) {
+    const std::vector<double> k = servo.numbers("stiffness_knm_rad", {});
+    const bool ok = k.size() == 7 && std::all_of(k.begin(), k.end(), [](double v) {
+                      return std::isfinite(v) && v >= 0.0;
+                    });
+    if (!ok)
+      servo.error("stiffness_knm_rad", "expected 7 stiffnesses >= 0 (S L E U R B T; 0: rigid)");
+    for (int i = 0; ok && i < 7; ++i) r.stiffness_nm_rad[i] = 1e3 * k[static_cast<std::size_t>(i)];
+  }
+  servo.finish();
   s.finish();
   return r;
 }
@@ -112,7 +125,8 @@ SimRobot::~SimRobot() {
 
 Eigen::VectorXd SimRobot::measured_q() const {
   Eigen::VectorXd q(7);
-  for (int i = 0; i < 7; ++i) q[i] = world_->data()->qpos[qpos_adr_[i]];
+  // The encoders are on the motor side: the link's angle plus what the transmission gave.
+  for (int i = 0; i < 7; ++i) q[i] = world_->data()->qpos[qpos_adr_[i]] + sag_[i];
   return q;
 }
 
@@ -140,10 +154,15 @@ void SimRobot::hook(World& w) {
     }
   }
   for (int i = 0; i < 7; ++i) {
-    d->ctrl[actuators_[i]] = q_ref[i] + vib[i];
-    // The controller's feed-forward: gravity and Coriolis (bias forces) and the servo's
-    // velocity term, so a moving setpoint is followed without lag.
-    d->qfrc_applied[dof_adr_[i]] = d->qfrc_bias[dof_adr_[i]] + kv_[i] * qd_ref[i];
+    // The link sags by the torque it holds over the transmission's stiffness; the encoder (the
+    // servo's feedback) still reaches q_ref.
+    const double k = settings_.stiffness_nm_rad[i];
+    sag_[i] = k > 0.0 ? d->qfrc_bias[dof_adr_[i]] / k : 0.0;
+    d->ctrl[actuators_[i]] = q_ref[i] - sag_[i] + vib[i];
+    // The controller's feed-forward: gravity and Coriolis (bias forces) as its model has them,
+    // and its share of the servo's velocity term (all of it: no lag).
+    d->qfrc_applied[dof_adr_[i]] =
+        d->qfrc_bias[dof_adr_[i]] + settings_.velocity_feedforward * kv_[i] * qd_ref[i];
   }
 }
 

@@ -32,6 +32,14 @@ struct SimRobotSettings {
   double rotation_speed_rad_s = 60.0 * M_PI / 180.0;  ///< `rotation_speed_deg_s` in MOVL
   double vibration_rad = 4.3e-4;       ///< `vibration_mrad`: joint vibration while moving
   double settle_tolerance_rad = 2e-5;  ///< `settle_tolerance_mrad`: done when within this
+  /// `servo.velocity_feedforward`: the share of the servo's velocity term the controller feeds
+  /// forward (1: a moving setpoint is followed without lag; less lags by
+  /// (1 - share)·kv/kp·q̇ per joint).
+  double velocity_feedforward = 1.0;
+  /// `servo.stiffness_knm_rad`: each joint's transmission stiffness (S L E U R B T; 0: rigid).
+  /// The encoder reaches its setpoint, the link behind the gear sags by the torque it holds
+  /// over this stiffness: a pose-dependent error the controller cannot see.
+  Eigen::VectorXd stiffness_nm_rad = Eigen::VectorXd::Zero(7);
 };
 /// Reads the robot section (`devices.robot` keys besides `driver`); calls finish().
 SimRobotSettings load_sim_robot_settings(hal::ConfigSection section);
@@ -102,6 +110,7 @@ class SimRobot final : public hal::Robot {
   hal::IkOptions ik_;
   std::vector<int> qpos_adr_, dof_adr_, actuators_;
   Eigen::VectorXd kv_;  // servo velocity gains, for the velocity feed-forward
+  Eigen::VectorXd sag_ = Eigen::VectorXd::Zero(7);  // link behind encoder (transmission), rad
   int base_site_ = -1, tool0_site_ = -1, tcp_site_ = -1;
   Eigen::Isometry3d T_flange_tcp_ = Eigen::Isometry3d::Identity();
   mjData_* scratch_ = nullptr;  // for actual FK at arbitrary q
