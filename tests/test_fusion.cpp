@@ -481,3 +481,35 @@ TEST(Registration, RotationOnlyWhenItPaysForItself) {
   EXPECT_LT(ra.rms_m, 0.5 * ra.translation_rms_m);
   EXPECT_LT(hal::rotation_distance(ra.T, off.inverse()), 0.3 * M_PI / 180.0);
 }
+
+TEST(Registration, AMoveNoCalibrationErrorExplainsIsRefused) {
+  // A 300 mm straight path 1 m from the tracker's origin. The calibrations put path and scan
+  // within a few mm: a 2 mm correction is applied; a 124° turn (a wrong match) is refused with
+  // the move named; a half turn about the path's own axis moves no point and is harmless.
+  core::Points path;
+  for (int i = 0; i <= 300; ++i) path.emplace_back(0.5 + 1e-3 * i, 0.8, 0.3);
+  core::RegistrationParams p;
+  core::PathRegistration small;
+  small.T.translation() = Eigen::Vector3d(0.0, 2e-3, -1e-3);
+  small.rms_m = 0.4e-3;
+  EXPECT_TRUE(core::judge_registration(small, path, p).accepted);
+  core::PathRegistration wrong;
+  const Eigen::Vector3d c(0.65, 0.8, 0.3);
+  wrong.T.linear() = Eigen::AngleAxisd(124.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).matrix();
+  wrong.T.translation() = c - wrong.T.linear() * c;
+  wrong.rms_m = 0.4e-3;
+  const core::RegistrationVerdict v = core::judge_registration(wrong, path, p);
+  EXPECT_FALSE(v.accepted);
+  EXPECT_GT(v.max_move_m, 0.2);
+  EXPECT_NE(v.reason.find("more than the 10 mm"), std::string::npos) << v.reason;
+  core::PathRegistration about_itself;
+  about_itself.T.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).matrix();
+  about_itself.T.translation() = c - about_itself.T.linear() * c;
+  about_itself.rms_m = 0.4e-3;
+  const core::RegistrationVerdict h = core::judge_registration(about_itself, path, p);
+  EXPECT_TRUE(h.accepted) << h.reason;
+  EXPECT_LT(h.max_move_m, 1e-9);
+  core::PathRegistration loose = small;
+  loose.rms_m = 2e-3;
+  EXPECT_FALSE(core::judge_registration(loose, path, p).accepted);
+}

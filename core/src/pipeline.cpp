@@ -312,6 +312,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     if (!setup_.given_path.empty()) {
       // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
       // placed where the tracker sees it and sampled every given_path_spacing.
+      r.fusion = "given path";
       stage("given path", false, [&] {  // measures the work body: waits on the tracker
         if (setup_.work_body.empty())
           throw StageError("given path", "a given path needs the tracked work body (work_body)");
@@ -418,13 +419,29 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         // The scan must confirm the path: an ICP that ends far from the edge points (a wrong
         // edge, a scan the corner projection does not fit) is not applied, and the path-only
         // reconstruction goes on unfused.
-        r.registration_accepted = params_.registration.none
-                                      ? none_median <= params_.registration.max_pair_distance_m
-                                      : r.registration.rms_m <= params_.registration.accept_rms_m;
+        if (params_.registration.none) {
+          r.registration_accepted = none_median <= params_.registration.max_pair_distance_m;
+          if (!r.registration_accepted)
+            r.fusion = "path_only: the path lies farther from the scanned surface than "
+                       "max_pair_distance_mm";
+        } else if (r.edges.size() < 3) {
+          r.fusion = "path_only: no corner point, no face beyond the edge was scanned";
+        } else {
+          const RegistrationVerdict v =
+              judge_registration(r.registration, r.path_reconstructed, params_.registration);
+          r.registration_accepted = v.accepted;
+          r.registration_move_m = v.max_move_m;
+          if (!v.accepted) {
+            r.fusion = "path_only: the registration was refused: " + v.reason;
+            r.warnings.push_back("registration refused: " + v.reason +
+                                 "; the path goes on unfused");
+          }
+        }
         if (!r.registration_accepted) r.registration.T = Isometry3d::Identity();
         for (const auto& p : r.path_reconstructed) r.registered.push_back(r.registration.T * p);
       });
       stage("reconstruct", true, [&] {
+        if (!setup_.surface_fusion) r.fusion = "path_only: calibration.surface_fusion is off";
         // Unfused when the registration was not accepted: the scan did not confirm the path.
         r.reconstructed =
             setup_.surface_fusion && r.registration_accepted

@@ -1,5 +1,7 @@
 #include "tracetwin/core/registration.hpp"
 
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -169,6 +171,26 @@ PathRegistration register_path(const Points& path, const Points& edge, const Reg
                                          " mm of the edge points");
   }
   return out;
+}
+
+RegistrationVerdict judge_registration(const PathRegistration& r, const Points& path,
+                                       const RegistrationParams& p) {
+  RegistrationVerdict v;
+  for (const auto& x : path) v.max_move_m = std::max(v.max_move_m, (r.T * x - x).norm());
+  std::ostringstream m;
+  m.precision(3);
+  if (!(r.rms_m <= p.accept_rms_m)) {
+    m << "its RMS " << r.rms_m * 1e3 << " mm is above accept_rms_mm " << p.accept_rms_m * 1e3
+      << " mm: the scan does not confirm the path";
+  } else if (!(v.max_move_m <= p.max_move_m)) {
+    m << "it would move the path by up to " << v.max_move_m * 1e3 << " mm (turn "
+      << Eigen::AngleAxisd(r.T.linear()).angle() * 180.0 / M_PI << "°), more than the "
+      << p.max_move_m * 1e3 << " mm the calibrations can be off (max_move_mm): a wrong match";
+  } else {
+    v.accepted = true;
+  }
+  v.reason = m.str();
+  return v;
 }
 
 std::vector<Vector3d> path_directions(const Points& path, double half_window_m) {

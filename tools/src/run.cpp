@@ -133,7 +133,9 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"max_iterations\": " << p.registration.max_iterations
     << ", \"initial_angle_deg\": " << num(p.registration.initial_angle_rad * deg)
     << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3)
-    << ", \"rotation_gain\": " << num(p.registration.rotation_gain) << "}"
+    << ", \"rotation_gain\": " << num(p.registration.rotation_gain)
+    << ", \"accept_rms_mm\": " << num(p.registration.accept_rms_m * 1e3)
+    << ", \"max_move_mm\": " << num(p.registration.max_move_m * 1e3) << "}"
     << ", \"fusion\": {\"radius_mm\": " << num(p.fusion.radius_m * 1e3)
     << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
     << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
@@ -181,6 +183,7 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n  \"simulated_seconds\": " << num(r.simulated_seconds)
     << ",\n  \"error\": " << (r.error.empty() ? "null" : str(r.error))
     << ",\n  \"failed_stage\": " << (r.failed_stage.empty() ? "null" : str(r.failed_stage))
+    << ",\n  \"fusion\": " << str(r.fusion)
     << ",\n  \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << str(r.warnings[i]);
   o << "],\n  \"scan_views\": [";
@@ -232,6 +235,7 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"shift_mm\": " << num(r.registration.T.translation().norm() * 1e3) << ", \"turn_deg\": "
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
     << ", \"accepted\": " << (r.registration_accepted ? "true" : "false")
+    << ", \"move_max_mm\": " << num(r.registration_move_m * 1e3)
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
     << ", \"scans\": " << r.scans.size() << ", \"segments_fitted\": " << r.segments_fitted << "}"
     << ",\n    \"tracker_partly_hidden\": {";

@@ -128,7 +128,11 @@ struct PipelineResult {
   SurfaceCloud cloud;
   Points edges;  ///< corner points
   PathRegistration registration;
-  bool registration_accepted = false;  ///< ICP rms within registration.accept_rms_mm
+  bool registration_accepted = false;  ///< judge_registration's verdict (RMS and move bounds)
+  double registration_move_m = 0.0;    ///< the farthest the registration moves a path point
+  /// "scan" when the path was fused with the scan, "path_only: <why>" when it was not (or
+  /// "given path").
+  std::string fusion = "scan";
   Points registered;                   ///< the path after registration
   Points reconstructed;                ///< the final path
   std::vector<Eigen::Vector3d> normals;

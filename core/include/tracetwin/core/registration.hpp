@@ -23,6 +23,11 @@ struct RegistrationParams {
   double max_pair_distance_m = 20e-3;  ///< `max_pair_distance_mm`: farther pairs are ignored
   /// `accept_rms_mm` (pipeline): a registration ending with a larger RMS is not applied.
   double accept_rms_m = 1.5e-3;
+  /// `max_move_mm` (pipeline): a registration that moves any path point farther than this is
+  /// refused. The calibrations put the path and the scan within a few millimetres of each
+  /// other (pen tip 0.3-1 mm, scanner mount 1-2 mm before hand-eye calibration, Kinect depth
+  /// bias about 3 mm: REFERENCE.md section 8); a larger move is a wrong match, not a correction.
+  double max_move_m = 10e-3;
   bool direction_space = false;  ///< `method: direction`: rotation in direction space (§6.4)
   /// `method: none`: no path-to-edge registration (a path over a face has no edge to register
   /// to); the scan and the path meet in the tracker frame through the calibrations alone.
@@ -65,6 +70,17 @@ PathRegistration register_path(const Points& path, const Points& edge_points,
 /// The same with every start composed after `initial` (a coarse alignment found otherwise).
 PathRegistration register_path(const Points& path, const Points& edge_points,
                                const RegistrationParams& params, const Eigen::Isometry3d& initial);
+
+/// Whether a registration may be applied to the path, and why not.
+struct RegistrationVerdict {
+  bool accepted = false;
+  double max_move_m = 0.0;  ///< the farthest any path point moves under T
+  std::string reason;       ///< why it was refused ("" when accepted)
+};
+/// Accepted when its RMS is within accept_rms_m and no path point moves farther than
+/// max_move_m (a turn about the path's own axis moves none: a straight edge leaves it free).
+RegistrationVerdict judge_registration(const PathRegistration& r, const Points& path,
+                                       const RegistrationParams& params);
 
 /// Unit tangent at every path point: the chord between the points ±`half_window_m` of arc
 /// length away (clipped at the ends). Throws StageError("registration") for < 2 points.
