@@ -68,13 +68,13 @@ TEST(NatNetCodec, FrameRoundTripsInEveryVersion) {
     EXPECT_EQ(g.stamp_transmit, 99u);
     EXPECT_TRUE(g.recording());
   }
-  // 3.0 and 4.0 frames of this content differ by 4.0's precision timestamp (8 bytes); 4.1
-  // adds a byte size after each of the seven section counts 4.0 has (28 bytes) and the asset
-  // section (count and byte size, 8).
+  // 3.0 and 4.0 frames of this content are the same size; 4.1 adds the precision timestamp
+  // (8 bytes: only from 4.1 on, as NaturalPoint's library reads it), a byte size after each
+  // of the seven section counts (28) and the asset section (count and byte size, 8).
   const auto n30 = natnet::encode_frame(f, kV30).size(), n40 = natnet::encode_frame(f, kV40).size(),
              n41 = natnet::encode_frame(f, kV41).size();
-  EXPECT_EQ(n40 - n30, 8u);
-  EXPECT_EQ(n41 - n40, 7u * 4u + 8u);
+  EXPECT_EQ(n40, n30);
+  EXPECT_EQ(n41 - n40, 8u + 7u * 4u + 8u);
 }
 
 TEST(NatNetCodec, RigidBodyIsThirtyEightBytes) {
@@ -182,6 +182,7 @@ struct Loopback {
     tracker = std::make_unique<sim::SimTracker>(world, ts);
     NatNetServerSettings ss;
     ss.command_port = free_udp_port();
+    ss.data_port = 0;  // any free port (tests run side by side)
     ss.version = v;
     ss.left_handed = left_handed;
     server = std::make_unique<NatNetServer>(ss, model_def(tracker->body_names()));
@@ -377,4 +378,41 @@ TEST(NatNetDriver, ANonFiniteOrFarPoseIsNotValid) {
     EXPECT_FALSE(f.bodies[0].valid) << "frame " << k;
   }
   EXPECT_EQ(client.stats().implausible, 2u);
+}
+
+TEST(NatNetServer, SpeaksAsMotive) {
+  // Unicast frames leave from the data port (NaturalPoint's library drops any other); an empty
+  // request sent as NaturalPoint's NatNetClient.py does (header + one NUL) is answered; only
+  // 4.1 frames carry the precision timestamp.
+  Loopback l(kV41, false);
+  UdpSocket raw("127.0.0.1", 0);
+  const Endpoint server = endpoint("127.0.0.1", l.server->command_port());
+  auto with_nul = [](std::uint16_t id) {
+    auto b = natnet::pack(id, {});
+    b.push_back(0);
+    return b;
+  };
+  raw.send_to(server, natnet::pack(natnet::kConnect, natnet::encode_connect({4, 1, 0, 0})));
+  raw.send_to(server, with_nul(natnet::kRequestModelDef));
+  l.server->poll(0.5);
+  l.server->poll(0.05);
+  std::vector<std::uint16_t> ids;
+  for (int k = 0; k < 2; ++k) {
+    Endpoint from;
+    const auto d = raw.receive(1.0, &from);
+    ASSERT_TRUE(d) << "no reply " << k;
+    EXPECT_EQ(from.port, l.server->command_port());
+    ids.push_back(natnet::split(d->data(), d->size()).id);
+  }
+  EXPECT_EQ(ids, (std::vector<std::uint16_t>{natnet::kServerInfo, natnet::kModelDef}));
+  EXPECT_EQ(l.server->rejected(), 0u);
+  l.server->publish(to_natnet(l.tracker->next_frame()));
+  Endpoint from;
+  const auto frame = raw.receive(1.0, &from);
+  ASSERT_TRUE(frame);
+  EXPECT_EQ(natnet::split(frame->data(), frame->size()).id, natnet::kFrameOfData);
+  EXPECT_EQ(from.port, l.server->data_port());
+  EXPECT_NE(l.server->data_port(), l.server->command_port());
+  EXPECT_FALSE(natnet::has_precision_timestamp(kV40));
+  EXPECT_TRUE(natnet::has_precision_timestamp(kV41));
 }

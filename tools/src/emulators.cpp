@@ -254,6 +254,8 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
   if (o.natnet) {
     drivers::NatNetServerSettings ns;
     ns.command_port = o.natnet_port;
+    // Motive's pair: frames from the port after the command port (1510, 1511).
+    ns.data_port = o.natnet_port == 0 ? 0 : o.natnet_port + 1;
     ns.multicast = o.multicast;
     ns.left_handed = o.left_handed;
     const auto dot = o.natnet_version.find('.');

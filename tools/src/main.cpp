@@ -72,9 +72,11 @@ Usage:
   tracetwin serve natnet|motoros|cell [SCENARIO] [--port N] [--speed X] [--seconds S]
                 [--natnet-version 3.0|4.0|4.1] [--multicast] [--left-handed] [--ready-file F]
       Emulate the real devices on the scenario's twin over loopback: NatNet (udp --port,
-      default 1510), MotoROS (tcp 50240 motion, 50241 state), or both on one world (cell).
-      --speed: simulated seconds per wall second (default 1; 0 as fast as possible). The
-      operator demonstrates when a client sends StartRecording. Runs until killed or --seconds.
+      default 1510; unicast frames from the next port, 1511, as Motive sends them), MotoROS
+      (tcp 50240 motion, 50241 state), or both on one world (cell). --speed: simulated
+      seconds per wall second (default 1; 0 as fast as possible). Each StartRecording is the
+      operator's next take: the pen's pivot calibration first (unless the scenario gives
+      calibration.pen.tip_mm), then the demonstration. Runs until killed or --seconds.
   tracetwin dump fakenect [SCENARIO] DIR [--frames N]
       Write the twin's Kinect as a fakenect recording in DIR: the frames the whole pipeline
       captures (its report in DIR/twin), or N frames at the robot's start with --frames.
@@ -315,7 +317,8 @@ int cmd_serve(const std::vector<std::string>& a) {
       return a[++i];
     };
     if (a[i] == "--port") {
-      o.natnet_port = static_cast<int>(integer_option("--port", value(), 0, 65535));
+      // The data port (frames) is the next one, as Motive's 1510 and 1511.
+      o.natnet_port = static_cast<int>(integer_option("--port", value(), 0, 65534));
     } else if (a[i] == "--motion-port") {
       o.motion_port = static_cast<int>(integer_option("--motion-port", value(), 0, 65535));
     } else if (a[i] == "--state-port") {

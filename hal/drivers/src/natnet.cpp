@@ -328,7 +328,17 @@ std::string NatNetTracker::command(const std::string& text) {
 NatNetServer::NatNetServer(const NatNetServerSettings& settings, natnet::ModelDef model)
     : settings_(settings), model_(std::move(model)) {
   command_ = std::make_unique<UdpSocket>(settings_.bind, settings_.command_port);
-  if (settings_.multicast) command_->multicast_out(settings_.bind, true);
+  if (settings_.multicast) {
+    command_->multicast_out(settings_.bind, true);
+  } else {
+    // Motive sends unicast frames from its data port; NaturalPoint's client library drops
+    // frames from any other (issue 26: none arrive from the command port).
+    data_ = std::make_unique<UdpSocket>(settings_.bind, settings_.data_port);
+  }
+}
+
+int NatNetServer::data_port() const {
+  return data_ ? data_->local_port() : settings_.data_port;
 }
 
 void NatNetServer::poll(double timeout_s) {
@@ -340,7 +350,7 @@ void NatNetServer::poll(double timeout_s) {
     wait = 0.0;
     natnet::Message m;
     try {
-      m = natnet::split(d->data(), d->size());
+      m = natnet::split(d->data(), d->size(), /*allow_trailing=*/true);
     } catch (const natnet::DecodeError&) {
       ++rejected_;
       continue;
@@ -397,7 +407,7 @@ void NatNetServer::publish(natnet::FrameOfData frame) {
       it = clients_.erase(it);
       continue;
     }
-    command_->send_to(it->first, bytes);
+    data_->send_to(it->first, bytes);
     ++it;
   }
   if (settings_.multicast)

@@ -133,7 +133,11 @@ bool supported(const Version& v) {
   return v.major == 3 || v.major == 4;
 }
 
-Message split(const std::uint8_t* data, std::size_t size) {
+bool has_precision_timestamp(const Version& v) {
+  return v.major > 4 || (v.major == 4 && v.minor >= 1);
+}
+
+Message split(const std::uint8_t* data, std::size_t size, bool allow_trailing) {
   if (size < 4) {
     throw DecodeError("NatNet packet: truncated header (" + std::to_string(size) + " bytes)");
   }
@@ -146,7 +150,7 @@ Message split(const std::uint8_t* data, std::size_t size) {
                       std::to_string(size - 4) + " payload bytes of the " + std::to_string(n) +
                       " its header says");
   }
-  if (size > 4u + n) {
+  if (size > 4u + n && !allow_trailing) {
     throw DecodeError("NatNet packet " + std::to_string(m.id) + ": oversized, " +
                       std::to_string(size - 4) + " payload bytes where its header says " +
                       std::to_string(n));
@@ -322,7 +326,7 @@ std::vector<std::uint8_t> encode_frame(const FrameOfData& f, const Version& v) {
   w.put<std::uint64_t>(f.stamp_mid_exposure);
   w.put<std::uint64_t>(f.stamp_data_received);
   w.put<std::uint64_t>(f.stamp_transmit);
-  if (v.major >= 4) {
+  if (has_precision_timestamp(v)) {
     w.put<std::uint32_t>(f.precision_seconds);
     w.put<std::uint32_t>(f.precision_fraction);
   }
@@ -411,7 +415,7 @@ FrameOfData decode_frame(const std::vector<std::uint8_t>& p, const Version& v) {
   f.stamp_mid_exposure = r.get<std::uint64_t>("mid-exposure stamp");
   f.stamp_data_received = r.get<std::uint64_t>("data received stamp");
   f.stamp_transmit = r.get<std::uint64_t>("transmit stamp");
-  if (v.major >= 4) {
+  if (has_precision_timestamp(v)) {
     f.precision_seconds = r.get<std::uint32_t>("precision timestamp");
     f.precision_fraction = r.get<std::uint32_t>("precision timestamp fraction");
   }

@@ -125,7 +125,7 @@ class NatNetTracker final : public hal::Tracker {
 struct NatNetServerSettings {
   std::string bind = "127.0.0.1";
   int command_port = natnet::kCommandPort;
-  int data_port = natnet::kDataPort;
+  int data_port = natnet::kDataPort;  ///< unicast frames come from here (0: any free port)
   bool multicast = false;  ///< also (or only) send frames to the multicast group
   std::string multicast_group = natnet::kMulticastGroup;
   natnet::Version version{4, 1, 0, 0};
@@ -143,6 +143,8 @@ class NatNetServer {
   /// Handles the command messages waiting (waits up to timeout_s for the first).
   void poll(double timeout_s);
   void publish(natnet::FrameOfData frame);
+  /// The port unicast frames are sent from (the data port, as Motive does).
+  int data_port() const;
   /// Called for a REQUEST command string; returns the RESPONSE text.
   std::function<std::string(const std::string&)> on_command;
   std::size_t clients() const { return clients_.size(); }
@@ -152,7 +154,7 @@ class NatNetServer {
  private:
   NatNetServerSettings settings_;
   natnet::ModelDef model_;
-  std::unique_ptr<UdpSocket> command_;
+  std::unique_ptr<UdpSocket> command_, data_;  // data_: unicast frames (not multicast)
   std::map<Endpoint, double> clients_;  // unicast client → last heard (wall clock)
   natnet::FrameOfData latest_;
   std::uint64_t rejected_ = 0;

@@ -114,7 +114,14 @@ struct Message {
 };
 /// Splits a datagram into id and payload; throws DecodeError when it is shorter than its
 /// header says (truncated) or longer (oversized, trailing bytes).
-Message split(const std::uint8_t* data, std::size_t size);
+/// allow_trailing: bytes after the stated payload are ignored (a server reading requests:
+/// NaturalPoint's NatNetClient.py sends an empty request as its header and one NUL), else they
+/// are a DecodeError (a frame must be exactly as long as it says).
+Message split(const std::uint8_t* data, std::size_t size, bool allow_trailing = false);
+/// Frames carry the precision timestamp (two uint32) from NatNet 4.1 on: NaturalPoint's
+/// libNatNet 4.1.1 misreads a 4.0 frame that has it (issue 26's measurement; the SDK sample's
+/// frame suffix marks it "Version 4.1 and later").
+bool has_precision_timestamp(const Version& v);
 std::vector<std::uint8_t> pack(std::uint16_t id, const std::vector<std::uint8_t>& payload);
 
 /// CONNECT: "Ping", padding, and the NatNet version the client asks for (bytes 265..268).
