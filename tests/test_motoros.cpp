@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <thread>
 
@@ -168,6 +169,31 @@ TEST(MotoRosDriver, AQueueThatNeverDrainsIsAnErrorAtItsDeadline) {
   EXPECT_NE(error.find("BUSY"), std::string::npos) << error;
   EXPECT_NE(error.find("timeout_s"), std::string::npos) << error;
   EXPECT_GT(r.busy_retries(), 0u);
+}
+
+TEST(MotoRosDriver, ANaNPointIsRefusedAndTheControllerGoesOn) {
+  // A NaN joint passes comparisons against the limits (both are false): the controller must
+  // refuse it as an invalid position, and answer the next trajectory as usual.
+  Controller c;
+  MotoRosRobot r(c.client());
+  r.connect();
+  const Eigen::VectorXd q0 = r.joint_state().position_rad;
+  Eigen::VectorXd bad = q0;
+  bad[1] = std::nan("");
+  r.start(hal::JointTrajectory{{0.0, q0}, {0.5, bad}});
+  std::string error;
+  try {
+    r.wait_motion_done();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  EXPECT_NE(error.find("refused"), std::string::npos) << error;
+  EXPECT_EQ(c.emulator->last_refusal_subcode, sm::kInvalidDataPosition);
+  Eigen::VectorXd q1 = q0;
+  q1[0] += 0.05;
+  r.start(hal::JointTrajectory{{0.0, q0}, {0.6, q1}});
+  r.wait_motion_done();
+  EXPECT_LT((r.joint_state().position_rad - q1).cwiseAbs().maxCoeff(), 2e-4);
 }
 
 TEST(MotoRosDriver, ABadFirstPointIsRefusedWithTheControllersSubcode) {

@@ -416,3 +416,20 @@ TEST(NatNetServer, SpeaksAsMotive) {
   EXPECT_FALSE(natnet::has_precision_timestamp(kV40));
   EXPECT_TRUE(natnet::has_precision_timestamp(kV41));
 }
+
+TEST(NatNetServer, AReplyTooLargeToSendFailsThatRequestOnly) {
+  // A command whose answer cannot fit in a datagram (an echo of a 65 kB request) is counted as
+  // rejected; the server goes on answering (before, the send error ended `serve`).
+  Loopback l(kV41, false);
+  l.server->on_command = [](const std::string& cmd) { return "echo: " + cmd + cmd; };
+  UdpSocket raw("127.0.0.1", 0);
+  const Endpoint server = endpoint("127.0.0.1", l.server->command_port());
+  raw.send_to(server, natnet::pack(natnet::kRequest, natnet::encode_string(std::string(40000, 'x'))));
+  EXPECT_NO_THROW(l.server->poll(0.5));
+  EXPECT_EQ(l.server->rejected(), 1u);
+  raw.send_to(server, natnet::pack(natnet::kRequest, natnet::encode_string("FrameRate")));
+  l.server->poll(0.5);
+  const auto d = raw.receive(1.0);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(natnet::split(d->data(), d->size()).id, natnet::kResponse);
+}

@@ -15,6 +15,12 @@
 
 namespace tracetwin::tools {
 
+namespace {
+// A client whose socket buffer stays full this long reads nothing and is dropped, so that one
+// stalled client cannot stop the emulator answering the others (s).
+constexpr double kClientSendDeadline = 0.25;
+}  // namespace
+
 namespace sm = drivers::simple_message;
 
 MotoRosEmulator::MotoRosEmulator(std::shared_ptr<sim::World> world, sim::SimRobot& robot,
@@ -50,8 +56,8 @@ void MotoRosEmulator::reply(std::int32_t command, std::int32_t sequence, std::in
     last_refusal_subcode = subcode;
   }
   try {
-    motion_->send_all(sm::frame(sm::encode(r)));
-  } catch (const drivers::NetError&) {
+    motion_->send_all(sm::frame(sm::encode(r)), kClientSendDeadline);
+  } catch (const drivers::NetError&) {  // closed, or reads nothing: the next client may come
     drop_motion("send failed");
   }
 }
@@ -127,8 +133,14 @@ void MotoRosEmulator::handle(const sm::Message& m) {
     Eigen::VectorXd q(7);
     for (int j = 0; j < 7; ++j) q[j] = p.pos[static_cast<std::size_t>(j)];
     const Eigen::VectorXd lo = robot_.lower_limits_rad(), hi = robot_.upper_limits_rad();
+    // Written so that NaN fails: a comparison with NaN is false either way.
     for (int j = 0; j < 7; ++j)
-      if (q[j] < lo[j] || q[j] > hi[j]) return refuse(sm::kInvalid, sm::kInvalidDataPosition);
+      if (!(q[j] >= lo[j] && q[j] <= hi[j])) return refuse(sm::kInvalid, sm::kInvalidDataPosition);
+    if (!std::isfinite(p.time)) return refuse(sm::kInvalid, sm::kInvalidDataTime);
+    if ((p.valid_fields & 4) != 0)
+      for (int j = 0; j < 7; ++j)
+        if (!std::isfinite(p.vel[static_cast<std::size_t>(j)]))
+          return refuse(sm::kInvalid, sm::kInvalidDataSpeed);
     if (p.sequence == 0) {
       if (p.time != 0.0f) return refuse(sm::kInvalid, sm::kInvalidDataTime);
       const Eigen::VectorXd here = robot_.joint_state().position_rad;
@@ -181,10 +193,10 @@ void MotoRosEmulator::send_state() {
   const auto a = sm::frame(sm::encode(s)), b = sm::frame(sm::encode(f));
   for (auto it = state_clients_.begin(); it != state_clients_.end();) {
     try {
-      it->send_all(a);
-      it->send_all(b);
+      it->send_all(a, kClientSendDeadline);
+      it->send_all(b, kClientSendDeadline);
       ++it;
-    } catch (const drivers::NetError&) {
+    } catch (const drivers::NetError&) {  // closed, or reads nothing: it would stall the rest
       it = state_clients_.erase(it);
     }
   }
@@ -277,7 +289,8 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
         recording = false;
         return "OK";
       }
-      return "Unrecognized command: " + cmd;
+      // The echo is cut: a request near UDP's 64 kB would not fit in a reply.
+      return "Unrecognized command: " + cmd.substr(0, 200) + (cmd.size() > 200 ? "..." : "");
     };
   }
   std::unique_ptr<MotoRosEmulator> motoros;

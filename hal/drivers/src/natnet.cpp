@@ -355,8 +355,14 @@ void NatNetServer::poll(double timeout_s) {
       ++rejected_;
       continue;
     }
+    // A reply that cannot be sent (too large, the peer gone) is that request's failure, not
+    // the server's: it is counted and the server goes on.
     auto reply = [&](std::uint16_t id, const std::vector<std::uint8_t>& p) {
-      command_->send_to(from, natnet::pack(id, p));
+      try {
+        command_->send_to(from, natnet::pack(id, p));
+      } catch (const std::exception&) {
+        ++rejected_;
+      }
     };
     switch (m.id) {
       case natnet::kConnect: {
