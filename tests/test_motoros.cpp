@@ -145,6 +145,16 @@ TEST(MotoRosDriver, ABusyQueueIsRetried) {
   EXPECT_EQ(c.emulator->busy_replies, r.busy_retries());
 }
 
+// What waiting for the motion threw ("" when it finished).
+std::string motion_error(MotoRosRobot& r) {
+  try {
+    r.wait_motion_done();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(MotoRosDriver, AQueueThatNeverDrainsIsAnErrorAtItsDeadline) {
   // The controller's robot never moves: its one-point queue stays full and every further point
   // is answered BUSY. The driver gives up timeout_s after the point is due, names the
@@ -160,12 +170,7 @@ TEST(MotoRosDriver, AQueueThatNeverDrainsIsAnErrorAtItsDeadline) {
   Eigen::VectorXd q1 = q0;
   q1[0] += 0.02;
   r.start(hal::JointTrajectory{{0.0, q0}, {0.1, q0 + 0.5 * (q1 - q0)}, {0.2, q1}});
-  std::string error;
-  try {
-    r.wait_motion_done();
-  } catch (const std::exception& e) {
-    error = e.what();
-  }
+  const std::string error = motion_error(r);
   EXPECT_NE(error.find("BUSY"), std::string::npos) << error;
   EXPECT_NE(error.find("timeout_s"), std::string::npos) << error;
   EXPECT_GT(r.busy_retries(), 0u);
@@ -181,12 +186,7 @@ TEST(MotoRosDriver, ANaNPointIsRefusedAndTheControllerGoesOn) {
   Eigen::VectorXd bad = q0;
   bad[1] = std::nan("");
   r.start(hal::JointTrajectory{{0.0, q0}, {0.5, bad}});
-  std::string error;
-  try {
-    r.wait_motion_done();
-  } catch (const std::exception& e) {
-    error = e.what();
-  }
+  const std::string error = motion_error(r);
   EXPECT_NE(error.find("refused"), std::string::npos) << error;
   EXPECT_EQ(c.emulator->last_refusal_subcode, sm::kInvalidDataPosition);
   Eigen::VectorXd q1 = q0;
