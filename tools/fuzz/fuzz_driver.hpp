@@ -4,6 +4,8 @@
 // own repair, e.g. a length field made consistent again), handed to LLVMFuzzerTestOneInput.
 //   TARGET [--iterations N] [--seed S] [PATH ...]
 // The same seed gives the same inputs. Prints "TARGET: N inputs, ..., no crash" at the end.
+// For millions of inputs run with ASAN_OPTIONS=malloc_context_size=0: ASan's depot of
+// allocation stacks grows with every new stack and comes to dominate a long run.
 #pragma once
 
 #include <cstdint>
