@@ -100,6 +100,8 @@ inline int run(const char* name, const Options& o, const std::vector<Bytes>& see
       }
     }
     LLVMFuzzerTestOneInput(p.data(), p.size());
+    if ((it + 1) % 1000000 == 0)  // progress, for long runs
+      std::fprintf(stderr, "%s: %llu inputs\n", name, static_cast<unsigned long long>(it + 1));
   }
   std::printf("%s: %llu inputs%s, no crash\n", name,
               static_cast<unsigned long long>(o.iterations),
