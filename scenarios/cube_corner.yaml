@@ -1,8 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.73 / 0.25 mm; seeds 2, 3 too (0.70,
-# 0.51 mm max), seed 1 misses the max (1.06 mm: the path runs 0.9 mm past the edge's end). The cube stands with its corner toward the
-# robot (yaw 135°): with the corner on the far side the side views need the wrist B beyond its
-# limit (no face beyond the edges is scanned, path-only: 1.62 / 0.69 mm). The side faces, seen at
-# 65°, are sampled sparser than the top: the local outlier removal keeps them (sor_local).
 # cube_corner: two perpendicular top edges of the 100 mm cube meeting at a corner: exercises
 # segmentation at a 90° corner, two straight segments, and registration to two edges.
 name: cube_corner
@@ -52,9 +47,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

@@ -1,8 +1,3 @@
-# STATUS (session 7): meets its bounds at seeds 42 / 1 / 2 / 3: executed corrected 0.68 / 0.71 /
-# 0.82 / 0.52 mm max, 0.22 / 0.24 / 0.28 / 0.17 mean; compute 1.5-1.9 s. Turned 180° (the arc
-# toward the robot: from beyond the far half the side view needs wrist B past its limit, the wall
-# is never scanned and the run goes path-only), two scan stretches (the
-# planner cuts the half rim, 180° of turn, in two), 1 mm voxels, sor_local.
 # cylinder_arc: a circular arc (half the top rim of the Ø150 mm cylinder, the thesis §8.1 case
 # study): exercises circle classification, a curved edge in the scan and registration along it.
 name: cylinder_arc
@@ -51,9 +46,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

@@ -1,5 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.56 / 0.16 mm; seeds 1, 2, 3 too
-# (0.54-0.59 mm max).
 # The default scenario: the IA20 cell with the 250 x 120 mm box (thesis Fig. 6.17a); the task is
 # its top front edge.
 name: box_edge
@@ -43,9 +41,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

@@ -1,7 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): the bump goes (demonstrated max 5.63 mm
-# -> reconstructed 0.60 mm), corrected 0.93 / 0.36 mm; seeds 2, 3 pass, seed 1 misses
-# (1.22 / 0.46). Left: the hand's lateral error, 0.34 mm on average at seed 42, which a flat face
-# cannot correct.
 # flat_bump: a user's mistake above a flat surface (paper §V, Fig. 6): the operator traces a
 # line across the 300 x 200 mm plate and, mid-way, lifts the pen 5 mm off it over 40 mm. There
 # is no edge to register to (registration method none: the calibrations put path and scan in

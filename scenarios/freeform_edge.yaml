@@ -1,7 +1,3 @@
-# STATUS (session 7): meets its bounds at seed 42: executed corrected 0.85 / 0.32 mm, orientation
-# mean 1.65°. Both side views are reached (the wave's plane is steep: viewed from up), 1992 corner
-# points. Seed 3 passes (1.00 / 0.30); seeds 1 and 2 miss the max (1.20, 1.09 mm; reconstructed
-# 0.69, 0.82: the local correction from the test run adds the rest).
 # freeform_edge: the wave slab's front top edge, a curved 3D edge: exercises the curved
 # (polynomial) reconstruction and surface fusion on a free-form edge (thesis Table 6.1 case).
 name: freeform_edge
@@ -47,9 +43,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

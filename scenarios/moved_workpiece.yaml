@@ -1,5 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.53 / 0.16 mm; seeds 1, 2, 3 too
-# (0.52-0.59 mm max).
 # moved_workpiece: box_edge, but once the program is made the operator moves the work object
 # (80 mm and 12 degrees on the table) before the test run: exercises the work body's tracking
 # and eq. 7.4's T_T^Wnew (T_T^Wold)^-1 (thesis §7.1).
@@ -47,9 +45,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

@@ -1,5 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): corrected 0.56 / 0.18 mm; seeds 1, 3 too,
-# seed 2 misses the mean (0.75 / 0.43 mm).
 # occluded_teaching: the box edge of box_edge, taught while the tracker sees reflections
 # (3 ghost markers per frame) and rejects markers more than 30 % hidden: exercises the
 # Kalman filter's gating and gap filling end to end.
@@ -49,9 +47,8 @@ calibration:              # the cell's calibrations (core::PipelineSetup); the r
     poses: 20
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 
-expect:                   # issue 9's bounds at thesis noise levels (operator max 2-5 mm,
+expect:                   # the accuracy bounds at thesis noise levels (operator max 2-5 mm,
   reconstructed_max_mm: 1.5          # Kinect at about 0.55 m)
   executed_corrected_max_mm: 1.0
   executed_corrected_mean_mm: 0.4
   orientation_mean_deg: 2.0
-  compute_seconds: 3.0

@@ -1,5 +1,3 @@
-# STATUS (session 7): meets its bounds (exit 0): truth 1.35 / 0.63 mm (test run) -> 0.43 / 0.11
-# mm (corrected; thesis 1.1 / 0.4, measured with its tracker); seeds 1, 2, 3 too.
 # two_segment_test_path: thesis §8.1, Fig. 8.1: a synthetic test path of two straight segments
 # (590 mm together) with translations in all three directions and turns about two axes, given
 # to the robot instead of taught. The robot executes it, the tracker records the TCP, the local

@@ -332,7 +332,7 @@ NatNetServer::NatNetServer(const NatNetServerSettings& settings, natnet::ModelDe
     command_->multicast_out(settings_.bind, true);
   } else {
     // Motive sends unicast frames from its data port; NaturalPoint's client library drops
-    // frames from any other (issue 26: none arrive from the command port).
+    // frames from any other source port.
     data_ = std::make_unique<UdpSocket>(settings_.bind, settings_.data_port);
   }
 }

@@ -119,7 +119,7 @@ struct Message {
 /// are a DecodeError (a frame must be exactly as long as it says).
 Message split(const std::uint8_t* data, std::size_t size, bool allow_trailing = false);
 /// Frames carry the precision timestamp (two uint32) from NatNet 4.1 on: NaturalPoint's
-/// libNatNet 4.1.1 misreads a 4.0 frame that has it (issue 26's measurement; the SDK sample's
+/// libNatNet 4.1.1 misreads a 4.0 frame that has it (measured against it on loopback; the SDK sample's
 /// frame suffix marks it "Version 4.1 and later").
 bool has_precision_timestamp(const Version& v);
 std::vector<std::uint8_t> pack(std::uint16_t id, const std::vector<std::uint8_t>& payload);
