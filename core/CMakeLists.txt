@@ -4,6 +4,7 @@ add_library(tracetwin_core
   src/cloud.cpp
   src/execution.cpp
   src/geometry.cpp
+  src/hand_eye.cpp
   src/kalman.cpp
   src/params.cpp
   src/path.cpp

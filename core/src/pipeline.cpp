@@ -109,12 +109,23 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   const std::string sfile = sc.has("file") ? sc.existing_file("file", "") : "";
   if (!sfile.empty()) {
     s.scanner = read_scanner_calibration(sfile);
+    s.scanner_from_file = true;
   } else {
     s.scanner.body = sc.text("body", s.scanner.body);
     // The default is the CAD value of the model's Kinect mount (models/ia20/ia20.xml).
     s.scanner.T_body_scanner = pose_xyz_rpy(sc, "body_scanner_xyz_mm", "body_scanner_rpy_deg",
                                             Vector3d(37.5, 0, 21), Vector3d::Zero());
   }
+  auto he = sc.section("hand_eye");
+  s.hand_eye_tilt_rad =
+      M_PI / 180.0 * he.number("tilt_deg", 180.0 / M_PI * s.hand_eye_tilt_rad, 5.0, 60.0);
+  s.hand_eye.max_rms_m = 1e-3 * he.number("max_rms_mm", 1e3 * s.hand_eye.max_rms_m, 0.1, 50.0);
+  s.hand_eye.max_sigma_m =
+      1e-3 * he.number("max_sigma_mm", 1e3 * s.hand_eye.max_sigma_m, 0.01, 50.0);
+  s.hand_eye.max_sigma_rad = M_PI / 180.0 * he.number("max_sigma_deg",
+                                                      180.0 / M_PI * s.hand_eye.max_sigma_rad,
+                                                      0.001, 10.0);
+  he.finish();
   sc.finish();
   s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
   if (c.has("given_path")) {
@@ -325,6 +336,21 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         }
       });
     } else {
+      r.scanner = setup_.scanner;
+      if (!setup_.scanner_from_file) {
+        stage("scanner calibration", false, [&] {  // hand-eye: views of the work object
+          if (setup_.work_body.empty())
+            throw StageError("scanner calibration",
+                             "aims at the tracked work body (work_body); none is set: give "
+                             "calibration.scanner.file instead");
+          const Vector3d centre = measure_work("scanner calibration").translation();
+          const HandEyeRun c = calibrate_scanner_in_place(
+              robot_, tracker_, camera_, T_tracker_base, centre, setup_.scanner, params_.scan,
+              setup_.hand_eye_tilt_rad, setup_.hand_eye);
+          r.scanner_calibration = c.result;
+          r.scanner.T_body_scanner = c.result.T_body_scanner;
+        });
+      }
       if (setup_.pen_tip_offset) {
         r.pen_tip_offset = *setup_.pen_tip_offset;
       } else {
@@ -364,7 +390,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       Points merged;
       stage("scan", false, [&] {
         const Isometry3d T_flange_scanner =
-            measure_flange_scanner(robot_, tracker_, T_tracker_base, setup_.scanner);
+            measure_flange_scanner(robot_, tracker_, T_tracker_base, r.scanner);
         std::vector<Isometry3d> flange;
         reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
                              params_.scan.standoff_m, flange, &r.scan_views);
@@ -381,7 +407,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             r.warnings.push_back(m.str());
           }
         }
-        r.scans = acquire_scans(robot_, tracker_, camera_, flange, setup_.scanner, params_.scan);
+        r.scans = acquire_scans(robot_, tracker_, camera_, flange, r.scanner, params_.scan);
       });
       // The views' ICP is the pipeline's own computation, not the robot's motion.
       stage("scan merge", true, [&] { merged = merge_scans(r.scans, params_.scan); });

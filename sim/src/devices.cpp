@@ -13,6 +13,16 @@ namespace tracetwin::sim {
 namespace {
 // A pen tip is 0.3-1 mm off its drawing from mounting and wear (REFERENCE.md section 8).
 constexpr double kPenTipSigmaMm = 0.5;
+// A depth camera mounted by drawing: ~1-2 mm, ~0.5-1° (REFERENCE.md section 8); per axis.
+constexpr double kScannerMountSigmaMm = 0.8;
+constexpr double kScannerMountSigmaDeg = 0.4;
+
+Eigen::Matrix3d rpy_rotation(const Eigen::Vector3d& rpy_rad) {
+  return (Eigen::AngleAxisd(rpy_rad.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy_rad.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy_rad.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
 }  // namespace
 
 CellConfig load_cell(hal::ConfigSection cell) {
@@ -44,6 +54,16 @@ CellConfig load_cell(hal::ConfigSection cell) {
   auto tip_sigma = e.section("pen_tip_sigma");
   c.errors.pen_tip_sigma_m = 1e-3 * tip_sigma.number("mm", kPenTipSigmaMm, 0.0, 20.0);
   tip_sigma.finish();
+  auto mount = e.section("scanner_mount");
+  c.errors.scanner_mount.translation() = 1e-3 * mount.vector3("xyz_mm", Eigen::Vector3d::Zero());
+  c.errors.scanner_mount.linear() =
+      rpy_rotation(M_PI / 180.0 * mount.vector3("rpy_deg", Eigen::Vector3d::Zero()));
+  mount.finish();
+  auto mount_sigma = e.section("scanner_mount_sigma");
+  c.errors.scanner_mount_sigma_m = 1e-3 * mount_sigma.number("mm", kScannerMountSigmaMm, 0.0, 50.0);
+  c.errors.scanner_mount_sigma_rad =
+      M_PI / 180.0 * mount_sigma.number("deg", kScannerMountSigmaDeg, 0.0, 20.0);
+  mount_sigma.finish();
   e.finish();
   cell.finish();
   return c;
@@ -65,6 +85,22 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed) {
   Eigen::Vector3d d = cell.errors.pen_tip_m;
   for (int a = 0; a < 3; ++a) d[a] += cell.errors.pen_tip_sigma_m * n(rng);
   world->set_site_offset(tip, world->site_offset(tip) + d);
+  // The Kinect's real optical frame: the drawing's, off by the set error and a seeded draw;
+  // the projector (its shadow is modelled in the camera's frame) moves with it.
+  const int cam = world->camera_id("kinect_depth");
+  std::mt19937_64 mrng = world->rng("cell.errors.scanner_mount");
+  Eigen::Vector3d dt, dr;
+  for (int a = 0; a < 3; ++a) dt[a] = cell.errors.scanner_mount_sigma_m * n(mrng);
+  for (int a = 0; a < 3; ++a) dr[a] = cell.errors.scanner_mount_sigma_rad * n(mrng);
+  Eigen::Isometry3d E = cell.errors.scanner_mount;
+  E.translation() += dt;
+  E.linear() = E.linear() * rpy_rotation(dr);
+  const Eigen::Isometry3d T_drawing = world->camera_offset(cam);
+  const Eigen::Isometry3d T_true = T_drawing * E;
+  world->set_camera_offset(cam, T_true);
+  const int projector = world->site_id("kinect_projector");
+  world->set_site_offset(projector,
+                         T_true * (T_drawing.inverse() * world->site_offset(projector)));
   return world;
 }
 

@@ -122,6 +122,28 @@ void World::set_site_offset(int s, const Eigen::Vector3d& p) {
   mj_kinematics(model_, data_);
 }
 
+namespace {
+// MuJoCo cameras look along -z with y up; hal's optical frame has y down, z forward.
+const Eigen::Matrix3d kMujocoToOptical = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+}  // namespace
+
+Eigen::Isometry3d World::camera_offset(int c) const {
+  const mjtNum* q = model_->cam_quat + 4 * c;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix() * kMujocoToOptical;
+  T.translation() = Eigen::Vector3d(model_->cam_pos[3 * c], model_->cam_pos[3 * c + 1],
+                                    model_->cam_pos[3 * c + 2]);
+  return T;
+}
+void World::set_camera_offset(int c, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(Eigen::Matrix3d(T.linear() * kMujocoToOptical));
+  for (int a = 0; a < 3; ++a) model_->cam_pos[3 * c + a] = T.translation()[a];
+  mjtNum* mq = model_->cam_quat + 4 * c;
+  mq[0] = q.w(), mq[1] = q.x(), mq[2] = q.y(), mq[3] = q.z();
+  mj_kinematics(model_, data_);
+  mj_camlight(model_, data_);
+}
+
 Eigen::Isometry3d World::site_pose(int s) const {
   return pose_from(data_->site_xpos + 3 * s, data_->site_xmat + 9 * s);
 }
@@ -134,8 +156,7 @@ Eigen::Isometry3d World::geom_pose(int g) const {
 Eigen::Isometry3d World::camera_pose(int c) const {
   Eigen::Isometry3d T = pose_from(data_->cam_xpos + 3 * c, data_->cam_xmat + 9 * c);
   // MuJoCo cameras: x right, y up, looking along -z. hal: x right, y down, z forward.
-  T.linear().col(1) = -T.linear().col(1);
-  T.linear().col(2) = -T.linear().col(2);
+  T.linear() = T.linear() * kMujocoToOptical;
   return T;
 }
 Eigen::Isometry3d World::T_world_tracker() const {

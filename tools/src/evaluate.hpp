@@ -90,6 +90,13 @@ struct Evaluation {
   std::vector<ScanPose> scan_poses;
   /// The twin only: the pen tip the run used against the real one (cell.errors.pen_tip), mm.
   std::optional<double> pen_tip_error_mm;
+  /// The twin only: the scanner mount the run used against the real one (cell.errors.
+  /// scanner_mount): translation (mm), rotation (deg), and how far apart the two put a point on
+  /// the optical axis at the scan stand-off (mm).
+  struct MountError {
+    double mm = 0.0, deg = 0.0, at_standoff_mm = 0.0;
+  };
+  std::optional<MountError> scanner_mount_error;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`
   std::vector<std::string> misses;        ///< "key: value > bound"
   bool pass = false;

@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 constexpr int kFormat = 3;
-constexpr char kTruthMagic[8] = {'T', 'T', 'T', 'R', 'U', 'T', 'H', '3'};
+constexpr char kTruthMagic[8] = {'T', 'T', 'T', 'R', 'U', 'T', 'H', '4'};
 
 std::string read_all(const std::string& file, const char* what) {
   std::ifstream in(file, std::ios::binary);
@@ -133,6 +133,8 @@ void write_truth(const std::string& file, const std::string& recording_id,
     put_points(c->normals);
   }
   put_points({truth.pen_tip});
+  const Eigen::Matrix3d R = truth.T_body_scanner.linear();
+  put_points({truth.T_body_scanner.translation(), R.col(0), R.col(1), R.col(2)});
   put_n(rec.tcp().size());
   for (const auto& [name, pts] : rec.tcp()) {
     put_text(name);
@@ -149,7 +151,7 @@ RecordedTruth read_truth(const std::string& file, const std::string& recording_i
   RecordedTruth truth;
   const std::string b = read_all(file, "the twin's ground truth");
   if (b.size() < sizeof kTruthMagic + 4 || std::memcmp(b.data(), kTruthMagic, 8) != 0)
-    throw std::runtime_error("replay: " + file + " is not a tracetwin truth file of format 3");
+    throw std::runtime_error("replay: " + file + " is not a tracetwin truth file of format 4");
   std::uint32_t stored = 0;
   std::memcpy(&stored, b.data() + b.size() - 4, 4);
   const std::string body = b.substr(0, b.size() - 4);
@@ -194,6 +196,13 @@ RecordedTruth read_truth(const std::string& file, const std::string& recording_i
   const core::Points tip = get_points();
   if (tip.size() != 1) throw fail("the pen tip is not one point");
   truth.pen_tip = tip.front();
+  const core::Points mount = get_points();
+  if (mount.size() != 4) throw fail("the scanner mount is not a translation and three axes");
+  truth.T_body_scanner.translation() = mount[0];
+  for (int c = 0; c < 3; ++c) truth.T_body_scanner.linear().col(c) = mount[1 + c];
+  if (!truth.T_body_scanner.matrix().allFinite() ||
+      !truth.T_body_scanner.linear().isUnitary(1e-6))
+    throw fail("the scanner mount is not a rotation");
   std::map<std::string, core::Points> tcp;
   const auto runs = get_n(16);
   for (std::uint64_t k = 0; k < runs; ++k) {

@@ -170,6 +170,30 @@ double correction_max_mm(const core::PipelineResult& r) {
   return m;
 }
 
+// metrics.calibration.scanner: where the mount came from, the hand-eye fit's figures when the
+// run made it, and on the twin its error against the real mount.
+std::string scanner_calibration_json(const core::PipelineResult& r, const Evaluation& ev) {
+  std::ostringstream o;
+  o << "{\"source\": " << (r.scanner_calibration ? "\"hand-eye in the run\"" : "\"file\"");
+  if (r.scanner_calibration) {
+    const core::HandEyeCalibration& c = *r.scanner_calibration;
+    o << ", \"body_scanner_mm\": " << vec_mm(c.T_body_scanner.translation())
+      << ", \"initial_rms_mm\": " << num(c.initial_rms_m * 1e3)
+      << ", \"rms_mm\": " << num(c.rms_m * 1e3) << ", \"matches\": " << c.matches
+      << ", \"iterations\": " << c.iterations
+      << ", \"sigma_mm\": " << vec_mm(c.sigma.head<3>())
+      << ", \"sigma_deg\": [" << num(c.sigma[3] * 180.0 / M_PI) << ", "
+      << num(c.sigma[4] * 180.0 / M_PI) << ", " << num(c.sigma[5] * 180.0 / M_PI) << "]";
+  }
+  if (ev.scanner_mount_error) {
+    o << ", \"error_mm\": " << num(ev.scanner_mount_error->mm)
+      << ", \"error_deg\": " << num(ev.scanner_mount_error->deg)
+      << ", \"error_at_standoff_mm\": " << num(ev.scanner_mount_error->at_standoff_mm);
+  }
+  o << "}";
+  return o.str();
+}
+
 std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const Expectations& ex) {
   std::ostringstream o;
@@ -256,7 +280,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"pen_rms_mm\": "
     << (r.pen_calibration ? num(r.pen_calibration->rms_residual_m * 1e3) : std::string("null"))
     << ", \"pen_tip_error_mm\": "
-    << (ev.pen_tip_error_mm ? num(*ev.pen_tip_error_mm) : std::string("null")) << "}"
+    << (ev.pen_tip_error_mm ? num(*ev.pen_tip_error_mm) : std::string("null"))
+    << ", \"scanner\": " << scanner_calibration_json(r, ev) << "}"
     << ",\n    \"program\": {\"tool_spin_deg\": " << num(r.tool_spin_deg)
     << ", \"joint_margin_deg\": " << num(r.joint_margin_rad * 180.0 / M_PI)
     << ", \"targets\": " << r.targets.size() << "}\n  },\n  \"expect\": {";
@@ -565,6 +590,10 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   bool have_truth = world != nullptr;
   std::optional<Eigen::Vector3d> true_pen_tip;  // the real tip (cell.errors.pen_tip), pen frame
   if (world) true_pen_tip = world->site_offset(world->site_id("pen_tip"));
+  std::optional<Eigen::Isometry3d> true_mount;  // the real scanner mount, scanner body frame
+  if (world)
+    true_mount = world->body_pose(world->body_id("scanner")).inverse() *
+                 world->camera_pose(world->camera_id("kinect_depth"));
   if (replay) {
     if (recording.twin) {
       // The truth first: another recording's is refused before anything runs.
@@ -574,6 +603,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       curve = t.curve;
       curve_now = t.curve_now;
       true_pen_tip = t.pen_tip;
+      true_mount = t.T_body_scanner;
       have_truth = true;
       phase = "pipeline";
       r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
@@ -612,7 +642,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
                       : truth.curve(ls.cell.task);  // where the object is now
     if (record)
       write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id,
-                  {curve, curve_now, *true_pen_tip}, rec);
+                  {curve, curve_now, *true_pen_tip, *true_mount}, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
@@ -623,6 +653,14 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
 
   if (true_pen_tip && (r.pen_calibration || ls.setup.pen_tip_offset) && !r.pen.empty())
     ev.pen_tip_error_mm = (r.pen_tip_offset - *true_pen_tip).norm() * 1e3;
+  if (true_mount && !r.scans.empty()) {
+    const Eigen::Isometry3d& T = r.scanner.T_body_scanner;
+    const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);
+    ev.scanner_mount_error = Evaluation::MountError{
+        (T.translation() - true_mount->translation()).norm() * 1e3,
+        Eigen::AngleAxisd(true_mount->linear().transpose() * T.linear()).angle() * 180.0 / M_PI,
+        (T * axis - *true_mount * axis).norm() * 1e3};
+  }
   if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
     for (const auto& v : st->view_stats()) {
       const double n = v.views ? static_cast<double>(v.views) : 1.0;

@@ -15,6 +15,7 @@
 #include "tracetwin/core/calibration.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/execution.hpp"
+#include "tracetwin/core/hand_eye.hpp"
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/params.hpp"
 #include "tracetwin/core/path.hpp"
@@ -47,7 +48,16 @@ struct PipelineSetup {
   /// `calibration.robot.max_rms_mm`: the calibration stops above this residual RMS.
   double calibration_max_rms_m = kCalibrationMaxRms;
   std::uint64_t seed = 1;  ///< calibration pose draw
+  /// `scanner`: from `file` (e.g. by `tracetwin calibrate scanner`), used as it is; otherwise
+  /// the drawing's mount (`body_scanner_xyz_mm`, `body_scanner_rpy_deg`) is only the starting
+  /// guess of the stage "scanner calibration" (hand-eye, aimed at the work body).
   ScannerCalibration scanner;
+  bool scanner_from_file = false;
+  /// `scanner.hand_eye`: {tilt_deg, max_rms_mm, max_sigma_mm, max_sigma_deg}.
+  HandEyeParams hand_eye;
+  /// `scanner.hand_eye.tilt_deg`: the tilted views' turn from straight down. 25° turns the
+  /// views about two axes by 50° while the Kinect still sees the platform at 0.55 m.
+  double hand_eye_tilt_rad = 25.0 * M_PI / 180.0;
   bool contact_task = true;            ///< contact frames (§6.6) or non-contact
   double test_offset_m = 10e-3;        ///< the test run this far back along the tool axis (§8.1)
   double correction_window_m = 30e-3;  ///< local_corrections' ± arc-length window
@@ -113,6 +123,9 @@ struct PipelineResult {
   /// The pen's pivot calibration when the run made it (no pen.tip_mm given).
   std::optional<PivotCalibration> pen_calibration;
   Eigen::Vector3d pen_tip_offset = Eigen::Vector3d::Zero();  ///< the tip the run used
+  /// The scanner's hand-eye calibration when the run made it (no scanner file given).
+  std::optional<HandEyeCalibration> scanner_calibration;
+  ScannerCalibration scanner;  ///< the scanner calibration the run used
   std::vector<hal::RigidBodySample> pen;
   std::vector<TipSample> demonstrated;
   FilteredPath filtered;

@@ -21,6 +21,15 @@ struct CellErrors {
   /// 0.3-1 mm off its drawing from mounting and wear: REFERENCE.md section 8, typical); a
   /// CellConfig built in code is exact unless it says otherwise.
   double pen_tip_sigma_m = 0.0;
+  /// `scanner_mount: {xyz_mm, rpy_deg}`: the Kinect's real optical frame against its mount
+  /// drawing (models/ia20/ia20.xml), in the drawing's optical frame: T_true = T_drawing · E
+  /// (rpy fixed-axis, degrees). The whole device moves: camera and projector together.
+  Eigen::Isometry3d scanner_mount = Eigen::Isometry3d::Identity();
+  /// `scanner_mount_sigma: {mm, deg}`: per axis, drawn on top. A scenario's default is 0.8 mm
+  /// and 0.4° per axis (1.3 mm, 0.64° expected in all): a depth camera mounted by drawing is
+  /// ~1-2 mm and ~0.5-1° off before hand-eye calibration (REFERENCE.md section 8).
+  double scanner_mount_sigma_m = 0.0;
+  double scanner_mount_sigma_rad = 0.0;
 };
 
 struct CellConfig {

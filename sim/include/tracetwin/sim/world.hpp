@@ -74,6 +74,10 @@ class World {
   /// how the twin's truth departs from a drawing (e.g. the pen's real tip).
   Eigen::Vector3d site_offset(int site) const;
   void set_site_offset(int site, const Eigen::Vector3d& position_in_body);
+  /// A camera's pose in its body's frame with the hal convention (x right, y down, z forward),
+  /// and moving it there (e.g. the Kinect's real optical frame against its mount drawing).
+  Eigen::Isometry3d camera_offset(int camera) const;
+  void set_camera_offset(int camera, const Eigen::Isometry3d& T_body_camera);
 
   /// Poses in the world frame.
   Eigen::Isometry3d site_pose(int site) const;

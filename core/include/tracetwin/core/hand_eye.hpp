@@ -1,0 +1,99 @@
+// The depth camera's hand-eye calibration: where its optical frame sits in the frame of the
+// tracked body that carries it (T_body_scanner), from depth frames of a static scene taken at
+// several scanner poses the tracker measures. A wrong T_body_scanner places each view's points
+// by T_tracker_body · T_body_scanner in a different wrong place, so the views disagree; the
+// calibration is the T_body_scanner that makes them agree (point to plane, all pairs of views).
+// Needs views turned about at least two different axes and a scene with surfaces facing three
+// ways (a workpiece on the platform); the drawing's value is only the starting guess.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "tracetwin/core/geometry.hpp"
+#include "tracetwin/core/scanning.hpp"
+#include "tracetwin/hal/depth_camera.hpp"
+#include "tracetwin/hal/robot.hpp"
+#include "tracetwin/hal/tracker.hpp"
+
+namespace tracetwin::core {
+
+/// One view: a depth frame's points (camera frame) and the scanner body's pose (tracker frame)
+/// measured while it was taken.
+struct HandEyeView {
+  Points camera_points;
+  Eigen::Isometry3d T_tracker_body = Eigen::Isometry3d::Identity();
+};
+
+/// `calibration.scanner.hand_eye`.
+struct HandEyeParams {
+  double voxel_m = 4e-3;      ///< `voxel_mm`: each view thinned to one point per voxel
+  double max_range_m = 1.3;   ///< `max_range_mm`: farther points (σ ∝ z²) are left out
+  std::size_t samples_per_pair = 1500;  ///< points of one view matched into another
+  /// `start_pair_mm`: the first matches' reach. A mount 1-2 mm and 0.5-1° off its drawing
+  /// (REFERENCE.md section 8) puts two views of one surface up to ~15 mm apart at 0.55 m.
+  double start_pair_m = 30e-3;
+  double end_pair_m = 6e-3;  ///< `end_pair_mm`: the reach once converged (≫ the Kinect's σ)
+  int neighbours = 16;       ///< normals: PCA of this many nearest points
+  /// A matched point's surface must be smooth (PCA curvature λ₀/Σλ under this) and seen at
+  /// most ~75° from its normal: edges and grazing faces are where depth errors are largest.
+  double max_curvature = 0.02;
+  double min_incidence_cos = 0.25;
+  int max_iterations = 40;
+  double huber_m = 2e-3;  ///< residuals beyond this weigh as in an L1 fit
+  /// `max_rms_mm`: refused above this agreement RMS: the Kinect's noise at 0.5-1 m leaves
+  /// ~1-2 mm per pixel (REFERENCE.md section 2); more means the scene moved or a view is wrong.
+  double max_rms_m = 3e-3;
+  /// `max_sigma_mm` / `max_sigma_deg`: refused when the views leave a direction this uncertain
+  /// (formal standard deviation): views turned about one axis only, or a scene too flat.
+  double max_sigma_m = 0.5e-3;
+  double max_sigma_rad = 0.1 * M_PI / 180.0;
+};
+
+struct HandEyeCalibration {
+  Eigen::Isometry3d T_body_scanner = Eigen::Isometry3d::Identity();
+  double initial_rms_m = 0.0;  ///< the views' disagreement with the starting guess
+  double rms_m = 0.0;          ///< and with the result (point to plane, weighted)
+  std::size_t matches = 0;     ///< point pairs in the last iteration
+  int iterations = 0;
+  /// Formal standard deviations of the result: translation x, y, z (m) and rotation about
+  /// x, y, z (rad), in the optical frame (from the fit's residuals; neighbouring matches are
+  /// correlated, so the true uncertainty is larger).
+  Eigen::Matrix<double, 6, 1> sigma = Eigen::Matrix<double, 6, 1>::Zero();
+};
+
+/// Throws StageError("scanner calibration") for fewer than 3 views, too few matches, an RMS
+/// over max_rms or a direction the views leave undetermined (max_sigma).
+HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
+                                      const Eigen::Isometry3d& initial,
+                                      const HandEyeParams& params);
+
+/// Scanner targets (tracker frame) for the calibration: around `centre`, at `standoff_m`, one
+/// straight down along `up` (and that one turned 90° about its axis) and four tilted by
+/// `tilt_rad` toward and away from the robot and to either side: turns about three axes.
+std::vector<Eigen::Isometry3d> hand_eye_targets(const Eigen::Vector3d& centre,
+                                                const Eigen::Vector3d& up,
+                                                const Eigen::Vector3d& robot_position,
+                                                double standoff_m, double tilt_rad);
+
+/// The calibration as a cell runs it: from where the robot stands, to each of
+/// hand_eye_targets(centre, …) it can reach (turned or tilted back as a scan pose is), one
+/// averaged depth frame and the scanner body's tracked pose each (acquire_scans), the fit, and
+/// back. `T_tracker_base` from the robot–tracker calibration aims the views; `initial` is the
+/// drawing's mount. Throws StageError("scanner calibration") when fewer than 3 views are
+/// reachable, and as calibrate_hand_eye.
+struct HandEyeRun {
+  HandEyeCalibration result;
+  std::vector<Eigen::Isometry3d> body_poses;  ///< T_tracker_body at each view
+};
+HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
+                                      hal::DepthCamera& camera,
+                                      const Eigen::Isometry3d& T_tracker_base,
+                                      const Eigen::Vector3d& centre,
+                                      const ScannerCalibration& initial, const ScanParams& scan,
+                                      double tilt_rad, const HandEyeParams& params);
+
+}  // namespace tracetwin::core

@@ -1,0 +1,294 @@
+#include "tracetwin/core/hand_eye.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <unordered_map>
+
+#include <Eigen/Dense>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include "pcl_points.hpp"
+#include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/scanning.hpp"
+
+namespace tracetwin::core {
+
+namespace {
+using Eigen::Isometry3d;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+constexpr const char* kStage = "scanner calibration";
+
+struct ViewData {
+  Points p;                   // thinned points, camera frame
+  std::vector<Vector3d> n;    // unit normals toward the camera
+  std::vector<char> usable;   // smooth and not at grazing incidence: may be matched into
+  std::vector<double> var;    // relative depth variance, ∝ z⁴ (σ ∝ z², REFERENCE.md section 2)
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  Isometry3d T;               // T_tracker_body
+};
+
+Points thin(const Points& in, double voxel, double max_range) {
+  struct Cell {
+    Vector3d sum = Vector3d::Zero();
+    int count = 0;
+  };
+  std::unordered_map<std::uint64_t, Cell> cells;
+  std::vector<std::uint64_t> order;
+  for (const auto& x : in) {
+    if (!x.allFinite() || x.z() <= 0.0 || x.norm() > max_range) continue;
+    const auto key = [&](double v) { return static_cast<std::uint64_t>(std::floor(v / voxel) + (1 << 20)) & 0x1FFFFF; };
+    const std::uint64_t k = key(x.x()) | key(x.y()) << 21 | key(x.z()) << 42;
+    auto [it, fresh] = cells.try_emplace(k);
+    if (fresh) order.push_back(k);
+    it->second.sum += x;
+    ++it->second.count;
+  }
+  Points out;
+  out.reserve(order.size());
+  for (const auto k : order) out.push_back(cells[k].sum / cells[k].count);
+  return out;
+}
+
+void prepare(ViewData& v, const HandEyeParams& prm) {
+  v.tree.setInputCloud(detail::to_pcl(v.p));
+  const int k = std::min<int>(prm.neighbours, static_cast<int>(v.p.size()));
+  std::vector<int> idx(static_cast<std::size_t>(k));
+  std::vector<float> d2(static_cast<std::size_t>(k));
+  v.n.assign(v.p.size(), Vector3d::UnitZ());
+  v.usable.assign(v.p.size(), 0);
+  v.var.assign(v.p.size(), 1.0);
+  for (std::size_t i = 0; i < v.p.size(); ++i) {
+    const double z = v.p[i].z() / 0.55;
+    v.var[i] = z * z * z * z;
+    if (v.tree.nearestKSearch(detail::to_pcl_point(v.p[i]), k, idx, d2) < 5) continue;
+    Vector3d mean = Vector3d::Zero();
+    for (const int j : idx) mean += v.p[static_cast<std::size_t>(j)];
+    mean /= static_cast<double>(idx.size());
+    Matrix3d C = Matrix3d::Zero();
+    for (const int j : idx) {
+      const Vector3d d = v.p[static_cast<std::size_t>(j)] - mean;
+      C += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Matrix3d> es(C);
+    const double total = es.eigenvalues().sum();
+    Vector3d n = es.eigenvectors().col(0);
+    if (n.dot(v.p[i]) > 0.0) n = -n;  // toward the camera at the origin
+    v.n[i] = n;
+    const double incidence = -n.dot(v.p[i].normalized());
+    v.usable[i] = total > 0.0 && es.eigenvalues()[0] / total < prm.max_curvature &&
+                  incidence >= prm.min_incidence_cos;
+  }
+}
+
+Isometry3d perturbed(const Isometry3d& X, const Vector6d& d) {
+  Isometry3d D = Isometry3d::Identity();
+  const Vector3d w = d.tail<3>();
+  if (w.norm() > 0.0) D.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  D.translation() = d.head<3>();
+  return X * D;
+}
+
+struct Match {
+  std::size_t i, j;  // views: point of i matched onto the surface of j
+  Vector3d p;        // in view i's camera frame
+  Vector3d s, n;     // view j's point and normal, its camera frame
+  double w;          // 1 / relative variance
+};
+
+// Residuals n·(X⁻¹ T_j⁻¹ T_i X p − s) for the matches with X.
+Eigen::VectorXd residuals(const std::vector<Match>& m, const std::vector<ViewData>& v,
+                          const Isometry3d& X) {
+  const Isometry3d Xi = X.inverse();
+  const std::size_t V = v.size();
+  std::vector<Isometry3d> M(V * V);
+  for (std::size_t i = 0; i < V; ++i)
+    for (std::size_t j = 0; j < V; ++j) M[i * V + j] = Xi * v[j].T.inverse() * v[i].T * X;
+  Eigen::VectorXd r(static_cast<Eigen::Index>(m.size()));
+  for (std::size_t k = 0; k < m.size(); ++k)
+    r[static_cast<Eigen::Index>(k)] = m[k].n.dot(M[m[k].i * V + m[k].j] * m[k].p - m[k].s);
+  return r;
+}
+
+std::vector<Match> match(const std::vector<ViewData>& v, const Isometry3d& X, double reach,
+                         const HandEyeParams& prm) {
+  std::vector<Match> out;
+  const Isometry3d Xi = X.inverse();
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::size_t step = std::max<std::size_t>(1, v[i].p.size() / prm.samples_per_pair);
+    for (std::size_t j = 0; j < v.size(); ++j) {
+      if (i == j) continue;
+      const Isometry3d M = Xi * v[j].T.inverse() * v[i].T * X;
+      for (std::size_t a = (i * 7 + j) % step; a < v[i].p.size(); a += step) {
+        if (!v[i].usable[a]) continue;
+        const Vector3d q = M * v[i].p[a];
+        if (v[j].tree.nearestKSearch(detail::to_pcl_point(q), 1, idx, d2) != 1) continue;
+        if (d2[0] > reach * reach) continue;
+        const auto b = static_cast<std::size_t>(idx[0]);
+        if (!v[j].usable[b]) continue;
+        if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < std::cos(30.0 * M_PI / 180.0)) continue;
+        out.push_back({i, j, v[i].p[a], v[j].p[b], v[j].n[b], 1.0 / (v[i].var[a] + v[j].var[b])});
+      }
+    }
+  }
+  return out;
+}
+}  // namespace
+
+HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
+                                      const Isometry3d& initial, const HandEyeParams& prm) {
+  if (views.size() < 3)
+    throw StageError(kStage, "needs at least 3 views, got " + std::to_string(views.size()));
+  std::vector<ViewData> v(views.size());
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    v[k].p = thin(views[k].camera_points, prm.voxel_m, prm.max_range_m);
+    v[k].T = views[k].T_tracker_body;
+    if (v[k].p.size() < 100) {
+      throw StageError(kStage, "view " + std::to_string(k) + " has only " +
+                                   std::to_string(v[k].p.size()) + " points within " +
+                                   std::to_string(prm.max_range_m) + " m");
+    }
+    prepare(v[k], prm);
+  }
+  HandEyeCalibration c;
+  Isometry3d X = initial;
+  double reach = prm.start_pair_m;
+  std::vector<Match> m;
+  Eigen::MatrixXd J;
+  Eigen::VectorXd r, w;
+  auto weighted_rms = [&](const Eigen::VectorXd& res, const Eigen::VectorXd& wt) {
+    return std::sqrt((wt.array() * res.array().square()).sum() / wt.sum());
+  };
+  for (c.iterations = 1; c.iterations <= prm.max_iterations; ++c.iterations) {
+    m = match(v, X, reach, prm);
+    if (m.size() < 200) {
+      std::ostringstream e;
+      e << "only " << m.size() << " point pairs between the views within " << reach * 1e3
+        << " mm: the views do not overlap, or the mount is far from its starting guess";
+      throw StageError(kStage, e.str());
+    }
+    const auto N = static_cast<Eigen::Index>(m.size());
+    r = residuals(m, v, X);
+    w.resize(N);
+    for (Eigen::Index k = 0; k < N; ++k) {
+      const double a = std::abs(r[k]);
+      w[k] = m[static_cast<std::size_t>(k)].w * (a <= prm.huber_m ? 1.0 : prm.huber_m / a);
+    }
+    if (c.iterations == 1) c.initial_rms_m = weighted_rms(r, w);
+    J.resize(N, 6);
+    for (int d = 0; d < 6; ++d) {
+      const double h = 1e-6;
+      Vector6d e = Vector6d::Zero();
+      e[d] = h;
+      J.col(d) = (residuals(m, v, perturbed(X, e)) - residuals(m, v, perturbed(X, -e))) / (2 * h);
+    }
+    const Eigen::MatrixXd H = J.transpose() * w.asDiagonal() * J;
+    const Vector6d g = J.transpose() * (w.array() * r.array()).matrix();
+    const Vector6d step = -H.ldlt().solve(g);
+    X = perturbed(X, step);
+    const double rms = weighted_rms(r, w);
+    const double next_reach = std::max(prm.end_pair_m, std::min(reach, 4.0 * rms));
+    const bool small = step.head<3>().norm() < 1e-5 && step.tail<3>().norm() < 1e-5;
+    if (small && next_reach >= reach) {
+      c.rms_m = rms;
+      c.matches = m.size();
+      const double s2 = (w.array() * r.array().square()).sum() / std::max<double>(1.0, N - 6.0);
+      const Eigen::MatrixXd cov = s2 * H.inverse();
+      for (int d = 0; d < 6; ++d) c.sigma[d] = std::sqrt(std::max(0.0, cov(d, d)));
+      break;
+    }
+    reach = next_reach;
+  }
+  if (c.iterations > prm.max_iterations) {
+    throw StageError(kStage, "did not converge in " + std::to_string(prm.max_iterations) +
+                                 " iterations");
+  }
+  c.T_body_scanner = X;
+  std::ostringstream e;
+  e.precision(3);
+  if (!(c.rms_m <= prm.max_rms_m)) {
+    e << "the views disagree by " << c.rms_m * 1e3 << " mm RMS after calibration (more than "
+      << prm.max_rms_m * 1e3 << " mm): the scene moved or a tracked pose is wrong";
+    throw StageError(kStage, e.str());
+  }
+  if (!(c.sigma.head<3>().maxCoeff() <= prm.max_sigma_m) ||
+      !(c.sigma.tail<3>().maxCoeff() <= prm.max_sigma_rad)) {
+    e << "the views leave the mount undetermined (standard deviation "
+      << c.sigma.head<3>().maxCoeff() * 1e3 << " mm, "
+      << c.sigma.tail<3>().maxCoeff() * 180.0 / M_PI
+      << "°): turn the scanner about more axes, or scan a scene with faces three ways";
+    throw StageError(kStage, e.str());
+  }
+  return c;
+}
+
+std::vector<Isometry3d> hand_eye_targets(const Vector3d& centre, const Vector3d& up,
+                                         const Vector3d& robot_position, double standoff_m,
+                                         double tilt_rad) {
+  std::vector<Isometry3d> t;
+  const Vector3d u = up.normalized();
+  Vector3d toward = robot_position - centre;
+  toward -= toward.dot(u) * u;
+  if (toward.norm() < 1e-9) toward = u.unitOrthogonal();
+  toward.normalize();
+  const Vector3d side = u.cross(toward);
+  t.push_back(scanner_target(centre, u, robot_position, standoff_m));
+  Isometry3d spun = t.back();
+  spun.linear() = spun.linear() * Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ());
+  t.push_back(spun);
+  for (const Vector3d& axis : {side, Vector3d(-side), toward, Vector3d(-toward)}) {
+    const Vector3d N = Eigen::AngleAxisd(tilt_rad, axis) * u;
+    t.push_back(scanner_target(centre, N, robot_position, standoff_m));
+  }
+  return t;
+}
+
+HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
+                                      hal::DepthCamera& camera, const Isometry3d& T_tracker_base,
+                                      const Vector3d& centre, const ScannerCalibration& initial,
+                                      const ScanParams& scan, double tilt_rad,
+                                      const HandEyeParams& params) {
+  const Isometry3d T_base_tracker = T_tracker_base.inverse();
+  const Isometry3d home = robot.flange_pose();
+  const Isometry3d T_flange_scanner =
+      measure_flange_scanner(robot, tracker, T_tracker_base, initial);
+  std::vector<Isometry3d> targets = hand_eye_targets(
+      centre, T_tracker_base.linear().col(2), T_tracker_base.translation(), scan.standoff_m, tilt_rad);
+  // Each view on its own: one out of reach is left out, not the calibration.
+  std::vector<Isometry3d> flange;
+  for (const Isometry3d& t : targets) {
+    std::vector<Isometry3d> one{t}, f;
+    try {
+      reachable_scan_poses(robot, one, T_base_tracker, T_flange_scanner, scan.standoff_m, f);
+    } catch (const StageError&) {
+      continue;
+    }
+    flange.push_back(f.front());
+  }
+  if (flange.size() < 3) {
+    throw StageError(kStage, "only " + std::to_string(flange.size()) + " of " +
+                                 std::to_string(targets.size()) +
+                                 " calibration views are within reach (3 needed)");
+  }
+  ScanParams sp = scan;
+  const std::vector<Scan> scans = acquire_scans(robot, tracker, camera, flange, initial, sp);
+  hal::ToolPoseWaypoint w;
+  w.pose = home;
+  w.motion = hal::MotionType::Joint;
+  w.joint_speed_fraction = scan.joint_speed_fraction;
+  robot.move_to(w);
+  std::vector<HandEyeView> views;
+  HandEyeRun run;
+  for (const Scan& s : scans) {
+    views.push_back({s.frame.points, s.T_tracker_body});
+    run.body_poses.push_back(s.T_tracker_body);
+  }
+  run.result = calibrate_hand_eye(views, initial.T_body_scanner, params);
+  return run;
+}
+
+}  // namespace tracetwin::core
