@@ -128,6 +128,9 @@ set_tests_properties(cli_probe_robot PROPERTIES PASS_REGULAR_EXPRESSION
 tracetwin_test(test_kinect test_kinect.cpp)
 target_link_libraries(test_kinect PRIVATE tracetwin_sim)
 
+tracetwin_test(test_hand_eye test_hand_eye.cpp)
+target_link_libraries(test_hand_eye PRIVATE tracetwin_sim tracetwin_core)
+
 tracetwin_test(test_tracker test_tracker.cpp)
 target_link_libraries(test_tracker PRIVATE tracetwin_sim tracetwin_core)
 add_test(NAME cli_probe_camera COMMAND tracetwin probe camera scenarios/default.yaml --json

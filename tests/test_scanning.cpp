@@ -1,5 +1,4 @@
-// Scan planning (eq. 5.1–5.3) and the scanner calibration refinement (eq. 5.6–5.8) on a
-// synthetic box scan.
+// Scan planning (eq. 5.1–5.3) and the scanner's hand-eye calibration on synthetic box scans.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +10,7 @@
 #include "path_curves.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/hand_eye.hpp"
 #include "tracetwin/core/scanning.hpp"
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/kinematics.hpp"
@@ -18,6 +18,7 @@
 using namespace tracetwin;
 using Eigen::Isometry3d;
 using Eigen::Vector3d;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 TEST(ScanPlanning, TargetFrameFollowsEquationFiveTwo) {
   const Vector3d p(0.6, 0.1, 0.3), N = Vector3d(0.1, 0.0, 1.0).normalized(), robot(0, 0, 0.4);
@@ -112,76 +113,84 @@ namespace {
 // A 250 × 120 × 80 mm box (bottom centre at the origin) as a Kinect-like scanner at `eye`
 // sees it: top, front (y−) and right (x+) faces, 1.5 mm apart, σ 1.3 mm along the line of
 // sight (Kinect v1 at ≈ 0.6 m, REFERENCE.md §2).
-const Vector3d kHalf = tracetwin::testing::kBoxHalf;
 core::Points box_scan(const Vector3d& eye, std::mt19937_64& rng) {
   return tracetwin::testing::box_scan(eye, 1.3e-3, 0.0, rng);
 }
-// What the operator indicates with the pen: the three edges that meet at the top front right
-// corner, each but its last 5 mm, traced slowly (0.1 mm noise; the tracker's static σ is
-// 0.024 mm).
-core::Points corner_edges(std::mt19937_64& rng) {
-  std::normal_distribution<double> n(0.0, 0.1e-3);
-  const Vector3d c(kHalf.x(), -kHalf.y(), 0.08);
-  core::Points p;
-  for (const auto& [d, len] :
-       {std::pair{Vector3d(-1, 0, 0), 0.25}, std::pair{Vector3d(0, 1, 0), 0.12},
-        std::pair{Vector3d(0, 0, -1), 0.08}})
-    for (double s = 2e-3; s <= len - 5e-3; s += 1.5e-3)
-      p.push_back(c + s * d + Vector3d(n(rng), n(rng), n(rng)));
-  return p;
-}
 }  // namespace
 
-TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
+namespace {
+// Views of the box on its platform at 0.55 m as hand_eye_targets aims them, the camera points as a scanner
+// with mount `X` sees them, and the body poses the tracker would report for them. σ 0.5 mm
+// along the line of sight: 15 Kinect frames averaged at 0.6 m (1.3 mm each, REFERENCE.md §2,
+// half of its variance correlated over the 9 px window and not averaged away: √(0.5/15 + 0.5/9)
+// × 1.3 ≈ 0.4 mm).
+std::vector<core::HandEyeView> box_views(const std::vector<Isometry3d>& targets,
+                                         const Isometry3d& X, std::mt19937_64& rng) {
+  std::vector<core::HandEyeView> views;
+  for (const Isometry3d& T_tracker_scanner : targets) {
+    core::HandEyeView v;
+    v.T_tracker_body = T_tracker_scanner * X.inverse();
+    const Vector3d eye = T_tracker_scanner.translation();
+    core::Points seen = tracetwin::testing::box_scan(eye, 0.5e-3, 0.0, rng);
+    std::normal_distribution<double> n(0.0, 0.5e-3);
+    for (double x = -0.3; x <= 0.3; x += 3e-3)  // the platform it stands on
+      for (double y = -0.25; y <= 0.25; y += 3e-3)
+        if (std::abs(x) > tracetwin::testing::kBoxHalf.x() ||
+            std::abs(y) > tracetwin::testing::kBoxHalf.y()) {
+          const Vector3d p(x, y, 0.0);
+          seen.push_back(p + n(rng) * (p - eye).normalized());
+        }
+    for (const auto& p : seen) v.camera_points.push_back(T_tracker_scanner.inverse() * p);
+    views.push_back(std::move(v));
+  }
+  return views;
+}
+const Vector3d kCentre(0.0, 0.0, 0.08), kRobot(-0.7, 0.0, 0.4);
+const Isometry3d kMount = Eigen::Translation3d(0.0375, 0.0, 0.021) *
+                          Eigen::AngleAxisd(0.3 * M_PI / 180.0, Vector3d(1, 1, 0).normalized());
+// The drawing's mount: 1.5 mm and 0.8° off (REFERENCE.md section 8: 1-2 mm, 0.5-1°).
+const Isometry3d kDrawing = kMount * Eigen::Translation3d(Vector3d(1.0, -1.0, 0.5).normalized() * 1.5e-3) *
+                            Eigen::AngleAxisd(0.8 * M_PI / 180.0, Vector3d(1, -2, 1).normalized());
+}  // namespace
+
+TEST(HandEye, TheMountThatMakesTheViewsAgreeIsTheRealOne) {
   std::mt19937_64 rng(11);
-  // The scanner 0.55 m from the corner, looking at it from above the front right.
-  const Vector3d corner(kHalf.x(), -kHalf.y(), 0.08);
-  const Vector3d eye = corner + 0.55 * Vector3d(0.35, -0.45, 0.82).normalized();
-  const Vector3d z = (corner - eye).normalized();
-  const Vector3d x = z.cross(Vector3d::UnitZ()).normalized();
-  Isometry3d T_tracker_scanner = Isometry3d::Identity();
-  T_tracker_scanner.linear() << x, z.cross(x), z;
-  T_tracker_scanner.translation() = eye;
-  const Isometry3d T_body_scanner_true(Eigen::Translation3d(0.0375, 0.0, 0.021));
-  const Isometry3d T_tracker_body = T_tracker_scanner * T_body_scanner_true.inverse();
-  // The calibration in hand is off by 2° and 5 mm.
-  core::ScannerCalibration guess;
-  guess.T_body_scanner = T_body_scanner_true *
-                         Eigen::Translation3d(Vector3d(3, -4, 0).normalized() * 5e-3) *
-                         Eigen::AngleAxisd(2.0 * M_PI / 180.0, Vector3d(1, 2, -1).normalized());
-  // The scan in the camera frame, transformed with the measured body pose and the guess.
-  const core::Points world = box_scan(eye, rng);
-  core::Points scan;
-  for (const auto& p : world)
-    scan.push_back(T_tracker_body * guess.T_body_scanner * T_tracker_scanner.inverse() * p);
-  const core::Points indicated = corner_edges(rng);
-  core::CloudParams cp;
-  cp.crop_radius_m = 0.05;  // the scan can be ~25 mm off before the refinement
-  const core::SurfaceCloud cloud =
-      core::process_cloud(scan, T_tracker_body * guess.T_body_scanner.translation(), indicated, cp);
-  const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
-  const double before_mm = hal::position_distance(guess.T_body_scanner, T_body_scanner_true) * 1e3;
-  const double before_deg =
-      hal::rotation_distance(guess.T_body_scanner, T_body_scanner_true) * 180 / M_PI;
-  const core::ScannerRefinement r =
-      core::refine_scanner_calibration(indicated, edges, T_tracker_body, guess, {});
-  const double after_mm =
-      hal::position_distance(r.calibration.T_body_scanner, T_body_scanner_true) * 1e3;
-  const double after_deg =
-      hal::rotation_distance(r.calibration.T_body_scanner, T_body_scanner_true) * 180 / M_PI;
-  std::printf(
-      "scanner calibration: before %.2f mm / %.2f deg, after %.3f mm / %.3f deg (coarse shift "
-      "%.1f mm, ICP rms %.2f mm, %zu edge points)\n",
-      before_mm, before_deg, after_mm, after_deg, r.coarse_shift_m * 1e3, r.rms_m * 1e3,
-      edges.size());
-  EXPECT_LT(after_deg, 0.2);
-  EXPECT_LT(after_mm, 0.5);
+  const auto targets =
+      core::hand_eye_targets(kCentre, Vector3d::UnitZ(), kRobot, 0.55, 25.0 * M_PI / 180.0, 8);
+  ASSERT_EQ(targets.size(), 10u);
+  for (const auto& T : targets)  // each looks at the centre from the stand-off
+    EXPECT_LT((T * Vector3d(0, 0, 0.55) - kCentre).norm(), 1e-9);
+  const auto views = box_views(targets, kMount, rng);
+  const core::HandEyeCalibration c = core::calibrate_hand_eye(views, kDrawing, {});
+  const double mm = hal::position_distance(c.T_body_scanner, kMount) * 1e3;
+  const double deg = hal::rotation_distance(c.T_body_scanner, kMount) * 180.0 / M_PI;
+  std::printf("hand-eye: drawing %.2f mm / %.2f deg off, calibrated %.3f mm / %.4f deg; views "
+              "disagree %.2f -> %.2f mm RMS, %zu matches, sigma %.3f mm\n",
+              hal::position_distance(kDrawing, kMount) * 1e3,
+              hal::rotation_distance(kDrawing, kMount) * 180.0 / M_PI, mm, deg,
+              c.initial_rms_m * 1e3, c.rms_m * 1e3, c.matches, c.sigma.head<3>().maxCoeff() * 1e3);
+  // Exact body poses: only the scan noise is left, and the fit's own covariance says how far
+  // it leaves the mount: within four of its standard deviations in each direction (the
+  // matches' correlation makes the formal figure small), and that far better than the drawing.
+  const Vector6d err = [&] {
+    const Isometry3d D = kMount.inverse() * c.T_body_scanner;
+    Vector6d e;
+    e << D.translation(), Eigen::AngleAxisd(D.linear()).angle() * Eigen::AngleAxisd(D.linear()).axis();
+    return e;
+  }();
+  for (int d = 0; d < 6; ++d) EXPECT_LT(std::abs(err[d]), 4.0 * c.sigma[d] + 1e-6) << "axis " << d;
+  EXPECT_LT(c.sigma.head<3>().maxCoeff(), 0.1e-3);
+  EXPECT_LT(c.sigma.tail<3>().maxCoeff(), 0.02 * M_PI / 180.0);
+  EXPECT_GT(c.initial_rms_m, 1.5 * c.rms_m);
+  EXPECT_LT(c.rms_m, 1.0e-3);  // point to plane between two views: about σ√2
   // The YAML round trip keeps it.
+  core::ScannerCalibration sc;
+  sc.T_body_scanner = c.T_body_scanner;
   const std::string file = ::testing::TempDir() + "scanner_calibration.yaml";
-  std::ofstream(file) << core::scanner_calibration_yaml(r.calibration);
+  std::ofstream(file) << core::scanner_calibration_yaml(sc);
   const core::ScannerCalibration back = core::read_scanner_calibration(file);
   EXPECT_EQ(back.body, "scanner");
-  EXPECT_LT(hal::position_distance(back.T_body_scanner, r.calibration.T_body_scanner), 1e-9);
+  EXPECT_LT(hal::position_distance(back.T_body_scanner, c.T_body_scanner), 1e-9);
   std::ofstream(file) << "body: scanner\nbody_scanner:\n  xyz_mm: [1, 2]\n";
   try {
     core::read_scanner_calibration(file);
@@ -189,8 +198,22 @@ TEST(ScannerCalibration, RecoversAPerturbedFlangeToScannerTransform) {
   } catch (const hal::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("xyz_mm"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(core::refine_scanner_calibration({}, edges, T_tracker_body, guess, {}),
-               core::StageError);
+}
+
+TEST(HandEye, ViewsTurnedAboutOneAxisAreRefused) {
+  // Tilted only toward and away from the robot: every turn is about one axis, and a mount
+  // shifted along it moves every view alike; nothing can tell.
+  std::mt19937_64 rng(12);
+  const auto all =
+      core::hand_eye_targets(kCentre, Vector3d::UnitZ(), kRobot, 0.55, 25.0 * M_PI / 180.0, 4);
+  const std::vector<Isometry3d> targets{all[0], all[2], all[4]};
+  try {
+    core::calibrate_hand_eye(box_views(targets, kMount, rng), kDrawing, {});
+    ADD_FAILURE() << "views turned about one axis were accepted";
+  } catch (const core::StageError& e) {
+    EXPECT_NE(std::string(e.what()).find("undetermined"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(core::calibrate_hand_eye({}, kDrawing, {}), core::StageError);
 }
 
 namespace {

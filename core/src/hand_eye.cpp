@@ -1,6 +1,8 @@
 #include "tracetwin/core/hand_eye.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <sstream>
 #include <unordered_map>
@@ -20,6 +22,15 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 constexpr const char* kStage = "scanner calibration";
+// A rotation's lever (m): what a turn of the mount moves a point at the stand-off by.
+constexpr double kLever = 0.55;
+// The smallest share of the best-constrained direction's information any direction must have:
+// 1e-6 is a direction a thousand times (√) less certain.
+constexpr double kMinConditioning = 1e-6;
+// A view is left out when it disagrees with the others this many times more than the median
+// view (weighted RMS over its matches). On the twin the views of one calibration spread by
+// ±15 % around their median; a view whose tracked pose was off by 0.1° stood at 1.8×.
+constexpr double kViewOutlier = 1.5;
 
 struct ViewData {
   Points p;                   // thinned points, camera frame
@@ -60,6 +71,7 @@ void prepare(ViewData& v, const HandEyeParams& prm) {
   v.n.assign(v.p.size(), Vector3d::UnitZ());
   v.usable.assign(v.p.size(), 0);
   v.var.assign(v.p.size(), 1.0);
+  std::vector<double> curvature(v.p.size(), 1.0);
   for (std::size_t i = 0; i < v.p.size(); ++i) {
     const double z = v.p[i].z() / 0.55;
     v.var[i] = z * z * z * z;
@@ -77,10 +89,15 @@ void prepare(ViewData& v, const HandEyeParams& prm) {
     Vector3d n = es.eigenvectors().col(0);
     if (n.dot(v.p[i]) > 0.0) n = -n;  // toward the camera at the origin
     v.n[i] = n;
+    curvature[i] = total > 0.0 ? es.eigenvalues()[0] / total : 1.0;
     const double incidence = -n.dot(v.p[i].normalized());
-    v.usable[i] = total > 0.0 && es.eigenvalues()[0] / total < prm.max_curvature &&
-                  incidence >= prm.min_incidence_cos;
+    v.usable[i] = incidence >= prm.min_incidence_cos;
   }
+  // Smooth: under max_curvature and under 3× the view's median (its noise on a plane), so that
+  // the patches across an edge, whose normals lean, are left out whatever the noise.
+  std::vector<double> sorted = curvature;
+  const double lim = std::min(prm.max_curvature, 3.0 * median(sorted));
+  for (std::size_t i = 0; i < v.p.size(); ++i) v.usable[i] = v.usable[i] && curvature[i] < lim;
 }
 
 Isometry3d perturbed(const Isometry3d& X, const Vector6d& d) {
@@ -112,16 +129,17 @@ Eigen::VectorXd residuals(const std::vector<Match>& m, const std::vector<ViewDat
   return r;
 }
 
-std::vector<Match> match(const std::vector<ViewData>& v, const Isometry3d& X, double reach,
-                         const HandEyeParams& prm) {
+std::vector<Match> match(const std::vector<ViewData>& v, const std::vector<char>& use,
+                         const Isometry3d& X, double reach, const HandEyeParams& prm) {
   std::vector<Match> out;
   const Isometry3d Xi = X.inverse();
   std::vector<int> idx(1);
   std::vector<float> d2(1);
   for (std::size_t i = 0; i < v.size(); ++i) {
     const std::size_t step = std::max<std::size_t>(1, v[i].p.size() / prm.samples_per_pair);
+    if (!use[i]) continue;
     for (std::size_t j = 0; j < v.size(); ++j) {
-      if (i == j) continue;
+      if (i == j || !use[j]) continue;
       const Isometry3d M = Xi * v[j].T.inverse() * v[i].T * X;
       for (std::size_t a = (i * 7 + j) % step; a < v[i].p.size(); a += step) {
         if (!v[i].usable[a]) continue;
@@ -153,59 +171,116 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
                                    std::to_string(prm.max_range_m) + " m");
     }
     prepare(v[k], prm);
+    if (std::getenv("TT_HE_DEBUG")) std::fprintf(stderr, "view %zu: %zu points, %ld usable\n", k, v[k].p.size(), std::count(v[k].usable.begin(), v[k].usable.end(), 1));
   }
   HandEyeCalibration c;
   Isometry3d X = initial;
-  double reach = prm.start_pair_m;
+  std::vector<char> use(v.size(), 1);
   std::vector<Match> m;
-  Eigen::MatrixXd J;
+  Eigen::MatrixXd H;
   Eigen::VectorXd r, w;
-  auto weighted_rms = [&](const Eigen::VectorXd& res, const Eigen::VectorXd& wt) {
-    return std::sqrt((wt.array() * res.array().square()).sum() / wt.sum());
+  auto solve = [&] {
+    double reach = prm.start_pair_m;
+    auto weighted_rms = [&] {
+      return std::sqrt((w.array() * r.array().square()).sum() / w.sum());
+    };
+    // One Gauss-Newton step on the matches m: residuals r, weights w (Huber), normal matrix H.
+    auto gauss_newton = [&]() -> Vector6d {
+      const auto N = static_cast<Eigen::Index>(m.size());
+      r = residuals(m, v, X);
+      w.resize(N);
+      for (Eigen::Index k = 0; k < N; ++k) {
+        const double a = std::abs(r[k]);
+        w[k] = m[static_cast<std::size_t>(k)].w * (a <= prm.huber_m ? 1.0 : prm.huber_m / a);
+      }
+      Eigen::MatrixXd J(N, 6);
+      for (int d = 0; d < 6; ++d) {
+        const double h = 1e-6;
+        Vector6d e = Vector6d::Zero();
+        e[d] = h;
+        J.col(d) = (residuals(m, v, perturbed(X, e)) - residuals(m, v, perturbed(X, -e))) / (2 * h);
+      }
+      H = J.transpose() * w.asDiagonal() * J;
+      // A direction the matches do not constrain (rotations in units of a turn's lever at the
+      // stand-off, so that the six compare): the views or the scene leave it open.
+      Vector6d scale;
+      scale << 1.0, 1.0, 1.0, kLever, kLever, kLever;
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
+          scale.cwiseInverse().asDiagonal() * H * scale.cwiseInverse().asDiagonal());
+      if (!(es.eigenvalues()[0] > kMinConditioning * es.eigenvalues()[5])) {
+        std::ostringstream e;
+        e.precision(2);
+        e << "the views leave the mount undetermined along (" << es.eigenvectors().col(0).transpose()
+          << ") [x y z, turn x y z]: turn the scanner about more axes, or scan a scene with faces "
+             "three ways";
+        throw StageError(kStage, e.str());
+      }
+      const Vector6d g = J.transpose() * (w.array() * r.array()).matrix();
+      return -H.ldlt().solve(g);
+    };
+    // Matching and stepping until the reach is down to end_pair and the steps are small (nearest
+    // neighbours can flip between two sets at the noise level: at most 5 rounds there), then
+    // Gauss-Newton on the last matches to the end.
+    int final_rounds = 0;
+    for (c.iterations = 1;; ++c.iterations) {
+      if (c.iterations > prm.max_iterations)
+        throw StageError(kStage, "did not converge in " + std::to_string(prm.max_iterations) +
+                                     " iterations");
+      m = match(v, use, X, reach, prm);
+      if (m.size() < 200) {
+        std::ostringstream e;
+        e << "only " << m.size() << " point pairs between the views within " << reach * 1e3
+          << " mm: the views do not overlap, or the mount is far from its starting guess";
+        throw StageError(kStage, e.str());
+      }
+      const Vector6d step = gauss_newton();
+      if (c.iterations == 1) c.initial_rms_m = weighted_rms();
+      X = perturbed(X, step);
+      const double next_reach = std::max(prm.end_pair_m, std::min(reach, 4.0 * weighted_rms()));
+      const bool at_end = next_reach >= reach;
+      reach = next_reach;
+      if (!at_end) continue;
+      if ((step.head<3>().norm() < 1e-5 && step.tail<3>().norm() < 1e-5) || ++final_rounds >= 5)
+        break;
+    }
+    for (int k = 0; k < 20; ++k) {
+      const Vector6d step = gauss_newton();
+      X = perturbed(X, step);
+      if (step.head<3>().norm() < 1e-9 && step.tail<3>().norm() < 1e-9) break;
+    }
+    gauss_newton();  // the figures at the result
+    c.rms_m = weighted_rms();
+    c.matches = m.size();
+    const double s2 = (w.array() * r.array().square()).sum() / std::max<double>(1.0, static_cast<double>(m.size()) - 6.0);
+    const Eigen::MatrixXd cov = s2 * H.inverse();
+    for (int d = 0; d < 6; ++d) c.sigma[d] = std::sqrt(std::max(0.0, cov(d, d)));
   };
-  for (c.iterations = 1; c.iterations <= prm.max_iterations; ++c.iterations) {
-    m = match(v, X, reach, prm);
-    if (m.size() < 200) {
-      std::ostringstream e;
-      e << "only " << m.size() << " point pairs between the views within " << reach * 1e3
-        << " mm: the views do not overlap, or the mount is far from its starting guess";
-      throw StageError(kStage, e.str());
+  // A view whose tracked pose is off (markers partly hidden, a ghost taken for one) disagrees
+  // with all the others: the worst is left out while it disagrees kViewOutlier times as much as
+  // the median view, keeping at least two thirds of them.
+  const std::size_t keep_min = std::max<std::size_t>(3, (2 * v.size() + 2) / 3);
+  for (;;) {
+    solve();
+    std::vector<double> ss(v.size(), 0.0), ws(v.size(), 0.0);
+    for (std::size_t k = 0; k < m.size(); ++k)
+      for (const std::size_t view : {m[k].i, m[k].j}) {
+        ss[view] += w[static_cast<Eigen::Index>(k)] * r[static_cast<Eigen::Index>(k)] * r[static_cast<Eigen::Index>(k)];
+        ws[view] += w[static_cast<Eigen::Index>(k)];
+      }
+    std::vector<double> rms;
+    std::size_t worst = v.size();
+    double worst_rms = 0.0;
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      if (!use[k] || ws[k] <= 0.0) continue;
+      const double e = std::sqrt(ss[k] / ws[k]);
+      rms.push_back(e);
+      if (e > worst_rms) worst_rms = e, worst = k;
     }
-    const auto N = static_cast<Eigen::Index>(m.size());
-    r = residuals(m, v, X);
-    w.resize(N);
-    for (Eigen::Index k = 0; k < N; ++k) {
-      const double a = std::abs(r[k]);
-      w[k] = m[static_cast<std::size_t>(k)].w * (a <= prm.huber_m ? 1.0 : prm.huber_m / a);
-    }
-    if (c.iterations == 1) c.initial_rms_m = weighted_rms(r, w);
-    J.resize(N, 6);
-    for (int d = 0; d < 6; ++d) {
-      const double h = 1e-6;
-      Vector6d e = Vector6d::Zero();
-      e[d] = h;
-      J.col(d) = (residuals(m, v, perturbed(X, e)) - residuals(m, v, perturbed(X, -e))) / (2 * h);
-    }
-    const Eigen::MatrixXd H = J.transpose() * w.asDiagonal() * J;
-    const Vector6d g = J.transpose() * (w.array() * r.array()).matrix();
-    const Vector6d step = -H.ldlt().solve(g);
-    X = perturbed(X, step);
-    const double rms = weighted_rms(r, w);
-    const double next_reach = std::max(prm.end_pair_m, std::min(reach, 4.0 * rms));
-    const bool small = step.head<3>().norm() < 1e-5 && step.tail<3>().norm() < 1e-5;
-    if (small && next_reach >= reach) {
-      c.rms_m = rms;
-      c.matches = m.size();
-      const double s2 = (w.array() * r.array().square()).sum() / std::max<double>(1.0, N - 6.0);
-      const Eigen::MatrixXd cov = s2 * H.inverse();
-      for (int d = 0; d < 6; ++d) c.sigma[d] = std::sqrt(std::max(0.0, cov(d, d)));
-      break;
-    }
-    reach = next_reach;
-  }
-  if (c.iterations > prm.max_iterations) {
-    throw StageError(kStage, "did not converge in " + std::to_string(prm.max_iterations) +
-                                 " iterations");
+    const std::size_t used = static_cast<std::size_t>(std::count(use.begin(), use.end(), 1));
+    if (std::getenv("TT_HE_DEBUG")) { for (std::size_t k = 0; k < v.size(); ++k) std::fprintf(stderr, "view %zu rms %.3f\n", k, ws[k] > 0 ? std::sqrt(ss[k] / ws[k]) * 1e3 : -1.0); }
+    if (worst == v.size() || used <= keep_min || !(worst_rms > kViewOutlier * median(rms))) break;
+    use[worst] = 0;
+    c.views_left_out.push_back(worst);
   }
   c.T_body_scanner = X;
   std::ostringstream e;
@@ -228,7 +303,7 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
 
 std::vector<Isometry3d> hand_eye_targets(const Vector3d& centre, const Vector3d& up,
                                          const Vector3d& robot_position, double standoff_m,
-                                         double tilt_rad) {
+                                         double tilt_rad, int azimuths) {
   std::vector<Isometry3d> t;
   const Vector3d u = up.normalized();
   Vector3d toward = robot_position - centre;
@@ -240,7 +315,9 @@ std::vector<Isometry3d> hand_eye_targets(const Vector3d& centre, const Vector3d&
   Isometry3d spun = t.back();
   spun.linear() = spun.linear() * Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ());
   t.push_back(spun);
-  for (const Vector3d& axis : {side, Vector3d(-side), toward, Vector3d(-toward)}) {
+  for (int k = 0; k < azimuths; ++k) {
+    const double a = 2.0 * M_PI * k / azimuths;
+    const Vector3d axis = std::cos(a) * side + std::sin(a) * toward;
     const Vector3d N = Eigen::AngleAxisd(tilt_rad, axis) * u;
     t.push_back(scanner_target(centre, N, robot_position, standoff_m));
   }
@@ -251,13 +328,15 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                       hal::DepthCamera& camera, const Isometry3d& T_tracker_base,
                                       const Vector3d& centre, const ScannerCalibration& initial,
                                       const ScanParams& scan, double tilt_rad,
-                                      const HandEyeParams& params) {
+                                      const HandEyeParams& params,
+                                      const std::function<void(const std::string&)>& progress) {
   const Isometry3d T_base_tracker = T_tracker_base.inverse();
   const Isometry3d home = robot.flange_pose();
   const Isometry3d T_flange_scanner =
       measure_flange_scanner(robot, tracker, T_tracker_base, initial);
   std::vector<Isometry3d> targets = hand_eye_targets(
-      centre, T_tracker_base.linear().col(2), T_tracker_base.translation(), scan.standoff_m, tilt_rad);
+      centre, T_tracker_base.linear().col(2), T_tracker_base.translation(), scan.standoff_m, tilt_rad,
+      params.azimuths);
   // Each view on its own: one out of reach is left out, not the calibration.
   std::vector<Isometry3d> flange;
   for (const Isometry3d& t : targets) {
@@ -274,8 +353,13 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                  std::to_string(targets.size()) +
                                  " calibration views are within reach (3 needed)");
   }
-  ScanParams sp = scan;
-  const std::vector<Scan> scans = acquire_scans(robot, tracker, camera, flange, initial, sp);
+  std::vector<Scan> scans;
+  for (std::size_t k = 0; k < flange.size(); ++k) {
+    if (progress)
+      progress("view " + std::to_string(k + 1) + " of " + std::to_string(flange.size()));
+    auto one = acquire_scans(robot, tracker, camera, {flange[k]}, initial, scan);
+    scans.push_back(std::move(one.front()));
+  }
   hal::ToolPoseWaypoint w;
   w.pose = home;
   w.motion = hal::MotionType::Joint;
@@ -287,6 +371,7 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
     views.push_back({s.frame.points, s.T_tracker_body});
     run.body_poses.push_back(s.T_tracker_body);
   }
+  if (progress) progress("fitting the mount to " + std::to_string(views.size()) + " views");
   run.result = calibrate_hand_eye(views, initial.T_body_scanner, params);
   return run;
 }

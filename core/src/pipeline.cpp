@@ -125,6 +125,7 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.hand_eye.max_sigma_rad = M_PI / 180.0 * he.number("max_sigma_deg",
                                                       180.0 / M_PI * s.hand_eye.max_sigma_rad,
                                                       0.001, 10.0);
+  s.hand_eye.azimuths = static_cast<int>(he.integer("azimuths", s.hand_eye.azimuths, 2, 36));
   he.finish();
   sc.finish();
   s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";

@@ -308,64 +308,11 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
   return all;
 }
 
-ScannerRefinement refine_scanner_calibration(const Points& indicated, const Points& scan_edges,
-                                             const Isometry3d& T_tracker_body,
-                                             const ScannerCalibration& current,
-                                             const ScannerRefineParams& p) {
-  if (indicated.size() < 3) {
-    throw StageError("scanner calibration", "fewer than 3 indicated feature points");
-  }
-  if (scan_edges.size() < 3) {
-    throw StageError("scanner calibration", "fewer than 3 edge points in the scan");
-  }
-  if (p.search_step_m <= 0.0 || p.search_m < 0.0) {
-    throw StageError("scanner calibration", "the coarse search needs a positive step");
-  }
-  // Coarse: the translation of the features that best meets the scan's edges.
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_pcl(scan_edges));
-  const Points feat = every_nth(indicated, 150);
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
-  // Coarse to fine: a grid with twice the step over the whole span, then the step around it.
-  auto search = [&](const Vector3d& centre, double span, double step) {
-    const int n = static_cast<int>(std::floor(span / step + 1e-9));
-    const double cap2 = step * step;
-    double best = std::numeric_limits<double>::infinity();
-    Vector3d at = centre;
-    for (int i = -n; i <= n; ++i)
-      for (int j = -n; j <= n; ++j)
-        for (int k = -n; k <= n; ++k) {
-          const Vector3d t = centre + step * Vector3d(i, j, k);
-          double score = 0.0;
-          for (const auto& x : feat) {
-            tree.nearestKSearch(pt(x + t), 1, idx, d2);
-            score += std::min(static_cast<double>(d2[0]), cap2);
-          }
-          if (score < best - 1e-15) best = score, at = t;
-        }
-    return at;
-  };
-  const Vector3d coarse = search(Vector3d::Zero(), p.search_m, 2.0 * p.search_step_m);
-  const Vector3d shift = search(coarse, 2.0 * p.search_step_m, p.search_step_m);
-  Isometry3d initial = Isometry3d::Identity();
-  initial.translation() = shift;
-  const PathRegistration reg = register_path(indicated, scan_edges, p.icp, initial);
-  ScannerRefinement out;
-  out.coarse_shift_m = shift.norm();
-  out.rms_m = reg.rms_m;
-  out.T_icp = reg.T.inverse();  // moves the scan onto the features
-  out.T_B = T_tracker_body.inverse() * out.T_icp * T_tracker_body;  // eq. 5.7
-  out.calibration.body = current.body;
-  out.calibration.T_body_scanner = out.T_B * current.T_body_scanner;  // eq. 5.8
-  return out;
-}
-
 std::string scanner_calibration_yaml(const ScannerCalibration& c) {
   std::ostringstream s;
   s.precision(12);
-  s << "# Scanner calibration (tracetwin calibrate scanner): the Kinect's optical frame\n"
-       "# (x right, y down, z forward) in the tracked body's frame, eq. 5.8\n"
+  s << "# Scanner calibration (tracetwin calibrate scanner, hand-eye): the Kinect's optical\n"
+       "# frame (x right, y down, z forward) in the tracked body's frame\n"
     << "body: " << c.body << "\n";
   detail::write_pose(s, "body_scanner", c.T_body_scanner);
   return s.str();

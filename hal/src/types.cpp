@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -49,16 +50,44 @@ RigidBodySample Tracker::measure(const std::string& body, double duration_s) {
   if (!known) throw std::invalid_argument("tracker has no rigid body named '" + body + "'");
   if (!(duration_s > 0.0)) throw std::invalid_argument("measure: duration_s must be > 0");
   const int frames = std::max(1, static_cast<int>(std::lround(duration_s * rate_hz())));
+  std::vector<RigidBodySample> valid;
+  RigidBodySample last;
+  for (int k = 0; k < frames; ++k) {
+    const TrackerFrame f = next_frame();
+    last = f.body(body);
+    if (last.valid) valid.push_back(last);
+  }
+  RigidBodySample out = last;
+  out.valid = !valid.empty();
+  if (!out.valid) {
+    out.pose = Eigen::Isometry3d::Identity();
+    return out;
+  }
+  // A held body's samples differ by noise; a frame whose fit took a reflection for a marker, or
+  // a marker half hidden (its centroid off), fits its markers worse and sits apart. Such frames
+  // are left out: marker error over 3× the median, or position farther from the median
+  // position than 3× the median such distance (and over 0.05 mm, the tracker's static scatter).
+  auto median_of = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  std::vector<double> err, axis[3];
+  for (const auto& s : valid) {
+    err.push_back(s.mean_marker_error_m);
+    for (int a = 0; a < 3; ++a) axis[a].push_back(s.pose.translation()[a]);
+  }
+  const double err_lim = 3.0 * median_of(err);
+  const Eigen::Vector3d centre(median_of(axis[0]), median_of(axis[1]), median_of(axis[2]));
+  std::vector<double> dist;
+  for (const auto& s : valid) dist.push_back((s.pose.translation() - centre).norm());
+  const double dist_lim = std::max(3.0 * median_of(dist), 0.05e-3);
   Eigen::Vector3d sum_t = Eigen::Vector3d::Zero();
   Eigen::Vector4d sum_q = Eigen::Vector4d::Zero();
   double sum_err = 0.0;
   int count = 0;
-  RigidBodySample last;
-  for (int k = 0; k < frames; ++k) {
-    const TrackerFrame f = next_frame();
-    const RigidBodySample& s = f.body(body);
-    last = s;
-    if (!s.valid) continue;
+  for (std::size_t k = 0; k < valid.size(); ++k) {
+    const RigidBodySample& s = valid[k];
+    if ((err_lim > 0.0 && s.mean_marker_error_m > err_lim) || dist[k] > dist_lim) continue;
     Eigen::Quaterniond q(s.pose.rotation());
     Eigen::Vector4d qv(q.w(), q.x(), q.y(), q.z());
     if (count > 0 && qv.dot(sum_q) < 0.0) qv = -qv;  // same hemisphere before averaging
@@ -67,9 +96,8 @@ RigidBodySample Tracker::measure(const std::string& body, double duration_s) {
     sum_err += s.mean_marker_error_m;
     ++count;
   }
-  RigidBodySample out = last;
-  out.valid = count > 0;
-  if (!out.valid) {
+  if (count == 0) {  // cannot happen (the median sample passes both), but never divide by 0
+    out.valid = false;
     out.pose = Eigen::Isometry3d::Identity();
     return out;
   }

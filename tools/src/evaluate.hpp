@@ -95,6 +95,7 @@ struct Evaluation {
   /// the optical axis at the scan stand-off (mm).
   struct MountError {
     double mm = 0.0, deg = 0.0, at_standoff_mm = 0.0;
+    Eigen::Vector3d xyz_mm = Eigen::Vector3d::Zero();  ///< T_true⁻¹ · T_used, optical frame
   };
   std::optional<MountError> scanner_mount_error;
   std::map<std::string, double> figures;  ///< flattened, for `expect:`

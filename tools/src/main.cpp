@@ -63,11 +63,11 @@ Usage:
       Robot-tracker calibration: N poses (default 20) through the robot and tracker drivers;
       prints T_tracker_base, T_flange_markers and residuals, writes them as YAML
       (default out/<scenario>/robot_calibration.yaml).
-  tracetwin calibrate scanner [SCENARIO] [--curve NAME] [--out FILE]
-      Scanner calibration refinement (eq. 5.6-5.8): the operator traces the edges of a corner
-      (default curve top_corner), the Kinect scans it with calibration.scanner, ICP refines
-      the mount; writes YAML (default out/<scenario>/scanner_calibration.yaml) and prints the
-      change and, in the twin, the error against the model's true mount before and after.
+  tracetwin calibrate scanner [SCENARIO] [--out FILE]
+      Hand-eye calibration of the Kinect's mount, as a run makes it (stage "scanner
+      calibration"): six views of the work object, the mount that makes them agree; writes
+      YAML for calibration.scanner.file (default out/<scenario>/scanner_calibration.yaml),
+      prints the fit and, in the twin, the error against the real mount.
 
   tracetwin serve natnet|motoros|cell [SCENARIO] [--port N] [--speed X] [--seconds S]
                 [--natnet-version 3.0|4.0|4.1] [--multicast] [--left-handed] [--ready-file F]
@@ -255,7 +255,7 @@ int cmd_calibrate(const std::vector<std::string>& a) {
   const std::string what = a[2];
   std::vector<std::string> rest(a.begin(), a.begin() + 2);
   int poses = 20;
-  std::string out_file, curve;
+  std::string out_file;
   for (std::size_t i = 3; i < a.size(); ++i) {
     auto value = [&]() -> std::string {
       if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
@@ -265,8 +265,6 @@ int cmd_calibrate(const std::vector<std::string>& a) {
       poses = static_cast<int>(integer_option("--poses", value(), 3, 1000));
     } else if (a[i] == "--out") {
       out_file = value();
-    } else if (a[i] == "--curve") {
-      curve = value();
     } else {
       rest.push_back(a[i]);
     }
@@ -276,8 +274,6 @@ int cmd_calibrate(const std::vector<std::string>& a) {
     throw std::invalid_argument("--poses is for calibrate robot only");
   if (what == "pen" && !out_file.empty())
     throw std::invalid_argument("calibrate pen prints its result and writes no file: no --out");
-  if (what != "scanner" && !curve.empty())
-    throw std::invalid_argument("--curve is for calibrate scanner only");
   if (what == "robot") {
     const auto registry = tracetwin::tools::make_registry();
     const auto loaded =
@@ -290,8 +286,7 @@ int cmd_calibrate(const std::vector<std::string>& a) {
     const auto loaded =
         tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
     if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/scanner_calibration.yaml";
-    return tracetwin::tools::calibrate_scanner(loaded, curve.empty() ? "top_corner" : curve,
-                                               out_file, std::cout);
+    return tracetwin::tools::calibrate_scanner(loaded, out_file, std::cout, std::cerr);
   }
   if (what != "pen")
     throw std::invalid_argument("unknown calibration '" + what +

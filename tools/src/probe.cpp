@@ -289,60 +289,39 @@ int calibrate_robot(const LoadedScenario& ls, int poses, const std::string& out_
 
 namespace tracetwin::tools {
 
-int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
-                      const std::string& out_file, std::ostream& out) {
+int calibrate_scanner(const LoadedScenario& ls, const std::string& out_file, std::ostream& out,
+                      std::ostream& progress) {
   const auto devices = make_devices(ls);
   const auto& world = devices->world;
   auto& robot = devices->robot;
   auto& tracker = devices->tracker;
   auto& camera = devices->camera;
   robot->connect();
+  if (!robot->servo_on()) robot->set_servo(true);
   const core::PipelineSetup& setup = ls.setup;
-  const core::PipelineParams& params = ls.pipeline;
-  // The robot–tracker calibration: from its file, else measured now.
+  // The robot–tracker calibration aims the views: from its file, else measured now.
   core::RobotTrackerCalibration cal;
   if (setup.robot_calibration) {
     cal = *setup.robot_calibration;
   } else {
+    progress << "tracetwin: robot-tracker calibration (" << setup.calibration_poses << " poses)\n";
     cal = core::calibrate_robot_in_place(*robot, *tracker, setup.tool_body, setup.calibration_poses,
                                          setup.calibration_spread_m, setup.calibration_tilt_rad,
                                          setup.seed, setup.calibration_max_rms_m);
   }
-  // The operator indicates the features: traces the corner's edges with the pen (its tip
-  // calibrated first unless the scenario gives it).
-  const sim::GroundTruth truth(world);
-  sim::Operator op(world, ls.operator_settings);
-  const Eigen::Vector3d tip = setup.pen_tip_offset
-                                  ? *setup.pen_tip_offset
-                                  : pivot_in_twin(op, *tracker, setup.pen_body).tip_offset;
-  op.start(truth.curve(curve_name));
-  std::vector<hal::RigidBodySample> pen;
-  while (!op.done()) pen.push_back(tracker->next_frame().body(setup.pen_body));
-  op.hold(twin_operator::pen_away());  // and puts the pen down
-  const auto filtered = core::smooth_path(core::tip_path(pen, tip), params.filter);
-  const core::Points indicated = core::resample(filtered.positions, params.resample.spacing_m);
-  // Scan it (as the pipeline does), with the current calibration.
-  const Eigen::Isometry3d T_base_tracker = cal.T_tracker_base.inverse();
-  const Eigen::Isometry3d T_flange_scanner =
-      core::measure_flange_scanner(*robot, *tracker, cal.T_tracker_base, setup.scanner);
-  auto targets = core::plan_scans(indicated, cal.T_tracker_base.translation(),
-                                  cal.T_tracker_base.linear().col(2), params.scan);
-  std::vector<Eigen::Isometry3d> flange;
-  core::reachable_scan_poses(*robot, targets, T_base_tracker, T_flange_scanner,
-                             params.scan.standoff_m, flange);
-  auto scans = core::acquire_scans(*robot, *tracker, *camera, flange, setup.scanner, params.scan);
-  const core::Points merged = core::merge_scans(scans, params.scan);
-  core::CloudParams cp = params.cloud;
-  cp.crop_radius_m = std::max(cp.crop_radius_m, 0.05);  // the scan may be ~25 mm off before
-  const core::SurfaceCloud cloud =
-      core::process_cloud(merged, scans.front().T_tracker_scanner.translation(), indicated, cp);
-  const core::Points edges = core::corner_points(cloud, cp.corner_radius_m);
-  const core::ScannerRefinement r = core::refine_scanner_calibration(
-      indicated, edges, scans.front().T_tracker_body, setup.scanner, {});
-  // Only the twin knows the mount's true value: the model's camera in the scanner body.
-  const Eigen::Isometry3d T_true = world->body_pose(world->body_id(setup.scanner.body)).inverse() *
-                                   world->camera_pose(world->camera_id("kinect_depth"));
-  const std::string yaml = core::scanner_calibration_yaml(r.calibration);
+  if (setup.work_body.empty())
+    throw std::runtime_error("calibrate scanner aims at the tracked work body: work_body is empty");
+  const hal::RigidBodySample work = tracker->measure(setup.work_body, 0.3);
+  if (!work.valid)
+    throw std::runtime_error("the tracker does not see the work body '" + setup.work_body + "'");
+  const core::HandEyeRun run = core::calibrate_scanner_in_place(
+      *robot, *tracker, *camera, cal.T_tracker_base, work.pose.translation(), setup.scanner,
+      ls.pipeline.scan, setup.hand_eye_tilt_rad, setup.hand_eye,
+      [&](const std::string& m) { progress << "tracetwin: scanner calibration: " << m << "\n"; });
+  const core::HandEyeCalibration& r = run.result;
+  core::ScannerCalibration c = setup.scanner;
+  c.T_body_scanner = r.T_body_scanner;
+  const std::string yaml = core::scanner_calibration_yaml(c);
   if (!std::filesystem::path(out_file).parent_path().empty())
     std::filesystem::create_directories(std::filesystem::path(out_file).parent_path());
   std::ofstream f(out_file);
@@ -353,15 +332,20 @@ int calibrate_scanner(const LoadedScenario& ls, const std::string& curve_name,
   auto deg = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
     return hal::rotation_distance(a, b) * 180.0 / M_PI;
   };
-  out << yaml << std::setprecision(4) << "# indicated points " << indicated.size() << ", scans "
-      << scans.size() << ", corner points " << edges.size() << "; coarse shift "
-      << r.coarse_shift_m * 1e3 << " mm, ICP rms " << r.rms_m * 1e3
-      << " mm\n# change: " << mm(r.calibration.T_body_scanner, setup.scanner.T_body_scanner)
-      << " mm, " << deg(r.calibration.T_body_scanner, setup.scanner.T_body_scanner) << " deg\n"
-      << "# vs the model's true mount: before " << mm(setup.scanner.T_body_scanner, T_true)
-      << " mm / " << deg(setup.scanner.T_body_scanner, T_true) << " deg, after "
-      << mm(r.calibration.T_body_scanner, T_true) << " mm / "
-      << deg(r.calibration.T_body_scanner, T_true) << " deg\n# written to " << out_file << "\n";
+  out << yaml << std::setprecision(4) << "# views " << run.body_poses.size() << ", matches "
+      << r.matches << ", iterations " << r.iterations << "; views' disagreement "
+      << r.initial_rms_m * 1e3 << " mm RMS with the drawing's mount, " << r.rms_m * 1e3
+      << " mm after\n# change from the drawing: "
+      << mm(r.T_body_scanner, setup.scanner.T_body_scanner) << " mm, "
+      << deg(r.T_body_scanner, setup.scanner.T_body_scanner) << " deg\n";
+  if (world) {  // only the twin knows the real mount: the model's camera in the scanner body
+    const Eigen::Isometry3d T_true = world->body_pose(world->body_id(setup.scanner.body)).inverse() *
+                                     world->camera_pose(world->camera_id("kinect_depth"));
+    out << "# against the twin's real mount: drawing " << mm(setup.scanner.T_body_scanner, T_true)
+        << " mm / " << deg(setup.scanner.T_body_scanner, T_true) << " deg, calibrated "
+        << mm(r.T_body_scanner, T_true) << " mm / " << deg(r.T_body_scanner, T_true) << " deg\n";
+  }
+  out << "# written to " << out_file << "\n";
   return 0;
 }
 

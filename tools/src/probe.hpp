@@ -34,11 +34,12 @@ int calibrate_pen(const LoadedScenario& scenario, std::ostream& out);
 int calibrate_robot(const LoadedScenario& scenario, int poses, const std::string& out_file,
                     std::ostream& out);
 
-/// `tracetwin calibrate scanner`: the operator traces `curve` (edges meeting at a corner, which
-/// fix all six degrees of freedom), the scanner scans it with the current calibration
-/// (`calibration.scanner`), and eq. 5.6–5.8 refine it; writes the YAML, prints the change and,
-/// the twin knowing it, the error against the model's true mount before and after.
-int calibrate_scanner(const LoadedScenario& scenario, const std::string& curve,
-                      const std::string& out_file, std::ostream& out);
+/// `tracetwin calibrate scanner`: the hand-eye calibration the run makes (stage "scanner
+/// calibration", core/hand_eye.hpp), aimed at the tracked work body, after the robot–tracker
+/// calibration (from its file, else measured first); `calibration.scanner` gives the starting
+/// guess. Writes the YAML `calibration.scanner.file` reads, prints the fit's figures and, the
+/// twin knowing it, the error against the real mount; progress goes to `progress`.
+int calibrate_scanner(const LoadedScenario& scenario, const std::string& out_file,
+                      std::ostream& out, std::ostream& progress);
 
 }  // namespace tracetwin::tools

@@ -188,7 +188,8 @@ std::string scanner_calibration_json(const core::PipelineResult& r, const Evalua
   if (ev.scanner_mount_error) {
     o << ", \"error_mm\": " << num(ev.scanner_mount_error->mm)
       << ", \"error_deg\": " << num(ev.scanner_mount_error->deg)
-      << ", \"error_at_standoff_mm\": " << num(ev.scanner_mount_error->at_standoff_mm);
+      << ", \"error_at_standoff_mm\": " << num(ev.scanner_mount_error->at_standoff_mm)
+      << ", \"error_xyz_mm\": " << vec_mm(1e-3 * ev.scanner_mount_error->xyz_mm);
   }
   o << "}";
   return o.str();
@@ -659,7 +660,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     ev.scanner_mount_error = Evaluation::MountError{
         (T.translation() - true_mount->translation()).norm() * 1e3,
         Eigen::AngleAxisd(true_mount->linear().transpose() * T.linear()).angle() * 180.0 / M_PI,
-        (T * axis - *true_mount * axis).norm() * 1e3};
+        (T * axis - *true_mount * axis).norm() * 1e3,
+        (true_mount->inverse() * T).translation() * 1e3};
   }
   if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
     for (const auto& v : st->view_stats()) {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -37,10 +38,12 @@ struct HandEyeParams {
   /// (REFERENCE.md section 8) puts two views of one surface up to ~15 mm apart at 0.55 m.
   double start_pair_m = 30e-3;
   double end_pair_m = 6e-3;  ///< `end_pair_mm`: the reach once converged (≫ the Kinect's σ)
-  int neighbours = 16;       ///< normals: PCA of this many nearest points
+  int neighbours = 24;       ///< normals: PCA of this many nearest points (~10 mm across)
   /// A matched point's surface must be smooth (PCA curvature λ₀/Σλ under this) and seen at
   /// most ~75° from its normal: edges and grazing faces are where depth errors are largest.
-  double max_curvature = 0.02;
+  /// A plane with 1.3 mm of noise (one Kinect frame at 0.6 m, REFERENCE.md section 2) sampled
+  /// every 4 mm gives λ₀/Σλ ≈ 0.03; a right-angled edge within the patch ≥ 0.1.
+  double max_curvature = 0.06;
   double min_incidence_cos = 0.25;
   int max_iterations = 40;
   double huber_m = 2e-3;  ///< residuals beyond this weigh as in an L1 fit
@@ -51,6 +54,10 @@ struct HandEyeParams {
   /// (formal standard deviation): views turned about one axis only, or a scene too flat.
   double max_sigma_m = 0.5e-3;
   double max_sigma_rad = 0.1 * M_PI / 180.0;
+  /// `azimuths`: tilted views, evenly around the straight-down ones. Each view's tracked pose
+  /// carries its own small error (~0.1 mm at the stand-off), which the fit averages: with four
+  /// the mount's depth was up to 0.21 mm off on the twin, with eight 0.13 mm.
+  int azimuths = 8;
 };
 
 struct HandEyeCalibration {
@@ -58,6 +65,9 @@ struct HandEyeCalibration {
   double initial_rms_m = 0.0;  ///< the views' disagreement with the starting guess
   double rms_m = 0.0;          ///< and with the result (point to plane, weighted)
   std::size_t matches = 0;     ///< point pairs in the last iteration
+  /// Views left out: each disagreed with the others 1.5 times as much as the median view did
+  /// (its tracked pose was off).
+  std::vector<std::size_t> views_left_out;
   int iterations = 0;
   /// Formal standard deviations of the result: translation x, y, z (m) and rotation about
   /// x, y, z (rad), in the optical frame (from the fit's residuals; neighbouring matches are
@@ -72,17 +82,18 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
                                       const HandEyeParams& params);
 
 /// Scanner targets (tracker frame) for the calibration: around `centre`, at `standoff_m`, one
-/// straight down along `up` (and that one turned 90° about its axis) and four tilted by
-/// `tilt_rad` toward and away from the robot and to either side: turns about three axes.
+/// straight down along `up` (and that one turned 90° about its axis) and `azimuths` tilted by
+/// `tilt_rad`, evenly around it: turns about three axes.
 std::vector<Eigen::Isometry3d> hand_eye_targets(const Eigen::Vector3d& centre,
                                                 const Eigen::Vector3d& up,
                                                 const Eigen::Vector3d& robot_position,
-                                                double standoff_m, double tilt_rad);
+                                                double standoff_m, double tilt_rad,
+                                                int azimuths);
 
 /// The calibration as a cell runs it: from where the robot stands, to each of
 /// hand_eye_targets(centre, …) it can reach (turned or tilted back as a scan pose is), one
 /// averaged depth frame and the scanner body's tracked pose each (acquire_scans), the fit, and
-/// back. `T_tracker_base` from the robot–tracker calibration aims the views; `initial` is the
+/// back; `progress` hears of each view. `T_tracker_base` from the robot–tracker calibration aims the views; `initial` is the
 /// drawing's mount. Throws StageError("scanner calibration") when fewer than 3 views are
 /// reachable, and as calibrate_hand_eye.
 struct HandEyeRun {
@@ -94,6 +105,7 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                       const Eigen::Isometry3d& T_tracker_base,
                                       const Eigen::Vector3d& centre,
                                       const ScannerCalibration& initial, const ScanParams& scan,
-                                      double tilt_rad, const HandEyeParams& params);
+                                      double tilt_rad, const HandEyeParams& params,
+                                      const std::function<void(const std::string&)>& progress = {});
 
 }  // namespace tracetwin::core

@@ -53,10 +53,13 @@ struct PipelineSetup {
   /// guess of the stage "scanner calibration" (hand-eye, aimed at the work body).
   ScannerCalibration scanner;
   bool scanner_from_file = false;
-  /// `scanner.hand_eye`: {tilt_deg, max_rms_mm, max_sigma_mm, max_sigma_deg}.
+  /// `scanner.hand_eye`: {tilt_deg, azimuths, max_rms_mm, max_sigma_mm, max_sigma_deg}.
   HandEyeParams hand_eye;
-  /// `scanner.hand_eye.tilt_deg`: the tilted views' turn from straight down. 25° turns the
-  /// views about two axes by 50° while the Kinect still sees the platform at 0.55 m.
+  /// `scanner.hand_eye.tilt_deg`: the tilted views' turn from straight down. Opposite views
+  /// then differ by 50° about axes all round, and the Kinect still sees the work object
+  /// face-on enough (its noise grows with incidence, REFERENCE.md section 2). On the twin, 40°
+  /// left the mount's depth 0.15-0.29 mm off at four seeds, 25° 0.09-0.13 mm
+  /// (`report.json` metrics.calibration.scanner.error_xyz_mm).
   double hand_eye_tilt_rad = 25.0 * M_PI / 180.0;
   bool contact_task = true;            ///< contact frames (§6.6) or non-contact
   double test_offset_m = 10e-3;        ///< the test run this far back along the tool axis (§8.1)

@@ -1,7 +1,7 @@
 // Scanning the workpiece (thesis §5.2–§5.4): scan poses from the path (eq. 5.1–5.3),
 // acquisition with the scanner measured by the tracker (eq. 5.4/5.5), merging later scans into
-// the first one's frame, and the refinement of the scanner's calibration from indicated
-// features (eq. 5.6–5.8). Devices only through hal::.
+// the first one's frame. (The scanner's own calibration: hand_eye.hpp.) Devices only through
+// hal::.
 #pragma once
 
 #include <optional>
@@ -146,37 +146,6 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
 /// pairs within merge_max_pair_m; a scan with fewer than 100 overlapping points is left as
 /// measured), then all points are concatenated.
 Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
-
-/// `tracetwin calibrate scanner` (§5.4).
-struct ScannerRefineParams {
-  double search_m = 30e-3;      ///< the coarse translation search spans ± this per axis
-  double search_step_m = 3e-3;  ///< its grid step
-  /// The fine alignment; rigid whenever that fits better (the features fix all six degrees of
-  /// freedom).
-  RegistrationParams icp = [] {
-    RegistrationParams r;
-    r.rotation_gain = 1.0;
-    return r;
-  }();
-};
-struct ScannerRefinement {
-  Eigen::Isometry3d T_icp = Eigen::Isometry3d::Identity();  ///< moves the scan onto the features
-  Eigen::Isometry3d T_B = Eigen::Isometry3d::Identity();    ///< eq. 5.7
-  ScannerCalibration calibration;                           ///< eq. 5.8: T_B · T_TF^S
-  double coarse_shift_m = 0.0;                              ///< the coarse search's result
-  double rms_m = 0.0;                                       ///< features to scan after ICP
-};
-/// Eq. 5.6–5.8: `indicated` are feature points the operator traced (tracker frame), `scan_edges`
-/// the scan's edge (corner) points in the tracker frame as transformed with `T_tracker_body`
-/// and the current calibration. A coarse translation search (a grid over ± search_m, scored by
-/// the mean distance capped at one step) finds where the features lie in the scan; ICP then
-/// gives T_ICP (T_ICP · scan ≈ features), T_B = (T_T^TF)⁻¹ T_ICP T_T^TF and the new calibration
-/// T_B · T_TF^S. The features must fix all six degrees of freedom (e.g. three edges meeting at a
-/// corner). Throws StageError("scanner calibration") for too few points.
-ScannerRefinement refine_scanner_calibration(const Points& indicated, const Points& scan_edges,
-                                             const Eigen::Isometry3d& T_tracker_body,
-                                             const ScannerCalibration& current,
-                                             const ScannerRefineParams& params);
 
 /// The scanner calibration as YAML (`body`, `body_scanner`: {xyz_mm, quat_wxyz}) and back;
 /// reading throws hal::ConfigError naming the file, line and field.

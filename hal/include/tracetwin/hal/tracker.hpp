@@ -23,7 +23,9 @@ class Tracker {
   virtual TrackerFrame next_frame() = 0;
 
   /// Measures one body while it stands still: the mean of its valid samples over
-  /// `duration_s`. Returns an invalid sample if no frame in that time was valid.
+  /// `duration_s`, leaving out the frames that fit their markers 3× worse than the median frame
+  /// or sit 3× farther from the median position than the median frame does (a reflection taken
+  /// for a marker, a marker half hidden). Returns an invalid sample if no frame was valid.
   /// Throws std::invalid_argument naming the body if this tracker has no such body.
   virtual RigidBodySample measure(const std::string& body, double duration_s);
 

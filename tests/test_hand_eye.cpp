@@ -1,0 +1,73 @@
+// The scanner's hand-eye calibration on the twin: the Kinect mounted off its drawing, the views
+// rendered through the scene, the body poses from the simulated tracker.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "tracetwin/core/hand_eye.hpp"
+#include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/sim/devices.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
+#include "tracetwin/sim/sim_kinect.hpp"
+#include "tracetwin/sim/sim_robot.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
+
+using namespace tracetwin;
+using Eigen::Isometry3d;
+using Eigen::Vector3d;
+
+namespace {
+// How far apart two mounts put a point on the optical axis at the scan stand-off: what a mount
+// error does to a scan.
+double at_standoff_mm(const Isometry3d& a, const Isometry3d& b) {
+  const Vector3d p(0.0, 0.0, 0.55);
+  return (a * p - b * p).norm() * 1e3;
+}
+}  // namespace
+
+TEST(HandEyeOnTheTwin, RecoversAMountRolledHalfADegreeAndAMillimetreOff) {
+  sim::CellConfig c;
+  c.model = std::string(TRACETWIN_SOURCE_DIR) + "/models/cell.xml";
+  c.workpiece = std::string(TRACETWIN_SOURCE_DIR) + "/models/workpieces/box_250x120.xml";
+  c.task = "top_front_edge";
+  // The case: the mount rolled 0.5° and 1 mm off, no draw on top.
+  c.errors.scanner_mount =
+      Eigen::Translation3d(1e-3, 0.0, 0.0) * Eigen::AngleAxisd(0.5 * M_PI / 180.0, Vector3d::UnitX());
+  auto world = sim::make_world(c, 7);
+  sim::SimRobot robot(world, sim::SimRobotSettings{});
+  robot.connect();
+  sim::SimTracker tracker(world, sim::TrackerSettings{});
+  sim::SimKinect kinect(world, sim::KinectSettings{});
+  const sim::GroundTruth truth(world);
+  const Isometry3d T_true = world->body_pose(world->body_id("scanner")).inverse() *
+                            world->camera_pose(world->camera_id("kinect_depth"));
+  core::ScannerCalibration drawing;  // models/ia20/ia20.xml: 37.5, 0, 21 mm, not turned
+  drawing.T_body_scanner = Isometry3d(Eigen::Translation3d(0.0375, 0.0, 0.021));
+  ASSERT_GT(at_standoff_mm(drawing.T_body_scanner, T_true), 4.0);  // 0.5° at 0.55 m: 4.8 mm
+  // The views are aimed with the true robot–tracker transform: aiming needs no accuracy.
+  const Isometry3d T_tracker_base = world->T_world_tracker().inverse() * robot.T_world_base();
+  const Isometry3d home = robot.flange_pose();
+  const core::HandEyeRun run = core::calibrate_scanner_in_place(
+      robot, tracker, kinect, T_tracker_base, truth.work().translation(), drawing,
+      core::ScanParams{}, 25.0 * M_PI / 180.0, core::HandEyeParams{});
+  const Isometry3d& X = run.result.T_body_scanner;
+  std::printf("hand-eye on the twin: %zu views; drawing %.2f mm / %.3f deg off (%.2f mm at the "
+              "stand-off), calibrated %.3f mm / %.4f deg (%.3f mm); rms %.3f -> %.3f mm\n",
+              run.body_poses.size(), hal::position_distance(drawing.T_body_scanner, T_true) * 1e3,
+              hal::rotation_distance(drawing.T_body_scanner, T_true) * 180.0 / M_PI,
+              at_standoff_mm(drawing.T_body_scanner, T_true), hal::position_distance(X, T_true) * 1e3,
+              hal::rotation_distance(X, T_true) * 180.0 / M_PI, at_standoff_mm(X, T_true),
+              run.result.initial_rms_m * 1e3, run.result.rms_m * 1e3);
+  EXPECT_EQ(run.body_poses.size(), 10u);
+  // The bound: each view's tracked pose is good to ~0.1 mm at the stand-off (README, report.json
+  // scan_views[].pose_error) and the fit averages ten of them through a lever of ~1/sin 25°
+  // for the depth: 0.1 × 2.4 / √10 × 3 (three sigma) ≈ 0.25 mm; rotations 0.1 mm / 0.55 m
+  // (0.01°) likewise. REFERENCE.md section 8 puts a typical depth-camera hand-eye result at
+  // ~0.5 mm and 0.1-0.3°.
+  EXPECT_LT(hal::position_distance(X, T_true) * 1e3, 0.25);
+  EXPECT_LT(at_standoff_mm(X, T_true), 0.3);
+  EXPECT_LT(hal::rotation_distance(X, T_true) * 180.0 / M_PI, 0.03);
+  // The calibration returns the robot where it found it.
+  EXPECT_LT((robot.flange_pose().translation() - home.translation()).norm(), 1e-3);
+}
