@@ -208,12 +208,13 @@ add_test(NAME record_replay_reproduces_the_run
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/record_replay
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/record_replay.cmake)
-# The pen's pivot calibration in the run recovers a real tip 1 mm off its drawing.
-add_test(NAME run_calibrates_the_pen
+# The run's calibrations recover a pen tip and a TCP 1 mm off and a Kinect mount rolled 0.5°;
+# with the drawings' values instead the bounds are missed.
+add_test(NAME run_calibrates_the_cell
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
-                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/pen_calibration
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/pen_calibration.cmake)
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/calibrations
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/calibrations.cmake)
 # No false pass: an unreachable controller, stale outputs, a name that is a path.
 add_test(NAME run_never_a_false_pass
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DSRC=${TRACETWIN_SOURCE_DIR}

@@ -7,7 +7,10 @@ exe=$1 src=$2 work=$3 fakenect=$4
 rm -rf "$work" && mkdir -p "$work"
 cd "$src"
 # 1. The twin alone: its report, and every depth frame it captured as a fakenect recording.
-"$exe" dump fakenect scenarios/default.yaml "$work/kinect" > "$work/dump.log" 2>&1 ||
+# The twin's reference run uses the drawing's TCP as loopback.yaml must (no one jogs the
+# emulated cell's tool into the cone), so that their initial executions compare.
+"$exe" dump fakenect scenarios/default.yaml "$work/kinect" \
+  --set 'calibration.tool.body_tcp_xyz_mm=[0,0,200]' > "$work/dump.log" 2>&1 ||
   { cat "$work/dump.log"; exit 1; }
 # 2. The emulators on the same scenario (same seed: the same robot errors, the same operator),
 #    on ports of their own, eight times faster than real time.

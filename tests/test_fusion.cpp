@@ -484,7 +484,8 @@ TEST(Registration, RotationOnlyWhenItPaysForItself) {
 
 TEST(Registration, AMoveNoCalibrationErrorExplainsIsRefused) {
   // A 300 mm straight path 1 m from the tracker's origin. The calibrations put path and scan
-  // within a few mm: a 2 mm correction is applied; a 124° turn (a wrong match) is refused with
+  // within a few mm: a 2 mm correction is applied (but more than calibrated pen and scanner
+  // allow, so it names them suspect); a 124° turn (a wrong match) is refused with
   // the move named; a half turn about the path's own axis moves no point and is harmless.
   core::Points path;
   for (int i = 0; i <= 300; ++i) path.emplace_back(0.5 + 1e-3 * i, 0.8, 0.3);
@@ -492,7 +493,15 @@ TEST(Registration, AMoveNoCalibrationErrorExplainsIsRefused) {
   core::PathRegistration small;
   small.T.translation() = Eigen::Vector3d(0.0, 2e-3, -1e-3);
   small.rms_m = 0.4e-3;
-  EXPECT_TRUE(core::judge_registration(small, path, p).accepted);
+  const core::RegistrationVerdict sv = core::judge_registration(small, path, p);
+  EXPECT_TRUE(sv.accepted);
+  EXPECT_NE(sv.suspect.find("calibration is suspect"), std::string::npos) << sv.suspect;
+  core::PathRegistration fine;  // 1 mm: within what calibrated pen and scanner leave
+  fine.T.translation() = Eigen::Vector3d(0.0, 0.8e-3, -0.6e-3);
+  fine.rms_m = 0.4e-3;
+  const core::RegistrationVerdict fv = core::judge_registration(fine, path, p);
+  EXPECT_TRUE(fv.accepted);
+  EXPECT_TRUE(fv.suspect.empty()) << fv.suspect;
   core::PathRegistration wrong;
   const Eigen::Vector3d c(0.65, 0.8, 0.3);
   wrong.T.linear() = Eigen::AngleAxisd(124.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).matrix();

@@ -109,14 +109,6 @@ TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {
   EXPECT_LT(hal::position_distance(T_base_tracker.inverse() * F * T_flange_scanner, ta[0]), 1e-12);
 }
 
-namespace {
-// A 250 × 120 × 80 mm box (bottom centre at the origin) as a Kinect-like scanner at `eye`
-// sees it: top, front (y−) and right (x+) faces, 1.5 mm apart, σ 1.3 mm along the line of
-// sight (Kinect v1 at ≈ 0.6 m, REFERENCE.md §2).
-core::Points box_scan(const Vector3d& eye, std::mt19937_64& rng) {
-  return tracetwin::testing::box_scan(eye, 1.3e-3, 0.0, rng);
-}
-}  // namespace
 
 namespace {
 // Views of the box on its platform at 0.55 m as hand_eye_targets aims them, the camera points as a scanner

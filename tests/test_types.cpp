@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <random>
+
+#include "tracetwin/hal/tracker.hpp"
 #include "tracetwin/hal/types.hpp"
 
 using namespace tracetwin::hal;
@@ -47,4 +50,46 @@ TEST(TrackerFrame, BodyLookupNamesMissingBody) {
   } catch (const std::out_of_range& e) {
     EXPECT_NE(std::string(e.what()).find("'pen'"), std::string::npos);
   }
+}
+
+namespace {
+// A tracker whose body stands still at 1 m: σ 0.02 mm noise and, every eighth frame, a
+// reflection taken for a marker: the fit 1.5 mm off with three times the marker error.
+class GhostedTracker final : public Tracker {
+ public:
+  std::vector<std::string> body_names() const override { return {"b"}; }
+  double rate_hz() const override { return 120.0; }
+  TrackerFrame next_frame() override {
+    TrackerFrame f;
+    f.time_s = ++frame_ / 120.0;
+    RigidBodySample s;
+    s.name = "b";
+    s.valid = true;
+    s.time_s = f.time_s;
+    std::normal_distribution<double> n(0.0, 0.02e-3);
+    s.pose.translation() = Eigen::Vector3d(1.0 + n(rng_), n(rng_), n(rng_));
+    s.mean_marker_error_m = 0.1e-3;
+    if (frame_ % 8 == 0) {
+      s.pose.translation() += Eigen::Vector3d(1.5e-3, 0.0, 0.0);
+      s.mean_marker_error_m = 0.3e-3;
+    }
+    f.bodies.push_back(s);
+    return f;
+  }
+
+ private:
+  int frame_ = 0;
+  std::mt19937_64 rng_{3};
+};
+}  // namespace
+
+TEST(TrackerMeasure, FramesAReflectionPulledOffAreLeftOut) {
+  GhostedTracker t;
+  const RigidBodySample s = t.measure("b", 0.2);  // 24 frames, 3 of them ghosted
+  ASSERT_TRUE(s.valid);
+  // The plain mean would sit 1.5 mm × 3/24 = 0.19 mm off; the held body's noise averages to
+  // 0.02 / √21 mm.
+  EXPECT_LT((s.pose.translation() - Eigen::Vector3d(1.0, 0.0, 0.0)).norm(), 0.02e-3);
+  EXPECT_NEAR(s.mean_marker_error_m, 0.1e-3, 1e-9);
+  EXPECT_THROW(t.measure("nobody", 0.2), std::invalid_argument);
 }

@@ -1,8 +1,6 @@
 #include "tracetwin/core/hand_eye.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <sstream>
 #include <unordered_map>
@@ -171,7 +169,6 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
                                    std::to_string(prm.max_range_m) + " m");
     }
     prepare(v[k], prm);
-    if (std::getenv("TT_HE_DEBUG")) std::fprintf(stderr, "view %zu: %zu points, %ld usable\n", k, v[k].p.size(), std::count(v[k].usable.begin(), v[k].usable.end(), 1));
   }
   HandEyeCalibration c;
   Isometry3d X = initial;
@@ -277,7 +274,6 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
       if (e > worst_rms) worst_rms = e, worst = k;
     }
     const std::size_t used = static_cast<std::size_t>(std::count(use.begin(), use.end(), 1));
-    if (std::getenv("TT_HE_DEBUG")) { for (std::size_t k = 0; k < v.size(); ++k) std::fprintf(stderr, "view %zu rms %.3f\n", k, ws[k] > 0 ? std::sqrt(ss[k] / ws[k]) * 1e3 : -1.0); }
     if (worst == v.size() || used <= keep_min || !(worst_rms > kViewOutlier * median(rms))) break;
     use[worst] = 0;
     c.views_left_out.push_back(worst);
@@ -349,9 +345,10 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
     flange.push_back(f.front());
   }
   if (flange.size() < 3) {
-    throw StageError(kStage, "only " + std::to_string(flange.size()) + " of " +
+    throw StageError(kStage, std::to_string(targets.size() - flange.size()) + " of " +
                                  std::to_string(targets.size()) +
-                                 " calibration views are within reach (3 needed)");
+                                 " calibration views around the work object cannot be reached "
+                                 "(at least 3 must be)");
   }
   std::vector<Scan> scans;
   for (std::size_t k = 0; k < flange.size(); ++k) {

@@ -104,6 +104,8 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       mm(rg, "direction_window_mm", p.registration.direction_window_m, 0.1, 1000.0);
   p.registration.accept_rms_m = mm(rg, "accept_rms_mm", p.registration.accept_rms_m, 0.01, 1000.0);
   p.registration.max_move_m = mm(rg, "max_move_mm", p.registration.max_move_m, 0.1, 10000.0);
+  p.registration.suspect_move_m =
+      mm(rg, "suspect_move_mm", p.registration.suspect_move_m, 0.01, 10000.0);
   p.registration.direction_polish = rg.boolean("direction_polish", p.registration.direction_polish);
   p.registration.rotation_gain = rg.number("rotation_gain", p.registration.rotation_gain, 0.0, 1.0);
   rg.finish();

@@ -30,6 +30,10 @@ constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 constexpr double kMaxGivenPathTargets = 1e5;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
+// Tool calibration: how long the robot holds each orientation of the tip in the cone (s), and
+// how far it backs out of the cone along the tool axis before going home (m).
+constexpr double kToolHoldSeconds = 0.5;
+constexpr double kToolRetreat = 0.05;
 
 // A sample the tracker marks valid must have a finite pose: NaN or inf from a device (or a
 // damaged recording) is a fault that would otherwise reach the robot program.
@@ -89,6 +93,9 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   pen.finish();
   auto tool = c.section("tool");
   s.tool_body = tool.text("body", s.tool_body);
+  s.tool_tcp_given = tool.has("body_tcp_xyz_mm");
+  s.tool_poses = static_cast<int>(tool.integer("poses", s.tool_poses, 3, 50));
+  s.tool_max_rms_m = 1e-3 * tool.number("max_rms_mm", 1e3 * s.tool_max_rms_m, 0.01, 20.0);
   s.T_toolbody_tcp = pose_xyz_rpy(tool, "body_tcp_xyz_mm", "body_tcp_rpy_deg", Vector3d(0, 0, 200),
                                   Vector3d::Zero());
   s.T_flange_tcp = pose_xyz_rpy(tool, "flange_tcp_xyz_mm", "flange_tcp_rpy_deg",
@@ -184,7 +191,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   };
   ExecutionFrames frames;
   frames.T_flange_tcp = setup_.T_flange_tcp;
-  const Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
+  Isometry3d T_body_tcp = setup_.T_toolbody_tcp;
+  r.T_toolbody_tcp = T_body_tcp;
   auto measure_work = [&](const std::string& stage_name) -> Isometry3d {
     const hal::RigidBodySample s =
         plausible(tracker_.measure(setup_.work_body, kWorkMeasureSeconds), stage_name);
@@ -320,6 +328,61 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     }
     frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
     const Isometry3d& T_tracker_base = r.robot_calibration.T_tracker_base;
+    if (!setup_.tool_tcp_given) {
+      stage("tool calibration", false, [&] {  // the tip pivoted in a fixed cone (4-point TCP)
+        const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
+        std::vector<hal::RigidBodySample> samples;
+        for (int k = 0; k < setup_.tool_poses; ++k) {
+          if (!obs.tool_tip_in_cone(k, setup_.tool_poses)) {
+            throw StageError("tool calibration",
+                             "nobody can set the tool's tip in the calibration cone here: give "
+                             "calibration.tool.body_tcp_xyz_mm (the TCP in the tool body's frame)");
+          }
+          // The robot holds still: every frame of the hold is a sample of the pivot.
+          const int frames = static_cast<int>(std::lround(kToolHoldSeconds * tracker_.rate_hz()));
+          for (int f = 0; f < std::max(1, frames); ++f) {
+            const hal::TrackerFrame fr = tracker_.next_frame();
+            note_time(fr.time_s);
+            samples.push_back(plausible(fr.body(setup_.tool_body), "tool calibration"));
+          }
+        }
+        PivotCalibration c;
+        try {
+          c = pivot_calibrate(samples);
+        } catch (const StageError& e) {
+          throw StageError("tool calibration", e.detail());
+        }
+        if (!(c.rms_residual_m <= setup_.tool_max_rms_m)) {
+          std::ostringstream m;
+          m << "the pivot residual is " << c.rms_residual_m * 1e3 << " mm RMS, more than "
+            << setup_.tool_max_rms_m * 1e3
+            << " mm (tool.max_rms_mm): the tip moved in the cone between orientations";
+          throw StageError("tool calibration", m.str());
+        }
+        r.tool_calibration = c;
+        T_body_tcp.translation() = c.tip_offset;
+        r.T_toolbody_tcp = T_body_tcp;
+        // The program's tool follows: the calibrated TCP through the tool body's place on the
+        // flange (the robot–tracker calibration's T_flange_markers).
+        frames.T_flange_tcp.translation() =
+            r.robot_calibration.T_flange_markers * c.tip_offset;
+        // Out of the cone along the tool axis, then back where the robot stood.
+        hal::ToolPoseWaypoint up;
+        up.pose = robot_.flange_pose();
+        up.pose.translation() -= kToolRetreat * up.pose.linear().col(2);
+        up.motion = hal::MotionType::Linear;
+        robot_.move_to(up);
+        // In joint space to the very configuration it left (an IK of the home pose from the
+        // last orientation may pick another, past a wrist limit), at a fifth of top speed.
+        const Eigen::VectorXd q = robot_.joint_state().position_rad;
+        const Eigen::VectorXd vmax = robot_.max_speed_rad_s();
+        double t = 0.5;
+        for (Eigen::Index j = 0; j < q.size() && j < home_q.size() && j < vmax.size(); ++j)
+          t = std::max(t, std::abs(home_q[j] - q[j]) / (0.2 * vmax[j]));
+        robot_.start(hal::JointTrajectory{{t, home_q}});
+        robot_.wait_motion_done();
+      });
+    }
 
     if (!setup_.given_path.empty()) {
       // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
@@ -458,6 +521,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
               judge_registration(r.registration, r.path_reconstructed, params_.registration);
           r.registration_accepted = v.accepted;
           r.registration_move_m = v.max_move_m;
+          if (!v.suspect.empty()) r.warnings.push_back("calibration suspect: " + v.suspect);
           if (!v.accepted) {
             r.fusion = "path_only: the registration was refused: " + v.reason;
             r.warnings.push_back("registration refused: " + v.reason +

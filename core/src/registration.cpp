@@ -188,6 +188,15 @@ RegistrationVerdict judge_registration(const PathRegistration& r, const Points& 
       << p.max_move_m * 1e3 << " mm the calibrations can be off (max_move_mm): a wrong match";
   } else {
     v.accepted = true;
+    if (v.max_move_m > p.suspect_move_m) {
+      std::ostringstream w;
+      w.precision(3);
+      w << "the scan and the demonstrated path disagree by up to " << v.max_move_m * 1e3
+        << " mm, more than " << p.suspect_move_m * 1e3
+        << " mm (suspect_move_mm) that calibrated pen and scanner allow: the scanner's mount "
+           "(hand-eye) or the pen's tip calibration is suspect";
+      v.suspect = w.str();
+    }
   }
   v.reason = m.str();
   return v;

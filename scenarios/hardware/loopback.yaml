@@ -29,6 +29,8 @@ pipeline:
   resample_mm: 1.5
 
 calibration:
+  tool:                   # no one at an emulated cell jogs the tool's tip into the cone: the
+    body_tcp_xyz_mm: [0, 0, 200]  # drawing's TCP (self-consistency does not depend on it)
   robot:
     poses: 20
   test_offset_mm: 10

@@ -68,15 +68,18 @@ calibration:
                           # (Motive's pivot tool; `tracetwin calibrate pen` is the twin's)
   tool:
     body: tool
-    body_tcp_xyz_mm: [0, 0, 200]    # the TCP in the tool's rigid-body frame
+    body_tcp_xyz_mm: [0, 0, 200]    # the TCP in the tool's rigid-body frame, calibrated (the
+                                    # robot's 4-point TCP method, or pivot it in a cone); left
+                                    # out, the run asks the operator to (stage tool calibration)
     flange_tcp_xyz_mm: [0, 0, 200]  # the TCP in the flange frame (the tool's drawing)
   robot:
     poses: 20             # robot-tracker calibration as the run's first stage; after step 5
     # file: calibration/robot.yaml    # use the calibrated file instead (no poses then)
   scanner:
     body: scanner
-    body_scanner_xyz_mm: [37.5, 0, 21]  # the Kinect mount's CAD value; refine it with
-    # file: calibration/scanner.yaml    # `tracetwin calibrate scanner` (eq. 5.6-5.8)
+    body_scanner_xyz_mm: [37.5, 0, 21]  # the Kinect mount's CAD value: the starting guess of
+                                        # the run's hand-eye stage (scanner calibration)
+    # file: calibration/scanner.yaml    # or `tracetwin calibrate scanner` once, used as it is
   work_body: work
   test_offset_mm: 10      # the test run 10 mm off the surface (thesis §8.1)
 

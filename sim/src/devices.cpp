@@ -13,6 +13,7 @@ namespace tracetwin::sim {
 namespace {
 // A pen tip is 0.3-1 mm off its drawing from mounting and wear (REFERENCE.md section 8).
 constexpr double kPenTipSigmaMm = 0.5;
+constexpr double kToolTcpSigmaMm = 0.5;  // the same for the robot's tool
 // A depth camera mounted by drawing: ~1-2 mm, ~0.5-1° (REFERENCE.md section 8); per axis.
 constexpr double kScannerMountSigmaMm = 0.8;
 constexpr double kScannerMountSigmaDeg = 0.4;
@@ -54,6 +55,12 @@ CellConfig load_cell(hal::ConfigSection cell) {
   auto tip_sigma = e.section("pen_tip_sigma");
   c.errors.pen_tip_sigma_m = 1e-3 * tip_sigma.number("mm", kPenTipSigmaMm, 0.0, 20.0);
   tip_sigma.finish();
+  auto tcp = e.section("tool_tcp");
+  c.errors.tool_tcp_m = 1e-3 * tcp.vector3("xyz_mm", Eigen::Vector3d::Zero());
+  tcp.finish();
+  auto tcp_sigma = e.section("tool_tcp_sigma");
+  c.errors.tool_tcp_sigma_m = 1e-3 * tcp_sigma.number("mm", kToolTcpSigmaMm, 0.0, 20.0);
+  tcp_sigma.finish();
   auto mount = e.section("scanner_mount");
   c.errors.scanner_mount.translation() = 1e-3 * mount.vector3("xyz_mm", Eigen::Vector3d::Zero());
   c.errors.scanner_mount.linear() =
@@ -85,6 +92,12 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed) {
   Eigen::Vector3d d = cell.errors.pen_tip_m;
   for (int a = 0; a < 3; ++a) d[a] += cell.errors.pen_tip_sigma_m * n(rng);
   world->set_site_offset(tip, world->site_offset(tip) + d);
+  // The tool's real tip likewise.
+  const int tcp = world->site_id("tcp");
+  std::mt19937_64 trng = world->rng("cell.errors.tool_tcp");
+  Eigen::Vector3d dtcp = cell.errors.tool_tcp_m;
+  for (int a = 0; a < 3; ++a) dtcp[a] += cell.errors.tool_tcp_sigma_m * n(trng);
+  world->set_site_offset(tcp, world->site_offset(tcp) + dtcp);
   // The Kinect's real optical frame: the drawing's, off by the set error and a seeded draw;
   // the projector (its shadow is modelled in the camera's frame) moves with it.
   const int cam = world->camera_id("kinect_depth");

@@ -47,6 +47,11 @@ struct TruthRecorder : core::PipelineObserver {
   void stage_finished(const std::string& stage, double seconds) override;
   void stage_failed(const std::string& stage) override;
   void on_path(const std::string& run, bool active) override;
+  bool tool_tip_in_cone(int pose, int poses) override {
+    return on_tool_tip ? on_tool_tip(pose, poses) : false;
+  }
+  /// Who sets the tool's tip in the calibration cone (the twin's operator, or a replay).
+  std::function<bool(int, int)> on_tool_tip;
   const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run
   /// A replay: the true TCP as the recording kept it.
   void set_tcp(std::map<std::string, core::Points> tcp) { state_->tcp = std::move(tcp); }
@@ -90,6 +95,9 @@ struct Evaluation {
   std::vector<ScanPose> scan_poses;
   /// The twin only: the pen tip the run used against the real one (cell.errors.pen_tip), mm.
   std::optional<double> pen_tip_error_mm;
+  /// The twin only: the TCP the run used (tool body frame) against the real tip
+  /// (cell.errors.tool_tcp), mm.
+  std::optional<double> tool_tcp_error_mm;
   /// The twin only: the scanner mount the run used against the real one (cell.errors.
   /// scanner_mount): translation (mm), rotation (deg), and how far apart the two put a point on
   /// the optical axis at the scan stand-off (mm).

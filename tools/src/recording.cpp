@@ -132,7 +132,7 @@ void write_truth(const std::string& file, const std::string& recording_id,
     put_points(c->points);
     put_points(c->normals);
   }
-  put_points({truth.pen_tip});
+  put_points({truth.pen_tip, truth.tool_tcp});
   const Eigen::Matrix3d R = truth.T_body_scanner.linear();
   put_points({truth.T_body_scanner.translation(), R.col(0), R.col(1), R.col(2)});
   put_n(rec.tcp().size());
@@ -194,8 +194,9 @@ RecordedTruth read_truth(const std::string& file, const std::string& recording_i
     if (c->normals.size() != c->points.size()) throw fail("a curve with fewer normals than points");
   }
   const core::Points tip = get_points();
-  if (tip.size() != 1) throw fail("the pen tip is not one point");
-  truth.pen_tip = tip.front();
+  if (tip.size() != 2) throw fail("the pen tip and the tool's tip are not two points");
+  truth.pen_tip = tip[0];
+  truth.tool_tcp = tip[1];
   const core::Points mount = get_points();
   if (mount.size() != 4) throw fail("the scanner mount is not a translation and three axes");
   truth.T_body_scanner.translation() = mount[0];

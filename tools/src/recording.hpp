@@ -35,6 +35,7 @@ RecordedRun begin_recording(const std::string& dir, const std::string& scenario_
 struct RecordedTruth {
   sim::TaskCurve curve, curve_now;   ///< the true curve when taught and at the final run
   Eigen::Vector3d pen_tip = Eigen::Vector3d::Zero();  ///< the real tip, pen frame
+  Eigen::Vector3d tool_tcp = Eigen::Vector3d::Zero();  ///< the tool's real tip, tool frame
   /// The Kinect's real optical frame in the scanner body's frame.
   Eigen::Isometry3d T_body_scanner = Eigen::Isometry3d::Identity();
 };

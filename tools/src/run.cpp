@@ -135,7 +135,8 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"max_pair_distance_mm\": " << num(p.registration.max_pair_distance_m * 1e3)
     << ", \"rotation_gain\": " << num(p.registration.rotation_gain)
     << ", \"accept_rms_mm\": " << num(p.registration.accept_rms_m * 1e3)
-    << ", \"max_move_mm\": " << num(p.registration.max_move_m * 1e3) << "}"
+    << ", \"max_move_mm\": " << num(p.registration.max_move_m * 1e3)
+    << ", \"suspect_move_mm\": " << num(p.registration.suspect_move_m * 1e3) << "}"
     << ", \"fusion\": {\"radius_mm\": " << num(p.fusion.radius_m * 1e3)
     << ", \"degree\": " << p.fusion.degree << ", \"alpha\": " << num(p.fusion.alpha)
     << ", \"beta\": " << num(p.fusion.beta) << ", \"surface_k\": " << p.fusion.surface_k
@@ -282,6 +283,10 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << (r.pen_calibration ? num(r.pen_calibration->rms_residual_m * 1e3) : std::string("null"))
     << ", \"pen_tip_error_mm\": "
     << (ev.pen_tip_error_mm ? num(*ev.pen_tip_error_mm) : std::string("null"))
+    << ", \"tool_tcp_mm\": " << vec_mm(r.T_toolbody_tcp.translation()) << ", \"tool_rms_mm\": "
+    << (r.tool_calibration ? num(r.tool_calibration->rms_residual_m * 1e3) : std::string("null"))
+    << ", \"tool_tcp_error_mm\": "
+    << (ev.tool_tcp_error_mm ? num(*ev.tool_tcp_error_mm) : std::string("null"))
     << ", \"scanner\": " << scanner_calibration_json(r, ev) << "}"
     << ",\n    \"program\": {\"tool_spin_deg\": " << num(r.tool_spin_deg)
     << ", \"joint_margin_deg\": " << num(r.joint_margin_rad * 180.0 / M_PI)
@@ -546,6 +551,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (replay && record) throw std::invalid_argument("run: --record and --replay together");
   std::unique_ptr<Devices> devices;
   RecordedRun recording;
+  hal::Robot* pendant = nullptr;  // the robot as the twin's operator jogs it
   if (replay) {
     phase = "replay";
     recording = read_recorded_run(opt.replay_dir);
@@ -571,12 +577,14 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
         return drivers::record_camera(inner_c ? inner_c(std::move(c)) : std::move(c), files.camera,
                                       id);
       };
-      wrap.robot = [=](std::unique_ptr<hal::Robot> r) {
+      wrap.robot = [=, &pendant](std::unique_ptr<hal::Robot> r) {
+        pendant = r.get();  // the twin's operator jogs with the pendant, unrecorded
         return drivers::record_robot(inner_r ? inner_r(std::move(r)) : std::move(r), files.robot,
                                      id);
       };
     }
     devices = make_devices(ls, wrap);
+    if (!pendant) pendant = devices->robot.get();
   }
   const auto& world = devices->world;
   auto& robot = devices->robot;
@@ -591,6 +599,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   bool have_truth = world != nullptr;
   std::optional<Eigen::Vector3d> true_pen_tip;  // the real tip (cell.errors.pen_tip), pen frame
   if (world) true_pen_tip = world->site_offset(world->site_id("pen_tip"));
+  std::optional<Eigen::Vector3d> true_tcp;  // the tool's real tip (cell.errors.tool_tcp)
+  if (world) true_tcp = world->site_offset(world->site_id("tcp"));
   std::optional<Eigen::Isometry3d> true_mount;  // the real scanner mount, scanner body frame
   if (world)
     true_mount = world->body_pose(world->body_id("scanner")).inverse() *
@@ -605,8 +615,10 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       curve_now = t.curve_now;
       true_pen_tip = t.pen_tip;
       true_mount = t.T_body_scanner;
+      true_tcp = t.tool_tcp;
       have_truth = true;
       phase = "pipeline";
+      rec.on_tool_tip = [](int, int) { return true; };  // the recording holds the frames
       r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
     } else {
       r = pipeline.run({}, &rec);
@@ -636,6 +648,10 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       else
         twin_operator::pivot(op);
     };
+    if (auto* sim_robot = dynamic_cast<sim::SimRobot*>(pendant))
+      rec.on_tool_tip = [&world, sim_robot](int pose, int poses) {
+        return twin_operator::tool_tip_in_cone(*sim_robot, *world, pose, poses);
+      };
     std::function<bool()> done = [&] { return op.done(); };
     if (record) done = drivers::record_demonstration_done(*tracker, done);
     r = pipeline.run(done, &rec);
@@ -643,7 +659,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
                       : truth.curve(ls.cell.task);  // where the object is now
     if (record)
       write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id,
-                  {curve, curve_now, *true_pen_tip, *true_mount}, rec);
+                  {curve, curve_now, *true_pen_tip, *true_tcp, *true_mount}, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
@@ -654,6 +670,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
 
   if (true_pen_tip && (r.pen_calibration || ls.setup.pen_tip_offset) && !r.pen.empty())
     ev.pen_tip_error_mm = (r.pen_tip_offset - *true_pen_tip).norm() * 1e3;
+  if (true_tcp) ev.tool_tcp_error_mm = (r.T_toolbody_tcp.translation() - *true_tcp).norm() * 1e3;
   if (true_mount && !r.scans.empty()) {
     const Eigen::Isometry3d& T = r.scanner.T_body_scanner;
     const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);

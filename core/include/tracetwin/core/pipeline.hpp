@@ -39,7 +39,14 @@ struct PipelineSetup {
   /// 0.1-0.3 mm (REFERENCE.md section 8, typical); 1 mm means the tip slipped while turning.
   double pen_max_rms_m = 1e-3;
   std::string tool_body = "tool";  ///< the tracked body on the robot's tool
-  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();  ///< the tool's own cal.
+  /// `tool.body_tcp_xyz_mm` (`_rpy_deg`): the TCP in the tool body's frame. Given, it is used as
+  /// calibrated; absent, the drawing's (0, 0, 200 mm) orientation is kept and its position is
+  /// calibrated by the stage "tool calibration" (the tip pivoted in a fixed cone).
+  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();
+  bool tool_tcp_given = false;
+  int tool_poses = 5;  ///< `tool.poses`: orientations of the tip in the cone (pivot_calibrate)
+  /// `tool.max_rms_mm`: the tool's pivot residual bound, as the pen's (pen.max_rms_mm).
+  double tool_max_rms_m = 1e-3;
   Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();    ///< the program's tool
   /// Robot–tracker calibration from a file; when empty the pipeline calibrates first.
   std::optional<RobotTrackerCalibration> robot_calibration;
@@ -100,6 +107,11 @@ class PipelineObserver {
   virtual void stage_failed(const std::string& /*stage*/) {}
   /// `run` is "test run" or "final run"; active while the robot moves along the path targets.
   virtual void on_path(const std::string& /*run*/, bool /*active*/) {}
+  /// Tool calibration asks the person at the cell to jog the robot until the tool's tip sits
+  /// in the calibration cone (a fixed divot), the tool turned as orientation `pose` of `poses`
+  /// (straight, then tilted ~20° each way), and to confirm: true. false (the default): nobody
+  /// can, and the stage asks for calibration.tool.body_tcp_xyz_mm instead.
+  virtual bool tool_tip_in_cone(int /*pose*/, int /*poses*/) { return false; }
 };
 
 struct StageTime {
@@ -126,6 +138,9 @@ struct PipelineResult {
   /// The pen's pivot calibration when the run made it (no pen.tip_mm given).
   std::optional<PivotCalibration> pen_calibration;
   Eigen::Vector3d pen_tip_offset = Eigen::Vector3d::Zero();  ///< the tip the run used
+  /// The tool tip's pivot calibration when the run made it (no tool.body_tcp_xyz_mm given).
+  std::optional<PivotCalibration> tool_calibration;
+  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();  ///< the TCP the run used
   /// The scanner's hand-eye calibration when the run made it (no scanner file given).
   std::optional<HandEyeCalibration> scanner_calibration;
   ScannerCalibration scanner;  ///< the scanner calibration the run used

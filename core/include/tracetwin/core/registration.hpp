@@ -28,6 +28,13 @@ struct RegistrationParams {
   /// other (pen tip 0.3-1 mm, scanner mount 1-2 mm before hand-eye calibration, Kinect depth
   /// bias about 3 mm: REFERENCE.md section 8); a larger move is a wrong match, not a correction.
   double max_move_m = 10e-3;
+  /// `suspect_move_mm` (pipeline): an accepted registration that moves a path point farther
+  /// than this says a calibration is off (a warning naming them). After calibration the pen's
+  /// tip is good to ~0.1-0.3 mm and a depth camera's hand-eye mount to ~0.5 mm (REFERENCE.md
+  /// section 8): three times their root sum square is 1.75 mm. Over 32 calibrated twin runs (8
+  /// scenarios, seeds 42 and 1-3) the largest move was 1.24 mm; the Kinect mount 0.5° off
+  /// uncalibrated moved it 6.1 mm.
+  double suspect_move_m = 1.75e-3;
   bool direction_space = false;  ///< `method: direction`: rotation in direction space (§6.4)
   /// `method: none`: no path-to-edge registration (a path over a face has no edge to register
   /// to); the scan and the path meet in the tracker frame through the calibrations alone.
@@ -76,6 +83,9 @@ struct RegistrationVerdict {
   bool accepted = false;
   double max_move_m = 0.0;  ///< the farthest any path point moves under T
   std::string reason;       ///< why it was refused ("" when accepted)
+  /// Accepted, but it moves the path farther than suspect_move_m: the scan and the
+  /// demonstrated path disagree more than their calibrations allow (`suspect` says how).
+  std::string suspect;
 };
 /// Accepted when its RMS is within accept_rms_m and no path point moves farther than
 /// max_move_m (a turn about the path's own axis moves none: a straight edge leaves it free).

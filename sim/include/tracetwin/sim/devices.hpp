@@ -21,6 +21,12 @@ struct CellErrors {
   /// 0.3-1 mm off its drawing from mounting and wear: REFERENCE.md section 8, typical); a
   /// CellConfig built in code is exact unless it says otherwise.
   double pen_tip_sigma_m = 0.0;
+  /// `tool_tcp: {xyz_mm}`: the tool's real tip (site `tcp`) against its drawing
+  /// (models/ia20/ia20.xml), in the tool's frame.
+  Eigen::Vector3d tool_tcp_m = Eigen::Vector3d::Zero();
+  /// `tool_tcp_sigma: {mm}`: per axis, drawn on top; a scenario's default is 0.5 mm, as for the
+  /// pen (a tool tip is 0.3-1 mm off its drawing: REFERENCE.md section 8, typical).
+  double tool_tcp_sigma_m = 0.0;
   /// `scanner_mount: {xyz_mm, rpy_deg}`: the Kinect's real optical frame against its mount
   /// drawing (models/ia20/ia20.xml), in the drawing's optical frame: T_true = T_drawing · E
   /// (rpy fixed-axis, degrees). The whole device moves: camera and projector together.
