@@ -1,6 +1,7 @@
 # tracetwin_core: the pipeline. Sees devices only through hal/; never MuJoCo, EGL, sim/.
 add_library(tracetwin_core
   src/calibration.cpp
+  src/cell_calibration.cpp
   src/cloud.cpp
   src/execution.cpp
   src/geometry.cpp

@@ -215,6 +215,12 @@ add_test(NAME run_calibrates_the_cell
                  -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/calibrations
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/calibrations.cmake)
+# One cell calibration file from `calibrate all`, read back by a run.
+add_test(NAME calibrate_all_and_read_back
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DSCENARIO=${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/cell_calibration
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/cell_calibration.cmake)
 # No false pass: an unreachable controller, stale outputs, a name that is a path.
 add_test(NAME run_never_a_false_pass
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DSRC=${TRACETWIN_SOURCE_DIR}

@@ -201,9 +201,7 @@ std::string robot_calibration_yaml(const RobotTrackerCalibration& c) {
   return s.str();
 }
 
-RobotTrackerCalibration read_robot_calibration(const std::string& file) {
-  auto d = std::make_shared<hal::ConfigDiagnostics>();
-  hal::ConfigSection root = hal::ConfigSection::load_file(file, d);
+RobotTrackerCalibration read_robot_calibration(hal::ConfigSection root) {
   RobotTrackerCalibration c;
   if (!root.has("tracker_base")) root.error("tracker_base", "is required");
   c.T_tracker_base = read_pose(root.section("tracker_base"));
@@ -216,6 +214,13 @@ RobotTrackerCalibration read_robot_calibration(const std::string& file) {
   c.max_rotation_rad = M_PI / 180.0 * r.number("max_rotation_deg", 0.0, 0.0, 360.0);
   r.finish();
   root.finish();
+  return c;
+}
+
+RobotTrackerCalibration read_robot_calibration(const std::string& file) {
+  auto d = std::make_shared<hal::ConfigDiagnostics>();
+  const RobotTrackerCalibration c =
+      read_robot_calibration(hal::ConfigSection::load_file(file, d));
   d->throw_if_any();
   return c;
 }

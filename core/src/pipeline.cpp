@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "tracetwin/core/calibration.hpp"
+#include "tracetwin/core/cell_calibration.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -135,6 +136,39 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.hand_eye.azimuths = static_cast<int>(he.integer("azimuths", s.hand_eye.azimuths, 2, 36));
   he.finish();
   sc.finish();
+  if (c.has("file")) {
+    // The cell calibration file (tracetwin calibrate all): what the scenario does not give.
+    const std::string cfile = c.existing_file("file", "");
+    if (!cfile.empty()) {
+      PipelineSetup f;  // what the file has
+      read_cell_calibration(cfile, f);
+      auto clash = [&](bool scenario_has, const char* what) {
+        if (scenario_has)
+          c.error("file", cfile + " has the " + what +
+                              " calibration and the scenario gives it too: keep one");
+      };
+      if (f.pen_tip_offset) {
+        clash(s.pen_tip_offset.has_value(), "pen");
+        s.pen_tip_offset = f.pen_tip_offset;
+        s.pen_body = f.pen_body;
+      }
+      if (f.tool_tcp_given) {
+        clash(s.tool_tcp_given, "tool");
+        s.T_toolbody_tcp.translation() = f.T_toolbody_tcp.translation();
+        s.tool_tcp_given = true;
+        s.tool_body = f.tool_body;
+      }
+      if (f.robot_calibration) {
+        clash(s.robot_calibration.has_value(), "robot");
+        s.robot_calibration = f.robot_calibration;
+      }
+      if (f.scanner_from_file) {
+        clash(s.scanner_from_file, "scanner");
+        s.scanner = f.scanner;
+        s.scanner_from_file = true;
+      }
+    }
+  }
   s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
   if (c.has("given_path")) {
     auto g = c.section("given_path");
@@ -385,6 +419,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     }
 
     if (!setup_.given_path.empty()) {
+      if (setup_.calibrations_only) return r;
       // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
       // placed where the tracker sees it and sampled every given_path_spacing.
       r.fusion = "given path";
@@ -432,6 +467,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
           r.pen_tip_offset = c.tip_offset;
         });
       }
+      if (setup_.calibrations_only) return r;
       stage("teach", false, [&] {
         r.pen = operator_take("teach");
         if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");

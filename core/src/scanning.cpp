@@ -318,14 +318,18 @@ std::string scanner_calibration_yaml(const ScannerCalibration& c) {
   return s.str();
 }
 
-ScannerCalibration read_scanner_calibration(const std::string& file) {
-  auto d = std::make_shared<hal::ConfigDiagnostics>();
-  hal::ConfigSection root = hal::ConfigSection::load_file(file, d);
+ScannerCalibration read_scanner_calibration(hal::ConfigSection root) {
   ScannerCalibration c;
   c.body = root.text("body", "scanner");
   if (!root.has("body_scanner")) root.error("body_scanner", "is required");
   c.T_body_scanner = detail::read_pose(root.section("body_scanner"));
   root.finish();
+  return c;
+}
+
+ScannerCalibration read_scanner_calibration(const std::string& file) {
+  auto d = std::make_shared<hal::ConfigDiagnostics>();
+  const ScannerCalibration c = read_scanner_calibration(hal::ConfigSection::load_file(file, d));
   d->throw_if_any();
   return c;
 }

@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -63,6 +64,10 @@ Usage:
       Robot-tracker calibration: N poses (default 20) through the robot and tracker drivers;
       prints T_tracker_base, T_flange_markers and residuals, writes them as YAML
       (default out/<scenario>/robot_calibration.yaml).
+  tracetwin calibrate all [SCENARIO] [--out FILE]
+      Every calibration the run makes (robot-tracker, tool TCP, scanner hand-eye, pen tip),
+      each with its residual, into one file for calibration.file (default
+      out/<scenario>/cell_calibration.yaml); in the twin also each one's error.
   tracetwin calibrate scanner [SCENARIO] [--out FILE]
       Hand-eye calibration of the Kinect's mount, as a run makes it (stage "scanner
       calibration"): six views of the work object, the mount that makes them agree; writes
@@ -288,9 +293,20 @@ int cmd_calibrate(const std::vector<std::string>& a) {
     if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/scanner_calibration.yaml";
     return tracetwin::tools::calibrate_scanner(loaded, out_file, std::cout, std::cerr);
   }
+  if (what == "all") {
+    const auto registry = tracetwin::tools::make_registry();
+    const auto loaded =
+        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/cell_calibration.yaml";
+    tracetwin::tools::RunOptions opt;
+    opt.calibration_file = out_file;
+    return tracetwin::tools::run_scenario(
+        loaded, (std::filesystem::path("out") / loaded.scenario.name / "calibration").string(),
+        opt);
+  }
   if (what != "pen")
     throw std::invalid_argument("unknown calibration '" + what +
-                                "': expected pen, robot or scanner");
+                                "': expected all, pen, robot or scanner");
   const auto registry = tracetwin::tools::make_registry();
   const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
   return tracetwin::tools::calibrate_pen(loaded, std::cout);

@@ -15,6 +15,7 @@
 #include "output_folder.hpp"
 #include "recording.hpp"
 #include "twin_operator.hpp"
+#include "tracetwin/core/cell_calibration.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
@@ -593,7 +594,9 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   TruthRecorder rec(world);
   rec.progress = opt.progress;
   phase = "pipeline";
-  core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, ls.setup);
+  core::PipelineSetup setup = ls.setup;
+  setup.calibrations_only = !opt.calibration_file.empty();
+  core::Pipeline pipeline(*tracker, *camera, *robot, ls.pipeline, setup);
   core::PipelineResult r;
   sim::TaskCurve curve, curve_now;
   bool have_truth = world != nullptr;
@@ -663,6 +666,27 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
+  }
+  if (setup.calibrations_only) {
+    if (!r.failed_stage.empty()) throw std::runtime_error(r.error);
+    phase = "outputs";
+    const std::string yaml = core::cell_calibration_yaml(r, setup);
+    const fs::path f(opt.calibration_file);
+    if (!f.parent_path().empty()) fs::create_directories(f.parent_path());
+    write_file(f.string(), yaml);
+    std::cout << yaml;
+    if (world && true_pen_tip && true_tcp && true_mount) {  // the twin knows the truth
+      const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);
+      std::cout << "# against the twin's truth: pen tip "
+                << (r.pen_tip_offset - *true_pen_tip).norm() * 1e3 << " mm, TCP "
+                << (r.T_toolbody_tcp.translation() - *true_tcp).norm() * 1e3
+                << " mm, scanner mount "
+                << (r.scanner.T_body_scanner * axis - *true_mount * axis).norm() * 1e3
+                << " mm at the stand-off\n";
+    }
+    std::cout << "# written to " << f.string() << "\n";
+    out.commit();
+    return 0;
   }
   phase = "evaluation";
   Evaluation ev = evaluate(r, have_truth ? &curve : nullptr, have_truth ? &curve_now : nullptr, rec,

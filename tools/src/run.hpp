@@ -16,6 +16,9 @@ struct RunOptions {
   std::string record_dir;
   /// `--replay DIR`: the devices replay DIR; the scenario is the recorded one.
   std::string replay_dir;
+  /// `calibrate all --out FILE`: the run stops once the cell is calibrated and writes the cell
+  /// calibration file (core/cell_calibration.hpp) instead of a report.
+  std::string calibration_file;
 };
 
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,

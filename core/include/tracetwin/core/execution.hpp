@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "tracetwin/core/geometry.hpp"
+#include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/robot.hpp"
 #include "tracetwin/hal/tracker.hpp"
 
@@ -62,6 +63,8 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Eigen::Isometr
 /// file, line and field.
 std::string robot_calibration_yaml(const RobotTrackerCalibration& c);
 RobotTrackerCalibration read_robot_calibration(const std::string& file);
+/// The same from a section (of a cell calibration file); problems go to its diagnostics.
+RobotTrackerCalibration read_robot_calibration(hal::ConfigSection section);
 
 /// Flange poses for the calibration run: `n` reachable poses around `T_base_center` (a
 /// flange pose), spread ±`spread_m` in position and tilted up to `tilt_rad` in varied

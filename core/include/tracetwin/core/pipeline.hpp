@@ -80,9 +80,12 @@ struct PipelineSetup {
   /// `spacing_mm`; the test run, local correction and final run follow as usual.
   std::vector<Eigen::Isometry3d> given_path;
   double given_path_spacing_m = 2e-3;
+  /// The run stops once the cell is calibrated (robot, tool, scanner, pen): `calibrate all`.
+  bool calibrations_only = false;
 };
 
-/// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`):
+/// Reads `calibration:` (lengths in mm, angles in deg; files relative to `base_dir`): file (a
+/// cell calibration file, cell_calibration.hpp: gives what the scenario does not),
 /// pen {body, tip_mm}, tool {body, body_tcp_xyz_mm, flange_tcp_xyz_mm}, robot {file | poses,
 /// spread_mm, tilt_deg}, scanner {file | body, body_scanner_xyz_mm, body_scanner_rpy_deg},
 /// task (contact | non_contact), test_offset_mm, correction_window_mm, surface_fusion, work_body,

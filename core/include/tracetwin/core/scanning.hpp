@@ -12,6 +12,7 @@
 
 #include "tracetwin/core/geometry.hpp"
 #include "tracetwin/core/registration.hpp"
+#include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/depth_camera.hpp"
 #include "tracetwin/hal/robot.hpp"
 #include "tracetwin/hal/tracker.hpp"
@@ -151,5 +152,7 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
 /// reading throws hal::ConfigError naming the file, line and field.
 std::string scanner_calibration_yaml(const ScannerCalibration& c);
 ScannerCalibration read_scanner_calibration(const std::string& file);
+/// The same from a section (of a cell calibration file); problems go to its diagnostics.
+ScannerCalibration read_scanner_calibration(hal::ConfigSection section);
 
 }  // namespace tracetwin::core
