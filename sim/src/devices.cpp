@@ -37,10 +37,10 @@ CellConfig load_cell(hal::ConfigSection cell) {
     const Eigen::Vector3d xyz = 1e-3 * p.vector3("xyz_mm", Eigen::Vector3d(650, 0, 300));
     const Eigen::Vector3d rpy = M_PI / 180.0 * p.vector3("rpy_deg", Eigen::Vector3d::Zero());
     p.finish();
-    return Eigen::Isometry3d(Eigen::Translation3d(xyz) *
-                             Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()));
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = xyz;
+    T.linear() = rpy_rotation(rpy);
+    return T;
   };
   if (cell.has("work_pose")) {
     c.work_pose_set = true;
@@ -49,18 +49,18 @@ CellConfig load_cell(hal::ConfigSection cell) {
   if (cell.has("work_pose_after_programming"))
     c.T_world_work_moved = platform_pose("work_pose_after_programming");
   auto e = cell.section("errors");
-  auto tip = e.section("pen_tip");
-  c.errors.pen_tip_m = 1e-3 * tip.vector3("xyz_mm", Eigen::Vector3d::Zero());
-  tip.finish();
-  auto tip_sigma = e.section("pen_tip_sigma");
-  c.errors.pen_tip_sigma_m = 1e-3 * tip_sigma.number("mm", kPenTipSigmaMm, 0.0, 20.0);
-  tip_sigma.finish();
-  auto tcp = e.section("tool_tcp");
-  c.errors.tool_tcp_m = 1e-3 * tcp.vector3("xyz_mm", Eigen::Vector3d::Zero());
-  tcp.finish();
-  auto tcp_sigma = e.section("tool_tcp_sigma");
-  c.errors.tool_tcp_sigma_m = 1e-3 * tcp_sigma.number("mm", kToolTcpSigmaMm, 0.0, 20.0);
-  tcp_sigma.finish();
+  // A point's error: `key: {xyz_mm}` set exactly, `key_sigma: {mm}` drawn per axis on top.
+  auto point_error = [&e](const std::string& key, double default_sigma_mm, Eigen::Vector3d& at,
+                          double& sigma_m) {
+    auto set = e.section(key);
+    at = 1e-3 * set.vector3("xyz_mm", Eigen::Vector3d::Zero());
+    set.finish();
+    auto sigma = e.section(key + "_sigma");
+    sigma_m = 1e-3 * sigma.number("mm", default_sigma_mm, 0.0, 20.0);
+    sigma.finish();
+  };
+  point_error("pen_tip", kPenTipSigmaMm, c.errors.pen_tip_m, c.errors.pen_tip_sigma_m);
+  point_error("tool_tcp", kToolTcpSigmaMm, c.errors.tool_tcp_m, c.errors.tool_tcp_sigma_m);
   auto mount = e.section("scanner_mount");
   c.errors.scanner_mount.translation() = 1e-3 * mount.vector3("xyz_mm", Eigen::Vector3d::Zero());
   c.errors.scanner_mount.linear() =
@@ -85,23 +85,24 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed) {
   wc.T_world_work = cell.T_world_work;
   auto world = std::make_shared<World>(wc);
   GroundTruth(world).curve_in_workpiece(cell.task, 1e-2);  // throws naming the known curves
-  // The real pen tip: the drawing's, off by the set error and a seeded draw.
-  const int tip = world->site_id("pen_tip");
-  std::mt19937_64 rng = world->rng("cell.errors.pen_tip");
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d d = cell.errors.pen_tip_m;
-  for (int a = 0; a < 3; ++a) d[a] += cell.errors.pen_tip_sigma_m * n(rng);
-  world->set_site_offset(tip, world->site_offset(tip) + d);
-  // The tool's real tip likewise.
-  const int tcp = world->site_id("tcp");
-  std::mt19937_64 trng = world->rng("cell.errors.tool_tcp");
-  Eigen::Vector3d dtcp = cell.errors.tool_tcp_m;
-  for (int a = 0; a < 3; ++a) dtcp[a] += cell.errors.tool_tcp_sigma_m * n(trng);
-  world->set_site_offset(tcp, world->site_offset(tcp) + dtcp);
+  // The real pen tip and tool tip: the drawings', off by the set error and a seeded draw
+  // (each stream with its own distribution: one caches a draw between calls).
+  auto move_site = [&](const char* site, const char* stream, const Eigen::Vector3d& at,
+                       double sigma_m) {
+    const int id = world->site_id(site);
+    std::mt19937_64 rng = world->rng(stream);
+    std::normal_distribution<double> n(0.0, 1.0);
+    Eigen::Vector3d d = at;
+    for (int a = 0; a < 3; ++a) d[a] += sigma_m * n(rng);
+    world->set_site_offset(id, world->site_offset(id) + d);
+  };
+  move_site("pen_tip", "cell.errors.pen_tip", cell.errors.pen_tip_m, cell.errors.pen_tip_sigma_m);
+  move_site("tcp", "cell.errors.tool_tcp", cell.errors.tool_tcp_m, cell.errors.tool_tcp_sigma_m);
   // The Kinect's real optical frame: the drawing's, off by the set error and a seeded draw;
   // the projector (its shadow is modelled in the camera's frame) moves with it.
   const int cam = world->camera_id("kinect_depth");
   std::mt19937_64 mrng = world->rng("cell.errors.scanner_mount");
+  std::normal_distribution<double> n(0.0, 1.0);
   Eigen::Vector3d dt, dr;
   for (int a = 0; a < 3; ++a) dt[a] = cell.errors.scanner_mount_sigma_m * n(mrng);
   for (int a = 0; a < 3; ++a) dr[a] = cell.errors.scanner_mount_sigma_rad * n(mrng);
