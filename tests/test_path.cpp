@@ -30,6 +30,27 @@ TEST(TipPath, AppliesTheOffsetAndKeepsGaps) {
   EXPECT_TRUE((tip2[0].position - Eigen::Vector3d(0, 0.1, 0)).norm() < 1e-12);
 }
 
+TEST(TipPath, APoseThatFitsItsMarkersBadlyIsAGap) {
+  // A take at 120 Hz with ~0.1 mm marker fits; one frame took a reflection for a marker: its
+  // pose sits 9 mm off and fits four times worse. It must not reach the filter as a sample.
+  std::vector<hal::RigidBodySample> pen(40);
+  for (int k = 0; k < 40; ++k) {
+    pen[k].time_s = k / 120.0;
+    pen[k].valid = true;
+    pen[k].pose = Eigen::Translation3d(0.04 * k / 120.0, 0, 0);
+    pen[k].mean_marker_error_m = (0.09 + 0.002 * (k % 5)) * 1e-3;
+  }
+  pen[20].pose.translation() += Eigen::Vector3d(0, 9e-3, 0);
+  pen[20].mean_marker_error_m = 0.4e-3;
+  const auto tip = core::tip_path(pen, Eigen::Vector3d(0, 0, -0.15));
+  ASSERT_EQ(tip.size(), 40u);
+  EXPECT_FALSE(tip[20].valid);
+  for (int k = 0; k < 40; ++k)
+    if (k != 20) {
+      EXPECT_TRUE(tip[k].valid) << k;
+    }
+}
+
 TEST(Resample, SpacingWithinOnePercent) {
   std::mt19937_64 rng(1);
   // A hand-like recording: 120 Hz along a curve at a varying speed, with noise.

@@ -7,14 +7,26 @@
 
 namespace tracetwin::core {
 
+namespace {
+// tip_path: a sample whose mean marker error is over this many times the take's median.
+constexpr double kMarkerErrorOutlier = 3.0;
+}  // namespace
+
 std::vector<TipSample> tip_path(const std::vector<hal::RigidBodySample>& pen,
                                 const Eigen::Vector3d& tip_offset_pen) {
+  // A pose that fits its markers far worse than the take's typical one took a reflection for a
+  // marker or a half-hidden marker's shifted centroid: a gap, not a sample (as Tracker::measure
+  // treats a held body's frames).
+  std::vector<double> err;
+  for (const auto& s : pen)
+    if (s.valid) err.push_back(s.mean_marker_error_m);
+  const double err_lim = err.empty() ? 0.0 : kMarkerErrorOutlier * median(err);
   std::vector<TipSample> out;
   out.reserve(pen.size());
   for (const auto& s : pen) {
     TipSample t;
     t.time_s = s.time_s;
-    t.valid = s.valid;
+    t.valid = s.valid && !(err_lim > 0.0 && s.mean_marker_error_m > err_lim);
     if (s.valid) t.position = s.pose * tip_offset_pen;
     out.push_back(t);
   }

@@ -12,7 +12,9 @@
 namespace tracetwin::core {
 
 /// Tip positions in the tracker frame: tip = T_tracker_pen · tip_offset (offset in the pen's
-/// body frame, from pivot calibration). Invalid samples stay in the sequence as gaps.
+/// body frame, from pivot calibration). Invalid samples stay in the sequence as gaps, and so do
+/// samples whose mean marker error is over 3× the take's median (a reflection taken for a
+/// marker, a half-hidden one: the pose is off by millimetres while still "valid").
 std::vector<TipSample> tip_path(const std::vector<hal::RigidBodySample>& pen,
                                 const Eigen::Vector3d& tip_offset_pen);
 
