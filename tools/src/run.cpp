@@ -404,6 +404,29 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     << num(r.simulated_seconds) << " s</p>";
   for (const auto& m : ev.misses) h << "<p>missed: " << html_text(m) << "</p>";
   for (const auto& t : ev.timing) h << "<p>timing: " << html_text(t) << "</p>";
+  // The cell's calibrations: where each came from, its residual, and on the twin its error.
+  h << "<h2>Calibrations</h2><table><tr><th>calibration</th><th>source</th><th>residual (mm "
+       "RMS)</th><th>error against the truth (mm)</th></tr>";
+  auto cal = [&](const char* name, bool in_run, std::optional<double> rms,
+                 std::optional<double> error) {
+    h << "<tr><td>" << name << "</td><td>" << (in_run ? "calibrated in the run" : "given")
+      << "</td><td>" << (rms ? num(*rms) : "") << "</td><td>" << (error ? num(*error) : "")
+      << "</td></tr>";
+  };
+  auto rms_of = [](const auto& c) -> std::optional<double> {
+    if (!c) return std::nullopt;
+    return c->rms_residual_m * 1e3;
+  };
+  cal("robot–tracker", !ls.setup.robot_calibration, r.robot_calibration.rms_position_m * 1e3,
+      std::nullopt);
+  cal("tool TCP", r.tool_calibration.has_value(), rms_of(r.tool_calibration), ev.tool_tcp_error_mm);
+  cal("scanner mount (at the stand-off)", r.scanner_calibration.has_value(),
+      r.scanner_calibration ? std::optional<double>(r.scanner_calibration->rms_m * 1e3)
+                            : std::nullopt,
+      ev.scanner_mount_error ? std::optional<double>(ev.scanner_mount_error->at_standoff_mm)
+                             : std::nullopt);
+  cal("pen tip", r.pen_calibration.has_value(), rms_of(r.pen_calibration), ev.pen_tip_error_mm);
+  h << "</table>";
   h << "<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th><th>kind</th></tr>";
   for (const auto& s : r.stages)
     h << "<tr><td>" << html_text(s.name) << "</td><td>" << num(s.seconds) << "</td><td>"
