@@ -29,6 +29,8 @@ constexpr double kMinConditioning = 1e-6;
 // view (weighted RMS over its matches). On the twin the views of one calibration spread by
 // ±15 % around their median; a view whose tracked pose was off by 0.1° stood at 1.8×.
 constexpr double kViewOutlier = 1.5;
+// A match's two normals may differ by at most 30° (the same face seen from two views).
+const double kMatchNormalCos = std::cos(30.0 * M_PI / 180.0);
 
 struct ViewData {
   Points p;                   // thinned points, camera frame
@@ -146,7 +148,7 @@ std::vector<Match> match(const std::vector<ViewData>& v, const std::vector<char>
         if (d2[0] > reach * reach) continue;
         const auto b = static_cast<std::size_t>(idx[0]);
         if (!v[j].usable[b]) continue;
-        if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < std::cos(30.0 * M_PI / 180.0)) continue;
+        if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < kMatchNormalCos) continue;
         out.push_back({i, j, v[i].p[a], v[j].p[b], v[j].n[b], 1.0 / (v[i].var[a] + v[j].var[b])});
       }
     }

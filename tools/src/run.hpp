@@ -1,4 +1,4 @@
-// `tracetwin run` (issue 9).
+// `tracetwin run`: one scenario through the pipeline on the twin or real devices, its report and programs.
 #pragma once
 
 #include <string>
