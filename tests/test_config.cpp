@@ -45,6 +45,19 @@ TEST(Config, PairsHaveTwoNumbersWithinTheirRange) {
   EXPECT_NE(d->issues()[1].message.find("within ±50"), std::string::npos);
 }
 
+TEST(Config, AListOfScalarsKeepsEachValuesText) {
+  std::shared_ptr<ConfigDiagnostics> d;
+  auto root = parse("mixed: [0.25, true, rigid]\nnested: [1, [2]]\nnot_list: 3\n", d);
+  EXPECT_EQ(root.texts("mixed", {}), (std::vector<std::string>{"0.25", "true", "rigid"}));
+  EXPECT_EQ(root.texts("nested", {"d"}), std::vector<std::string>{"d"});
+  EXPECT_EQ(root.texts("not_list", {"d"}), std::vector<std::string>{"d"});
+  EXPECT_EQ(root.texts("missing", {"d"}), std::vector<std::string>{"d"});
+  root.finish();
+  ASSERT_EQ(d->issues().size(), 2u);
+  EXPECT_EQ(d->issues()[0].field, "nested[1]");
+  EXPECT_EQ(d->issues()[1].field, "not_list");
+}
+
 TEST(Config, UnknownKeyNamesFileLineAndField) {
   std::shared_ptr<ConfigDiagnostics> d;
   auto root = parse("good: 1\nsub:\n  known: 1\n  typo_key: 2\n", d);

@@ -453,6 +453,26 @@ std::vector<double> ConfigSection::numbers(std::string_view key, const std::vect
   return out;
 }
 
+std::vector<std::string> ConfigSection::texts(std::string_view key,
+                                             const std::vector<std::string>& def) {
+  const YAML::Node v = impl_->get(key);
+  if (!impl_->present(v)) return def;
+  if (!v.IsSequence()) {
+    impl_->issue(v, key, "expected a list like [a, b, c], got " + Impl::shown(v));
+    return def;
+  }
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].IsScalar()) {
+      impl_->issue(v[i], std::string(key) + "[" + std::to_string(i) + "]",
+                   "expected a single value, got " + Impl::shown(v[i]));
+      return def;
+    }
+    out.push_back(v[i].Scalar());
+  }
+  return out;
+}
+
 ConfigSection ConfigSection::section(std::string_view key) {
   const YAML::Node v = impl_->get(key);
   auto impl = std::make_shared<Impl>();

@@ -16,6 +16,7 @@
 #include "output_folder.hpp"
 #include "probe.hpp"
 #include "run.hpp"
+#include "sweep.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -85,6 +86,21 @@ Usage:
   tracetwin dump fakenect [SCENARIO] DIR [--frames N]
       Write the twin's Kinect as a fakenect recording in DIR: the frames the whole pipeline
       captures (its report in DIR/twin), or N frames at the robot's start with --frames.
+
+  tracetwin sweep SPEC.yaml [--jobs N] [--db FILE] [--out DIR] [--shard K/N]
+      Run every (scenario, seed, parameter set) of a sweep spec (scenarios, seeds or
+      seed_range, and a grid, sets or random draws of --set parameters; see
+      scenarios/sweeps/), N at a time, each exactly as `tracetwin run` (its report in
+      DIR/<scenario>/s<seed>_<hash>, default out/sweeps/<name>), one row per run in SQLite
+      (table runs; default out/sweeps/<name>.sqlite). A run already stored is skipped: after
+      a kill, the same command goes on. --shard K/N: only the K-th of N disjoint slices.
+      Exit 0 when every run has its row (misses and errors are rows), 2 on a bad spec.
+  tracetwin sweep SPEC.yaml --slurm [--array-size N] [--jobs J] [--wait] [--db FILE]
+      Submit the sweep to Slurm: an sbatch --array=1-N job (task K runs shard K/N with J
+      workers into its own database) and a merge job after it (--dependency=afterok).
+      --wait: return when the merge has ended, with its exit status.
+  tracetwin sweep merge --db OUT A.sqlite B.sqlite ...
+      Every row of the given sweep databases into OUT, each run once.
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -362,6 +378,63 @@ int cmd_serve(const std::vector<std::string>& a) {
   return tracetwin::tools::serve(loaded, o);
 }
 
+int cmd_sweep(const std::vector<std::string>& a) {
+  if (a.size() < 3) throw std::invalid_argument("sweep needs a spec file (or merge)");
+  tracetwin::tools::SweepOptions o;
+  tracetwin::tools::SlurmOptions slurm;
+  bool use_slurm = false, array_size_given = false, wait = false;
+  std::vector<std::string> positional;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    auto value = [&]() -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
+      return a[++i];
+    };
+    if (a[i] == "--db") {
+      o.db = value();
+    } else if (a[i] == "--out") {
+      o.out_dir = value();
+    } else if (a[i] == "--jobs") {
+      o.jobs = integer_option("--jobs", value(), 1, 1024);
+    } else if (a[i] == "--shard") {
+      o.shard = tracetwin::tools::parse_shard(value());
+    } else if (a[i] == "--slurm") {
+      use_slurm = true;
+    } else if (a[i] == "--array-size") {
+      slurm.array_size = integer_option("--array-size", value(), 1, 100000);
+      array_size_given = true;
+    } else if (a[i] == "--wait") {
+      wait = true;
+    } else if (!a[i].empty() && a[i][0] == '-') {
+      throw std::invalid_argument("sweep: unknown option '" + a[i] + "' (see tracetwin --help)");
+    } else {
+      positional.push_back(a[i]);
+    }
+  }
+  if (positional.empty()) throw std::invalid_argument("sweep needs a spec file (or merge)");
+  if (positional[0] == "merge") {
+    if (o.db.empty()) throw std::invalid_argument("sweep merge needs --db OUT");
+    if (use_slurm || array_size_given || wait || o.shard.count != 1 || !o.out_dir.empty())
+      throw std::invalid_argument("sweep merge takes only --db OUT and the databases");
+    return tracetwin::tools::merge_sweeps(
+        o.db, std::vector<std::string>(positional.begin() + 1, positional.end()), std::cout);
+  }
+  if (positional.size() > 1)
+    throw std::invalid_argument("sweep: unexpected argument '" + positional[1] +
+                                "' (one spec per command)");
+  if ((array_size_given || wait) && !use_slurm)
+    throw std::invalid_argument("--array-size and --wait are for sweep --slurm");
+  if (use_slurm && o.shard.count != 1)
+    throw std::invalid_argument("sweep --slurm makes its own shards: no --shard");
+  o.executable = std::filesystem::canonical("/proc/self/exe").string();
+  o.version = TRACETWIN_VERSION;
+  const auto spec = tracetwin::tools::load_sweep_spec(positional[0]);
+  if (use_slurm) {
+    slurm.wait = wait;
+    return tracetwin::tools::submit_slurm(spec, o, slurm, std::cout);
+  }
+  return tracetwin::tools::run_sweep(spec, o, std::cerr);
+}
+
 int cmd_dump(const std::vector<std::string>& a) {
   if (a.size() < 3 || a[2] != "fakenect") throw std::invalid_argument("dump needs what: fakenect");
   std::vector<std::string> rest(a.begin(), a.begin() + 2), positional;
@@ -409,6 +482,7 @@ int main(int argc, char** argv) {
     if (cmd == "calibrate") return cmd_calibrate(a);
     if (cmd == "serve") return cmd_serve(a);
     if (cmd == "dump") return cmd_dump(a);
+    if (cmd == "sweep") return cmd_sweep(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -97,6 +97,8 @@ class ConfigSection {
   /// A list of exactly 2 numbers, each within ±max_abs.
   Eigen::Vector2d vector2(std::string_view key, const Eigen::Vector2d& def, double max_abs);
   std::vector<double> numbers(std::string_view key, const std::vector<double>& def);
+  /// A list of scalars (numbers, booleans or words), each as its YAML text.
+  std::vector<std::string> texts(std::string_view key, const std::vector<std::string>& def);
 
   /// The nested mapping at `key`; an empty section (all defaults) when the key is absent.
   ConfigSection section(std::string_view key);

@@ -1,0 +1,65 @@
+// A sweep specification (`tracetwin sweep SPEC.yaml`): which scenarios, seeds and parameter
+// sets to run, expanded into one planned run per (scenario, seed, parameter set).
+//
+//   name: alpha                      # default: the file's stem
+//   scenarios: [../default.yaml]     # relative to the spec's folder
+//   seeds: [1, 2, 3]                 # or seed_range: [1, 10] (both ends included)
+//   fixed: {pipeline.x: 1}           # set on every run (optional)
+//   grid:                            # every combination, in the order written ...
+//     pipeline.fusion.alpha: [0, 0.5, 1]
+//   sets: [{pipeline.a: 1}, ...]     # ... or the listed sets ...
+//   random: {count: 20, seed: 7, ranges: {pipeline.fusion.alpha: [0, 1]}}  # ... or draws
+//
+// Parameter values are YAML scalars given to the run as `--set KEY=VALUE`.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace tracetwin::tools {
+
+using ParameterSet = std::vector<std::pair<std::string, std::string>>;  ///< key, YAML value
+
+struct SweepRun {
+  std::string scenario;       ///< as the spec names it
+  std::string scenario_file;  ///< resolved against the spec's folder
+  std::uint64_t seed = 0;
+  ParameterSet parameters;    ///< fixed first, then the set's own
+
+  /// The parameters as one JSON object, keys sorted, numbers and booleans typed.
+  std::string parameters_json() const;
+  /// What identifies the run in a results database: scenario | seed | parameters_json.
+  std::string key() const;
+  /// `KEY=VALUE` for each parameter, for `tracetwin run --set`.
+  std::vector<std::string> overrides() const;
+};
+
+struct SweepSpec {
+  std::string file;  ///< the spec file as given
+  std::string name;
+  std::vector<std::string> scenarios;       ///< as written
+  std::vector<std::string> scenario_files;  ///< resolved
+  std::vector<std::uint64_t> seeds;
+  ParameterSet fixed;
+  std::vector<ParameterSet> parameter_sets;  ///< at least one (empty: the defaults)
+};
+
+/// Reads and checks a spec; throws hal::ConfigError naming the file, line and field of every
+/// problem (unknown key, empty grid, a scenario file that does not exist, ...).
+SweepSpec load_sweep_spec(const std::string& file);
+
+/// Every run of the spec, parameter set by parameter set, then scenario, then seed.
+std::vector<SweepRun> plan_runs(const SweepSpec& spec);
+
+/// The K-th of N disjoint slices (`--shard K/N`, 1 <= K <= N): runs K-1, K-1+N, ...
+struct Shard {
+  std::size_t index = 1;
+  std::size_t count = 1;
+};
+/// Parses "K/N"; throws std::invalid_argument naming what is wrong.
+Shard parse_shard(const std::string& text);
+std::vector<SweepRun> shard_of(const std::vector<SweepRun>& runs, Shard shard);
+
+}  // namespace tracetwin::tools
