@@ -214,6 +214,36 @@ add_test(NAME e2e_real_drivers_over_loopback
                  ${TRACETWIN_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/e2e_loopback
                  ${TRACETWIN_FAKENECT_DIR})
 set_tests_properties(e2e_real_drivers_over_loopback PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
+# Sweeps: a crashed run is a row, a killed sweep resumes without duplicates, shards merge to
+# the whole.
+add_test(NAME sweep_crash_resume_shards
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(sweep_crash_resume_shards PROPERTIES TIMEOUT 600)
+# The same sweep on a private single-node Slurm (started by the test, as root, on loopback):
+# an sbatch array job of 4 shards and the merge job that depends on it.
+add_test(NAME sweep_on_a_private_slurm
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(sweep_on_a_private_slurm PROPERTIES TIMEOUT 600)
+# Bad sweep specs exit 2 naming the cause, before anything runs.
+foreach(bad "unknown_key|sweep_unknown_key.yaml:3:1: seed: unknown key"
+            "empty_grid|grid.pipeline.fusion.alpha: has no values"
+            "no_such_parameter|pipeline.fusion.alfa: unknown key 'alfa'")
+  string(REPLACE "|" ";" parts "${bad}")
+  list(GET parts 0 name)
+  list(GET parts 1 expected)
+  add_test(NAME cli_sweep_${name}
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                   "-DARGS_PIPE=sweep|${CMAKE_CURRENT_SOURCE_DIR}/data/sweep_${name}.yaml|--db|${CMAKE_CURRENT_BINARY_DIR}/sweep_${name}.sqlite"
+                   -DEXPECT_RC=2 "-DEXPECT_OUT=${expected}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endforeach()
+add_test(NAME cli_sweep_shard_beyond_count
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=sweep|${CMAKE_CURRENT_SOURCE_DIR}/data/sweep_small.yaml|--shard|3/2"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=--shard 3/2: K must be within 1..2"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 # Record and replay: the replay reproduces the recorded run's metrics exactly.
 add_test(NAME record_replay_reproduces_the_run
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>

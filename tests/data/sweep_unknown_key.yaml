@@ -1,0 +1,3 @@
+scenarios: [../../scenarios/two_segment_test_path.yaml]
+seeds: [1]
+seed: 3
