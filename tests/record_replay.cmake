@@ -97,3 +97,52 @@ execute_process(COMMAND ${EXE} run ${copy} --record ${OUT}/edited --out ${OUT}/e
                 RESULT_VARIABLE re)
 file(APPEND ${copy} "# edited after recording\n")
 replay_must_fail(edited "has changed since it was recorded")
+
+# Replay with a new fusion weight: the stages up to the target frames rerun on the recorded
+# demonstration and scans and give a fresh run's figures with that weight, number for number;
+# from the program on (other targets: other IK queries and motions) nothing is replayed and no
+# figure of the recorded run's motion is reported as this run's. Exit 1: not a pass.
+execute_process(COMMAND ${EXE} run --replay ${OUT}/rec --out ${OUT}/alpha_replay
+                        --set pipeline.fusion.alpha=0.6
+                RESULT_VARIABLE ra ERROR_VARIABLE ea)
+if(NOT ra EQUAL 1 OR NOT ea MATCHES "not replayed .*: program, test run, local correction, final run")
+  message(FATAL_ERROR "replay with a new alpha: exit ${ra} (expected 1)\n${ea}")
+endif()
+execute_process(COMMAND ${EXE} run ${SCENARIO} --out ${OUT}/alpha_fresh --set pipeline.fusion.alpha=0.6
+                RESULT_VARIABLE rf ERROR_VARIABLE ef)
+if(NOT rf EQUAL 0)
+  message(FATAL_ERROR "the fresh run with alpha 0.6: exit ${rf}\n${ef}")
+endif()
+file(READ ${OUT}/alpha_replay/report.json ja)
+file(READ ${OUT}/alpha_fresh/report.json jf)
+foreach(m demonstrated reconstructed stages registration orientation)
+  string(JSON va GET "${ja}" metrics ${m})
+  string(JSON vf GET "${jf}" metrics ${m})
+  if(NOT va STREQUAL vf)
+    message(FATAL_ERROR "metrics.${m}: the replay with alpha 0.6 differs from a fresh run:\n${va}\n---\n${vf}")
+  endif()
+endforeach()
+string(JSON before GET "${a}" metrics reconstructed max_mm)
+string(JSON after GET "${ja}" metrics reconstructed max_mm)
+if(before STREQUAL after)
+  message(FATAL_ERROR "alpha 0.6 left the reconstruction as recorded (${before} mm): nothing was recomputed")
+endif()
+foreach(m executed_initial executed_corrected)
+  string(JSON t TYPE "${ja}" metrics ${m})
+  if(NOT t STREQUAL "NULL")
+    message(FATAL_ERROR "metrics.${m} of a partial replay is ${t}: the recorded motion reported as this run's")
+  endif()
+endforeach()
+string(JSON nr GET "${ja}" replay not_replayed)
+string(JSON p GET "${ja}" pass)
+if(p OR EXISTS ${OUT}/alpha_replay/TT_FINAL.JBI)
+  message(FATAL_ERROR "a partial replay passes or writes a program")
+endif()
+message("replay with alpha 0.6: reconstructed ${before} -> ${after} mm as a fresh run; not replayed ${nr}")
+# The recorded cell cannot change in a replay.
+execute_process(COMMAND ${EXE} run --replay ${OUT}/rec --out ${OUT}/cell_replay
+                        --set cell.work_pose.xyz_mm=[600,0,300]
+                RESULT_VARIABLE rc3 ERROR_VARIABLE ec3)
+if(NOT rc3 EQUAL 2 OR NOT ec3 MATCHES "only pipeline.*, calibration.* and expect.* can change")
+  message(FATAL_ERROR "replay --set cell.*: exit ${rc3}\n${ec3}")
+endif()

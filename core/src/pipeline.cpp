@@ -260,6 +260,8 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     } else {
       try {
         tracker_.start_recording();
+      } catch (const hal::ReplayDiverged&) {
+        throw;
       } catch (const std::exception& e) {
         throw StageError(stage_name, e.what());
       }
@@ -730,6 +732,10 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   } catch (const StageError& e) {
     r.failed_stage = e.stage();
     r.error = e.what();
+  } catch (const hal::ReplayDiverged& e) {
+    r.failed_stage = current.empty() ? "pipeline" : current;
+    r.error = e.what();
+    r.replay_diverged = true;
   } catch (const std::exception& e) {
     r.failed_stage = current.empty() ? "pipeline" : current;
     r.error = e.what();
@@ -740,6 +746,15 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   if (!current.empty() && !r.failed_stage.empty()) obs.stage_failed(current);
   r.simulated_seconds = first_time < 0.0 ? 0.0 : last_time - first_time;
   return r;
+}
+
+const std::vector<std::string>& Pipeline::stage_order() {
+  static const std::vector<std::string> order{
+      "connect robot", "robot calibration", "tool calibration", "given path",
+      "scanner calibration", "pen calibration", "teach", "filter", "segment",
+      "reconstruct path", "scan planning", "scan", "scan merge", "cloud", "registration",
+      "reconstruct", "target frames", "program", "test run", "local correction", "final run"};
+  return order;
 }
 
 }  // namespace tracetwin::core

@@ -46,9 +46,13 @@ Usage:
       2: an error (the report names the stage).
       --record DIR: store every device stream (tracker frames, depth frames, robot commands
       and feedback, in call order) in DIR.
-  tracetwin run --replay DIR [--out DIR2]
+  tracetwin run --replay DIR [--out DIR2] [--set pipeline.KEY=VALUE ...]
       Rerun the pipeline offline on a recording, through the same device interfaces: the
-      recorded scenario, the same report figures number for number.
+      recorded scenario, the same report figures number for number. With --set (pipeline.*,
+      calibration.*, expect.*), the stages rerun on the recorded demonstration and scans as
+      far as the devices are asked exactly what the recorded run asked; from the first stage
+      that would move the robot (or ask a device) otherwise, nothing is replayed: report.json
+      "replay" lists both, and such a partial replay exits 1.
   tracetwin probe robot [SCENARIO] --json
       Measure the simulated robot: absolute accuracy over the table (nominal vs actual
       kinematics), IK success and rate, real-time factor; prints one JSON object.
@@ -207,13 +211,31 @@ int cmd_run(const std::vector<std::string>& a) {
   if (!out_dir.empty()) tracetwin::tools::remove_previous_outputs(out_dir);
   const auto registry = tracetwin::tools::make_registry();
   if (!opt.replay_dir.empty()) {
-    // The recorded run's scenario and overrides; the command line may add none.
-    if (rest.size() > 2)
-      throw std::invalid_argument("run --replay takes the recording's scenario: no '" + rest[2] +
-                                  "'");
+    // The recorded run's scenario and overrides, and the replay's own --set of the computing
+    // stages' parameters (pipeline.*), the calibrations' (calibration.*) or the bounds
+    // (expect.*); what describes the recorded cell, its devices or the seed cannot change.
+    for (std::size_t i = 2; i < rest.size(); ++i) {
+      std::string assignment;
+      if (rest[i] == "--set" && i + 1 < rest.size()) {
+        assignment = rest[++i];
+      } else if (rest[i].rfind("--set=", 0) == 0) {
+        assignment = rest[i].substr(6);
+      } else {
+        throw std::invalid_argument("run --replay takes the recording's scenario and only --set: no '" +
+                                    rest[i] + "'");
+      }
+      const std::string key = assignment.substr(0, assignment.find('='));
+      if (key.rfind("pipeline.", 0) != 0 && key.rfind("calibration.", 0) != 0 &&
+          key.rfind("expect.", 0) != 0)
+        throw std::invalid_argument("run --replay --set " + key +
+                                    ": a replay reruns the recorded cell and devices; only "
+                                    "pipeline.*, calibration.* and expect.* can change");
+      opt.replay_overrides.push_back(assignment);
+    }
     const auto recorded = tracetwin::tools::read_recorded_run(opt.replay_dir);
-    const auto loaded =
-        tracetwin::tools::load_and_validate(recorded.scenario, recorded.overrides, registry);
+    auto overrides = recorded.overrides;
+    overrides.insert(overrides.end(), opt.replay_overrides.begin(), opt.replay_overrides.end());
+    const auto loaded = tracetwin::tools::load_and_validate(recorded.scenario, overrides, registry);
     if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name + "_replay";
     return tracetwin::tools::run_scenario(loaded, out_dir, opt);
   }

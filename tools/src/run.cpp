@@ -44,6 +44,17 @@ std::string series(const std::vector<double>& v) {
   }
   return "[" + s + "]";
 }
+// A replay (`run --replay DIR [--set ...]`): what it reran of the recorded run.
+struct ReplayReport {
+  std::string recording;
+  std::vector<std::string> overrides;  ///< the replay's own --set
+  std::vector<std::string> replayed;   ///< stages rerun on the recorded device answers
+  /// The stages from the first whose device calls differ from the recording's on: the new
+  /// parameters would move the robot (or ask the devices) otherwise than recorded.
+  std::vector<std::string> not_replayed;
+  std::string diverged;  ///< the first call that differed; empty when the whole run replayed
+};
+
 std::string str(const std::string& s) {
   std::string o = "\"";
   for (char c : s) {
@@ -244,9 +255,23 @@ std::string scanner_calibration_json(const core::PipelineResult& r, const Evalua
 }
 
 std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
-                        const Evaluation& ev, const Expectations& ex) {
+                        const Evaluation& ev, const Expectations& ex,
+                        const std::optional<ReplayReport>& replay = std::nullopt) {
   std::ostringstream o;
-  o << "{\n  \"scenario\": " << str(ls.scenario.name) << ",\n  \"seed\": " << ls.scenario.seed
+  o << "{\n  \"scenario\": " << str(ls.scenario.name) << ",\n  \"seed\": " << ls.scenario.seed;
+  if (replay) {
+    auto list = [](const std::vector<std::string>& v) {
+      std::string t = "[";
+      for (std::size_t i = 0; i < v.size(); ++i) t += (i ? ", " : "") + str(v[i]);
+      return t + "]";
+    };
+    o << ",\n  \"replay\": {\"recording\": " << str(replay->recording)
+      << ", \"overrides\": " << list(replay->overrides) << ", \"replayed\": "
+      << list(replay->replayed) << ", \"not_replayed\": " << list(replay->not_replayed)
+      << ", \"diverged\": " << (replay->diverged.empty() ? "null" : str(replay->diverged))
+      << "}";
+  }
+  o
     << ",\n  \"parameters\": " << parameters_json(ls.pipeline, ls.setup) << ",\n  \"stages\": [";
   for (std::size_t i = 0; i < r.stages.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << str(r.stages[i].name)
@@ -329,7 +354,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << num(r.robot_calibration.rms_position_m * 1e3)
     << ", \"robot_max_mm\": " << num(r.robot_calibration.max_position_m * 1e3)
     << ", \"robot_rms_deg\": " << num(r.robot_calibration.rms_rotation_rad * 180.0 / M_PI)
-    << ", \"correction_max_mm\": " << num(correction_max_mm(r))
+    << ", \"correction_max_mm\": "
+    << (r.corrections.empty() ? std::string("null") : num(correction_max_mm(r)))
     << ", \"pen_tip_mm\": " << (r.pen.empty() ? std::string("null") : vec_mm(r.pen_tip_offset))
     << ", \"pen_rms_mm\": "
     << (r.pen_calibration ? num(r.pen_calibration->rms_residual_m * 1e3) : std::string("null"))
@@ -626,36 +652,40 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (replay && record) throw std::invalid_argument("run: --record and --replay together");
   std::unique_ptr<Devices> devices;
   RecordedRun recording;
+  std::optional<ReplayReport> replay_report;
   hal::Robot* pendant = nullptr;  // the robot as the twin's operator jogs it
   if (replay) {
     phase = "replay";
     recording = read_recorded_run(opt.replay_dir);
     const drivers::RecordingFiles files(opt.replay_dir);
     devices = std::make_unique<Devices>();
-    devices->tracker = drivers::replay_tracker(files.tracker, recording.id);
-    devices->camera = drivers::replay_camera(files.camera, recording.id);
-    devices->robot = drivers::replay_robot(files.robot, recording.id);
+    // One order across the devices: a call made in another order than recorded diverges.
+    const auto order = std::make_shared<drivers::CallOrder>();
+    devices->tracker = drivers::replay_tracker(files.tracker, recording.id, order);
+    devices->camera = drivers::replay_camera(files.camera, recording.id, order);
+    devices->robot = drivers::replay_robot(files.robot, recording.id, order);
   } else {
     DeviceWrappers wrap = opt.wrap;
     if (record) {
       recording = begin_recording(opt.record_dir, ls.scenario.file, ls.overrides, ls.twin);
       const drivers::RecordingFiles files(opt.record_dir);
+      const auto order = std::make_shared<drivers::CallOrder>();
       auto inner_t = wrap.tracker;
       auto inner_c = wrap.camera;
       auto inner_r = wrap.robot;
       const std::string id = recording.id;
       wrap.tracker = [=](std::unique_ptr<hal::Tracker> t) {
         return drivers::record_tracker(inner_t ? inner_t(std::move(t)) : std::move(t),
-                                       files.tracker, id);
+                                       files.tracker, id, order);
       };
       wrap.camera = [=](std::unique_ptr<hal::DepthCamera> c) {
         return drivers::record_camera(inner_c ? inner_c(std::move(c)) : std::move(c), files.camera,
-                                      id);
+                                      id, order);
       };
       wrap.robot = [=, &pendant](std::unique_ptr<hal::Robot> r) {
         pendant = r.get();  // the twin's operator jogs with the pendant, unrecorded
         return drivers::record_robot(inner_r ? inner_r(std::move(r)) : std::move(r), files.robot,
-                                     id);
+                                     id, order);
       };
     }
     devices = make_devices(ls, wrap);
@@ -707,6 +737,29 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     // or another run's.
     phase = "replay";
     if (r.failed_stage.empty()) drivers::check_replay_finished(*tracker, *camera, *robot);
+    replay_report = ReplayReport{opt.replay_dir, opt.replay_overrides, {}, {}, {}};
+    for (const auto& st : r.stages) replay_report->replayed.push_back(st.name);
+    if (r.replay_diverged && !opt.replay_overrides.empty()) {
+      // New parameters took the run off the recording: the stages from there on are not
+      // replayed, and nothing the recorded run measured in them is reported as this run's.
+      replay_report->diverged = r.error;
+      const auto& order = core::Pipeline::stage_order();
+      const bool given = !ls.setup.given_path.empty();
+      bool from_here = false;
+      for (const auto& st : order) {
+        from_here = from_here || st == r.failed_stage;
+        const bool other_way = given ? (st == "teach" || st == "filter" || st == "segment" ||
+                                        st == "reconstruct path" || st == "scan planning" ||
+                                        st == "scan" || st == "scan merge" || st == "cloud" ||
+                                        st == "registration" || st == "reconstruct" ||
+                                        st == "pen calibration" || st == "scanner calibration")
+                                     : st == "given path";
+        if (from_here && !other_way) replay_report->not_replayed.push_back(st);
+      }
+      auto tcp = rec.tcp();
+      for (const auto& st : replay_report->not_replayed) tcp.erase(st);
+      rec.set_tcp(std::move(tcp));
+    }
   } else if (world) {
     const sim::GroundTruth truth(world);
     const bool given = !ls.setup.given_path.empty();
@@ -869,13 +922,26 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
     write_ply(out.file("true_curve_final.ply"), curve_now.points,
               &curve_now.normals);
-  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect));
+  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report));
   write_file(out.file("report.html"),
              report_html(ls, r, ev, curve, rec, pngs));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
   for (const auto& t : ev.timing) std::cerr << "tracetwin: timing: " << t << "\n";
   std::cerr << "tracetwin: report written to " << out.dir() << "/report.json and report.html\n";
+  if (replay_report && !replay_report->diverged.empty()) {
+    std::string stages;
+    for (const auto& st : replay_report->not_replayed) stages += (stages.empty() ? "" : ", ") + st;
+    std::cerr << "tracetwin: replayed with new parameters up to stage '" << r.failed_stage
+              << "'; not replayed (the run would move or ask the devices otherwise than "
+                 "recorded): "
+              << stages << "\ntracetwin: " << r.error << "\n";
+    for (const auto& m : ev.misses) std::cerr << "tracetwin: expectation missed: " << m << "\n";
+    std::cerr << "tracetwin: FAIL (a partial replay: reconstructed max "
+              << num(ev.reconstructed.max_mm) << " mm, compute " << num(r.compute_seconds)
+              << " s)\n";
+    return 1;
+  }
   if (!r.failed_stage.empty()) {
     std::cerr << "tracetwin: run stopped in stage '" << r.failed_stage << "': " << r.error << "\n";
     return 2;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "recording.hpp"
 #include "wiring.hpp"
@@ -16,6 +17,9 @@ struct RunOptions {
   std::string record_dir;
   /// `--replay DIR`: the devices replay DIR; the scenario is the recorded one.
   std::string replay_dir;
+  /// The replay's own `--set` (already in the scenario): the stages whose device calls they
+  /// change are not replayed (report.json `replay`), the run exits 1.
+  std::vector<std::string> replay_overrides;
   /// `calibrate all --out FILE`: the run stops once the cell is calibrated and writes the cell
   /// calibration file (core/cell_calibration.hpp) instead of a report.
   std::string calibration_file;

@@ -11,7 +11,8 @@
 namespace tracetwin::drivers {
 
 namespace {
-constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '3', '\n'};  // 03: checksummed blocks
+// 04: checksummed blocks, each call's place in the order of calls and its arguments.
+constexpr char kMagic[8] = {'T', 'T', 'R', 'E', 'C', '0', '4', '\n'};
 // The largest event (a depth frame of 4096 x 4096 at float + u16 + u8 is 112 MiB).
 constexpr std::uint32_t kMaxBlock = 1u << 28;
 
@@ -43,6 +44,13 @@ enum Kind : std::uint8_t {
   kWaitDone,
   kMaxSpeed,
 };
+// What a device reports once, when it is made: outside the order of calls.
+bool is_static(std::uint8_t k) {
+  return k == kHeader || k == kBodyNames || k == kRate || k == kIntrinsics || k == kJointNames ||
+         k == kLower || k == kUpper || k == kMaxSpeed;
+}
+constexpr std::uint64_t kUnordered = ~std::uint64_t{0};
+
 const char* kind_name(std::uint8_t k) {
   switch (k) {
     case kHeader:
@@ -100,14 +108,19 @@ const char* kind_name(std::uint8_t k) {
   }
 }
 
-// File layout (format 3): the magic, then blocks. A block is one event: kind (u8), ok (u8),
-// payload length (u32), the payload, and a CRC-32 (zlib) of all that. The first block
-// (kHeader) carries the recording's id, shared by every file of one recording. Integers and
-// doubles are little-endian as the machine writes them.
+// File layout (format 4): the magic, then blocks. A block is one event: kind (u8), ok (u8),
+// payload length (u32), the payload, and a CRC-32 (zlib) of all that. A payload begins with
+// the call's place among every device's calls of the run (u64, CallOrder; kUnordered for what
+// a device reports when it is made), then the call's arguments, then its result (ok) or its
+// failure (not ok: end of stream u8, message). The first block (kHeader) carries the
+// recording's id, shared by every file of one recording. Integers and doubles are
+// little-endian as the machine writes them.
 class Out {
  public:
-  Out(const std::string& file, const std::string& recording_id)
-      : file_(file), f_(file, std::ios::binary | std::ios::trunc) {
+  Out(const std::string& file, const std::string& recording_id, std::shared_ptr<CallOrder> order)
+      : file_(file),
+        f_(file, std::ios::binary | std::ios::trunc),
+        order_(order ? std::move(order) : std::make_shared<CallOrder>()) {
     if (!f_) throw std::runtime_error("record: cannot write " + file);
     f_.write(kMagic, sizeof kMagic);
     begin(kHeader);
@@ -146,15 +159,20 @@ class Out {
     put<std::uint64_t>(a.size());
     if (!a.empty()) block_.append(reinterpret_cast<const char*>(a.data()), a.size() * sizeof(T));
   }
-  /// An event: kind, then ok (0: the call threw, followed by the message). Ends the last one.
+  /// An event: kind, ok (0: the call threw, followed by the message) and the call's place in
+  /// the order of calls. Ends the last one.
   void begin(std::uint8_t kind, bool ok = true) {
     end_block();
     kind_ = kind;
     ok_ = ok ? 1 : 0;
     open_ = true;
+    put<std::uint64_t>(is_static(kind) ? kUnordered : order_->next++);
   }
-  void failed(std::uint8_t kind, const std::exception& e, bool end_of_stream) {
+  /// A failed call: `args` writes its arguments.
+  template <class Args>
+  void failed(std::uint8_t kind, Args&& args, const std::exception& e, bool end_of_stream) {
     begin(kind, false);
+    args();
     put<std::uint8_t>(end_of_stream ? 1 : 0);
     str(e.what());
     flush();
@@ -192,20 +210,21 @@ class Out {
   std::string block_;
   std::uint8_t kind_ = 0, ok_ = 1;
   bool open_ = false;
+  std::shared_ptr<CallOrder> order_;
 };
 
 class In {
  public:
   /// expected_id: the recording the file must belong to (empty: any).
-  In(const std::string& file, const std::string& expected_id)
-      : file_(file), f_(file, std::ios::binary) {
+  In(const std::string& file, const std::string& expected_id, std::shared_ptr<CallOrder> order)
+      : file_(file), f_(file, std::ios::binary), order_(std::move(order)) {
     std::error_code ec;
     size_ = std::filesystem::file_size(file, ec);
     char m[sizeof kMagic] = {};
     if (!f_ || ec) throw std::runtime_error("replay: cannot read " + file);
     if (!f_.read(m, sizeof m) || std::memcmp(m, kMagic, sizeof m) != 0) {
       const bool older = std::memcmp(m, "TTREC", 5) == 0;
-      throw std::runtime_error("replay: " + file + " is not a tracetwin recording of format 3" +
+      throw std::runtime_error("replay: " + file + " is not a tracetwin recording of format 4" +
                                (older ? " (an older format: record the run again)" : ""));
     }
     offset_ = sizeof m;
@@ -254,8 +273,8 @@ class In {
   template <class T>
   std::vector<T> array() {
     const auto n = get<std::uint64_t>();
-    if (n > (block_.size() - pos_) / sizeof(T)) damaged("an array of " + std::to_string(n) +
-                                                        " elements is longer than its event");
+    if (n > (block_.size() - pos_) / sizeof(T))
+      damaged("an array of " + std::to_string(n) + " elements is longer than its event");
     std::vector<T> a(n);
     if (n > 0) std::memcpy(a.data(), block_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
@@ -270,20 +289,21 @@ class In {
            "another run's)";
   }
   const std::string& id() const { return id_; }
-  /// The next event must be `kind` (the call being replayed); rethrows a recorded failure.
-  void expect(std::uint8_t kind) {
+  /// The next event must be `kind` (the call being replayed), at its place in the order of
+  /// calls; then rethrows a recorded failure. A call with arguments: `with_arguments`, compare
+  /// them (same()), then outcome().
+  void expect(std::uint8_t kind, bool with_arguments = false) {
     if (pos_ != block_.size())
       damaged(std::to_string(block_.size() - pos_) + " bytes of the event were not read");
     if (at_end()) {
-      throw std::runtime_error(std::string("replay: the pipeline called ") + kind_name(kind) +
-                               " after the end of " + file_ + " (" + std::to_string(events_) +
-                               " events): the replay asks for more than the run did");
+      throw hal::ReplayDiverged(std::string("replay: the pipeline called ") + kind_name(kind) +
+                                " after the end of " + file_ + " (" + std::to_string(events_) +
+                                " events): the replay asks for more than the run did");
     }
     block_offset_ = offset_;
     ++events_;
     char head[6];
-    if (size_ - offset_ < 10 || !f_.read(head, sizeof head))
-      truncated("its block header");
+    if (size_ - offset_ < 10 || !f_.read(head, sizeof head)) truncated("its block header");
     std::uint32_t n = 0;
     std::memcpy(&n, head + 2, sizeof n);
     if (n > kMaxBlock || n > size_ - offset_ - 10)
@@ -302,17 +322,49 @@ class In {
     const auto k = static_cast<std::uint8_t>(head[0]);
     const auto ok = static_cast<std::uint8_t>(head[1]);
     if (k != kind) {
-      throw std::runtime_error(std::string("replay: event ") + std::to_string(events_) + " of " +
-                               file_ + ": the pipeline called " + kind_name(kind) +
-                               " where the recording has " + kind_name(k) +
-                               " (different parameters or code than the recorded run)");
+      throw hal::ReplayDiverged(std::string("replay: event ") + std::to_string(events_) + " of " +
+                                file_ + ": the pipeline called " + kind_name(kind) +
+                                " where the recording has " + kind_name(k) +
+                                " (different parameters or code than the recorded run)");
     }
-    if (!ok) {
-      const bool eos = get<std::uint8_t>() != 0;
-      const std::string what = str();
-      if (eos) throw hal::EndOfStream(what);
-      throw std::runtime_error(what);
+    const auto place = get<std::uint64_t>();
+    if (order_ && !is_static(kind)) {
+      const std::uint64_t want = order_->next++;
+      if (place != want)
+        throw hal::ReplayDiverged(std::string("replay: the pipeline's call ") +
+                                  std::to_string(want) + " of the run is " + kind_name(kind) +
+                                  " on " + file_ + ", which the recorded run made as its call " +
+                                  std::to_string(place) +
+                                  ": the devices are called in another order than recorded "
+                                  "(different parameters or code)");
     }
+    ok_ = ok != 0;
+    if (!with_arguments) outcome();
+  }
+  /// After the arguments: rethrows the recorded call's failure.
+  void outcome() {
+    if (ok_) return;
+    const bool eos = get<std::uint8_t>() != 0;
+    const std::string what = str();
+    if (eos) throw hal::EndOfStream(what);
+    throw std::runtime_error(what);
+  }
+  /// An argument of the call being replayed must equal the recorded call's, bit for bit.
+  template <class V>
+  void same(const V& recorded, const V& asked, const std::string& what) const {
+    if (!(recorded == asked))
+      throw hal::ReplayDiverged("replay: event " + std::to_string(events_) + " of " + file_ +
+                                ": the pipeline gave " + what +
+                                " other than the recorded run's (different parameters or "
+                                "code)");
+  }
+  void same_pose(const Eigen::Isometry3d& recorded, const Eigen::Isometry3d& asked,
+                 const std::string& what) const {
+    same<bool>(true, recorded.matrix().topRows<3>() == asked.matrix().topRows<3>(), what);
+  }
+  void same_vec(const Eigen::VectorXd& recorded, const Eigen::VectorXd& asked,
+                const std::string& what) const {
+    same<bool>(true, recorded.size() == asked.size() && recorded == asked, what);
   }
 
   /// The last event read is well-formed but impossible (e.g. arrays of the wrong size).
@@ -321,19 +373,18 @@ class In {
  private:
   [[noreturn]] void truncated(const std::string& what) const {
     throw std::runtime_error("replay: " + file_ + " is truncated at offset " +
-                             std::to_string(block_offset_) + " (event " +
-                             std::to_string(events_) + "): " + what + " runs past its end (" +
-                             std::to_string(size_) + " bytes)");
+                             std::to_string(block_offset_) + " (event " + std::to_string(events_) +
+                             "): " + what + " runs past its end (" + std::to_string(size_) +
+                             " bytes)");
   }
   [[noreturn]] void damaged(const std::string& what) const {
     throw std::runtime_error("replay: " + file_ + " is damaged at offset " +
-                             std::to_string(block_offset_) + " (event " +
-                             std::to_string(events_) + "): " + what);
+                             std::to_string(block_offset_) + " (event " + std::to_string(events_) +
+                             "): " + what);
   }
   void need(std::size_t bytes, const char* what) const {
     if (bytes > block_.size() - pos_)
-      damaged(std::string(what) + " runs past the end of its event (" + block_size_text() +
-              ")");
+      damaged(std::string(what) + " runs past the end of its event (" + block_size_text() + ")");
   }
   std::string block_size_text() const { return std::to_string(block_.size()) + " bytes"; }
 
@@ -344,6 +395,8 @@ class In {
   std::size_t pos_ = 0;
   std::size_t events_ = 0;
   std::string id_;
+  std::shared_ptr<CallOrder> order_;  // null: this file's calls alone, in any order
+  bool ok_ = true;
 };
 
 void put_sample(Out& o, const hal::RigidBodySample& s) {
@@ -380,32 +433,37 @@ hal::CameraIntrinsics get_intrinsics(In& i) {
   return K;
 }
 
-// Runs a call, records its result or its failure, returns or rethrows.
-template <class F, class Put>
-auto recorded(Out& o, std::uint8_t kind, F&& call, Put&& put) {
+const auto kNoArguments = [] {};
+
+// Runs a call, records its arguments (`args` writes them) and its result or its failure,
+// returns or rethrows.
+template <class Args, class F, class Put>
+auto recorded(Out& o, std::uint8_t kind, Args&& args, F&& call, Put&& put) {
   try {
     auto v = call();
     o.begin(kind);
+    args();
     put(v);
     return v;
   } catch (const hal::EndOfStream& e) {
-    o.failed(kind, e, true);
+    o.failed(kind, args, e, true);
     throw;
   } catch (const std::exception& e) {
-    o.failed(kind, e, false);
+    o.failed(kind, args, e, false);
     throw;
   }
 }
-template <class F>
-void recorded_void(Out& o, std::uint8_t kind, F&& call) {
+template <class Args, class F>
+void recorded_void(Out& o, std::uint8_t kind, Args&& args, F&& call) {
   try {
     call();
     o.begin(kind);
+    args();
   } catch (const hal::EndOfStream& e) {
-    o.failed(kind, e, true);
+    o.failed(kind, args, e, true);
     throw;
   } catch (const std::exception& e) {
-    o.failed(kind, e, false);
+    o.failed(kind, args, e, false);
     throw;
   }
 }
@@ -415,8 +473,8 @@ void recorded_void(Out& o, std::uint8_t kind, F&& call) {
 class RecordingTracker final : public hal::Tracker {
  public:
   RecordingTracker(std::unique_ptr<hal::Tracker> inner, const std::string& file,
-                   const std::string& id)
-      : inner_(std::move(inner)), out_(std::make_shared<Out>(file, id)) {
+                   const std::string& id, std::shared_ptr<CallOrder> order)
+      : inner_(std::move(inner)), out_(std::make_shared<Out>(file, id, std::move(order))) {
     out_->begin(kBodyNames);
     out_->strings(inner_->body_names());
     out_->begin(kRate);
@@ -426,7 +484,7 @@ class RecordingTracker final : public hal::Tracker {
   double rate_hz() const override { return inner_->rate_hz(); }
   hal::TrackerFrame next_frame() override {
     return recorded(
-        *out_, kFrame, [&] { return inner_->next_frame(); },
+        *out_, kFrame, kNoArguments, [&] { return inner_->next_frame(); },
         [&](const hal::TrackerFrame& f) {
           out_->put<std::uint64_t>(f.frame_number);
           out_->put<double>(f.time_s);
@@ -437,11 +495,16 @@ class RecordingTracker final : public hal::Tracker {
   }
   hal::RigidBodySample measure(const std::string& body, double duration_s) override {
     return recorded(
-        *out_, kMeasure, [&] { return inner_->measure(body, duration_s); },
+        *out_, kMeasure,
+        [&] {
+          out_->str(body);
+          out_->put<double>(duration_s);
+        },
+        [&] { return inner_->measure(body, duration_s); },
         [&](const hal::RigidBodySample& s) { put_sample(*out_, s); });
   }
   void start_recording() override {
-    recorded_void(*out_, kStartRecording, [&] { inner_->start_recording(); });
+    recorded_void(*out_, kStartRecording, kNoArguments, [&] { inner_->start_recording(); });
   }
   std::shared_ptr<Out> out_shared() const { return out_; }
 
@@ -452,8 +515,8 @@ class RecordingTracker final : public hal::Tracker {
 
 class ReplayTracker final : public hal::Tracker {
  public:
-  ReplayTracker(const std::string& file, const std::string& id)
-      : in_(std::make_shared<In>(file, id)) {
+  ReplayTracker(const std::string& file, const std::string& id, std::shared_ptr<CallOrder> order)
+      : in_(std::make_shared<In>(file, id, std::move(order))) {
     in_->expect(kBodyNames);
     names_ = in_->strings();
     in_->expect(kRate);
@@ -471,8 +534,11 @@ class ReplayTracker final : public hal::Tracker {
     for (std::uint32_t k = 0; k < n; ++k) f.bodies.push_back(get_sample(*in_));
     return f;
   }
-  hal::RigidBodySample measure(const std::string&, double) override {
-    in_->expect(kMeasure);
+  hal::RigidBodySample measure(const std::string& body, double duration_s) override {
+    in_->expect(kMeasure, true);
+    in_->same(in_->str(), body, "the body to measure ('" + body + "')");
+    in_->same(in_->get<double>(), duration_s, "the measuring time");
+    in_->outcome();
     return get_sample(*in_);
   }
   void start_recording() override { in_->expect(kStartRecording); }
@@ -490,15 +556,15 @@ class ReplayTracker final : public hal::Tracker {
 class RecordingCamera final : public hal::DepthCamera {
  public:
   RecordingCamera(std::unique_ptr<hal::DepthCamera> inner, const std::string& file,
-                  const std::string& id)
-      : inner_(std::move(inner)), out_(file, id) {
+                  const std::string& id, std::shared_ptr<CallOrder> order)
+      : inner_(std::move(inner)), out_(file, id, std::move(order)) {
     out_.begin(kIntrinsics);
     put_intrinsics(out_, inner_->intrinsics());
   }
   hal::CameraIntrinsics intrinsics() const override { return inner_->intrinsics(); }
   hal::DepthFrame capture() override {
     return recorded(
-        out_, kCapture, [&] { return inner_->capture(); },
+        out_, kCapture, kNoArguments, [&] { return inner_->capture(); },
         [&](const hal::DepthFrame& f) {
           out_.put<double>(f.time_s);
           put_intrinsics(out_, f.intrinsics);
@@ -516,7 +582,8 @@ class RecordingCamera final : public hal::DepthCamera {
 
 class ReplayCamera final : public hal::DepthCamera {
  public:
-  ReplayCamera(const std::string& file, const std::string& id) : in_(file, id) {
+  ReplayCamera(const std::string& file, const std::string& id, std::shared_ptr<CallOrder> order)
+      : in_(file, id, std::move(order)) {
     in_.expect(kIntrinsics);
     K_ = get_intrinsics(in_);
   }
@@ -534,8 +601,9 @@ class ReplayCamera final : public hal::DepthCamera {
     const bool sized = K.width > 0 && K.height > 0 && K.width <= 8192 && K.height <= 8192 &&
                        f.depth_m.size() == f.pixel_count() && f.valid.size() == f.pixel_count() &&
                        (f.raw.empty() || f.raw.size() == f.pixel_count());
-    if (!sized) in_.refuse("a depth frame whose arrays do not match its " +
-                           std::to_string(K.width) + " x " + std::to_string(K.height) + " pixels");
+    if (!sized)
+      in_.refuse("a depth frame whose arrays do not match its " + std::to_string(K.width) + " x " +
+                 std::to_string(K.height) + " pixels");
     f.derive_from_depth_m();
     return f;
   }
@@ -559,9 +627,9 @@ void put_tool_traj(Out& o, const hal::ToolPoseTrajectory& t) {
 
 class RecordingRobot final : public hal::Robot {
  public:
-  RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file,
-                 const std::string& id)
-      : inner_(std::move(inner)), out_(std::make_unique<Out>(file, id)) {
+  RecordingRobot(std::unique_ptr<hal::Robot> inner, const std::string& file, const std::string& id,
+                 std::shared_ptr<CallOrder> order)
+      : inner_(std::move(inner)), out_(std::make_unique<Out>(file, id, std::move(order))) {
     out_->begin(kJointNames);
     out_->strings(inner_->joint_names());
     out_->begin(kLower);
@@ -572,17 +640,19 @@ class RecordingRobot final : public hal::Robot {
     out_->vec(inner_->max_speed_rad_s());
   }
   void connect() override {
-    recorded_void(*out_, kConnect, [&] { inner_->connect(); });
+    recorded_void(*out_, kConnect, kNoArguments, [&] { inner_->connect(); });
   }
   void disconnect() override {
-    recorded_void(*out_, kDisconnect, [&] { inner_->disconnect(); });
+    recorded_void(*out_, kDisconnect, kNoArguments, [&] { inner_->disconnect(); });
   }
   void set_servo(bool on) override {
-    recorded_void(*out_, kSetServo, [&] { inner_->set_servo(on); });
+    recorded_void(
+        *out_, kSetServo, [&] { out_->put<std::uint8_t>(on ? 1 : 0); },
+        [&] { inner_->set_servo(on); });
   }
   bool servo_on() const override {
     return recorded(
-        *out_, kServoOn, [&] { return inner_->servo_on(); },
+        *out_, kServoOn, kNoArguments, [&] { return inner_->servo_on(); },
         [&](bool v) { out_->put<std::uint8_t>(v ? 1 : 0); });
   }
   std::vector<std::string> joint_names() const override { return inner_->joint_names(); }
@@ -591,7 +661,7 @@ class RecordingRobot final : public hal::Robot {
   Eigen::VectorXd max_speed_rad_s() const override { return inner_->max_speed_rad_s(); }
   hal::JointState joint_state() override {
     return recorded(
-        *out_, kJointState, [&] { return inner_->joint_state(); },
+        *out_, kJointState, kNoArguments, [&] { return inner_->joint_state(); },
         [&](const hal::JointState& s) {
           out_->put<double>(s.time_s);
           out_->put<std::uint32_t>(static_cast<std::uint32_t>(s.names.size()));
@@ -602,18 +672,24 @@ class RecordingRobot final : public hal::Robot {
   }
   Eigen::Isometry3d flange_pose() override {
     return recorded(
-        *out_, kFlangePose, [&] { return inner_->flange_pose(); },
+        *out_, kFlangePose, kNoArguments, [&] { return inner_->flange_pose(); },
         [&](const Eigen::Isometry3d& T) { out_->pose(T); });
   }
   Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd& q) const override {
     return recorded(
-        *out_, kForward, [&] { return inner_->forward_kinematics(q); },
+        *out_, kForward, [&] { out_->vec(q); }, [&] { return inner_->forward_kinematics(q); },
         [&](const Eigen::Isometry3d& T) { out_->pose(T); });
   }
   hal::IkResult inverse_kinematics(const Eigen::Isometry3d& T,
                                    const std::optional<Eigen::VectorXd>& seed) const override {
     return recorded(
-        *out_, kInverse, [&] { return inner_->inverse_kinematics(T, seed); },
+        *out_, kInverse,
+        [&] {
+          out_->pose(T);
+          out_->put<std::uint8_t>(seed ? 1 : 0);
+          out_->vec(seed ? *seed : Eigen::VectorXd());
+        },
+        [&] { return inner_->inverse_kinematics(T, seed); },
         [&](const hal::IkResult& r) {
           out_->put<std::uint8_t>(r.ok ? 1 : 0);
           out_->vec(r.position_rad);
@@ -621,24 +697,28 @@ class RecordingRobot final : public hal::Robot {
         });
   }
   void start(const hal::ToolPoseTrajectory& t) override {
-    recorded_void(*out_, kStartTool, [&] { inner_->start(t); });
-    put_tool_traj(*out_, t);  // the command, for whoever reads the recording
+    recorded_void(
+        *out_, kStartTool, [&] { put_tool_traj(*out_, t); }, [&] { inner_->start(t); });
   }
   void start(const hal::JointTrajectory& t) override {
-    recorded_void(*out_, kStartJoint, [&] { inner_->start(t); });
-    out_->put<std::uint32_t>(static_cast<std::uint32_t>(t.size()));
-    for (const auto& w : t) {
-      out_->put<double>(w.time_from_start_s);
-      out_->vec(w.position_rad);
-    }
+    recorded_void(
+        *out_, kStartJoint,
+        [&] {
+          out_->put<std::uint32_t>(static_cast<std::uint32_t>(t.size()));
+          for (const auto& w : t) {
+            out_->put<double>(w.time_from_start_s);
+            out_->vec(w.position_rad);
+          }
+        },
+        [&] { inner_->start(t); });
   }
   bool motion_done() override {
     return recorded(
-        *out_, kMotionDone, [&] { return inner_->motion_done(); },
+        *out_, kMotionDone, kNoArguments, [&] { return inner_->motion_done(); },
         [&](bool v) { out_->put<std::uint8_t>(v ? 1 : 0); });
   }
   void wait_motion_done() override {
-    recorded_void(*out_, kWaitDone, [&] { inner_->wait_motion_done(); });
+    recorded_void(*out_, kWaitDone, kNoArguments, [&] { inner_->wait_motion_done(); });
     out_->flush();
   }
 
@@ -649,8 +729,8 @@ class RecordingRobot final : public hal::Robot {
 
 class ReplayRobot final : public hal::Robot {
  public:
-  ReplayRobot(const std::string& file, const std::string& id)
-      : in_(std::make_unique<In>(file, id)) {
+  ReplayRobot(const std::string& file, const std::string& id, std::shared_ptr<CallOrder> order)
+      : in_(std::make_unique<In>(file, id, std::move(order))) {
     in_->expect(kJointNames);
     names_ = in_->strings();
     in_->expect(kLower);
@@ -668,13 +748,17 @@ class ReplayRobot final : public hal::Robot {
   Eigen::VectorXd joints() const {
     Eigen::VectorXd q = in_->vec();
     if (q.size() != static_cast<Eigen::Index>(names_.size()))
-      in_->refuse(std::to_string(q.size()) + " joint values for " +
-                  std::to_string(names_.size()) + " joints");
+      in_->refuse(std::to_string(q.size()) + " joint values for " + std::to_string(names_.size()) +
+                  " joints");
     return q;
   }
   void connect() override { in_->expect(kConnect); }
   void disconnect() override { in_->expect(kDisconnect); }
-  void set_servo(bool) override { in_->expect(kSetServo); }
+  void set_servo(bool on) override {
+    in_->expect(kSetServo, true);
+    in_->same<bool>(in_->get<std::uint8_t>() != 0, on, "the servo's state");
+    in_->outcome();
+  }
   bool servo_on() const override {
     in_->expect(kServoOn);
     return in_->get<std::uint8_t>() != 0;
@@ -696,13 +780,21 @@ class ReplayRobot final : public hal::Robot {
     in_->expect(kFlangePose);
     return in_->pose();
   }
-  Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd&) const override {
-    in_->expect(kForward);
+  Eigen::Isometry3d forward_kinematics(const Eigen::VectorXd& q) const override {
+    in_->expect(kForward, true);
+    in_->same_vec(in_->vec(), q, "the joint values for forward kinematics");
+    in_->outcome();
     return in_->pose();
   }
-  hal::IkResult inverse_kinematics(const Eigen::Isometry3d&,
-                                   const std::optional<Eigen::VectorXd>&) const override {
-    in_->expect(kInverse);
+  hal::IkResult inverse_kinematics(const Eigen::Isometry3d& T,
+                                   const std::optional<Eigen::VectorXd>& seed) const override {
+    in_->expect(kInverse, true);
+    in_->same_pose(in_->pose(), T, "the flange pose for inverse kinematics");
+    const bool seeded = in_->get<std::uint8_t>() != 0;
+    const Eigen::VectorXd recorded_seed = in_->vec();
+    in_->same<bool>(seeded, seed.has_value(), "the start (or none) for inverse kinematics");
+    if (seed) in_->same_vec(recorded_seed, *seed, "the start for inverse kinematics");
+    in_->outcome();
     hal::IkResult r;
     r.ok = in_->get<std::uint8_t>() != 0;
     r.position_rad = r.ok ? joints() : in_->vec();
@@ -710,28 +802,29 @@ class ReplayRobot final : public hal::Robot {
     return r;
   }
   void start(const hal::ToolPoseTrajectory& t) override {
-    in_->expect(kStartTool);
+    in_->expect(kStartTool, true);
     const auto n = in_->get<std::uint32_t>();
+    in_->same<std::size_t>(n, t.size(),
+                           "the number of waypoints (" + std::to_string(t.size()) + ")");
     for (std::uint32_t k = 0; k < n; ++k) {
-      in_->pose();
-      in_->get<std::uint8_t>();
-      in_->get<double>();
-      in_->get<double>();
+      const std::string w = "waypoint " + std::to_string(k) + " of a trajectory";
+      in_->same_pose(in_->pose(), t[k].pose, w);
+      in_->same<bool>(in_->get<std::uint8_t>() != 0, t[k].motion == hal::MotionType::Linear, w);
+      in_->same(in_->get<double>(), t[k].speed_m_s, w);
+      in_->same(in_->get<double>(), t[k].joint_speed_fraction, w);
     }
-    if (n != t.size()) {
-      throw std::runtime_error("replay: the pipeline started a trajectory of " +
-                               std::to_string(t.size()) + " waypoints where the recording has " +
-                               std::to_string(n));
-    }
+    in_->outcome();
   }
   void start(const hal::JointTrajectory& t) override {
-    in_->expect(kStartJoint);
+    in_->expect(kStartJoint, true);
     const auto n = in_->get<std::uint32_t>();
+    in_->same<std::size_t>(n, t.size(), "the number of joint waypoints");
     for (std::uint32_t k = 0; k < n; ++k) {
-      in_->get<double>();
-      in_->vec();
+      const std::string w = "waypoint " + std::to_string(k) + " of a joint trajectory";
+      in_->same(in_->get<double>(), t[k].time_from_start_s, w);
+      in_->same_vec(in_->vec(), t[k].position_rad, w);
     }
-    if (n != t.size()) throw std::runtime_error("replay: a joint trajectory of another length");
+    in_->outcome();
   }
   bool motion_done() override {
     in_->expect(kMotionDone);
@@ -753,16 +846,18 @@ RecordingFiles::RecordingFiles(const std::string& dir)
       robot((std::filesystem::path(dir) / "robot.rec").string()) {}
 
 std::unique_ptr<hal::Tracker> record_tracker(std::unique_ptr<hal::Tracker> inner,
-                                             const std::string& file, const std::string& id) {
-  return std::make_unique<RecordingTracker>(std::move(inner), file, id);
+                                             const std::string& file, const std::string& id,
+                                             std::shared_ptr<CallOrder> order) {
+  return std::make_unique<RecordingTracker>(std::move(inner), file, id, std::move(order));
 }
 std::unique_ptr<hal::DepthCamera> record_camera(std::unique_ptr<hal::DepthCamera> inner,
-                                                const std::string& file, const std::string& id) {
-  return std::make_unique<RecordingCamera>(std::move(inner), file, id);
+                                                const std::string& file, const std::string& id,
+                                                std::shared_ptr<CallOrder> order) {
+  return std::make_unique<RecordingCamera>(std::move(inner), file, id, std::move(order));
 }
-std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner,
-                                         const std::string& file, const std::string& id) {
-  return std::make_unique<RecordingRobot>(std::move(inner), file, id);
+std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner, const std::string& file,
+                                         const std::string& id, std::shared_ptr<CallOrder> order) {
+  return std::make_unique<RecordingRobot>(std::move(inner), file, id, std::move(order));
 }
 
 std::function<bool()> record_demonstration_done(hal::Tracker& t, std::function<bool()> done) {
@@ -772,19 +867,22 @@ std::function<bool()> record_demonstration_done(hal::Tracker& t, std::function<b
   std::shared_ptr<Out> out = rec->out_shared();
   return [out, done] {
     return recorded(
-        *out, kTeachDone, [&] { return done(); },
+        *out, kTeachDone, kNoArguments, [&] { return done(); },
         [&](bool v) { out->put<std::uint8_t>(v ? 1 : 0); });
   };
 }
 
-std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file, const std::string& id) {
-  return std::make_unique<ReplayTracker>(file, id);
+std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file, const std::string& id,
+                                             std::shared_ptr<CallOrder> order) {
+  return std::make_unique<ReplayTracker>(file, id, std::move(order));
 }
-std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file, const std::string& id) {
-  return std::make_unique<ReplayCamera>(file, id);
+std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file, const std::string& id,
+                                                std::shared_ptr<CallOrder> order) {
+  return std::make_unique<ReplayCamera>(file, id, std::move(order));
 }
-std::unique_ptr<hal::Robot> replay_robot(const std::string& file, const std::string& id) {
-  return std::make_unique<ReplayRobot>(file, id);
+std::unique_ptr<hal::Robot> replay_robot(const std::string& file, const std::string& id,
+                                         std::shared_ptr<CallOrder> order) {
+  return std::make_unique<ReplayRobot>(file, id, std::move(order));
 }
 
 void check_replay_finished(const hal::Tracker& t, const hal::DepthCamera& c, const hal::Robot& r) {

@@ -136,6 +136,9 @@ struct PipelineResult {
   double compute_seconds = 0.0;     ///< the pipeline's own computation
   double simulated_seconds = 0.0;   ///< device time from the first to the last tracker frame
   std::string failed_stage, error;  ///< set when a stage threw
+  /// The stage that failed asked a replayed device for what the recording does not hold
+  /// (hal::ReplayDiverged: a replay with other parameters has left the recorded run there).
+  bool replay_diverged = false;
 
   RobotTrackerCalibration robot_calibration;
   /// The pen's pivot calibration when the run made it (no pen.tip_mm given).
@@ -199,6 +202,8 @@ class Pipeline {
   /// recorded in the result (failed_stage, error).
   PipelineResult run(const std::function<bool()>& demonstration_done,
                      PipelineObserver* observer = nullptr);
+  /// Every stage run() may run, in its order (a run makes a subsequence of them).
+  static const std::vector<std::string>& stage_order();
 
  private:
   hal::Tracker& tracker_;

@@ -14,6 +14,13 @@ class EndOfStream : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A replayed device was asked for a call the recorded run did not make (another call, other
+/// arguments, another order): the run has left what was recorded, as new parameters make it.
+class ReplayDiverged : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class DepthCamera {
  public:
   virtual ~DepthCamera() = default;

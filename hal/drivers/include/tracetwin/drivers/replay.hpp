@@ -1,8 +1,10 @@
-// Record and replay: every device call of a run and what it returned (tracker frames and
-// measurements, depth frames, robot commands, feedback, kinematics, errors), in call order,
-// one file per device. A replay device answers the same calls with the recorded results, so
-// the pipeline reruns offline, number for number; a call the recording does not have next is
-// an error naming both (the replay was asked something else: other parameters).
+// Record and replay: every device call of a run, its arguments and what it returned (tracker
+// frames and measurements, depth frames, robot commands, feedback, kinematics, errors), in call
+// order, one file per device. A replay device answers the same calls with the recorded results,
+// so the pipeline reruns offline, number for number. A call the recording does not have next,
+// with other arguments (an IK target, a trajectory, a body) or, with a shared CallOrder, in
+// another order across the devices throws hal::ReplayDiverged naming both: the replay was asked
+// something else (other parameters), and what the recorded run answered no longer applies.
 #pragma once
 
 #include <functional>
@@ -15,6 +17,13 @@
 
 namespace tracetwin::drivers {
 
+/// The order of one run's calls across its devices. Give the same one to the three record_*
+/// (or replay_*) functions of a recording: each event carries its place, and a replay checks
+/// it. Null: the device's own order (a replay then checks only that device's sequence).
+struct CallOrder {
+  std::uint64_t next = 0;
+};
+
 /// The files in a recording folder.
 struct RecordingFiles {
   std::string tracker, camera, robot;
@@ -25,13 +34,15 @@ struct RecordingFiles {
 /// one recording (files of different recordings are refused together).
 std::unique_ptr<hal::Tracker> record_tracker(std::unique_ptr<hal::Tracker> inner,
                                              const std::string& file,
-                                             const std::string& recording_id);
+                                             const std::string& recording_id,
+                                             std::shared_ptr<CallOrder> order = nullptr);
 std::unique_ptr<hal::DepthCamera> record_camera(std::unique_ptr<hal::DepthCamera> inner,
                                                 const std::string& file,
-                                                const std::string& recording_id);
-std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner,
-                                         const std::string& file,
-                                         const std::string& recording_id);
+                                                const std::string& recording_id,
+                                                std::shared_ptr<CallOrder> order = nullptr);
+std::unique_ptr<hal::Robot> record_robot(std::unique_ptr<hal::Robot> inner, const std::string& file,
+                                         const std::string& recording_id,
+                                         std::shared_ptr<CallOrder> order = nullptr);
 /// The end-of-demonstration callback, recorded in the tracker's stream (the tracker must come
 /// from record_tracker).
 std::function<bool()> record_demonstration_done(hal::Tracker& recording_tracker,
@@ -41,11 +52,13 @@ std::function<bool()> record_demonstration_done(hal::Tracker& recording_tracker,
 /// belongs to another recording than `recording_id` (empty: any). A damaged or truncated event
 /// is an error naming the file, the offset and the event, when the replay reaches it.
 std::unique_ptr<hal::Tracker> replay_tracker(const std::string& file,
-                                             const std::string& recording_id);
+                                             const std::string& recording_id,
+                                             std::shared_ptr<CallOrder> order = nullptr);
 std::unique_ptr<hal::DepthCamera> replay_camera(const std::string& file,
-                                                const std::string& recording_id);
-std::unique_ptr<hal::Robot> replay_robot(const std::string& file,
-                                         const std::string& recording_id);
+                                                const std::string& recording_id,
+                                                std::shared_ptr<CallOrder> order = nullptr);
+std::unique_ptr<hal::Robot> replay_robot(const std::string& file, const std::string& recording_id,
+                                         std::shared_ptr<CallOrder> order = nullptr);
 /// After a replayed run: throws when any replay device has events the run did not ask for
 /// (bytes appended to a file, or a longer run's recording), naming the file and offset.
 /// Devices that are not replays are ignored.
