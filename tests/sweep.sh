@@ -86,4 +86,21 @@ diff <(sqlite3 "$tmp/whole.sqlite" "SELECT key FROM runs ORDER BY key") \
 # Same run, same figures: the twin's rows agree number for number between the two sweeps.
 same=$(sqlite3 "$tmp/whole.sqlite" "ATTACH '$tmp/merged.sqlite' AS m; SELECT count(*) FROM runs w JOIN m.runs r USING (key) WHERE w.status = 'pass' AND r.metrics = w.metrics")
 [ "$same" -eq 3 ] || fail "$same of 3 twin runs have the same metrics in the whole sweep and its shards"
-echo "sweep: crash row, kill and resume, shards and merge: ok"
+
+# 4. Replays in a sweep: a recording rerun with each parameter set, at its recorded seed. A new
+#    bound changes no device call: the whole run replays, with the recorded run's figures; a
+#    new program speed moves the robot otherwise: partial, no executed figure.
+"$exe" run "$src/scenarios/two_segment_test_path.yaml" --seed 5 --record "$tmp/rec" \
+  --out "$tmp/rec_run" >"$tmp/log_rec" 2>&1 || fail "recording: $(tail -3 "$tmp/log_rec")"
+cat >"$tmp/replays.yaml" <<EOF
+replays: [rec]
+sets:
+  - {expect.executed_corrected_max_mm: 5}
+  - {pipeline.program.speed_mm_s: 40}
+EOF
+"$exe" sweep "$tmp/replays.yaml" --jobs 2 --db "$tmp/replays.sqlite" --out "$tmp/replay_runs" \
+  >"$tmp/log_replays" 2>&1 || fail "replay sweep: $(cat "$tmp/log_replays")"
+recorded=$(sqlite3 "$tmp/replays.sqlite" "SELECT json_extract(readfile('$tmp/rec_run/report.json'), '$.metrics.executed_corrected.max_mm')")
+got=$(sqlite3 "$tmp/replays.sqlite" "SELECT seed, status, executed_corrected_max_mm FROM runs ORDER BY parameters" | tr '\n' ' ')
+[ "$got" = "5|pass|$recorded 5|partial| " ] || fail "replay rows '$got' (the recorded run: $recorded mm)"
+echo "sweep: crash row, kill and resume, shards and merge, replays: ok"

@@ -15,6 +15,7 @@
 #include "emulators.hpp"
 #include "output_folder.hpp"
 #include "probe.hpp"
+#include "recording.hpp"
 #include "run.hpp"
 #include "sweep.hpp"
 #include "wiring.hpp"
@@ -225,11 +226,9 @@ int cmd_run(const std::vector<std::string>& a) {
                                     rest[i] + "'");
       }
       const std::string key = assignment.substr(0, assignment.find('='));
-      if (key.rfind("pipeline.", 0) != 0 && key.rfind("calibration.", 0) != 0 &&
-          key.rfind("expect.", 0) != 0)
-        throw std::invalid_argument("run --replay --set " + key +
-                                    ": a replay reruns the recorded cell and devices; only "
-                                    "pipeline.*, calibration.* and expect.* can change");
+      if (!tracetwin::tools::replay_can_set(key))
+        throw std::invalid_argument("run --replay --set " + key + ": " +
+                                    tracetwin::tools::kReplayKeys);
       opt.replay_overrides.push_back(assignment);
     }
     const auto recorded = tracetwin::tools::read_recorded_run(opt.replay_dir);

@@ -34,6 +34,12 @@ std::uint32_t crc_of(const std::string& bytes) {
 }
 }  // namespace
 
+bool replay_can_set(const std::string& key) {
+  for (const char* prefix : {"pipeline.", "calibration.", "expect."})
+    if (key.rfind(prefix, 0) == 0) return true;
+  return false;
+}
+
 std::string content_hash(const std::string& text) {
   std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64 offset basis and prime
   for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;

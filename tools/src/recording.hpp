@@ -17,6 +17,14 @@ namespace tracetwin::tools {
 /// 64-bit FNV-1a of `text`, as 16 hex digits: the scenario's content hash.
 std::string content_hash(const std::string& text);
 
+/// What a replay's --set may change: the computing stages' parameters (pipeline.*), the
+/// calibrations' (calibration.*) and the bounds (expect.*), not the recorded cell, devices or
+/// seed.
+bool replay_can_set(const std::string& key);
+inline constexpr const char* kReplayKeys =
+    "a replay reruns the recorded cell and devices; only pipeline.*, calibration.* and "
+    "expect.* can change";
+
 /// The scenario a recording was made with, and what ties the folder's files together.
 struct RecordedRun {
   std::string id;        ///< every stream and the truth carry it

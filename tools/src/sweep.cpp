@@ -21,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "recording.hpp"
 #include "sweep_db.hpp"
 #include "wiring.hpp"
 
@@ -76,8 +77,34 @@ std::string run_dir(const std::string& out, const SweepRun& r) {
 
 // Each parameter set is checked on the first scenario, each scenario with the first set: a key
 // or a value the scenario schema refuses fails here, before any run.
-void validate(const SweepSpec& spec) {
+void validate(SweepSpec& spec) {
   const auto registry = make_registry();
+  // A recording's scenario and overrides, as `run --replay` reads them.
+  auto recorded = [&](std::size_t s, std::vector<std::string> extra) {
+    const auto rec = read_recorded_run(spec.scenario_files[s]);
+    auto overrides = rec.overrides;
+    overrides.insert(overrides.end(), extra.begin(), extra.end());
+    return std::make_pair(rec.scenario, overrides);
+  };
+  if (spec.replays) {
+    spec.replay_seeds.clear();
+    for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
+      try {
+        const auto [file, overrides] = recorded(s, {});
+        spec.replay_seeds.push_back(load_and_validate(file, overrides, registry).scenario.seed);
+      } catch (const std::exception& e) {
+        throw std::invalid_argument(spec.file + ": the recording " + spec.scenarios[s] +
+                                    " cannot be replayed: " + e.what());
+      }
+    }
+    for (const auto& set : spec.parameter_sets) {
+      ParameterSet all = spec.fixed;
+      all.insert(all.end(), set.begin(), set.end());
+      for (const auto& kv : all)
+        if (!replay_can_set(kv.first))
+          throw std::invalid_argument(spec.file + ": " + kv.first + ": " + kReplayKeys);
+    }
+  }
   for (std::size_t p = 0; p < spec.parameter_sets.size(); ++p) {
     for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
       if (p != 0 && s != 0) continue;
@@ -87,9 +114,14 @@ void validate(const SweepSpec& spec) {
       r.parameters.insert(r.parameters.end(), spec.parameter_sets[p].begin(),
                           spec.parameter_sets[p].end());
       auto overrides = r.overrides();
-      overrides.push_back("seed=" + std::to_string(spec.seeds.front()));
+      if (!spec.replays) overrides.push_back("seed=" + std::to_string(spec.seeds.front()));
       try {
-        load_and_validate(spec.scenario_files[s], overrides, registry);
+        if (spec.replays) {
+          const auto [file, all] = recorded(s, r.overrides());
+          load_and_validate(file, all, registry);
+        } else {
+          load_and_validate(spec.scenario_files[s], overrides, registry);
+        }
       } catch (const hal::ConfigError& e) {
         std::string m = spec.file + ": the run of " + r.scenario + " with " +
                         r.parameters_json() + " is refused:";
@@ -152,6 +184,10 @@ RunRow row_of(const SweepRun& r, const std::string& dir, int status, double wall
       row.failed_stage = text_at(j, "failed_stage");
       row.fusion = text_at(j, "fusion");
       if (j.contains("metrics")) row.metrics = j["metrics"].dump();
+      // A replay whose new parameters took it off the recording: its figures stop there.
+      if (row.status == "miss" && j.contains("replay") && j["replay"].is_object() &&
+          j["replay"].contains("not_replayed") && !j["replay"]["not_replayed"].empty())
+        row.status = "partial";
       const auto& m = j.contains("metrics") ? j["metrics"] : nlohmann::json::object();
       row.reconstructed_max_mm = number_at(m, {"reconstructed", "max_mm"});
       row.executed_initial_max_mm = number_at(m, {"executed_initial", "max_mm"});
@@ -200,8 +236,12 @@ Child spawn(const SweepRun& r, const std::string& dir, const std::string& exe) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("sweep: cannot create " + dir + ": " + ec.message());
-  std::vector<std::string> args{exe, "run", r.scenario_file, "--out", dir, "--seed",
-                                std::to_string(r.seed)};
+  std::vector<std::string> args{exe, "run"};
+  if (r.replay) {
+    args.insert(args.end(), {"--replay", r.scenario_file, "--out", dir});
+  } else {
+    args.insert(args.end(), {r.scenario_file, "--out", dir, "--seed", std::to_string(r.seed)});
+  }
   for (const auto& o : r.overrides()) {
     args.push_back("--set");
     args.push_back(o);
@@ -241,7 +281,7 @@ std::string absolute(const std::string& p) { return fs::absolute(p).lexically_no
 
 }  // namespace
 
-int run_sweep(const SweepSpec& spec, SweepOptions o, std::ostream& progress) {
+int run_sweep(SweepSpec spec, SweepOptions o, std::ostream& progress) {
   if (o.db.empty()) o.db = default_db(spec);
   if (o.out_dir.empty()) o.out_dir = default_out(spec);
   if (o.jobs < 1) o.jobs = 1;
@@ -298,7 +338,9 @@ int run_sweep(const SweepSpec& spec, SweepOptions o, std::ostream& progress) {
                        static_cast<double>(std::min(o.jobs, std::max<std::size_t>(left, 1)));
     progress << label << ": " << planned.size() - todo.size() + finished << "/" << planned.size()
              << " · pass " << tally["pass"] << " · miss " << tally["miss"] << " · error "
-             << tally["error"] + tally["crash"] << " · ETA " << duration_text(left ? eta : 0.0)
+             << tally["error"] + tally["crash"]
+             << (tally["partial"] ? " · partial " + std::to_string(tally["partial"]) : std::string())
+             << " · ETA " << duration_text(left ? eta : 0.0)
              << " · " << row.scenario << " seed " << row.seed << " " << row.parameters << ": "
              << row.status;
     if (std::isfinite(row.executed_corrected_max_mm))
@@ -328,7 +370,7 @@ int merge_sweeps(const std::string& db_path, const std::vector<std::string>& par
   return 0;
 }
 
-int submit_slurm(const SweepSpec& spec, SweepOptions o, const SlurmOptions& slurm,
+int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm,
                  std::ostream& out) {
   if (o.db.empty()) o.db = default_db(spec);
   if (o.out_dir.empty()) o.out_dir = default_out(spec);

@@ -27,7 +27,7 @@ struct SweepOptions {
 /// on. Progress (done / failed / ETA) on `progress`. Returns 0 when every run of the shard
 /// has a row, 130 when interrupted (SIGINT / SIGTERM: the runs in flight are stopped and not
 /// stored). Throws on a bad spec (hal::ConfigError) or a database error.
-int run_sweep(const SweepSpec& spec, SweepOptions options, std::ostream& progress);
+int run_sweep(SweepSpec spec, SweepOptions options, std::ostream& progress);
 
 /// `sweep merge --db OUT A.sqlite B.sqlite ...`: every row of the parts into OUT, each key
 /// once. Returns 0; throws naming a part that is missing or not a sweep database.
@@ -42,7 +42,7 @@ struct SlurmOptions {
 /// every task succeeded: --dependency=afterok), submits both with sbatch and prints the job
 /// ids. sbatch's own SBATCH_* environment (partition, account, ...) applies. Returns the merge
 /// job's exit status with `wait`, else 0.
-int submit_slurm(const SweepSpec& spec, SweepOptions options, const SlurmOptions& slurm,
+int submit_slurm(SweepSpec spec, SweepOptions options, const SlurmOptions& slurm,
                  std::ostream& out);
 
 }  // namespace tracetwin::tools

@@ -26,7 +26,7 @@ CREATE TABLE IF NOT EXISTS runs (
   scenario_name TEXT,
   seed INTEGER NOT NULL,
   parameters TEXT NOT NULL,
-  status TEXT NOT NULL CHECK (status IN ('pass', 'miss', 'error', 'crash')),
+  status TEXT NOT NULL CHECK (status IN ('pass', 'miss', 'partial', 'error', 'crash')),
   pass INTEGER NOT NULL,
   exit_code INTEGER NOT NULL,
   error TEXT,

@@ -19,7 +19,9 @@ struct RunRow {
   std::string scenario_name;  ///< the scenario's `name:` (from its report; empty on a crash)
   std::uint64_t seed = 0;
   std::string parameters;     ///< JSON object
-  std::string status;         ///< pass, miss (a bound missed), error (exit 2), crash (a signal)
+  /// pass; miss (a bound missed); partial (a replay stopped where its parameters change the
+  /// devices' calls: figures up to there); error (exit 2); crash (a signal)
+  std::string status;
   bool pass = false;
   int exit_code = 0;          ///< the run's exit status; 128 + N when signal N ended it
   std::string error;          ///< the report's error or the log's last line; empty when none

@@ -132,16 +132,27 @@ SweepSpec load_sweep_spec(const std::string& file) {
       spec.name == "." || spec.name == "..")
     root.error("name", "expected a plain name (no folders), got '" + spec.name + "'");
 
-  spec.scenarios = root.texts("scenarios", {});
-  if (spec.scenarios.empty()) root.error("scenarios", "is required: a list of scenario files");
+  spec.replays = root.has("replays");
+  if (spec.replays && (root.has("scenarios") || root.has("seeds") || root.has("seed_range")))
+    root.error("replays", "give either replays: [recording folders] or scenarios with seeds");
+  const std::string what = spec.replays ? "replays" : "scenarios";
+  spec.scenarios = root.texts(what, {});
+  if (spec.scenarios.empty())
+    root.error(what, spec.replays ? "is empty: expected recording folders (run --record DIR)"
+                                  : "is required: a list of scenario files");
   for (const auto& s : spec.scenarios) {
     const fs::path p = fs::path(s).is_absolute() ? fs::path(s) : fs::path(root.directory()) / s;
     std::error_code ec;
-    if (!fs::is_regular_file(p, ec)) root.error("scenarios", "no scenario file " + p.string());
+    if (spec.replays && !fs::is_regular_file(p / "run.txt", ec))
+      root.error(what, "no recording " + p.string() + " (no run.txt in it)");
+    else if (!spec.replays && !fs::is_regular_file(p, ec))
+      root.error(what, "no scenario file " + p.string());
     spec.scenario_files.push_back(p.lexically_normal().string());
   }
 
-  if (root.has("seeds") == root.has("seed_range")) {
+  if (spec.replays) {
+    // Each recording's own seed (replay_seeds).
+  } else if (root.has("seeds") == root.has("seed_range")) {
     root.numbers("seeds", {});
     root.numbers("seed_range", {});
     root.error("seeds", "give either seeds: [a, b, ...] or seed_range: [first, last]");
@@ -185,10 +196,13 @@ std::vector<SweepRun> plan_runs(const SweepSpec& spec) {
   std::vector<SweepRun> runs;
   for (const auto& set : spec.parameter_sets) {
     for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
-      for (const auto seed : spec.seeds) {
+      const std::vector<std::uint64_t> seeds =
+          spec.replays ? std::vector<std::uint64_t>{spec.replay_seeds.at(s)} : spec.seeds;
+      for (const auto seed : seeds) {
         SweepRun r;
         r.scenario = spec.scenarios[s];
         r.scenario_file = spec.scenario_files[s];
+        r.replay = spec.replays;
         r.seed = seed;
         r.parameters = spec.fixed;
         r.parameters.insert(r.parameters.end(), set.begin(), set.end());

@@ -4,6 +4,8 @@
 //   name: alpha                      # default: the file's stem
 //   scenarios: [../default.yaml]     # relative to the spec's folder
 //   seeds: [1, 2, 3]                 # or seed_range: [1, 10] (both ends included)
+//   replays: [rec1, rec2]            # instead of scenarios and seeds: recordings (run
+//                                    # --record) rerun with each parameter set (run --replay)
 //   fixed: {pipeline.x: 1}           # set on every run (optional)
 //   grid:                            # every combination, in the order written ...
 //     pipeline.fusion.alpha: [0, 0.5, 1]
@@ -23,8 +25,9 @@ namespace tracetwin::tools {
 using ParameterSet = std::vector<std::pair<std::string, std::string>>;  ///< key, YAML value
 
 struct SweepRun {
-  std::string scenario;       ///< as the spec names it
+  std::string scenario;       ///< as the spec names it (a recording folder for a replay)
   std::string scenario_file;  ///< resolved against the spec's folder
+  bool replay = false;        ///< `tracetwin run --replay scenario_file --set ...`
   std::uint64_t seed = 0;
   ParameterSet parameters;    ///< fixed first, then the set's own
 
@@ -39,9 +42,13 @@ struct SweepRun {
 struct SweepSpec {
   std::string file;  ///< the spec file as given
   std::string name;
-  std::vector<std::string> scenarios;       ///< as written
+  std::vector<std::string> scenarios;       ///< as written (recording folders for replays)
   std::vector<std::string> scenario_files;  ///< resolved
+  bool replays = false;                     ///< scenarios are recordings (`replays:`)
+  /// Seeds of every scenario; for replays, each recording's own (set by the caller that
+  /// reads the recordings: replay_seeds[i] for scenarios[i]).
   std::vector<std::uint64_t> seeds;
+  std::vector<std::uint64_t> replay_seeds;
   ParameterSet fixed;
   std::vector<ParameterSet> parameter_sets;  ///< at least one (empty: the defaults)
 };
@@ -50,7 +57,8 @@ struct SweepSpec {
 /// problem (unknown key, empty grid, a scenario file that does not exist, ...).
 SweepSpec load_sweep_spec(const std::string& file);
 
-/// Every run of the spec, parameter set by parameter set, then scenario, then seed.
+/// Every run of the spec, parameter set by parameter set, then scenario, then seed (for
+/// replays: each recording once, at its recorded seed).
 std::vector<SweepRun> plan_runs(const SweepSpec& spec);
 
 /// The K-th of N disjoint slices (`--shard K/N`, 1 <= K <= N): runs K-1, K-1+N, ...
