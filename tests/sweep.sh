@@ -70,6 +70,22 @@ done
 "$exe" sweep "$spec" --jobs 2 --db "$tmp/whole.sqlite" --out "$tmp/runs" 2>&1 |
   grep -q "$planned runs, $planned already in" || fail "a complete sweep ran again"
 
+# The sweep's page links every run's report; compare names what two runs differ in.
+"$exe" sweep report "$tmp/whole.sqlite" --out "$tmp/page/sweep.html" >/dev/null || fail "sweep report"
+python3 - "$tmp/page/sweep.html" <<'EOF' || fail "the sweep page"
+import json, os, sys
+page = open(sys.argv[1]).read()
+data = json.loads(page.split("const DATA = ", 1)[1].split(";\nconst METRICS", 1)[0])
+assert len(data) == 8, len(data)
+linked = [r for r in data if r["status"] == "pass"]
+assert len(linked) == 3 and all(os.path.isfile(os.path.join(os.path.dirname(sys.argv[1]), r["report"])) for r in linked), linked
+assert "Plotly.newPlot" in page and "Pareto front" in page
+EOF
+a_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.3%' LIMIT 1")
+b_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.7%' LIMIT 1")
+"$exe" compare "$a_dir" "$b_dir" | grep -Eq "^parameters/fusion/alpha +0.3 +0.7 +\+0.4" ||
+  fail "compare: $("$exe" compare "$a_dir" "$b_dir")"
+
 # 3. Two shards, merged: exactly the whole sweep's runs.
 for k in 1 2; do
   "$exe" sweep "$spec" --jobs 2 --shard "$k/2" --db "$tmp/shard_$k.sqlite" --out "$tmp/shard_runs" \

@@ -24,6 +24,7 @@ add_library(tracetwin_cli STATIC
   src/sweep_spec.cpp
   src/sweep_db.cpp
   src/sweep.cpp
+  src/sweep_report.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")

@@ -18,6 +18,7 @@
 #include "recording.hpp"
 #include "run.hpp"
 #include "sweep.hpp"
+#include "sweep_report.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -106,6 +107,12 @@ Usage:
       --wait: return when the merge has ended, with its exit status.
   tracetwin sweep merge --db OUT A.sqlite B.sqlite ...
       Every row of the given sweep databases into OUT, each run once.
+  tracetwin sweep report DB [--out FILE]
+      One HTML page over a sweep (default DB with .html): each metric against each parameter
+      varied, pass rate per parameter set, accuracy against compute (Pareto front), the best
+      and worst runs linked to their report.html.
+  tracetwin compare A B
+      The parameters and metrics in which two runs' report.json (or folders) differ.
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
@@ -432,6 +439,12 @@ int cmd_sweep(const std::vector<std::string>& a) {
     }
   }
   if (positional.empty()) throw std::invalid_argument("sweep needs a spec file (or merge)");
+  if (positional[0] == "report") {
+    if (positional.size() != 2) throw std::invalid_argument("sweep report needs one database");
+    if (use_slurm || array_size_given || wait || o.shard.count != 1 || !o.db.empty())
+      throw std::invalid_argument("sweep report takes the database and --out FILE only");
+    return tracetwin::tools::write_sweep_report(positional[1], o.out_dir, std::cout);
+  }
   if (positional[0] == "merge") {
     if (o.db.empty()) throw std::invalid_argument("sweep merge needs --db OUT");
     if (use_slurm || array_size_given || wait || o.shard.count != 1 || !o.out_dir.empty())
@@ -454,6 +467,11 @@ int cmd_sweep(const std::vector<std::string>& a) {
     return tracetwin::tools::submit_slurm(spec, o, slurm, std::cout);
   }
   return tracetwin::tools::run_sweep(spec, o, std::cerr);
+}
+
+int cmd_compare(const std::vector<std::string>& a) {
+  if (a.size() != 4) throw std::invalid_argument("compare needs two runs: A B (report.json or its folder)");
+  return tracetwin::tools::compare_reports(a[2], a[3], std::cout);
 }
 
 int cmd_dump(const std::vector<std::string>& a) {
@@ -504,6 +522,7 @@ int main(int argc, char** argv) {
     if (cmd == "serve") return cmd_serve(a);
     if (cmd == "dump") return cmd_dump(a);
     if (cmd == "sweep") return cmd_sweep(a);
+    if (cmd == "compare") return cmd_compare(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -367,7 +367,9 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << (ev.tool_tcp_error_mm ? num(*ev.tool_tcp_error_mm) : std::string("null"))
     << ", \"scanner\": " << scanner_calibration_json(r, ev) << "}"
     << ",\n    \"program\": {\"tool_spin_deg\": " << num(r.tool_spin_deg)
-    << ", \"joint_margin_deg\": " << num(r.joint_margin_rad * 180.0 / M_PI)
+    << ", \"joint_margin_deg\": "
+    << (r.test_run.program.points.empty() ? std::string("null")
+                                          : num(r.joint_margin_rad * 180.0 / M_PI))
     << ", \"targets\": " << r.targets.size() << "}\n  },\n  \"expect\": {";
   bool first = true;
   for (const auto& [k, v] : ex.max)

@@ -33,14 +33,16 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 volatile sig_atomic_t g_stop = 0;
-void on_stop_signal(int) { g_stop = 1; }
+void on_stop_signal(int) {
+  g_stop = 1;
+}
 
 // SIGINT / SIGTERM set g_stop for as long as this lives (no SA_RESTART: waitpid returns).
 class StopSignals {
  public:
   StopSignals() {
     g_stop = 0;
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = on_stop_signal;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, &old_int_);
@@ -54,11 +56,20 @@ class StopSignals {
   StopSignals& operator=(const StopSignals&) = delete;
 
  private:
-  struct sigaction old_int_{}, old_term_{};
+  struct sigaction old_int_ {
+  }, old_term_{};
 };
 
-std::string default_db(const SweepSpec& spec) { return "out/sweeps/" + spec.name + ".sqlite"; }
-std::string default_out(const SweepSpec& spec) { return "out/sweeps/" + spec.name; }
+std::string absolute(const std::string& p) {
+  return fs::absolute(p).lexically_normal().string();
+}
+
+std::string default_db(const SweepSpec& spec) {
+  return "out/sweeps/" + spec.name + ".sqlite";
+}
+std::string default_out(const SweepSpec& spec) {
+  return "out/sweeps/" + spec.name;
+}
 
 // FNV-1a, 64 bits: a short stable folder name for a run.
 std::string short_hash(const std::string& s) {
@@ -123,8 +134,8 @@ void validate(SweepSpec& spec) {
           load_and_validate(spec.scenario_files[s], overrides, registry);
         }
       } catch (const hal::ConfigError& e) {
-        std::string m = spec.file + ": the run of " + r.scenario + " with " +
-                        r.parameters_json() + " is refused:";
+        std::string m = spec.file + ": the run of " + r.scenario + " with " + r.parameters_json() +
+                        " is refused:";
         for (const auto& i : e.issues()) m += "\n  " + i.str();
         throw std::invalid_argument(m);
       }
@@ -161,7 +172,7 @@ RunRow row_of(const SweepRun& r, const std::string& dir, int status, double wall
   row.seed = r.seed;
   row.parameters = r.parameters_json();
   row.version = version;
-  row.report_dir = dir;
+  row.report_dir = absolute(dir);
   row.wall_seconds = wall;
   row.metrics = "{}";
   if (WIFSIGNALED(status)) {
@@ -277,8 +288,6 @@ std::string shell_quote(const std::string& s) {
   return q + "'";
 }
 
-std::string absolute(const std::string& p) { return fs::absolute(p).lexically_normal().string(); }
-
 }  // namespace
 
 int run_sweep(SweepSpec spec, SweepOptions o, std::ostream& progress) {
@@ -339,10 +348,10 @@ int run_sweep(SweepSpec spec, SweepOptions o, std::ostream& progress) {
     progress << label << ": " << planned.size() - todo.size() + finished << "/" << planned.size()
              << " · pass " << tally["pass"] << " · miss " << tally["miss"] << " · error "
              << tally["error"] + tally["crash"]
-             << (tally["partial"] ? " · partial " + std::to_string(tally["partial"]) : std::string())
-             << " · ETA " << duration_text(left ? eta : 0.0)
-             << " · " << row.scenario << " seed " << row.seed << " " << row.parameters << ": "
-             << row.status;
+             << (tally["partial"] ? " · partial " + std::to_string(tally["partial"])
+                                  : std::string())
+             << " · ETA " << duration_text(left ? eta : 0.0) << " · " << row.scenario << " seed "
+             << row.seed << " " << row.parameters << ": " << row.status;
     if (std::isfinite(row.executed_corrected_max_mm))
       progress << " (executed corrected max " << std::setprecision(3)
                << row.executed_corrected_max_mm << " mm)";
@@ -370,8 +379,7 @@ int merge_sweeps(const std::string& db_path, const std::vector<std::string>& par
   return 0;
 }
 
-int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm,
-                 std::ostream& out) {
+int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm, std::ostream& out) {
   if (o.db.empty()) o.db = default_db(spec);
   if (o.out_dir.empty()) o.out_dir = default_out(spec);
   if (slurm.array_size < 1) throw std::invalid_argument("--array-size must be at least 1");
@@ -411,8 +419,9 @@ int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm,
     if (!f) throw std::runtime_error("sweep: cannot write " + merge);
   }
   auto sbatch = [&](const std::string& args) {
-    const std::string cmd = "sbatch --parsable --chdir=" + shell_quote(fs::current_path().string()) +
-                            " " + args + " 2>&1";
+    const std::string cmd =
+        "sbatch --parsable --chdir=" + shell_quote(fs::current_path().string()) + " " + args +
+        " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     if (!p) throw std::runtime_error("sweep --slurm: cannot start sbatch");
     std::string text;
@@ -426,10 +435,11 @@ int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm,
   const auto [rc1, id1] = sbatch(shell_quote(array));
   if (rc1 != 0) throw std::runtime_error("sweep --slurm: sbatch " + array + " failed: " + id1);
   const std::string array_id = id1.substr(0, id1.find(';'));
-  out << "sweep " << spec.name << ": submitted array job " << array_id << " (" << n
-      << " tasks, " << jobs << " worker(s) each; scripts in " << dir << ")\n";
-  const auto [rc2, id2] = sbatch("--dependency=afterok:" + array_id + " --kill-on-invalid-dep=yes " +
-                                 std::string(slurm.wait ? "--wait " : "") + shell_quote(merge));
+  out << "sweep " << spec.name << ": submitted array job " << array_id << " (" << n << " tasks, "
+      << jobs << " worker(s) each; scripts in " << dir << ")\n";
+  const auto [rc2, id2] =
+      sbatch("--dependency=afterok:" + array_id + " --kill-on-invalid-dep=yes " +
+             std::string(slurm.wait ? "--wait " : "") + shell_quote(merge));
   const std::string merge_id = id2.substr(0, id2.find_first_of(";\n"));
   if (slurm.wait) {
     out << "sweep " << spec.name << ": merge job " << merge_id << " ended with exit " << rc2
@@ -437,8 +447,8 @@ int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm,
     return rc2;
   }
   if (rc2 != 0) throw std::runtime_error("sweep --slurm: sbatch " + merge + " failed: " + id2);
-  out << "sweep " << spec.name << ": submitted merge job " << merge_id << " (after "
-      << array_id << " succeeds) into " << o.db << "\n";
+  out << "sweep " << spec.name << ": submitted merge job " << merge_id << " (after " << array_id
+      << " succeeds) into " << o.db << "\n";
   return 0;
 }
 

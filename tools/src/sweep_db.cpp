@@ -113,6 +113,53 @@ std::size_t SweepDb::count() const {
   return static_cast<std::size_t>(sqlite3_column_int64(st.s, 0));
 }
 
+std::vector<RunRow> SweepDb::rows() const {
+  Statement st;
+  const std::string sql = std::string("SELECT ") + kColumns + " FROM runs ORDER BY id";
+  if (sqlite3_prepare_v2(db_->db, sql.c_str(), -1, &st.s, nullptr) != SQLITE_OK)
+    db_->fail(path_, "reading the runs");
+  std::vector<RunRow> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(st.s)) == SQLITE_ROW) {
+    int i = 0;
+    auto text = [&] {
+      const auto* t = sqlite3_column_text(st.s, i++);
+      return t ? std::string(reinterpret_cast<const char*>(t)) : std::string();
+    };
+    auto real = [&] {
+      const int k = i++;
+      return sqlite3_column_type(st.s, k) == SQLITE_NULL ? NAN : sqlite3_column_double(st.s, k);
+    };
+    auto integer = [&] { return sqlite3_column_int64(st.s, i++); };
+    RunRow r;
+    r.key = text();
+    r.scenario = text();
+    r.scenario_name = text();
+    r.seed = static_cast<std::uint64_t>(integer());
+    r.parameters = text();
+    r.status = text();
+    r.pass = integer() != 0;
+    r.exit_code = static_cast<int>(integer());
+    r.error = text();
+    r.failed_stage = text();
+    r.metrics = text();
+    r.fusion = text();
+    r.reconstructed_max_mm = real();
+    r.executed_initial_max_mm = real();
+    r.executed_corrected_max_mm = real();
+    r.executed_corrected_mean_mm = real();
+    r.orientation_mean_deg = real();
+    r.compute_seconds = real();
+    r.simulated_seconds = real();
+    r.wall_seconds = real();
+    r.version = text();
+    r.report_dir = text();
+    out.push_back(std::move(r));
+  }
+  if (rc != SQLITE_DONE) db_->fail(path_, "reading the runs");
+  return out;
+}
+
 void SweepDb::insert(const RunRow& r) {
   Statement st;
   const std::string sql = std::string("INSERT INTO runs (") + kColumns +
@@ -166,8 +213,7 @@ std::size_t SweepDb::merge_from(const std::string& other) {
   if (!fs::is_regular_file(other, ec))
     throw std::runtime_error("sweep merge: no database " + other);
   Statement attach;
-  if (sqlite3_prepare_v2(db_->db, "ATTACH DATABASE ? AS part", -1, &attach.s, nullptr) !=
-      SQLITE_OK)
+  if (sqlite3_prepare_v2(db_->db, "ATTACH DATABASE ? AS part", -1, &attach.s, nullptr) != SQLITE_OK)
     db_->fail(path_, "attaching " + other);
   sqlite3_bind_text(attach.s, 1, other.c_str(), -1, SQLITE_TRANSIENT);
   if (sqlite3_step(attach.s) != SQLITE_DONE) db_->fail(path_, "attaching " + other);
@@ -177,8 +223,8 @@ std::size_t SweepDb::merge_from(const std::string& other) {
                          kColumns + " FROM part.runs ORDER BY id");
   } catch (const std::exception& e) {
     db_->exec(path_, "DETACH DATABASE part");
-    throw std::runtime_error("sweep merge: " + other + " is not a sweep database (" +
-                             e.what() + ")");
+    throw std::runtime_error("sweep merge: " + other + " is not a sweep database (" + e.what() +
+                             ")");
   }
   const auto copied = sqlite3_total_changes(db_->db) - before;
   db_->exec(path_, "DETACH DATABASE part");

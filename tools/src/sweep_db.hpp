@@ -18,16 +18,16 @@ struct RunRow {
   std::string scenario;       ///< as the spec names it
   std::string scenario_name;  ///< the scenario's `name:` (from its report; empty on a crash)
   std::uint64_t seed = 0;
-  std::string parameters;     ///< JSON object
+  std::string parameters;  ///< JSON object
   /// pass; miss (a bound missed); partial (a replay stopped where its parameters change the
   /// devices' calls: figures up to there); error (exit 2); crash (a signal)
   std::string status;
   bool pass = false;
-  int exit_code = 0;          ///< the run's exit status; 128 + N when signal N ended it
-  std::string error;          ///< the report's error or the log's last line; empty when none
+  int exit_code = 0;  ///< the run's exit status; 128 + N when signal N ended it
+  std::string error;  ///< the report's error or the log's last line; empty when none
   std::string failed_stage;
-  std::string metrics;        ///< the report's `metrics` object as JSON ("{}" without a report)
-  std::string fusion;         ///< scan / path_only / ...
+  std::string metrics;  ///< the report's `metrics` object as JSON ("{}" without a report)
+  std::string fusion;   ///< scan / path_only / ...
   // Headline metrics (NaN: not measured, stored as NULL).
   double reconstructed_max_mm = NAN;
   double executed_initial_max_mm = NAN;
@@ -59,6 +59,8 @@ class SweepDb {
   /// were copied. A missing file or a file without a runs table is an error naming it.
   std::size_t merge_from(const std::string& other);
   std::size_t count() const;
+  /// Every stored row, in the order stored.
+  std::vector<RunRow> rows() const;
 
  private:
   struct Handle;

@@ -98,7 +98,8 @@ std::vector<ParameterSet> read_random(hal::ConfigSection r) {
   std::vector<ParameterSet> sets;
   for (std::int64_t i = 0; i < count; ++i) {
     ParameterSet set;
-    for (const auto& [k, b] : bounds) set.emplace_back(k, number_text(uniform(state, b.first, b.second)));
+    for (const auto& [k, b] : bounds)
+      set.emplace_back(k, number_text(uniform(state, b.first, b.second)));
     sets.push_back(std::move(set));
   }
   return sets;

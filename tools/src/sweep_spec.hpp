@@ -29,7 +29,7 @@ struct SweepRun {
   std::string scenario_file;  ///< resolved against the spec's folder
   bool replay = false;        ///< `tracetwin run --replay scenario_file --set ...`
   std::uint64_t seed = 0;
-  ParameterSet parameters;    ///< fixed first, then the set's own
+  ParameterSet parameters;  ///< fixed first, then the set's own
 
   /// The parameters as one JSON object, keys sorted, numbers and booleans typed.
   std::string parameters_json() const;
