@@ -220,6 +220,11 @@ add_test(NAME sweep_crash_resume_shards
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(sweep_crash_resume_shards PROPERTIES TIMEOUT 600)
+# Tuning: an NLopt search whose evaluations are sweep rows, its best set an overlay.
+add_test(NAME tune_two_parameters
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(tune_two_parameters PROPERTIES TIMEOUT 600)
 # The same sweep on a private single-node Slurm (started by the test, as root, on loopback):
 # an sbatch array job of 4 shards and the merge job that depends on it.
 add_test(NAME sweep_on_a_private_slurm

@@ -3,6 +3,8 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(ZLIB REQUIRED)
 find_package(SQLite3 REQUIRED)         # sweep results (tools/bootstrap: libsqlite3-dev)
 find_package(nlohmann_json REQUIRED)   # reading report.json in sweeps (nlohmann-json3-dev)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NLOPT_CXX REQUIRED IMPORTED_TARGET nlopt_cxx)  # tune (libnlopt-cxx-dev)
 
 # plotly.js from Debian's python3-plotly (tools/bootstrap), inlined into every report.html.
 find_file(TRACETWIN_PLOTLY_JS plotly.js PATHS /usr/share/python3-plotly NO_DEFAULT_PATH)
@@ -25,13 +27,14 @@ add_library(tracetwin_cli STATIC
   src/sweep_db.cpp
   src/sweep.cpp
   src/sweep_report.cpp
+  src/tune.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB SQLite::SQLite3
-          nlohmann_json::nlohmann_json tracetwin_warnings)
+          nlohmann_json::nlohmann_json PkgConfig::NLOPT_CXX tracetwin_warnings)
 
 add_executable(tracetwin src/main.cpp)
 target_link_libraries(tracetwin PRIVATE tracetwin_cli tracetwin_warnings)

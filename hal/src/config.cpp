@@ -177,6 +177,30 @@ ConfigSection ConfigSection::load_file(const std::string& path,
   return load_string(buf.str(), path, std::move(diagnostics));
 }
 
+namespace {
+void overlay_leaves(const YAML::Node& n, const std::string& prefix,
+                    std::vector<std::string>& out) {
+  for (const auto& kv : n) {
+    const std::string key = prefix + kv.first.Scalar();
+    if (kv.second.IsMap() && kv.second.size() > 0) {
+      overlay_leaves(kv.second, key + ".", out);
+    } else {
+      YAML::Emitter e;
+      e << YAML::Flow << kv.second;
+      out.push_back(key + "=" + e.c_str());
+    }
+  }
+}
+}  // namespace
+
+std::vector<std::string> overlay_assignments(const std::string& file) {
+  auto diag = std::make_shared<ConfigDiagnostics>();
+  ConfigSection::load_file(file, diag);  // a file that cannot be read or parsed, named
+  std::vector<std::string> out;
+  overlay_leaves(YAML::LoadFile(file), "", out);
+  return out;
+}
+
 void ConfigSection::apply_override(const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {

@@ -19,6 +19,7 @@
 #include "run.hpp"
 #include "sweep.hpp"
 #include "sweep_report.hpp"
+#include "tune.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -111,11 +112,18 @@ Usage:
       One HTML page over a sweep (default DB with .html): each metric against each parameter
       varied, pass rate per parameter set, accuracy against compute (Pareto front), the best
       and worst runs linked to their report.html.
+  tracetwin tune SPEC.yaml [--jobs N] [--db FILE] [--out DIR]
+      Minimise a spec's tune: objective (a percentile of a metric over its runs, plus a
+      penalty per missed bound) over its tune: parameters within their ranges with NLopt
+      (Sbplx by default), from the defaults; every evaluation a sweep into the same SQLite.
+      Prints the gain over the defaults (and on check_seeds / check_replays it did not see)
+      and writes DIR/best.yaml (default out/sweeps/<name>) for --overlay.
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
 
 SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
+--overlay FILE gives every value of a YAML file of such keys (nested) as --set.
 )";
 
 // A numeric option parsed strictly: the whole text a finite number in [lo, hi], or an error
@@ -161,7 +169,9 @@ Args parse_scenario_args(const std::vector<std::string>& a, std::size_t from) {
       if (i + 1 >= a.size()) throw std::invalid_argument(opt + " needs a value");
       return a[++i];
     };
-    if (s == "--set") {
+    if (s == "--overlay") {
+      for (auto& o : tracetwin::hal::overlay_assignments(value(s))) out.overrides.push_back(o);
+    } else if (s == "--set") {
       out.overrides.push_back(value(s));
     } else if (s.rfind("--set=", 0) == 0) {
       out.overrides.push_back(s.substr(6));
@@ -462,11 +472,40 @@ int cmd_sweep(const std::vector<std::string>& a) {
   o.executable = std::filesystem::canonical("/proc/self/exe").string();
   o.version = TRACETWIN_VERSION;
   const auto spec = tracetwin::tools::load_sweep_spec(positional[0]);
+  if (spec.tune)
+    throw std::invalid_argument(positional[0] + ": a tune spec: run it with tracetwin tune");
   if (use_slurm) {
     slurm.wait = wait;
     return tracetwin::tools::submit_slurm(spec, o, slurm, std::cout);
   }
   return tracetwin::tools::run_sweep(spec, o, std::cerr);
+}
+
+int cmd_tune(const std::vector<std::string>& a) {
+  tracetwin::tools::SweepOptions o;
+  std::vector<std::string> positional;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    auto value = [&]() -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
+      return a[++i];
+    };
+    if (a[i] == "--db") {
+      o.db = value();
+    } else if (a[i] == "--out") {
+      o.out_dir = value();
+    } else if (a[i] == "--jobs") {
+      o.jobs = integer_option("--jobs", value(), 1, 1024);
+    } else if (!a[i].empty() && a[i][0] == '-') {
+      throw std::invalid_argument("tune: unknown option '" + a[i] + "' (see tracetwin --help)");
+    } else {
+      positional.push_back(a[i]);
+    }
+  }
+  if (positional.size() != 1) throw std::invalid_argument("tune needs one spec file");
+  o.executable = std::filesystem::canonical("/proc/self/exe").string();
+  o.version = TRACETWIN_VERSION;
+  return tracetwin::tools::run_tune(tracetwin::tools::load_sweep_spec(positional[0]), o,
+                                    std::cout);
 }
 
 int cmd_compare(const std::vector<std::string>& a) {
@@ -523,6 +562,7 @@ int main(int argc, char** argv) {
     if (cmd == "dump") return cmd_dump(a);
     if (cmd == "sweep") return cmd_sweep(a);
     if (cmd == "compare") return cmd_compare(a);
+    if (cmd == "tune") return cmd_tune(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

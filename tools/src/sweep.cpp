@@ -86,9 +86,11 @@ std::string run_dir(const std::string& out, const SweepRun& r) {
       .string();
 }
 
+}  // namespace
+
 // Each parameter set is checked on the first scenario, each scenario with the first set: a key
 // or a value the scenario schema refuses fails here, before any run.
-void validate(SweepSpec& spec) {
+void validate_sweep(SweepSpec& spec) {
   const auto registry = make_registry();
   // A recording's scenario and overrides, as `run --replay` reads them.
   auto recorded = [&](std::size_t s, std::vector<std::string> extra) {
@@ -142,6 +144,8 @@ void validate(SweepSpec& spec) {
     }
   }
 }
+
+namespace {
 
 double number_at(const nlohmann::json& j, std::initializer_list<const char*> path) {
   const nlohmann::json* p = &j;
@@ -294,7 +298,7 @@ int run_sweep(SweepSpec spec, SweepOptions o, std::ostream& progress) {
   if (o.db.empty()) o.db = default_db(spec);
   if (o.out_dir.empty()) o.out_dir = default_out(spec);
   if (o.jobs < 1) o.jobs = 1;
-  validate(spec);
+  validate_sweep(spec);
   const auto planned = shard_of(plan_runs(spec), o.shard);
   SweepDb db(o.db);
   const auto done = db.keys();
@@ -383,7 +387,7 @@ int submit_slurm(SweepSpec spec, SweepOptions o, const SlurmOptions& slurm, std:
   if (o.db.empty()) o.db = default_db(spec);
   if (o.out_dir.empty()) o.out_dir = default_out(spec);
   if (slurm.array_size < 1) throw std::invalid_argument("--array-size must be at least 1");
-  validate(spec);
+  validate_sweep(spec);
   const std::string dir = absolute((fs::path(o.out_dir) / "slurm").string());
   std::error_code ec;
   fs::create_directories(dir, ec);

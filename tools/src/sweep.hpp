@@ -19,6 +19,11 @@ struct SweepOptions {
   std::string version;
 };
 
+/// Checks the spec against its scenarios (every parameter set on the first scenario, every
+/// scenario with the first set) and reads the recordings' seeds of a replay spec; throws
+/// std::invalid_argument naming the spec, the run and each problem.
+void validate_sweep(SweepSpec& spec);
+
 /// Validates the spec's parameter sets against its scenarios (as `tracetwin check` would: a
 /// key that does not exist or a bad value is an error before anything runs), then runs every
 /// run of the shard not yet in the database, `jobs` at a time, each as a child process

@@ -105,7 +105,66 @@ std::vector<ParameterSet> read_random(hal::ConfigSection r) {
   return sets;
 }
 
+TuneSpec read_tune(hal::ConfigSection t, bool replays) {
+  TuneSpec tune;
+  auto ps = t.section("parameters");
+  const auto keys = ps.keys();
+  if (keys.empty()) ps.error("", "is required: KEY: [low, high] for each parameter to tune");
+  for (const auto& k : keys) {
+    const auto lh = ps.numbers(k, {});
+    if (lh.size() != 2 || !(lh[0] < lh[1]))
+      ps.error(k, "expected [low, high] with low < high");
+    else
+      tune.parameters.push_back({k, lh[0], lh[1]});
+  }
+  ps.finish();
+  tune.metric = t.choice("metric", tune.metric, tunable_metrics());
+  tune.percentile = t.number("percentile", tune.percentile, 1.0, 100.0);
+  tune.miss_penalty = t.number("miss_penalty", tune.miss_penalty, 0.0, 1e6);
+  tune.max_evaluations =
+      static_cast<int>(t.integer("max_evaluations", tune.max_evaluations, 2, 10000));
+  tune.algorithm = t.choice("algorithm", tune.algorithm, {"sbplx", "cobyla", "bobyqa", "crs2"});
+  if (!replays) {
+    for (double s : t.numbers("check_seeds", {})) {
+      if (s < 0 || s != std::floor(s) || s > 9.0e15)
+        t.error("check_seeds", "expected whole numbers >= 0, got " + number_text(s));
+      else
+        tune.check_seeds.push_back(static_cast<std::uint64_t>(s));
+    }
+  }
+  if (replays) {
+    if (t.has("check_seeds")) {
+      t.numbers("check_seeds", {});
+      t.error("check_seeds", "a tune over replays is checked on other recordings: check_replays");
+    }
+    tune.check_replays = t.texts("check_replays", {});
+    for (const auto& r : tune.check_replays) {
+      const fs::path p = fs::path(r).is_absolute() ? fs::path(r) : fs::path(t.directory()) / r;
+      std::error_code ec;
+      if (!fs::is_regular_file(p / "run.txt", ec))
+        t.error("check_replays", "no recording " + p.string() + " (no run.txt in it)");
+      tune.check_replay_files.push_back(p.lexically_normal().string());
+    }
+  } else if (t.has("check_replays")) {
+    t.error("check_replays", "a tune over scenarios is checked on other seeds: check_seeds");
+    t.texts("check_replays", {});
+  }
+  t.finish();
+  return tune;
+}
+
 }  // namespace
+
+std::string parameter_value_text(double v) {
+  return number_text(v);
+}
+
+const std::vector<std::string>& tunable_metrics() {
+  static const std::vector<std::string> m{"executed_corrected_max_mm", "executed_corrected_mean_mm",
+                                          "executed_initial_max_mm", "reconstructed_max_mm",
+                                          "orientation_mean_deg"};
+  return m;
+}
 
 std::string SweepRun::parameters_json() const {
   nlohmann::json j = nlohmann::json::object();
@@ -177,8 +236,9 @@ SweepSpec load_sweep_spec(const std::string& file) {
   }
 
   spec.fixed = read_assignments(root.section("fixed"));
-  const int kinds = int(root.has("grid")) + int(root.has("sets")) + int(root.has("random"));
-  if (kinds > 1) root.error("grid", "give one of grid, sets or random");
+  const int kinds = int(root.has("grid")) + int(root.has("sets")) + int(root.has("random")) +
+                    int(root.has("tune"));
+  if (kinds > 1) root.error("grid", "give one of grid, sets, random or tune");
   if (root.has("grid")) {
     spec.parameter_sets = read_grid(root.section("grid"));
   } else if (root.has("sets")) {
@@ -186,6 +246,9 @@ SweepSpec load_sweep_spec(const std::string& file) {
     if (spec.parameter_sets.empty()) root.error("sets", "is empty: expected a list of sets");
   } else if (root.has("random")) {
     spec.parameter_sets = read_random(root.section("random"));
+  } else if (root.has("tune")) {
+    spec.tune = read_tune(root.section("tune"), spec.replays);
+    spec.parameter_sets.emplace_back();
   }
   if (spec.parameter_sets.empty() && kinds == 0) spec.parameter_sets.emplace_back();
   root.finish();

@@ -11,11 +11,13 @@
 //     pipeline.fusion.alpha: [0, 0.5, 1]
 //   sets: [{pipeline.a: 1}, ...]     # ... or the listed sets ...
 //   random: {count: 20, seed: 7, ranges: {pipeline.fusion.alpha: [0, 1]}}  # ... or draws
+//   tune: {...}                      # ... or an optimiser's choice (TuneSpec, tracetwin tune)
 //
 // Parameter values are YAML scalars given to the run as `--set KEY=VALUE`.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -39,6 +41,32 @@ struct SweepRun {
   std::vector<std::string> overrides() const;
 };
 
+/// `tune:` of a spec (`tracetwin tune`): what an optimiser searches and what it minimises.
+///   tune:
+///     parameters: {pipeline.fusion.alpha: [0, 1], pipeline.fusion.radius_mm: [10, 30]}
+///     metric: executed_corrected_max_mm   # a headline column of the runs table
+///     percentile: 90                      # of the metric over the spec's runs
+///     miss_penalty: 1.0                   # times the share of runs that miss a bound (over
+///                                         # replays: that fail)
+///     max_evaluations: 20
+///     algorithm: sbplx                    # sbplx | cobyla | bobyqa | crs2
+///     check_seeds: [7, 8]                 # or check_replays: [...]: runs it did not see
+struct TuneSpec {
+  struct Parameter {
+    std::string key;
+    double low = 0.0, high = 1.0;
+  };
+  std::vector<Parameter> parameters;
+  std::string metric = "executed_corrected_max_mm";
+  double percentile = 90.0;
+  double miss_penalty = 1.0;
+  int max_evaluations = 20;
+  std::string algorithm = "sbplx";
+  std::vector<std::uint64_t> check_seeds;
+  std::vector<std::string> check_replays;       ///< as written
+  std::vector<std::string> check_replay_files;  ///< resolved
+};
+
 struct SweepSpec {
   std::string file;  ///< the spec file as given
   std::string name;
@@ -51,7 +79,14 @@ struct SweepSpec {
   std::vector<std::uint64_t> replay_seeds;
   ParameterSet fixed;
   std::vector<ParameterSet> parameter_sets;  ///< at least one (empty: the defaults)
+  std::optional<TuneSpec> tune;              ///< a tune spec: parameter_sets holds the defaults
 };
+
+/// A number as a parameter value: 6 significant digits (the text a run is given and keyed by).
+std::string parameter_value_text(double v);
+
+/// The headline metrics a tune may minimise (columns of the runs table).
+const std::vector<std::string>& tunable_metrics();
 
 /// Reads and checks a spec; throws hal::ConfigError naming the file, line and field of every
 /// problem (unknown key, empty grid, a scenario file that does not exist, ...).

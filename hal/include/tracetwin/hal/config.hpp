@@ -123,6 +123,11 @@ class ConfigSection {
   std::shared_ptr<Impl> impl_;
 };
 
+/// The leaves of a YAML overlay file (nested mappings, e.g. `pipeline: {fusion: {alpha: 0.2}}`)
+/// as `--set` assignments ("pipeline.fusion.alpha=0.2"), in file order. Throws ConfigError
+/// naming the file (and line) when it cannot be read, is not YAML or not a mapping.
+std::vector<std::string> overlay_assignments(const std::string& file);
+
 struct CameraIntrinsics;
 /// A depth camera's `width height fx fy cx cy min_depth_m max_depth_m` (cx, cy default to the
 /// image centre; max_depth_m must exceed min_depth_m), over the values in `k`.
