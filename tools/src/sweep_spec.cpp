@@ -1,5 +1,6 @@
 #include "sweep_spec.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -200,6 +201,24 @@ SweepSpec load_sweep_spec(const std::string& file) {
   if (spec.scenarios.empty())
     root.error(what, spec.replays ? "is empty: expected recording folders (run --record DIR)"
                                   : "is required: a list of scenario files");
+  // A folder of scenarios (a generated family) stands for every .yaml in it, in name order.
+  std::vector<std::string> listed;
+  for (const auto& s : spec.scenarios) {
+    const fs::path p = fs::path(s).is_absolute() ? fs::path(s) : fs::path(root.directory()) / s;
+    std::error_code ec;
+    if (spec.replays || !fs::is_directory(p, ec)) {
+      listed.push_back(s);
+      continue;
+    }
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(p, ec))
+      if (e.is_regular_file() && e.path().extension() == ".yaml")
+        names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    if (names.empty()) root.error(what, "the folder " + p.string() + " holds no .yaml scenario");
+    for (const auto& n : names) listed.push_back((fs::path(s) / n).string());
+  }
+  spec.scenarios = listed;
   for (const auto& s : spec.scenarios) {
     const fs::path p = fs::path(s).is_absolute() ? fs::path(s) : fs::path(root.directory()) / s;
     std::error_code ec;

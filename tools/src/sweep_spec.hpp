@@ -2,7 +2,7 @@
 // sets to run, expanded into one planned run per (scenario, seed, parameter set).
 //
 //   name: alpha                      # default: the file's stem
-//   scenarios: [../default.yaml]     # relative to the spec's folder
+//   scenarios: [../default.yaml]     # relative to the spec's folder; a folder: its *.yaml
 //   seeds: [1, 2, 3]                 # or seed_range: [1, 10] (both ends included)
 //   replays: [rec1, rec2]            # instead of scenarios and seeds: recordings (run
 //                                    # --record) rerun with each parameter set (run --replay)
