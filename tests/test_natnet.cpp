@@ -2,6 +2,9 @@
 // end over loopback, fed by the simulated tracker (REFERENCE.md §5).
 #include <gtest/gtest.h>
 
+#include <array>
+#include <chrono>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <thread>
@@ -424,7 +427,8 @@ TEST(NatNetServer, AReplyTooLargeToSendFailsThatRequestOnly) {
   l.server->on_command = [](const std::string& cmd) { return "echo: " + cmd + cmd; };
   UdpSocket raw("127.0.0.1", 0);
   const Endpoint server = endpoint("127.0.0.1", l.server->command_port());
-  raw.send_to(server, natnet::pack(natnet::kRequest, natnet::encode_string(std::string(40000, 'x'))));
+  raw.send_to(server,
+              natnet::pack(natnet::kRequest, natnet::encode_string(std::string(40000, 'x'))));
   EXPECT_NO_THROW(l.server->poll(0.5));
   EXPECT_EQ(l.server->rejected(), 1u);
   raw.send_to(server, natnet::pack(natnet::kRequest, natnet::encode_string("FrameRate")));
@@ -432,4 +436,251 @@ TEST(NatNetServer, AReplyTooLargeToSendFailsThatRequestOnly) {
   const auto d = raw.receive(1.0);
   ASSERT_TRUE(d);
   EXPECT_EQ(natnet::split(d->data(), d->size()).id, natnet::kResponse);
+}
+
+namespace {
+// An independent reading of what the server sends, byte by byte from the published layouts
+// (the SDK's NatNetTypes.h sSender_Server 3.0/4.x; the frame's section order of PacketClient.cpp
+// and NatNetClient.py; the 4.1 section byte sizes and precision timestamp), not through
+// natnet_protocol. Every read is bounds-checked; a short packet fails the test.
+class Bytes {
+ public:
+  explicit Bytes(const std::vector<std::uint8_t>& b) : b_(b) {}
+  template <class T>
+  T get() {
+    T v{};
+    if (at_ + sizeof(T) > b_.size()) {
+      ADD_FAILURE() << "read past the packet's " << b_.size() << " bytes at " << at_;
+      return v;
+    }
+    std::memcpy(&v, b_.data() + at_, sizeof(T));
+    at_ += sizeof(T);
+    return v;
+  }
+  std::string cstr() {
+    std::string s;
+    while (at_ < b_.size() && b_[at_] != 0) s.push_back(static_cast<char>(b_[at_++]));
+    EXPECT_LT(at_, b_.size()) << "a string without its NUL";
+    ++at_;
+    return s;
+  }
+  void skip(std::size_t n) { at_ += n; }
+  std::size_t at() const { return at_; }
+  std::size_t size() const { return b_.size(); }
+
+ private:
+  const std::vector<std::uint8_t>& b_;
+  std::size_t at_ = 0;
+};
+
+std::vector<std::uint8_t> raw_packet(std::uint16_t id, const std::vector<std::uint8_t>& payload) {
+  std::vector<std::uint8_t> p(4 + payload.size());
+  const auto n = static_cast<std::uint16_t>(payload.size());
+  std::memcpy(p.data(), &id, 2);
+  std::memcpy(p.data() + 2, &n, 2);
+  std::copy(payload.begin(), payload.end(), p.begin() + 4);
+  return p;
+}
+
+// A datagram from `sock`: its message id, its payload (its stated length checked against the
+// datagram) and where it came from.
+struct Received {
+  std::uint16_t id = 0;
+  std::vector<std::uint8_t> payload;
+  int from_port = 0;
+};
+Received receive_message(UdpSocket& sock) {
+  Received r;
+  Endpoint from;
+  const auto d = sock.receive(2.0, &from);
+  if (!d) {
+    ADD_FAILURE() << "no datagram within 2 s";
+    return r;
+  }
+  EXPECT_GE(d->size(), 4u);
+  std::uint16_t n = 0;
+  std::memcpy(&r.id, d->data(), 2);
+  std::memcpy(&n, d->data() + 2, 2);
+  EXPECT_EQ(d->size(), 4u + n) << "nBytes disagrees with the datagram";
+  r.payload.assign(d->begin() + 4, d->end());
+  r.from_port = from.port;
+  return r;
+}
+
+// Checks one section header of a frame (4.1: the byte size that follows its count).
+std::int32_t section(Bytes& b, bool sized, std::int32_t item_bytes) {
+  const auto count = b.get<std::int32_t>();
+  if (sized) {
+    const auto bytes = b.get<std::int32_t>();
+    if (item_bytes >= 0) {
+      EXPECT_EQ(bytes, count * item_bytes);
+    }
+  }
+  return count;
+}
+
+void check_conformance(const natnet::Version& v, bool multicast) {
+  SCOPED_TRACE("NatNet " + v.str() + (multicast ? " multicast" : " unicast"));
+  const bool v41 = v.major > 4 || (v.major == 4 && v.minor >= 1);
+  sim::WorldConfig c;
+  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
+  auto world = std::make_shared<sim::World>(c);
+  sim::TrackerSettings ts;
+  ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
+  sim::SimTracker tracker(world, ts);
+  NatNetServerSettings ss;
+  ss.command_port = free_udp_port();
+  ss.data_port = free_udp_port();
+  ss.multicast = multicast;
+  ss.version = v;
+  auto model = model_def(tracker.body_names());
+  for (auto& rb : model.rigid_bodies)
+    for (const auto& p : tracker.marker_layout(rb.name)) {
+      natnet::RigidBodyMarkerDesc m;
+      m.offset = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+      m.name = rb.name + "_m";
+      rb.markers.push_back(m);
+    }
+  NatNetServer server(ss, model);
+  UdpSocket client("127.0.0.1", 0);
+  std::unique_ptr<UdpSocket> group;
+  if (multicast) {
+    group = std::make_unique<UdpSocket>("0.0.0.0", ss.data_port, true);
+    group->join_multicast(natnet::kMulticastGroup, "127.0.0.1");
+  }
+  const Endpoint to = endpoint("127.0.0.1", ss.command_port);
+
+  // CONNECT: "Ping", padding to 270 bytes, the version asked for at bytes 265..268.
+  std::vector<std::uint8_t> ping(270, 0);
+  std::memcpy(ping.data(), "Ping", 4);
+  ping[265] = v.major;
+  ping[266] = v.minor;
+  client.send_to(to, raw_packet(natnet::kConnect, ping));
+  server.poll(1.0);
+  const Received info = receive_message(client);
+  EXPECT_EQ(info.id, 1);
+  EXPECT_EQ(info.from_port, ss.command_port);
+  ASSERT_EQ(info.payload.size(), 256u + 4 + 4 + 8 + 2 + 1 + 4);
+  Bytes si(info.payload);
+  EXPECT_EQ(si.cstr(), "tracetwin NatNet emulator");
+  si.skip(256 - si.at() + 4);  // the rest of szName, then the app version
+  EXPECT_EQ(si.get<std::uint8_t>(), v.major);
+  EXPECT_EQ(si.get<std::uint8_t>(), v.minor);
+  si.skip(2);
+  EXPECT_EQ(si.get<std::uint64_t>(), 1000000000ull);  // ticks per second
+  EXPECT_EQ(si.get<std::uint16_t>(), ss.data_port);
+  EXPECT_EQ(si.get<std::uint8_t>(), multicast ? 1 : 0);
+  const std::array<std::uint8_t, 4> want_group =
+      multicast ? std::array<std::uint8_t, 4>{239, 255, 42, 99} : std::array<std::uint8_t, 4>{};
+  for (auto g : want_group) EXPECT_EQ(si.get<std::uint8_t>(), g);
+
+  // MODELDEF: each rigid body with its markers (offsets, active labels, names from 4.0).
+  client.send_to(to, raw_packet(natnet::kRequestModelDef, {}));
+  server.poll(1.0);
+  const Received md = receive_message(client);
+  EXPECT_EQ(md.id, 5);
+  Bytes m(md.payload);
+  ASSERT_EQ(m.get<std::int32_t>(), 2);
+  for (const std::string name : {"pen", "sympen"}) {
+    EXPECT_EQ(m.get<std::int32_t>(), 1);  // a rigid body description
+    std::size_t start = 0;
+    std::int32_t bytes = -1;
+    if (v41) {
+      bytes = m.get<std::int32_t>();
+      start = m.at();
+    }
+    EXPECT_EQ(m.cstr(), name);
+    m.get<std::int32_t>();                 // id
+    EXPECT_EQ(m.get<std::int32_t>(), -1);  // parent
+    m.skip(12);                            // offset
+    const auto n = m.get<std::int32_t>();
+    EXPECT_EQ(static_cast<std::size_t>(n), tracker.marker_layout(name).size());
+    const auto layout = tracker.marker_layout(name);
+    for (std::int32_t k = 0; k < n; ++k) {
+      EXPECT_FLOAT_EQ(m.get<float>(), static_cast<float>(layout[k].x()));
+      EXPECT_FLOAT_EQ(m.get<float>(), static_cast<float>(layout[k].y()));
+      EXPECT_FLOAT_EQ(m.get<float>(), static_cast<float>(layout[k].z()));
+    }
+    for (std::int32_t k = 0; k < n; ++k) EXPECT_EQ(m.get<std::int32_t>(), 0);  // passive
+    if (v.major >= 4) {
+      for (std::int32_t k = 0; k < n; ++k) EXPECT_EQ(m.cstr(), name + "_m");
+    }
+    if (v41) {
+      EXPECT_EQ(m.at() - start, static_cast<std::size_t>(bytes));
+    }
+  }
+  EXPECT_EQ(m.at(), m.size());
+
+  // Clock sync: the stamp echoed, then the server's clock.
+  std::vector<std::uint8_t> stamp(8);
+  const std::uint64_t token = 0x1122334455667788ull;
+  std::memcpy(stamp.data(), &token, 8);
+  client.send_to(to, raw_packet(natnet::kEchoRequest, stamp));
+  server.poll(1.0);
+  const Received echo = receive_message(client);
+  EXPECT_EQ(echo.id, 13);
+  ASSERT_EQ(echo.payload.size(), 16u);
+  Bytes e(echo.payload);
+  EXPECT_EQ(e.get<std::uint64_t>(), token);
+  EXPECT_GT(e.get<std::uint64_t>(), 0u);
+
+  // FrameRate: a float32, as the SDK's sample reads it.
+  std::vector<std::uint8_t> cmd{'F', 'r', 'a', 'm', 'e', 'R', 'a', 't', 'e', 0};
+  client.send_to(to, raw_packet(natnet::kRequest, cmd));
+  server.poll(1.0);
+  const Received rate = receive_message(client);
+  EXPECT_EQ(rate.id, 3);
+  ASSERT_EQ(rate.payload.size(), 4u);
+  EXPECT_FLOAT_EQ(Bytes(rate.payload).get<float>(), 120.0f);
+
+  // Two frames: every section in order, the clock stamps advancing, nothing after the end.
+  std::uint64_t last_transmit = 0;
+  for (int k = 0; k < 2; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    server.publish(to_natnet(tracker.next_frame()));
+    const Received fr = receive_message(multicast ? *group : client);
+    EXPECT_EQ(fr.id, 7);
+    if (!multicast) {
+      EXPECT_EQ(fr.from_port, ss.data_port);
+    }
+    Bytes f(fr.payload);
+    f.get<std::int32_t>();              // frame number
+    EXPECT_EQ(section(f, v41, -1), 0);  // marker sets
+    EXPECT_EQ(section(f, v41, 12), 0);  // legacy markers
+    const auto bodies = section(f, v41, 38);
+    EXPECT_EQ(bodies, 2);
+    for (std::int32_t b = 0; b < bodies; ++b) {
+      EXPECT_EQ(f.get<std::int32_t>(), b + 1);
+      f.skip(4 * 3 + 4 * 4 + 4);  // position, orientation, mean marker error
+      f.get<std::int16_t>();      // params
+    }
+    EXPECT_EQ(section(f, v41, -1), 0);  // skeletons
+    if (v41) {
+      EXPECT_EQ(section(f, true, -1), 0);  // assets (4.1)
+    }
+    const auto labeled = section(f, v41, 26);
+    f.skip(static_cast<std::size_t>(labeled) * 26);
+    EXPECT_EQ(section(f, v41, -1), 0);  // force plates
+    EXPECT_EQ(section(f, v41, -1), 0);  // devices
+    f.get<std::uint32_t>();             // timecode
+    f.get<std::uint32_t>();             // timecode subframe
+    f.get<double>();                    // timestamp
+    const auto mid = f.get<std::uint64_t>(), received = f.get<std::uint64_t>(),
+               transmit = f.get<std::uint64_t>();
+    EXPECT_GT(mid, 0u);
+    EXPECT_LE(mid, received);
+    EXPECT_LE(received, transmit);
+    EXPECT_GT(transmit, last_transmit);
+    last_transmit = transmit;
+    if (v41) f.skip(8);                   // precision timestamp: seconds, fraction (4.1 and later)
+    f.get<std::int16_t>();                // params
+    EXPECT_EQ(f.get<std::int32_t>(), 0);  // end of data
+    EXPECT_EQ(f.at(), f.size()) << "bytes after the frame's end";
+  }
+}
+}  // namespace
+
+TEST(NatNetServer, ConformsToThePublishedLayouts) {
+  for (const auto& v : {kV30, kV40, kV41})
+    for (bool multicast : {false, true}) check_conformance(v, multicast);
 }

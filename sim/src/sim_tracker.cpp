@@ -250,6 +250,12 @@ std::vector<std::string> SimTracker::body_names() const {
   return n;
 }
 
+std::vector<Eigen::Vector3d> SimTracker::marker_layout(const std::string& body) const {
+  for (const auto& b : bodies_)
+    if (b.config.name == body) return b.model;
+  throw std::invalid_argument("tracker: no tracked body '" + body + "'");
+}
+
 MarkerView SimTracker::view(int ci, int g) const {
   MarkerView out;
   const mjModel* m = world_->model();

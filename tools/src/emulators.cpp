@@ -273,7 +273,21 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
     const auto dot = o.natnet_version.find('.');
     ns.version = {static_cast<std::uint8_t>(std::stoi(o.natnet_version.substr(0, dot))),
                   static_cast<std::uint8_t>(std::stoi(o.natnet_version.substr(dot + 1))), 0, 0};
-    natnet = std::make_unique<drivers::NatNetServer>(ns, drivers::model_def(tracker.body_names()));
+    ns.frame_rate_hz = tracker.rate_hz();
+    // Each rigid body described with its markers, as Motive lists an asset's (offsets in the
+    // body frame, passive markers: active label 0).
+    auto model = drivers::model_def(tracker.body_names());
+    for (auto& rb : model.rigid_bodies) {
+      int k = 0;
+      for (const auto& p : tracker.marker_layout(rb.name)) {
+        drivers::natnet::RigidBodyMarkerDesc m;
+        m.offset = {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                    static_cast<float>(o.left_handed ? -p.z() : p.z())};
+        m.name = rb.name + "_" + std::to_string(++k);
+        rb.markers.push_back(m);
+      }
+    }
+    natnet = std::make_unique<drivers::NatNetServer>(ns, std::move(model));
     natnet->on_command = [&](const std::string& cmd) -> std::string {
       if (cmd == "StartRecording") {
         if (!recording && pivot_next)

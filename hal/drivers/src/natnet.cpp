@@ -1,6 +1,8 @@
 #include "tracetwin/drivers/natnet.hpp"
 
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <sstream>
 
 namespace tracetwin::drivers {
@@ -337,6 +339,14 @@ NatNetServer::NatNetServer(const NatNetServerSettings& settings, natnet::ModelDe
   }
 }
 
+// The high-resolution clock the frames' stamps and the clock sync use: nanoseconds since the
+// server started (frequency 1e9 in SERVERINFO).
+std::uint64_t NatNetServer::ticks() const {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::steady_clock::now() - started_)
+                                        .count());
+}
+
 int NatNetServer::data_port() const {
   return data_ ? data_->local_port() : settings_.data_port;
 }
@@ -366,12 +376,40 @@ void NatNetServer::poll(double timeout_s) {
     };
     switch (m.id) {
       case natnet::kConnect: {
+        if (!settings_.multicast && !clients_.count(from) &&
+            clients_.size() >= settings_.max_clients) {
+          reply(natnet::kMessageString,
+                natnet::encode_string("this server takes at most " +
+                                      std::to_string(settings_.max_clients) +
+                                      " unicast clients; try again when one has left"));
+          ++rejected_;
+          break;
+        }
         natnet::ServerInfo info;
         info.application = settings_.application;
         info.app_version = {3, 1, 0, 0};
         info.natnet = settings_.version;
+        info.clock_frequency = 1000000000ull;
+        info.data_port = static_cast<std::uint16_t>(data_port());
+        info.multicast = settings_.multicast;
+        if (settings_.multicast) {
+          unsigned a = 0, b = 0, c = 0, d = 0;
+          if (std::sscanf(settings_.multicast_group.c_str(), "%u.%u.%u.%u", &a, &b, &c, &d) == 4)
+            info.multicast_group = {static_cast<std::uint8_t>(a), static_cast<std::uint8_t>(b),
+                                    static_cast<std::uint8_t>(c), static_cast<std::uint8_t>(d)};
+        }
         reply(natnet::kServerInfo, natnet::encode_server_info(info));
         if (!settings_.multicast) clients_[from] = wall_now();
+        break;
+      }
+      case natnet::kEchoRequest: {
+        if (m.payload.size() < 8) {
+          reply(natnet::kUnrecognizedRequest, {});
+          break;
+        }
+        std::uint64_t stamp = 0;
+        std::memcpy(&stamp, m.payload.data(), 8);
+        reply(natnet::kEchoResponse, natnet::encode_echo_response(stamp, ticks()));
         break;
       }
       case natnet::kRequestModelDef:
@@ -388,7 +426,12 @@ void NatNetServer::poll(double timeout_s) {
         break;
       case natnet::kRequest: {
         const std::string cmd = natnet::decode_string(m.payload);
-        if (on_command) {
+        if (cmd == "FrameRate") {  // the SDK's sample reads the reply as one float32
+          const float rate = static_cast<float>(settings_.frame_rate_hz);
+          std::vector<std::uint8_t> p(4);
+          std::memcpy(p.data(), &rate, 4);
+          reply(natnet::kResponse, p);
+        } else if (on_command) {
           reply(natnet::kResponse, natnet::encode_string(on_command(cmd)));
         } else {
           reply(natnet::kUnrecognizedRequest, {});
@@ -405,6 +448,11 @@ void NatNetServer::publish(natnet::FrameOfData frame) {
   const double now_s = wall_now();
   if (settings_.left_handed)
     for (auto& b : frame.rigid_bodies) mirror_z(b);
+  // The twin computes a frame when it publishes it: exposure, arrival and transmission at once.
+  const std::uint64_t now_ticks = ticks();
+  if (frame.stamp_mid_exposure == 0) frame.stamp_mid_exposure = now_ticks;
+  if (frame.stamp_data_received == 0) frame.stamp_data_received = now_ticks;
+  if (frame.stamp_transmit == 0) frame.stamp_transmit = now_ticks;
   latest_ = frame;
   const auto bytes =
       natnet::pack(natnet::kFrameOfData, natnet::encode_frame(frame, settings_.version));

@@ -195,6 +195,20 @@ std::vector<std::uint8_t> encode_server_info(const ServerInfo& info) {
   const std::uint8_t nv[4] = {info.natnet.major, info.natnet.minor, info.natnet.build,
                               info.natnet.revision};
   w.bytes(nv, 4);
+  if (info.natnet.major >= 3) {
+    w.put<std::uint64_t>(info.clock_frequency);
+    w.put<std::uint16_t>(info.data_port);
+    w.put<std::uint8_t>(info.multicast ? 1 : 0);
+    w.bytes(info.multicast_group.data(), 4);
+  }
+  return std::move(w.data());
+}
+
+std::vector<std::uint8_t> encode_echo_response(std::uint64_t request_stamp,
+                                               std::uint64_t server_ticks) {
+  Writer w;
+  w.put<std::uint64_t>(request_stamp);
+  w.put<std::uint64_t>(server_ticks);
   return std::move(w.data());
 }
 
@@ -208,6 +222,12 @@ ServerInfo decode_server_info(const std::vector<std::uint8_t>& p) {
   s.application.assign(name, strnlen(name, 256));
   std::memcpy(s.app_version.data(), p.data() + 256, 4);
   s.natnet = {p[260], p[261], p[262], p[263]};
+  if (p.size() >= 279) {  // sSender_Server's connection part (NatNet 3.0+)
+    std::memcpy(&s.clock_frequency, p.data() + 264, 8);
+    std::memcpy(&s.data_port, p.data() + 272, 2);
+    s.multicast = p[274] != 0;
+    std::memcpy(s.multicast_group.data(), p.data() + 275, 4);
+  }
   return s;
 }
 

@@ -72,6 +72,9 @@ class SimTracker final : public hal::Tracker {
   ~SimTracker() override;
 
   std::vector<std::string> body_names() const override;
+  /// The body's markers in its frame, as its rigid-body model (the tracker's calibration of the
+  /// body) holds them; throws std::invalid_argument for a body it does not track.
+  std::vector<Eigen::Vector3d> marker_layout(const std::string& body) const;
   double rate_hz() const override { return settings_.rate_hz; }
   hal::TrackerFrame next_frame() override;
 

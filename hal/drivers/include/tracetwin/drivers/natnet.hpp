@@ -3,6 +3,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -132,11 +133,16 @@ struct NatNetServerSettings {
   std::string application = "tracetwin NatNet emulator";
   bool left_handed = false;       ///< send a left-handed stream (the old Tracking Tools)
   double client_timeout_s = 5.0;  ///< a unicast client silent this long (wall clock) is dropped
+  double frame_rate_hz = 120.0;   ///< the answer to the `FrameRate` command
+  /// At most this many unicast clients; a CONNECT beyond them gets a MESSAGESTRING saying so.
+  std::size_t max_clients = 64;
 };
 
-/// The server end: answers CONNECT, REQUEST_MODELDEF, REQUEST_FRAMEOFDATA, KEEPALIVE and
-/// command REQUESTs on the command port, and sends each published frame to every unicast
-/// client (and the multicast group when enabled).
+/// The server end: answers CONNECT (with its high-resolution clock: nanoseconds since it
+/// started), REQUEST_MODELDEF, REQUEST_FRAMEOFDATA, KEEPALIVE, ECHOREQUEST (clock sync) and
+/// command REQUESTs on the command port (`FrameRate` as the SDK reads it: a float32), and sends
+/// each published frame to every unicast client from the data port (and the multicast group
+/// when enabled), its clock stamps set where the publisher left them 0.
 class NatNetServer {
  public:
   NatNetServer(const NatNetServerSettings& settings, natnet::ModelDef model);
@@ -158,6 +164,8 @@ class NatNetServer {
   std::map<Endpoint, double> clients_;  // unicast client → last heard (wall clock)
   natnet::FrameOfData latest_;
   std::uint64_t rejected_ = 0;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::uint64_t ticks() const;
 };
 
 }  // namespace tracetwin::drivers

@@ -24,6 +24,10 @@ enum MessageId : std::uint16_t {
   kMessageString = 8,
   kDisconnect = 9,
   kKeepAlive = 10,
+  kDisconnectByTimeout = 11,
+  kEchoRequest = 12,   ///< clock sync: a client's uint64 stamp ...
+  kEchoResponse = 13,  ///< ... echoed, then the server's high-resolution clock (uint64)
+  kDiscovery = 14,
   kUnrecognizedRequest = 100,
 };
 
@@ -48,10 +52,17 @@ class DecodeError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// SERVERINFO: sSender (name, app version, NatNet version) and, from NatNet 3.0 on, the
+/// connection part of sSender_Server (the SDK's NatNetTypes.h 3.0 and 4.x): the server's
+/// high-resolution clock frequency, its data port, multicast or not, the multicast group.
 struct ServerInfo {
   std::string application;  ///< char[256]
   std::array<std::uint8_t, 4> app_version{};
   Version natnet;
+  std::uint64_t clock_frequency = 0;  ///< ticks per second of the frames' uint64 stamps
+  std::uint16_t data_port = 0;
+  bool multicast = false;
+  std::array<std::uint8_t, 4> multicast_group{};
 };
 
 /// One rigid body of a frame (NatNet ≥ 3: 38 bytes).
@@ -131,6 +142,9 @@ std::vector<std::uint8_t> encode_server_info(const ServerInfo& info);
 ServerInfo decode_server_info(const std::vector<std::uint8_t>& payload);
 /// A zero-terminated string payload (REQUEST, RESPONSE, MESSAGESTRING).
 std::vector<std::uint8_t> encode_string(const std::string& s);
+/// ECHORESPONSE: the request's stamp, then the server's clock (NatNet 3.0+ clock sync).
+std::vector<std::uint8_t> encode_echo_response(std::uint64_t request_stamp,
+                                               std::uint64_t server_ticks);
 std::string decode_string(const std::vector<std::uint8_t>& payload);
 
 std::vector<std::uint8_t> encode_model_def(const ModelDef& m, const Version& v);
