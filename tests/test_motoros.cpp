@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "emulators.hpp"
@@ -265,4 +265,97 @@ TEST(MotoRosDriver, ADroppedConnectionMidTrajectoryIsAClearErrorAndTheRobotStops
   EXPECT_LT(s_joint, q0[0] + 0.3 * 0.5) << "the robot went on after the drop";
   EXPECT_GT(s_joint, q0[0]);
   EXPECT_TRUE(c.robot->motion_done());
+}
+
+namespace {
+// A joint move of `seconds` on joint S by `rad`, 40 ms between points.
+hal::JointTrajectory short_move(const Eigen::VectorXd& q0, double rad, double seconds) {
+  hal::JointTrajectory t;
+  const int n = static_cast<int>(seconds / 0.04);
+  for (int k = 0; k <= n; ++k) {
+    Eigen::VectorXd q = q0;
+    q[0] += rad * k / n;
+    t.push_back({0.04 * k, q});
+  }
+  return t;
+}
+// True when the emulator closes `s` within `seconds` (it reads the end of the stream).
+bool closed_within(TcpStream& s, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    if (s.readable(0.05) && !s.receive_some()) return true;
+  }
+  return false;
+}
+}  // namespace
+
+TEST(MotoRosEmulator, ASecondMotionClientIsRefusedWhileOneDrives) {
+  // As MotoROS (MAX_MOTION_CONNECTIONS 1): the newcomer is closed, the running client drives on.
+  Controller c;
+  MotoRosRobot r(c.client());
+  r.connect();
+  const Eigen::VectorXd q0 = r.joint_state().position_rad;
+  r.start(short_move(q0, 0.1, 1.0));
+  auto second = TcpStream::connect("127.0.0.1", c.emulator->motion_port(), 1.0);
+  EXPECT_TRUE(closed_within(second, 2.0)) << "the second motion client was kept";
+  r.wait_motion_done();
+  EXPECT_NEAR(r.joint_state().position_rad[0], q0[0] + 0.1, 2e-3);
+  c.halt();
+  EXPECT_EQ(c.emulator->drops, 0u);
+  EXPECT_GE(c.emulator->connections_refused, 1u);
+}
+
+TEST(MotoRosEmulator, AHundredConnectionsAtOnceLeaveItServing) {
+  // 100 clients on each port: four state clients are kept and one motion client, the rest
+  // closed at once (no descriptor held); once they leave, a driver connects and moves.
+  Controller c;
+  std::vector<TcpStream> storm;
+  for (int k = 0; k < 100; ++k) {
+    storm.push_back(TcpStream::connect("127.0.0.1", c.emulator->state_port(), 2.0));
+    storm.push_back(TcpStream::connect("127.0.0.1", c.emulator->motion_port(), 2.0));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_LE(c.emulator->state_clients(), 4u);
+  EXPECT_GE(c.emulator->connections_refused, 195u);
+  storm.clear();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  MotoRosRobot r(c.client());
+  r.connect();
+  const Eigen::VectorXd q0 = r.joint_state().position_rad;
+  r.start(short_move(q0, -0.05, 0.5));
+  r.wait_motion_done();
+  EXPECT_NEAR(r.joint_state().position_rad[0], q0[0] - 0.05, 2e-3);
+}
+
+TEST(MotoRosEmulator, AStateClientThatNeverReadsDoesNotSlowTheOthers) {
+  // One client never reads; small socket buffers fill within seconds. The one that reads gets
+  // every 20 ms state throughout (a waiting send once held every client 0.25 s per tick), and
+  // the silent one is dropped once 8 kB of state wait for it.
+  tools::MotoRosEmulatorSettings s;
+  s.state_send_buffer_bytes = 4096;
+  s.max_state_backlog_bytes = 8 * 1024;
+  Controller c(s);
+  auto silent = TcpStream::connect("127.0.0.1", c.emulator->state_port(), 1.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  auto reader = TcpStream::connect("127.0.0.1", c.emulator->state_port(), 1.0);
+  std::vector<std::uint8_t> inbox;
+  std::vector<double> times;
+  const double t_end = c.world->time() + 40.0;  // simulated
+  while (c.world->time() < t_end) {
+    if (!reader.readable(0.5)) break;
+    const auto got = reader.receive_some();
+    if (!got) break;
+    inbox.insert(inbox.end(), got->begin(), got->end());
+    while (auto m = simple_message::take_message(inbox))
+      if (m->header.msg_type == simple_message::kJointFeedback)
+        times.push_back(simple_message::decode_feedback(*m).time);
+  }
+  c.halt();
+  ASSERT_GT(times.size(), 100u);
+  double gap = 0.0;
+  for (std::size_t k = 1; k < times.size(); ++k) gap = std::max(gap, times[k] - times[k - 1]);
+  EXPECT_LE(gap, 0.05) << "the reading client waited " << gap << " s (simulated) for its state";
+  EXPECT_GE(times.back() - times.front(), 30.0);
+  EXPECT_EQ(c.emulator->state_clients_dropped, 1u);
+  EXPECT_EQ(c.emulator->state_clients(), 1u);
 }

@@ -16,8 +16,8 @@
 namespace tracetwin::tools {
 
 namespace {
-// A client whose socket buffer stays full this long reads nothing and is dropped, so that one
-// stalled client cannot stop the emulator answering the others (s).
+// A motion client whose socket buffer stays full this long reads nothing and is dropped, so
+// that it cannot hold the controller (s); the next client may then connect.
 constexpr double kClientSendDeadline = 0.25;
 }  // namespace
 
@@ -192,21 +192,54 @@ void MotoRosEmulator::send_state() {
   }
   const auto a = sm::frame(sm::encode(s)), b = sm::frame(sm::encode(f));
   for (auto it = state_clients_.begin(); it != state_clients_.end();) {
-    try {
-      it->send_all(a, kClientSendDeadline);
-      it->send_all(b, kClientSendDeadline);
+    auto& q = it->backlog;
+    bool keep = q.size() + a.size() + b.size() <= settings_.max_state_backlog_bytes;
+    if (keep) {
+      q.insert(q.end(), a.begin(), a.end());
+      q.insert(q.end(), b.begin(), b.end());
+      try {
+        const std::size_t n = it->stream.send_some(q.data(), q.size());
+        q.erase(q.begin(), q.begin() + static_cast<std::ptrdiff_t>(n));
+      } catch (const drivers::NetError&) {  // the client has gone
+        keep = false;
+      }
+    }
+    if (keep) {
       ++it;
-    } catch (const drivers::NetError&) {  // closed, or reads nothing: it would stall the rest
+    } else {
       it = state_clients_.erase(it);
+      ++state_clients_dropped;
     }
   }
 }
 
 void MotoRosEmulator::step() {
-  while (auto c = state_listener_.accept(0.0)) state_clients_.push_back(std::move(*c));
-  if (auto c = motion_listener_.accept(0.0)) {
-    if (motion_) drop_motion("replaced by a new client");
-    motion_ = std::move(*c);
+  // Every connection waiting is taken, and one beyond the limits closed at once (as MotoROS
+  // does): none of them holds a descriptor. Running out of descriptors refuses only the
+  // connections that come meanwhile.
+  try {
+    while (auto c = state_listener_.accept(0.0)) {
+      if (state_clients_.size() >= settings_.max_state_clients) {
+        ++connections_refused;
+        continue;  // closed as it goes out of scope
+      }
+      if (settings_.state_send_buffer_bytes > 0)
+        c->set_send_buffer(settings_.state_send_buffer_bytes);
+      state_clients_.push_back({std::move(*c), {}});
+    }
+  } catch (const drivers::NetError&) {
+    ++connections_refused;
+  }
+  try {
+    while (auto c = motion_listener_.accept(0.0)) {
+      if (motion_) {
+        ++connections_refused;  // "Motion server already connected... not accepting"
+        continue;
+      }
+      motion_ = std::move(*c);
+    }
+  } catch (const drivers::NetError&) {
+    ++connections_refused;
   }
   if (motion_) {
     std::optional<std::vector<std::uint8_t>> got;

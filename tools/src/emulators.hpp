@@ -26,6 +26,15 @@ struct MotoRosEmulatorSettings {
   double state_period_s = 0.02;  ///< ROBOT_STATUS + JOINT_FEEDBACK period (simulated time)
   /// Test hook: close the motion connection after this many accepted points (-1: never).
   int drop_after_points = -1;
+  /// MotoROS's own limits (MAX_STATE_CONNECTIONS 4, MAX_MOTION_CONNECTIONS 1 in its
+  /// ParameterExtraction/Controller.h): a connection beyond them is closed at once, and a
+  /// second motion client while one is connected is not accepted.
+  std::size_t max_state_clients = 4;
+  /// A state client whose unsent state exceeds this reads nothing and is dropped; sends never
+  /// wait, so it cannot slow the others (about 6 s of state at 50 Hz).
+  std::size_t max_state_backlog_bytes = 64 * 1024;
+  /// SO_SNDBUF of each state connection (0: the system's).
+  int state_send_buffer_bytes = 0;
 };
 
 /// A Motoman controller running MotoROS, enforcing its rules on the simulated robot: motion
@@ -44,6 +53,10 @@ class MotoRosEmulator {
   int state_port() const { return state_listener_.local_port(); }
 
   std::uint64_t busy_replies = 0, points_accepted = 0, refusals = 0, drops = 0;
+  std::uint64_t connections_refused = 0;    ///< closed at once: beyond the limits above
+  std::uint64_t state_clients_dropped = 0;  ///< that read nothing, or closed
+  std::size_t state_clients() const { return state_clients_.size(); }
+  bool motion_client() const { return motion_.has_value(); }
   std::int32_t last_refusal_subcode = 0;
   std::string last_drop;  ///< why the motion connection last went
 
@@ -59,7 +72,11 @@ class MotoRosEmulator {
   MotoRosEmulatorSettings settings_;
   drivers::TcpListener motion_listener_, state_listener_;
   std::optional<drivers::TcpStream> motion_;
-  std::vector<drivers::TcpStream> state_clients_;
+  struct StateClient {
+    drivers::TcpStream stream;
+    std::vector<std::uint8_t> backlog;  // state not yet taken by the socket
+  };
+  std::vector<StateClient> state_clients_;
   std::vector<std::uint8_t> inbox_;
   bool traj_mode_ = false;
   int expected_sequence_ = 0;

@@ -221,6 +221,21 @@ std::vector<std::uint8_t> TcpStream::receive_exact(std::size_t n, double timeout
   return b;
 }
 
+std::size_t TcpStream::send_some(const std::uint8_t* data, std::size_t n) {
+  if (fd_ < 0) throw NetError("tcp send: the connection is closed");
+  for (;;) {
+    const ssize_t k = ::send(fd_, data, n, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (k >= 0) return static_cast<std::size_t>(k);
+    if (errno == EINTR) continue;
+    if (errno == EAGAIN) return 0;
+    fail("tcp send");
+  }
+}
+
+void TcpStream::set_send_buffer(int bytes) {
+  if (fd_ >= 0) ::setsockopt(fd_, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+}
+
 std::optional<std::vector<std::uint8_t>> TcpStream::receive_some() {
   std::vector<std::uint8_t> b;
   if (fd_ < 0) return std::nullopt;
@@ -249,7 +264,8 @@ TcpListener::TcpListener(const std::string& host, int port) {
   const int one = 1;
   ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   const sockaddr_in a = to_sockaddr(endpoint(host, port));
-  if (::bind(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0 || ::listen(fd_, 4) != 0) {
+  if (::bind(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0 ||
+      ::listen(fd_, SOMAXCONN) != 0) {
     const std::string msg = "tcp listen " + host + ":" + std::to_string(port);
     ::close(fd_);
     fd_ = -1;

@@ -67,6 +67,11 @@ class TcpStream {
   std::vector<std::uint8_t> receive_exact(std::size_t n, double timeout_s);
   /// Reads whatever is available now (non-blocking); empty optional when the peer closed.
   std::optional<std::vector<std::uint8_t>> receive_some();
+  /// Sends what the socket takes now (never waits); returns how many bytes that was. Throws
+  /// NetError when the peer has gone.
+  std::size_t send_some(const std::uint8_t* data, std::size_t n);
+  /// The kernel's send buffer for this connection (SO_SNDBUF), in bytes.
+  void set_send_buffer(int bytes);
   /// True when data (or a close) is waiting.
   bool readable(double timeout_s) const;
   int fd() const { return fd_; }
