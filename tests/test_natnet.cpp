@@ -438,6 +438,46 @@ TEST(NatNetServer, AReplyTooLargeToSendFailsThatRequestOnly) {
   EXPECT_EQ(natnet::split(d->data(), d->size()).id, natnet::kResponse);
 }
 
+TEST(NatNetServer, UnicastClientsBeyondItsLimitAreToldSo) {
+  sim::WorldConfig c;
+  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
+  auto world = std::make_shared<sim::World>(c);
+  sim::TrackerSettings ts;
+  ts.bodies = {{"pen", "pen", "pen_m"}};
+  sim::SimTracker tracker(world, ts);
+  NatNetServerSettings ss;
+  ss.command_port = free_udp_port();
+  ss.data_port = 0;
+  ss.max_clients = 2;
+  NatNetServer server(ss, model_def(tracker.body_names()));
+  std::vector<std::unique_ptr<UdpSocket>> clients;
+  std::vector<std::uint16_t> answers;
+  for (int k = 0; k < 3; ++k) {
+    clients.push_back(std::make_unique<UdpSocket>("127.0.0.1", 0));
+    clients.back()->send_to(endpoint("127.0.0.1", ss.command_port),
+                            natnet::pack(natnet::kConnect, natnet::encode_connect({4, 1, 0, 0})));
+    server.poll(1.0);
+    const auto d = clients.back()->receive(1.0);
+    ASSERT_TRUE(d);
+    const auto m = natnet::split(d->data(), d->size());
+    answers.push_back(m.id);
+    if (k == 2) {
+      EXPECT_NE(natnet::decode_string(m.payload).find("at most 2 unicast clients"),
+                std::string::npos);
+    }
+  }
+  EXPECT_EQ(answers, (std::vector<std::uint16_t>{natnet::kServerInfo, natnet::kServerInfo,
+                                                 natnet::kMessageString}));
+  EXPECT_EQ(server.clients(), 2u);
+  // A client already known may connect again (a restarted session), within the limit.
+  clients[0]->send_to(endpoint("127.0.0.1", ss.command_port),
+                      natnet::pack(natnet::kConnect, natnet::encode_connect({4, 1, 0, 0})));
+  server.poll(1.0);
+  const auto again = clients[0]->receive(1.0);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(natnet::split(again->data(), again->size()).id, natnet::kServerInfo);
+}
+
 namespace {
 // An independent reading of what the server sends, byte by byte from the published layouts
 // (the SDK's NatNetTypes.h sSender_Server 3.0/4.x; the frame's section order of PacketClient.cpp

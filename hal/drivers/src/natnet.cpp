@@ -461,11 +461,21 @@ void NatNetServer::publish(natnet::FrameOfData frame) {
       it = clients_.erase(it);
       continue;
     }
-    data_->send_to(it->first, bytes);
-    ++it;
+    try {
+      data_->send_to(it->first, bytes);
+      ++it;
+    } catch (const std::exception&) {  // that client's failure (gone, unreachable), not ours
+      it = clients_.erase(it);
+      ++rejected_;
+    }
   }
-  if (settings_.multicast)
-    command_->send_to(endpoint(settings_.multicast_group, settings_.data_port), bytes);
+  if (settings_.multicast) {
+    try {
+      command_->send_to(endpoint(settings_.multicast_group, settings_.data_port), bytes);
+    } catch (const std::exception&) {  // no route for the group now: this frame is lost
+      ++rejected_;
+    }
+  }
 }
 
 }  // namespace tracetwin::drivers
