@@ -314,13 +314,25 @@ TEST(NatNetDriver, NoServerIsAClearError) {
   }
 }
 
+namespace {
+// The test scene's two pens, tracked.
+struct TwoPens {
+  std::shared_ptr<sim::World> world;
+  std::unique_ptr<sim::SimTracker> tracker;
+  TwoPens() {
+    sim::WorldConfig c;
+    c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
+    world = std::make_shared<sim::World>(c);
+    sim::TrackerSettings ts;
+    ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
+    tracker = std::make_unique<sim::SimTracker>(world, ts);
+  }
+};
+}  // namespace
+
 TEST(NatNetDriver, MulticastStreamOverLoopback) {
-  sim::WorldConfig c;
-  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
-  auto world = std::make_shared<sim::World>(c);
-  sim::TrackerSettings ts;
-  ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
-  sim::SimTracker tracker(world, ts);
+  TwoPens pens;
+  sim::SimTracker& tracker = *pens.tracker;
   NatNetServerSettings ss;
   ss.command_port = free_udp_port();
   ss.data_port = free_udp_port();
@@ -562,12 +574,8 @@ std::int32_t section(Bytes& b, bool sized, std::int32_t item_bytes) {
 void check_conformance(const natnet::Version& v, bool multicast) {
   SCOPED_TRACE("NatNet " + v.str() + (multicast ? " multicast" : " unicast"));
   const bool v41 = v.major > 4 || (v.major == 4 && v.minor >= 1);
-  sim::WorldConfig c;
-  c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
-  auto world = std::make_shared<sim::World>(c);
-  sim::TrackerSettings ts;
-  ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
-  sim::SimTracker tracker(world, ts);
+  TwoPens pens;
+  sim::SimTracker& tracker = *pens.tracker;
   NatNetServerSettings ss;
   ss.command_port = free_udp_port();
   ss.data_port = free_udp_port();

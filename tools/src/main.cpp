@@ -416,6 +416,23 @@ int cmd_serve(const std::vector<std::string>& a) {
   return tracetwin::tools::serve(loaded, o);
 }
 
+// --db, --out and --jobs, shared by sweep and tune: true when a[i] is one of them (its value
+// read, i moved onto it).
+bool sweep_storage_option(const std::vector<std::string>& a, std::size_t& i,
+                          tracetwin::tools::SweepOptions& o) {
+  const std::string& opt = a[i];
+  if (opt != "--db" && opt != "--out" && opt != "--jobs") return false;
+  if (i + 1 >= a.size()) throw std::invalid_argument(opt + " needs a value");
+  const std::string& v = a[++i];
+  if (opt == "--db")
+    o.db = v;
+  else if (opt == "--out")
+    o.out_dir = v;
+  else
+    o.jobs = integer_option("--jobs", v, 1, 1024);
+  return true;
+}
+
 int cmd_sweep(const std::vector<std::string>& a) {
   if (a.size() < 3) throw std::invalid_argument("sweep needs a spec file (or merge)");
   tracetwin::tools::SweepOptions o;
@@ -427,12 +444,8 @@ int cmd_sweep(const std::vector<std::string>& a) {
       if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
       return a[++i];
     };
-    if (a[i] == "--db") {
-      o.db = value();
-    } else if (a[i] == "--out") {
-      o.out_dir = value();
-    } else if (a[i] == "--jobs") {
-      o.jobs = integer_option("--jobs", value(), 1, 1024);
+    if (sweep_storage_option(a, i, o)) {
+      continue;
     } else if (a[i] == "--shard") {
       o.shard = tracetwin::tools::parse_shard(value());
     } else if (a[i] == "--slurm") {
@@ -485,16 +498,8 @@ int cmd_tune(const std::vector<std::string>& a) {
   tracetwin::tools::SweepOptions o;
   std::vector<std::string> positional;
   for (std::size_t i = 2; i < a.size(); ++i) {
-    auto value = [&]() -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
-      return a[++i];
-    };
-    if (a[i] == "--db") {
-      o.db = value();
-    } else if (a[i] == "--out") {
-      o.out_dir = value();
-    } else if (a[i] == "--jobs") {
-      o.jobs = integer_option("--jobs", value(), 1, 1024);
+    if (sweep_storage_option(a, i, o)) {
+      continue;
     } else if (!a[i].empty() && a[i][0] == '-') {
       throw std::invalid_argument("tune: unknown option '" + a[i] + "' (see tracetwin --help)");
     } else {
