@@ -83,6 +83,8 @@ assert "Plotly.newPlot" in page and "Pareto front" in page
 EOF
 a_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.3%' LIMIT 1")
 b_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.7%' LIMIT 1")
+grep -q "<summary>parameters (with --set)</summary><p>overrides:.*<code>pipeline.fusion.alpha=0.3</code>" \
+  "$a_dir/report.html" || fail "report.html does not show the run's parameters"
 "$exe" compare "$a_dir" "$b_dir" | grep -Eq "^parameters/fusion/alpha +0.3 +0.7 +\+0.4" ||
   fail "compare: $("$exe" compare "$a_dir" "$b_dir")"
 

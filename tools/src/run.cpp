@@ -456,6 +456,15 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed << ", "
     << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
     << (r.error.empty() ? "" : " — error: " + html_text(r.error)) << "</p>";
+  // What the run was asked for: the command line's overrides and every parameter it used.
+  h << "<details><summary>parameters" << (ls.overrides.empty() ? "" : " (with --set)")
+    << "</summary>";
+  if (!ls.overrides.empty()) {
+    h << "<p>overrides:";
+    for (const auto& o : ls.overrides) h << " <code>" << html_text(o) << "</code>";
+    h << "</p>";
+  }
+  h << "<pre>" << html_text(parameters_json(ls.pipeline, ls.setup)) << "</pre></details>";
   if (!r.warnings.empty()) {
     h << "<h2>Warnings</h2><ul>";
     for (const auto& w : r.warnings) h << "<li>" << html_text(w) << "</li>";
