@@ -1,4 +1,8 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/scenario.hpp"
@@ -220,4 +224,39 @@ TEST(Config, AScenarioNameIsANameNotAPath) {
           << e.what();
     }
   }
+}
+
+TEST(Config, AnIncludedOverlaySetsItsValuesAndIsNamedInErrors) {
+  // A scenario's include: (a tune's best.yaml) sets its values over the scenario's own, before
+  // the command line's --set; a key it gets wrong is reported against the overlay's file.
+  const auto dir = std::filesystem::temp_directory_path() / ("tt_include_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "best.yaml") << "pipeline:\n  fusion:\n    alpha: 0.5\n    radius_mm: 30\n";
+  std::ofstream(dir / "bad.yaml") << "pipeline:\n  fusion:\n    alfa: 0.5\n";
+  const std::string text =
+      "include: [best.yaml]\ndevices: {tracker: {driver: sim}, camera: {driver: sim}, robot: "
+      "{driver: sim}}\npipeline:\n  fusion:\n    alpha: 0.25\n";
+  auto sc = tracetwin::hal::parse_scenario(text, (dir / "s.yaml").string(),
+                                           {"pipeline.fusion.radius_mm=12"});
+  auto fusion = sc.pipeline.section("fusion");
+  EXPECT_DOUBLE_EQ(fusion.number("alpha", 0.0), 0.5);       // the overlay over the file
+  EXPECT_DOUBLE_EQ(fusion.number("radius_mm", 0.0), 12.0);  // --set over the overlay
+  fusion.finish();
+  EXPECT_TRUE(sc.root.diagnostics()->empty());
+
+  const std::string bad =
+      "include: [bad.yaml, missing.yaml]\ndevices: {tracker: {driver: sim}, camera: {driver: "
+      "sim}, robot: {driver: sim}}\n";
+  auto sb = tracetwin::hal::parse_scenario(bad, (dir / "b.yaml").string(), {});
+  auto f2 = sb.pipeline.section("fusion");
+  f2.finish();
+  sb.pipeline.finish();
+  const auto& issues = sb.root.diagnostics()->issues();
+  ASSERT_EQ(issues.size(), 2u);
+  EXPECT_EQ(issues[0].field, "include");
+  EXPECT_NE(issues[0].message.find("missing.yaml: cannot open"), std::string::npos)
+      << issues[0].message;
+  EXPECT_EQ(issues[1].file, (dir / "bad.yaml").string());
+  EXPECT_EQ(issues[1].field, "pipeline.fusion.alfa");
+  std::filesystem::remove_all(dir);
 }

@@ -72,7 +72,8 @@ struct FileState {
   std::string file;
   std::string directory;
   std::shared_ptr<ConfigDiagnostics> diagnostics;
-  std::set<std::string> overridden;  // dotted paths set from the command line
+  // dotted paths set by an override → where it came from ("--set", or an overlay's file)
+  std::map<std::string, std::string> overridden;
 };
 
 struct ConfigSection::Impl {
@@ -92,12 +93,12 @@ struct ConfigSection::Impl {
     const std::string f = field(key);
     i.field = f;
     i.message = message;
-    bool from_override = false;
-    for (const auto& o : state->overridden) {
-      if (f == o || f.rfind(o + ".", 0) == 0 || o.rfind(f + ".", 0) == 0) from_override = true;
+    const std::string* source = nullptr;
+    for (const auto& [o, from] : state->overridden) {
+      if (f == o || f.rfind(o + ".", 0) == 0 || o.rfind(f + ".", 0) == 0) source = &from;
     }
-    if (from_override && !key.empty()) {
-      i.file = "--set";
+    if (source && !key.empty()) {
+      i.file = *source;
     } else {
       i.file = state->file;
       const YAML::Mark m = at.IsDefined() ? at.Mark() : YAML::Mark::null_mark();
@@ -201,10 +202,10 @@ std::vector<std::string> overlay_assignments(const std::string& file) {
   return out;
 }
 
-void ConfigSection::apply_override(const std::string& assignment) {
+void ConfigSection::apply_override(const std::string& assignment, const std::string& source) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0) {
-    throw ConfigError({ConfigIssue{"--set", 0, 0, assignment,
+    throw ConfigError({ConfigIssue{source, 0, 0, assignment,
                                    "expected KEY=VALUE, e.g. pipeline.resample_mm=1.0"}});
   }
   const std::string key = assignment.substr(0, eq);
@@ -213,7 +214,7 @@ void ConfigSection::apply_override(const std::string& assignment) {
   std::stringstream ks(key);
   for (std::string p; std::getline(ks, p, '.');) {
     if (p.empty()) {
-      throw ConfigError({ConfigIssue{"--set", 0, 0, key, "empty component in the dotted key"}});
+      throw ConfigError({ConfigIssue{source, 0, 0, key, "empty component in the dotted key"}});
     }
     parts.push_back(p);
   }
@@ -221,7 +222,7 @@ void ConfigSection::apply_override(const std::string& assignment) {
   try {
     parsed = YAML::Load(value);
   } catch (const YAML::ParserException& e) {
-    throw ConfigError({ConfigIssue{"--set", 0, 0, key, "value is not valid YAML: " + e.msg}});
+    throw ConfigError({ConfigIssue{source, 0, 0, key, "value is not valid YAML: " + e.msg}});
   }
   YAML::Node cur;
   cur.reset(impl_->node);
@@ -233,7 +234,7 @@ void ConfigSection::apply_override(const std::string& assignment) {
       cur[parts[k]] = YAML::Node(YAML::NodeType::Map);
       next = cur[parts[k]];
     } else if (!next.IsMap()) {
-      throw ConfigError({ConfigIssue{"--set", 0, 0, walked,
+      throw ConfigError({ConfigIssue{source, 0, 0, walked,
                                      "is not a section, so it has no key '" + parts[k + 1] + "'"}});
     }
     YAML::Node tmp;
@@ -241,7 +242,7 @@ void ConfigSection::apply_override(const std::string& assignment) {
     cur.reset(tmp);
   }
   cur[parts.back()] = parsed;
-  impl_->state->overridden.insert(key);
+  impl_->state->overridden[key] = source;
 }
 
 const std::string& ConfigSection::file() const {
@@ -563,9 +564,9 @@ void ConfigSection::finish() const {
     i.field = impl_->field(k);
     i.message = msg;
     i.file = impl_->state->file;
-    const bool from_override = impl_->state->overridden.count(i.field) > 0;
-    if (from_override) {
-      i.file = "--set";
+    const auto source = impl_->state->overridden.find(i.field);
+    if (source != impl_->state->overridden.end()) {
+      i.file = source->second;
     } else if (kv.first.Mark().line >= 0) {
       i.line = kv.first.Mark().line + 1;
       i.column = kv.first.Mark().column + 1;

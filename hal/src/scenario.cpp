@@ -51,6 +51,18 @@ Scenario parse_scenario(const std::string& text, const std::string& file,
 
 Scenario read_scenario(ConfigSection root, const std::string& file,
                        const std::vector<std::string>& overrides) {
+  // `include: [FILE, ...]`: YAML overlays (a tune's best.yaml), relative to the scenario, each
+  // value set over the scenario's own in order, before the command line's --set.
+  for (const auto& inc : root.texts("include", {})) {
+    const std::filesystem::path p = std::filesystem::path(inc).is_absolute()
+                                        ? std::filesystem::path(inc)
+                                        : std::filesystem::path(root.directory()) / inc;
+    try {
+      for (const auto& a : overlay_assignments(p.string())) root.apply_override(a, p.string());
+    } catch (const ConfigError& e) {
+      for (const auto& i : e.issues()) root.error("include", i.str());
+    }
+  }
   for (const auto& o : overrides) root.apply_override(o);
 
   Scenario s;

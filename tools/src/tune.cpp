@@ -260,7 +260,8 @@ class Tuner {
       << " x the share of runs that miss a bound\n# over " << defaults.runs
       << " runs: " << number(best.objective) << " against " << number(defaults.objective)
       << " with the defaults, after " << evaluations << " evaluations\n"
-      << check << "# tracetwin run SCENARIO --overlay " << file.string() << "\n";
+      << check << "# tracetwin run SCENARIO --overlay " << file.string()
+      << ", or include: [this file] in a scenario\n";
     // The keys nested as a scenario writes them.
     std::vector<std::string> open;
     ParameterSet sorted = best.set;  // keys that share a section next to each other

@@ -64,7 +64,8 @@ class ConfigSection {
   /// Applies a command-line override "a.b.c=value" to this (root) section before it is read.
   /// The value is parsed as YAML. Whether the key exists is checked when its section is read,
   /// exactly as for a key in the file.
-  void apply_override(const std::string& assignment);
+  /// `source` names where the assignment came from in messages (an overlay file's name).
+  void apply_override(const std::string& assignment, const std::string& source = "--set");
 
   const std::string& file() const;
   /// Directory of the file, for resolving relative paths.
