@@ -220,8 +220,7 @@ TEST(Config, AScenarioNameIsANameNotAPath) {
       sc.root.diagnostics()->throw_if_any();
       FAIL() << "name '" << bad << "' accepted";
     } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("name: expected a name"), std::string::npos)
-          << e.what();
+      EXPECT_NE(std::string(e.what()).find("name: expected a name"), std::string::npos) << e.what();
     }
   }
 }
@@ -229,7 +228,8 @@ TEST(Config, AScenarioNameIsANameNotAPath) {
 TEST(Config, AnIncludedOverlaySetsItsValuesAndIsNamedInErrors) {
   // A scenario's include: (a tune's best.yaml) sets its values over the scenario's own, before
   // the command line's --set; a key it gets wrong is reported against the overlay's file.
-  const auto dir = std::filesystem::temp_directory_path() / ("tt_include_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("tt_include_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "best.yaml") << "pipeline:\n  fusion:\n    alpha: 0.5\n    radius_mm: 30\n";
   std::ofstream(dir / "bad.yaml") << "pipeline:\n  fusion:\n    alfa: 0.5\n";

@@ -179,8 +179,7 @@ ConfigSection ConfigSection::load_file(const std::string& path,
 }
 
 namespace {
-void overlay_leaves(const YAML::Node& n, const std::string& prefix,
-                    std::vector<std::string>& out) {
+void overlay_leaves(const YAML::Node& n, const std::string& prefix, std::vector<std::string>& out) {
   for (const auto& kv : n) {
     const std::string key = prefix + kv.first.Scalar();
     if (kv.second.IsMap() && kv.second.size() > 0) {
@@ -479,7 +478,7 @@ std::vector<double> ConfigSection::numbers(std::string_view key, const std::vect
 }
 
 std::vector<std::string> ConfigSection::texts(std::string_view key,
-                                             const std::vector<std::string>& def) {
+                                              const std::vector<std::string>& def) {
   const YAML::Node v = impl_->get(key);
   if (!impl_->present(v)) return def;
   if (!v.IsSequence()) {

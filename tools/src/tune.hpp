@@ -14,8 +14,8 @@ namespace tracetwin::tools {
 /// max_evaluations parameter sets chosen by the algorithm, minimising the spec's objective
 /// (TuneSpec). Prints each evaluation, the best set, its improvement over the defaults and,
 /// with check_seeds / check_replays, both on runs it did not see; writes the best set as a YAML
-/// overlay (OUT/best.yaml, for `tracetwin run --overlay` or a scenario's `include:`). Returns 0, 130 when interrupted; throws
-/// on a bad spec.
+/// overlay (OUT/best.yaml, for `tracetwin run --overlay` or a scenario's `include:`). Returns 0,
+/// 130 when interrupted; throws on a bad spec.
 int run_tune(SweepSpec spec, SweepOptions options, std::ostream& out);
 
 }  // namespace tracetwin::tools
