@@ -439,10 +439,15 @@ TEST(NatNetServer, AReplyTooLargeToSendFailsThatRequestOnly) {
   l.server->on_command = [](const std::string& cmd) { return "echo: " + cmd + cmd; };
   UdpSocket raw("127.0.0.1", 0);
   const Endpoint server = endpoint("127.0.0.1", l.server->command_port());
+  // The largest request UDP carries over IPv4 (65,507 bytes with its header), and one whose
+  // echo alone would not fit.
+  raw.send_to(server, natnet::pack(natnet::kRequest,
+                                   natnet::encode_string(std::string(65507 - 4 - 1, 'x'))));
+  EXPECT_NO_THROW(l.server->poll(0.5));
   raw.send_to(server,
               natnet::pack(natnet::kRequest, natnet::encode_string(std::string(40000, 'x'))));
   EXPECT_NO_THROW(l.server->poll(0.5));
-  EXPECT_EQ(l.server->rejected(), 1u);
+  EXPECT_EQ(l.server->rejected(), 2u);
   raw.send_to(server, natnet::pack(natnet::kRequest, natnet::encode_string("FrameRate")));
   l.server->poll(0.5);
   const auto d = raw.receive(1.0);
