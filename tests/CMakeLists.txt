@@ -244,6 +244,12 @@ foreach(bad "unknown_key|sweep_unknown_key.yaml:3:1: seed: unknown key"
                    -DEXPECT_RC=2 "-DEXPECT_OUT=${expected}"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 endforeach()
+# The shipped tune spec reads (and is a tune spec: sweep refuses it, naming tune).
+add_test(NAME cli_sweep_refuses_a_tune_spec
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=sweep|${TRACETWIN_SOURCE_DIR}/scenarios/sweeps/tune_fusion.yaml"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=a tune spec: run it with tracetwin tune"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME cli_sweep_shard_beyond_count
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  "-DARGS_PIPE=sweep|${CMAKE_CURRENT_SOURCE_DIR}/data/sweep_small.yaml|--shard|3/2"
