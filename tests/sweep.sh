@@ -67,8 +67,8 @@ grep -q "$planned runs, $stored already in" "$tmp/log2" || fail "resume: $(head 
 for d in $(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass'"); do
   [ -f "$d/report.json" ] || fail "no report in $d"
 done
-"$exe" sweep "$spec" --jobs 2 --db "$tmp/whole.sqlite" --out "$tmp/runs" 2>&1 |
-  grep -q "$planned runs, $planned already in" || fail "a complete sweep ran again"
+rerun=$("$exe" sweep "$spec" --jobs 2 --db "$tmp/whole.sqlite" --out "$tmp/runs" 2>&1)
+grep -q "$planned runs, $planned already in" <<<"$rerun" || fail "a complete sweep ran again: $rerun"
 
 # The sweep's page links every run's report; compare names what two runs differ in.
 "$exe" sweep report "$tmp/whole.sqlite" --out "$tmp/page/sweep.html" >/dev/null || fail "sweep report"
@@ -81,12 +81,13 @@ linked = [r for r in data if r["status"] == "pass"]
 assert len(linked) == 3 and all(os.path.isfile(os.path.join(os.path.dirname(sys.argv[1]), r["report"])) for r in linked), linked
 assert "Plotly.newPlot" in page and "Pareto front" in page
 EOF
-a_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.3%' LIMIT 1")
-b_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.7%' LIMIT 1")
+a_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.3%' ORDER BY seed LIMIT 1")
+b_dir=$(sqlite3 "$tmp/whole.sqlite" "SELECT report_dir FROM runs WHERE status = 'pass' AND parameters LIKE '%0.7%' ORDER BY seed LIMIT 1")
 grep -q "<summary>parameters (with --set)</summary><p>overrides:.*<code>pipeline.fusion.alpha=0.3</code>" \
   "$a_dir/report.html" || fail "report.html does not show the run's parameters"
-"$exe" compare "$a_dir" "$b_dir" | grep -Eq "^parameters/fusion/alpha +0.3 +0.7 +\+0.4" ||
-  fail "compare: $("$exe" compare "$a_dir" "$b_dir")"
+# (outputs are read whole before grep: grep -q leaving early would fail the writer, pipefail)
+compared=$("$exe" compare "$a_dir" "$b_dir")
+grep -Eq "^parameters/fusion/alpha +0.3 +0.7 +\+0.4" <<<"$compared" || fail "compare: $compared"
 
 # 3. Two shards, merged: exactly the whole sweep's runs.
 for k in 1 2; do
@@ -96,8 +97,8 @@ done
 [ "$(rows "$tmp/shard_1.sqlite")" -eq 4 ] && [ "$(rows "$tmp/shard_2.sqlite")" -eq 4 ] ||
   fail "shards of $(rows "$tmp/shard_1.sqlite") and $(rows "$tmp/shard_2.sqlite") rows"
 "$exe" sweep merge --db "$tmp/merged.sqlite" "$tmp/shard_1.sqlite" "$tmp/shard_2.sqlite"
-"$exe" sweep merge --db "$tmp/merged.sqlite" "$tmp/shard_1.sqlite" | grep -q "0 row(s) from" ||
-  fail "merging a shard twice copied rows again"
+again=$("$exe" sweep merge --db "$tmp/merged.sqlite" "$tmp/shard_1.sqlite")
+grep -q "0 row(s) from" <<<"$again" || fail "merging a shard twice copied rows again: $again"
 diff <(sqlite3 "$tmp/whole.sqlite" "SELECT key FROM runs ORDER BY key") \
   <(sqlite3 "$tmp/merged.sqlite" "SELECT key FROM runs ORDER BY key") ||
   fail "the merged shards differ from the whole sweep"

@@ -42,8 +42,8 @@ if ! grep -q "with the defaults$" <<<"$best"; then
     grep -q "$key=$v" <<<"$best" || fail "best.yaml $key: '$v' is not the printed best: $best"
   done
 fi
-"$exe" check "$scenario" --overlay "$tmp/out/best.yaml" | grep -q "^ok" ||
-  fail "check --overlay best.yaml: $(cat "$tmp/out/best.yaml")"
+checked=$("$exe" check "$scenario" --overlay "$tmp/out/best.yaml")
+grep -q "^ok" <<<"$checked" || fail "check --overlay best.yaml: $checked $(cat "$tmp/out/best.yaml")"
 # Again: every evaluation found in the database, the same result.
 "$exe" tune "$tmp/tune.yaml" --db "$tmp/tune.sqlite" --out "$tmp/out" >"$tmp/log2" 2>&1 ||
   fail "tune again: $(cat "$tmp/log2")"
