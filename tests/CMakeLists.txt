@@ -21,6 +21,11 @@ target_link_libraries(test_render PRIVATE tracetwin_sim mujoco::mujoco)
 # The command line, as a user runs it.
 add_test(NAME cli_help COMMAND tracetwin --help)
 set_tests_properties(cli_help PROPERTIES PASS_REGULAR_EXPRESSION "tracetwin check")
+# COMMAND --help: that command's usage, exit 0 (it was "unknown option").
+add_test(NAME cli_run_help
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DARGS=run\;--help
+                 -DEXPECT_RC=0 "-DEXPECT_OUT=tracetwin run --replay DIR"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME cli_version COMMAND tracetwin --version)
 set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^tracetwin [0-9]+\\.[0-9]+")
 add_test(NAME cli_check_default COMMAND tracetwin check scenarios/default.yaml

@@ -1,13 +1,14 @@
 // The tracetwin command line. Only tools/ prints; libraries return values or throw.
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <limits>
-#include <sstream>
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -126,6 +127,23 @@ SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
 --overlay FILE gives every value of a YAML file of such keys (nested) as --set.
 )";
 
+// The usage entries of `command` (its "  tracetwin COMMAND" lines and the indented lines under
+// them), or the whole usage for a command it does not list.
+std::string command_usage(const std::string& command) {
+  std::istringstream in(kUsage);
+  std::string line, out;
+  bool in_entry = false;
+  const std::string head = "  tracetwin " + command;
+  while (std::getline(in, line)) {
+    if (line.rfind("  tracetwin ", 0) == 0)
+      in_entry = line.rfind(head + " ", 0) == 0 || line == head;
+    else if (line.rfind("      ", 0) != 0 && line.rfind("                ", 0) != 0)
+      in_entry = false;
+    if (in_entry) out += line + "\n";
+  }
+  return out.empty() ? std::string(kUsage) : out;
+}
+
 // A numeric option parsed strictly: the whole text a finite number in [lo, hi], or an error
 // naming the option.
 double number_option(const std::string& option, const std::string& text, double lo, double hi) {
@@ -149,8 +167,8 @@ std::uint64_t integer_option(const std::string& option, const std::string& text,
   if (text.empty() || ec != std::errc() || p != end)
     throw std::invalid_argument(option + ": expected a whole number, got '" + text + "'");
   if (v < lo || v > hi)
-    throw std::invalid_argument(option + ": " + text + " is outside [" + std::to_string(lo) +
-                                ", " + std::to_string(hi) + "]");
+    throw std::invalid_argument(option + ": " + text + " is outside [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "]");
   return v;
 }
 
@@ -239,8 +257,8 @@ int cmd_run(const std::vector<std::string>& a) {
       } else if (rest[i].rfind("--set=", 0) == 0) {
         assignment = rest[i].substr(6);
       } else {
-        throw std::invalid_argument("run --replay takes the recording's scenario and only --set: no '" +
-                                    rest[i] + "'");
+        throw std::invalid_argument(
+            "run --replay takes the recording's scenario and only --set: no '" + rest[i] + "'");
       }
       const std::string key = assignment.substr(0, assignment.find('='));
       if (!tracetwin::tools::replay_can_set(key))
@@ -509,12 +527,12 @@ int cmd_tune(const std::vector<std::string>& a) {
   if (positional.size() != 1) throw std::invalid_argument("tune needs one spec file");
   o.executable = std::filesystem::canonical("/proc/self/exe").string();
   o.version = TRACETWIN_VERSION;
-  return tracetwin::tools::run_tune(tracetwin::tools::load_sweep_spec(positional[0]), o,
-                                    std::cout);
+  return tracetwin::tools::run_tune(tracetwin::tools::load_sweep_spec(positional[0]), o, std::cout);
 }
 
 int cmd_compare(const std::vector<std::string>& a) {
-  if (a.size() != 4) throw std::invalid_argument("compare needs two runs: A B (report.json or its folder)");
+  if (a.size() != 4)
+    throw std::invalid_argument("compare needs two runs: A B (report.json or its folder)");
   return tracetwin::tools::compare_reports(a[2], a[3], std::cout);
 }
 
@@ -552,6 +570,12 @@ int main(int argc, char** argv) {
   if (a.size() < 2 || a[1] == "--help" || a[1] == "-h" || a[1] == "help") {
     std::cout << kUsage;
     return a.size() < 2 ? kExitError : kExitOk;
+  }
+  // `tracetwin COMMAND ... --help`: that command's part of the usage.
+  if (std::find(a.begin() + 2, a.end(), "--help") != a.end() ||
+      std::find(a.begin() + 2, a.end(), "-h") != a.end()) {
+    std::cout << command_usage(a[1]);
+    return kExitOk;
   }
   try {
     const std::string& cmd = a[1];
