@@ -168,21 +168,27 @@ TEST(NatNetCodec, LeftHandedConversionIsTheThesisZMirror) {
 namespace {
 // Serves the simulated tracker over NatNet on a free port from a thread; the test's client
 // reads from it.
-struct Loopback {
+// The test scene's two pens, tracked.
+struct TwoPens {
   std::shared_ptr<sim::World> world;
   std::unique_ptr<sim::SimTracker> tracker;
-  std::unique_ptr<NatNetServer> server;
-  std::vector<hal::TrackerFrame> sent;
-  std::atomic<bool> stop{false};
-  std::thread thread;
-
-  Loopback(const natnet::Version& v, bool left_handed) {
+  TwoPens() {
     sim::WorldConfig c;
     c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
     world = std::make_shared<sim::World>(c);
     sim::TrackerSettings ts;
     ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
     tracker = std::make_unique<sim::SimTracker>(world, ts);
+  }
+};
+
+struct Loopback : TwoPens {
+  std::unique_ptr<NatNetServer> server;
+  std::vector<hal::TrackerFrame> sent;
+  std::atomic<bool> stop{false};
+  std::thread thread;
+
+  Loopback(const natnet::Version& v, bool left_handed) {
     NatNetServerSettings ss;
     ss.command_port = free_udp_port();
     ss.data_port = 0;  // any free port (tests run side by side)
@@ -313,22 +319,6 @@ TEST(NatNetDriver, NoServerIsAClearError) {
     EXPECT_NE(std::string(e.what()).find("no SERVERINFO"), std::string::npos) << e.what();
   }
 }
-
-namespace {
-// The test scene's two pens, tracked.
-struct TwoPens {
-  std::shared_ptr<sim::World> world;
-  std::unique_ptr<sim::SimTracker> tracker;
-  TwoPens() {
-    sim::WorldConfig c;
-    c.cell_model = std::string(TRACETWIN_TEST_DATA) + "/tracker_scene.xml";
-    world = std::make_shared<sim::World>(c);
-    sim::TrackerSettings ts;
-    ts.bodies = {{"pen", "pen", "pen_m"}, {"sympen", "sympen", "sympen_m"}};
-    tracker = std::make_unique<sim::SimTracker>(world, ts);
-  }
-};
-}  // namespace
 
 TEST(NatNetDriver, MulticastStreamOverLoopback) {
   TwoPens pens;

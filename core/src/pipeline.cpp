@@ -133,9 +133,9 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.hand_eye.max_rms_m = 1e-3 * he.number("max_rms_mm", 1e3 * s.hand_eye.max_rms_m, 0.1, 50.0);
   s.hand_eye.max_sigma_m =
       1e-3 * he.number("max_sigma_mm", 1e3 * s.hand_eye.max_sigma_m, 0.01, 50.0);
-  s.hand_eye.max_sigma_rad = M_PI / 180.0 * he.number("max_sigma_deg",
-                                                      180.0 / M_PI * s.hand_eye.max_sigma_rad,
-                                                      0.001, 10.0);
+  s.hand_eye.max_sigma_rad =
+      M_PI / 180.0 *
+      he.number("max_sigma_deg", 180.0 / M_PI * s.hand_eye.max_sigma_rad, 0.001, 10.0);
   s.hand_eye.azimuths = static_cast<int>(he.integer("azimuths", s.hand_eye.azimuths, 2, 36));
   s.hand_eye.depth = he.boolean("depth", s.hand_eye.depth);
   s.hand_eye.voxel_m = 1e-3 * he.number("voxel_mm", 1e3 * s.hand_eye.voxel_m, 0.5, 50.0);
@@ -194,10 +194,10 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
     for (std::size_t k = 1; k < s.given_path.size(); ++k)
       length += (s.given_path[k].translation() - s.given_path[k - 1].translation()).norm();
     if (!(length / s.given_path_spacing_m <= kMaxGivenPathTargets))
-      g.error("waypoints", "the path is " + std::to_string(length) + " m long: at spacing_mm " +
-                               std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
-                               std::to_string(static_cast<long>(kMaxGivenPathTargets)) +
-                               " targets");
+      g.error("waypoints",
+              "the path is " + std::to_string(length) + " m long: at spacing_mm " +
+                  std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
+                  std::to_string(static_cast<long>(kMaxGivenPathTargets)) + " targets");
     g.finish();
   }
   s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);
@@ -364,10 +364,10 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
       r.robot_calibration = *setup_.robot_calibration;
     } else {
       stage("robot calibration", false, [&] {
-        r.robot_calibration = calibrate_robot_in_place(
-            robot_, tracker_, setup_.tool_body, setup_.calibration_poses,
-            setup_.calibration_spread_m, setup_.calibration_tilt_rad, setup_.seed,
-            setup_.calibration_max_rms_m);
+        r.robot_calibration =
+            calibrate_robot_in_place(robot_, tracker_, setup_.tool_body, setup_.calibration_poses,
+                                     setup_.calibration_spread_m, setup_.calibration_tilt_rad,
+                                     setup_.seed, setup_.calibration_max_rms_m);
       });
     }
     frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
@@ -408,8 +408,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         r.T_toolbody_tcp = T_body_tcp;
         // The program's tool follows: the calibrated TCP through the tool body's place on the
         // flange (the robot–tracker calibration's T_flange_markers).
-        frames.T_flange_tcp.translation() =
-            r.robot_calibration.T_flange_markers * c.tip_offset;
+        frames.T_flange_tcp.translation() = r.robot_calibration.T_flange_markers * c.tip_offset;
         // Out of the cone along the tool axis, then back where the robot stood.
         hal::ToolPoseWaypoint up;
         up.pose = robot_.flange_pose();
@@ -582,8 +581,9 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         if (none) {
           r.registration_accepted = none_median <= params_.registration.max_pair_distance_m;
           if (!r.registration_accepted)
-            r.fusion = "path_only: the path lies farther from the scanned surface than "
-                       "max_pair_distance_mm";
+            r.fusion =
+                "path_only: the path lies farther from the scanned surface than "
+                "max_pair_distance_mm";
         } else if (r.edges.size() < 3) {
           r.fusion = "path_only: no corner point, no face beyond the edge was scanned";
         } else {
@@ -748,13 +748,27 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
   return r;
 }
 
-const std::vector<std::string>& Pipeline::stage_order() {
-  static const std::vector<std::string> order{
-      "connect robot", "robot calibration", "tool calibration", "given path",
-      "scanner calibration", "pen calibration", "teach", "filter", "segment",
-      "reconstruct path", "scan planning", "scan", "scan merge", "cloud", "registration",
-      "reconstruct", "target frames", "program", "test run", "local correction", "final run"};
-  return order;
+std::vector<std::string> Pipeline::stages() const {
+  // The same choices as run(): the calibrations the setup does not give, then a given path or a
+  // taught one (none when the run stops after the calibrations), then the program and its runs.
+  const bool path = !setup_.calibrations_only;
+  std::vector<std::string> s{"connect robot"};
+  if (!setup_.robot_calibration) s.push_back("robot calibration");
+  if (!setup_.tool_tcp_given) s.push_back("tool calibration");
+  if (!setup_.given_path.empty()) {
+    if (path) s.push_back("given path");
+  } else {
+    if (!setup_.scanner_from_file) s.push_back("scanner calibration");
+    if (!setup_.pen_tip_offset) s.push_back("pen calibration");
+    if (path)
+      for (const char* n :
+           {"teach", "filter", "segment", "reconstruct path", "scan planning", "scan", "scan merge",
+            "cloud", "registration", "reconstruct", "target frames"})
+        s.push_back(n);
+  }
+  if (path)
+    for (const char* n : {"program", "test run", "local correction", "final run"}) s.push_back(n);
+  return s;
 }
 
 }  // namespace tracetwin::core

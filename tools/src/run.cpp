@@ -14,13 +14,13 @@
 #include "images.hpp"
 #include "output_folder.hpp"
 #include "recording.hpp"
-#include "twin_operator.hpp"
 #include "tracetwin/core/cell_calibration.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
 #include "tracetwin/sim/operator.hpp"
 #include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_tracker.hpp"
+#include "twin_operator.hpp"
 
 #ifndef TRACETWIN_PLOTLY_JS
 #define TRACETWIN_PLOTLY_JS ""
@@ -228,14 +228,12 @@ std::string scanner_calibration_json(const core::PipelineResult& r, const Evalua
     o << ", \"body_scanner_mm\": " << vec_mm(c.T_body_scanner.translation())
       << ", \"initial_rms_mm\": " << num(c.initial_rms_m * 1e3)
       << ", \"rms_mm\": " << num(c.rms_m * 1e3) << ", \"matches\": " << c.matches
-      << ", \"iterations\": " << c.iterations
-      << ", \"sigma_mm\": " << vec_mm(c.sigma.head<3>())
+      << ", \"iterations\": " << c.iterations << ", \"sigma_mm\": " << vec_mm(c.sigma.head<3>())
       << ", \"sigma_deg\": [" << num(c.sigma[3] * 180.0 / M_PI) << ", "
       << num(c.sigma[4] * 180.0 / M_PI) << ", " << num(c.sigma[5] * 180.0 / M_PI) << "]"
       << ", \"focal_scale_pct\": " << num(c.depth.focal_scale * 100.0)
-      << ", \"sigma_focal_pct\": " << num(c.sigma_focal * 100.0)
-      << ", \"principal_px\": [" << num(c.depth.principal.x() * fx) << ", "
-      << num(c.depth.principal.y() * fx) << "]"
+      << ", \"sigma_focal_pct\": " << num(c.sigma_focal * 100.0) << ", \"principal_px\": ["
+      << num(c.depth.principal.x() * fx) << ", " << num(c.depth.principal.y() * fx) << "]"
       << ", \"sigma_principal_px\": [" << num(c.sigma_principal.x() * fx) << ", "
       << num(c.sigma_principal.y() * fx) << "]"
       << ", \"radial_per_m\": " << num(c.depth.radial_per_m)
@@ -266,13 +264,12 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
       return t + "]";
     };
     o << ",\n  \"replay\": {\"recording\": " << str(replay->recording)
-      << ", \"overrides\": " << list(replay->overrides) << ", \"replayed\": "
-      << list(replay->replayed) << ", \"not_replayed\": " << list(replay->not_replayed)
-      << ", \"diverged\": " << (replay->diverged.empty() ? "null" : str(replay->diverged))
-      << "}";
+      << ", \"overrides\": " << list(replay->overrides)
+      << ", \"replayed\": " << list(replay->replayed)
+      << ", \"not_replayed\": " << list(replay->not_replayed)
+      << ", \"diverged\": " << (replay->diverged.empty() ? "null" : str(replay->diverged)) << "}";
   }
-  o
-    << ",\n  \"parameters\": " << parameters_json(ls.pipeline, ls.setup) << ",\n  \"stages\": [";
+  o << ",\n  \"parameters\": " << parameters_json(ls.pipeline, ls.setup) << ",\n  \"stages\": [";
   for (std::size_t i = 0; i < r.stages.size(); ++i)
     o << (i ? ", " : "") << "{\"name\": " << str(r.stages[i].name)
       << ", \"seconds\": " << num(r.stages[i].seconds)
@@ -281,8 +278,7 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ",\n  \"simulated_seconds\": " << num(r.simulated_seconds)
     << ",\n  \"error\": " << (r.error.empty() ? "null" : str(r.error))
     << ",\n  \"failed_stage\": " << (r.failed_stage.empty() ? "null" : str(r.failed_stage))
-    << ",\n  \"fusion\": " << str(r.fusion)
-    << ",\n  \"warnings\": [";
+    << ",\n  \"fusion\": " << str(r.fusion) << ",\n  \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) o << (i ? ", " : "") << str(r.warnings[i]);
   o << "],\n  \"scan_views\": [";
   for (std::size_t i = 0; i < r.scan_views.size(); ++i) {
@@ -334,13 +330,12 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << num(Eigen::AngleAxisd(r.registration.T.linear()).angle() * 180.0 / M_PI)
     << ", \"accepted\": " << (r.registration_accepted ? "true" : "false")
     << ", \"move_max_mm\": " << num(r.registration_move_m * 1e3)
-    << ", \"method\": " << str(r.registration_method)
-    << ", \"trimmed_start\": " << r.trimmed_start << ", \"trimmed_end\": " << r.trimmed_end
-    << ", \"segments_demoted\": " << r.segments_demoted
+    << ", \"method\": " << str(r.registration_method) << ", \"trimmed_start\": " << r.trimmed_start
+    << ", \"trimmed_end\": " << r.trimmed_end << ", \"segments_demoted\": " << r.segments_demoted
     << ", \"share_over_face\": " << num(r.share_over_face)
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
-    << ", \"cloud_voxel_mm\": " << num(r.cloud_voxel_m * 1e3)
-    << ", \"scans\": " << r.scans.size() << ", \"segments_fitted\": " << r.segments_fitted << "}"
+    << ", \"cloud_voxel_mm\": " << num(r.cloud_voxel_m * 1e3) << ", \"scans\": " << r.scans.size()
+    << ", \"segments_fitted\": " << r.segments_fitted << "}"
     << ",\n    \"tracker_partly_hidden\": {";
   for (std::size_t i = 0; i < ev.tracker_views.size(); ++i)
     o << (i ? ", " : "") << str(ev.tracker_views[i].body) << ": "
@@ -448,12 +443,12 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
                         const std::vector<std::string>& pngs) {
   std::ostringstream h;
-  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: " << html_text(ls.scenario.name)
-    << "</title><style>body{font-family:sans-serif;margin:1em}"
+  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: "
+    << html_text(ls.scenario.name) << "</title><style>body{font-family:sans-serif;margin:1em}"
     << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
     << "text-align:right}.plot{width:100%;height:600px}</style><script>"
-    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << html_text(ls.scenario.name) << "</h1><p>"
-    << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed << ", "
+    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << html_text(ls.scenario.name)
+    << "</h1><p>" << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed << ", "
     << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
     << (r.error.empty() ? "" : " — error: " + html_text(r.error)) << "</p>";
   // What the run was asked for: the command line's overrides and every parameter it used.
@@ -602,8 +597,8 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     // Each target's assigned normal against the true one, along the targets' own arc length.
     std::vector<double> arc(ev.orientation_deg.size(), 0.0);
     for (std::size_t i = 1; i < arc.size() && i < r.targets.size(); ++i)
-      arc[i] = arc[i - 1] +
-               1e3 * (r.targets[i].translation() - r.targets[i - 1].translation()).norm();
+      arc[i] =
+          arc[i - 1] + 1e3 * (r.targets[i].translation() - r.targets[i - 1].translation()).norm();
     h << "Plotly.newPlot('ori',[E('targets',[" << series(arc) << "," << series(ev.orientation_deg)
       << "])],{xaxis:{title:'arc length (mm)'},yaxis:{title:'normal error (deg)'}});\n";
   }
@@ -754,18 +749,10 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       // New parameters took the run off the recording: the stages from there on are not
       // replayed, and nothing the recorded run measured in them is reported as this run's.
       replay_report->diverged = r.error;
-      const auto& order = core::Pipeline::stage_order();
-      const bool given = !ls.setup.given_path.empty();
       bool from_here = false;
-      for (const auto& st : order) {
+      for (const auto& st : pipeline.stages()) {
         from_here = from_here || st == r.failed_stage;
-        const bool other_way = given ? (st == "teach" || st == "filter" || st == "segment" ||
-                                        st == "reconstruct path" || st == "scan planning" ||
-                                        st == "scan" || st == "scan merge" || st == "cloud" ||
-                                        st == "registration" || st == "reconstruct" ||
-                                        st == "pen calibration" || st == "scanner calibration")
-                                     : st == "given path";
-        if (from_here && !other_way) replay_report->not_replayed.push_back(st);
+        if (from_here) replay_report->not_replayed.push_back(st);
       }
       auto tcp = rec.tcp();
       for (const auto& st : replay_report->not_replayed) tcp.erase(st);
@@ -905,20 +892,15 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   }
   // The geometry behind the figures, for a point-cloud viewer (tracker frame). The executed_*
   // files are the twin's true TCP on the runs: only the twin writes them, as the true curves.
-  if (!r.cloud.points.empty())
-    write_ply(out.file("cloud.ply"), r.cloud.points, &r.cloud.normals);
+  if (!r.cloud.points.empty()) write_ply(out.file("cloud.ply"), r.cloud.points, &r.cloud.normals);
   if (!r.edges.empty()) write_ply(out.file("corner_points.ply"), r.edges);
   // The demonstrated path as the filter smoothed it, and resampled (the path stages' input).
-  if (!r.filtered.positions.empty())
-    write_ply(out.file("filtered.ply"), r.filtered.positions);
+  if (!r.filtered.positions.empty()) write_ply(out.file("filtered.ply"), r.filtered.positions);
   if (!r.resampled.empty()) write_ply(out.file("resampled.ply"), r.resampled);
-  if (!r.path_reconstructed.empty())
-    write_ply(out.file("path_only.ply"), r.path_reconstructed);
+  if (!r.path_reconstructed.empty()) write_ply(out.file("path_only.ply"), r.path_reconstructed);
   // The path-only reconstruction as registered to the edge points (the fusion's input).
-  if (!r.registered.empty())
-    write_ply(out.file("registered.ply"), r.registered);
-  if (!r.reconstructed.empty())
-    write_ply(out.file("reconstructed.ply"), r.reconstructed);
+  if (!r.registered.empty()) write_ply(out.file("registered.ply"), r.registered);
+  if (!r.reconstructed.empty()) write_ply(out.file("reconstructed.ply"), r.reconstructed);
   for (const auto& [stage, file] : {std::pair{"test run", "executed_initial.ply"},
                                     std::pair{"final run", "executed_corrected.ply"}})
     if (auto it = rec.tcp().find(stage); it != rec.tcp().end() && !it->second.empty())
@@ -928,14 +910,11 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     write_ply(out.file("measured_test_run.ply"), r.test_run.measured);
   if (!r.final_run.measured.empty())
     write_ply(out.file("measured_final_run.ply"), r.final_run.measured);
-  if (!curve.points.empty())
-    write_ply(out.file("true_curve.ply"), curve.points, &curve.normals);
+  if (!curve.points.empty()) write_ply(out.file("true_curve.ply"), curve.points, &curve.normals);
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
-    write_ply(out.file("true_curve_final.ply"), curve_now.points,
-              &curve_now.normals);
+    write_ply(out.file("true_curve_final.ply"), curve_now.points, &curve_now.normals);
   write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report));
-  write_file(out.file("report.html"),
-             report_html(ls, r, ev, curve, rec, pngs));
+  write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
   for (const auto& t : ev.timing) std::cerr << "tracetwin: timing: " << t << "\n";
@@ -995,8 +974,10 @@ int run_scenario(const LoadedScenario& ls, const std::string& out_dir, const Run
     write_file(out.file("report.json"), report_json(ls, failed, ev, ls.expect));
     out.commit();
   } catch (const std::exception& e) {
-    if (error.empty()) error = e.what();
-    else error += "; and the report could not be written: " + std::string(e.what());
+    if (error.empty())
+      error = e.what();
+    else
+      error += "; and the report could not be written: " + std::string(e.what());
   }
   std::cerr << "tracetwin: run stopped (" << phase << "): " << error << "\n";
   return 2;

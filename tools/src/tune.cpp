@@ -46,6 +46,7 @@ struct Score {
   double objective = 0.0;
   double percentile = NAN;  ///< of the metric over the runs that measured it
   std::size_t runs = 0, missed = 0, unmeasured = 0;
+  std::string report_dir;  ///< one of its runs' report folders
 };
 
 std::string set_text(const ParameterSet& set) {
@@ -93,7 +94,7 @@ class Tuner {
         values.push_back(v);
       else
         ++s.unmeasured;
-      if (s.runs == 1 && defaults_report_.empty()) defaults_report_ = row.report_dir;
+      if (s.report_dir.empty()) s.report_dir = row.report_dir;
     }
     if (s.runs != planned.size())
       throw std::runtime_error("tune: " + std::to_string(planned.size() - s.runs) +
@@ -120,9 +121,9 @@ class Tuner {
   }
 
   // The start: the defaults' values as a run of them reports its parameters.
-  std::vector<double> start_point() {
+  std::vector<double> start_point(const Score& defaults) {
     nlohmann::json parameters;
-    std::ifstream in(fs::path(defaults_report_) / "report.json");
+    std::ifstream in(fs::path(defaults.report_dir) / "report.json");
     if (in) {
       try {
         parameters = nlohmann::json::parse(in).value("parameters", nlohmann::json::object());
@@ -178,7 +179,7 @@ class Tuner {
       const Score defaults = evaluate({}, spec_);
       print("defaults", defaults);
       Score best = defaults;
-      std::vector<double> u = start_point();
+      std::vector<double> u = start_point(defaults);
       nlopt::opt opt(algorithm_of(tune_.algorithm), static_cast<unsigned>(u.size()));
       opt.set_lower_bounds(std::vector<double>(u.size(), 0.0));
       opt.set_upper_bounds(std::vector<double>(u.size(), 1.0));
@@ -288,7 +289,6 @@ class Tuner {
   TuneSpec tune_;
   SweepOptions o_;
   std::ostream& out_;
-  std::string defaults_report_;
 };
 
 }  // namespace

@@ -202,8 +202,8 @@ class Pipeline {
   /// recorded in the result (failed_stage, error).
   PipelineResult run(const std::function<bool()>& demonstration_done,
                      PipelineObserver* observer = nullptr);
-  /// Every stage run() may run, in its order (a run makes a subsequence of them).
-  static const std::vector<std::string>& stage_order();
+  /// The stages run() makes with this setup, in order (it stops early on a failure).
+  std::vector<std::string> stages() const;
 
  private:
   hal::Tracker& tracker_;
