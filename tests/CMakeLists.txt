@@ -194,6 +194,9 @@ add_test(NAME fuzz_scenario_brief COMMAND fuzz_scenario --iterations 5000 --seed
 set_tests_properties(fuzz_natnet_brief fuzz_simple_message_brief fuzz_recording_brief
                      fuzz_scenario_brief PROPERTIES PASS_REGULAR_EXPRESSION "no crash")
 
+tracetwin_test(test_training test_training.cpp)
+target_link_libraries(test_training PRIVATE tracetwin_cli)
+
 tracetwin_test(test_motoros test_motoros.cpp)
 target_link_libraries(test_motoros PRIVATE tracetwin_cli)
 
@@ -225,6 +228,11 @@ add_test(NAME sweep_crash_resume_shards
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(sweep_crash_resume_shards PROPERTIES TIMEOUT 600)
+# Operator training headless: a noisier simulated hand scores strictly worse, the same seed alike.
+add_test(NAME score_gets_worse_with_a_noisier_hand
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
 # Tuning: an NLopt search whose evaluations are sweep rows, its best set an overlay.
 add_test(NAME tune_two_parameters
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune.sh $<TARGET_FILE:tracetwin>

@@ -28,6 +28,7 @@ add_library(tracetwin_cli STATIC
   src/sweep.cpp
   src/sweep_report.cpp
   src/tune.cpp
+  src/training_score.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")

@@ -7,10 +7,13 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "dump.hpp"
 #include "emulators.hpp"
@@ -18,6 +21,7 @@
 #include "probe.hpp"
 #include "recording.hpp"
 #include "run.hpp"
+#include "training_score.hpp"
 #include "sweep.hpp"
 #include "sweep_report.hpp"
 #include "tune.hpp"
@@ -119,6 +123,14 @@ Usage:
       (Sbplx by default), from the defaults; every evaluation a sweep into the same SQLite.
       Prints the gain over the defaults (and on check_seeds / check_replays it did not see)
       and writes DIR/best.yaml (default out/sweeps/<name>) for --overlay.
+  tracetwin score [SCENARIO] [--seed N] [--set KEY=VALUE ...] [--json] [--series] [--out DIR]
+      Operator training, headless: the scenario's demonstration (the simulated operator,
+      operator.* sets its skill) scored against the task's ground truth as a trainer would:
+      deviation max / mean along the task, coverage of its start and end, speed and tilt
+      steadiness, pauses, hints, and the outcome the pipeline then achieves. Prints the score
+      (--json: one JSON object, --series with the per-sample deviation); the run's report in
+      DIR (default out/<scenario>_score). Exit 0 when scored, 2 when there was nothing to
+      score (an error before or in the teach stage).
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
 
@@ -285,6 +297,49 @@ int cmd_run(const std::vector<std::string>& a) {
   }
   if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
   return tracetwin::tools::run_scenario(loaded, out_dir, opt);
+}
+
+int cmd_score(const std::vector<std::string>& a) {
+  std::vector<std::string> rest{a[0], a[1]};
+  std::string out_dir;
+  bool json = false, series = false;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    if (a[i] == "--json") {
+      json = true;
+    } else if (a[i] == "--series") {
+      series = true;
+    } else if (a[i] == "--out") {
+      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
+      out_dir = a[++i];
+    } else {
+      rest.push_back(a[i]);
+    }
+  }
+  const Args args = parse_scenario_args(rest, 2);
+  const auto registry = tracetwin::tools::make_registry();
+  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+  if (!loaded.twin)
+    throw std::invalid_argument("score: " + args.scenario +
+                                " is not a twin scenario: a score needs the task's ground truth");
+  if (!loaded.setup.given_path.empty())
+    throw std::invalid_argument("score: " + args.scenario +
+                                " executes a given path: there is no demonstration to score");
+  if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name + "_score";
+  tracetwin::tools::remove_previous_outputs(out_dir);
+  std::optional<tracetwin::tools::TrainingScore> score;
+  tracetwin::tools::RunOptions opt;
+  opt.progress = false;
+  opt.training = &score;
+  tracetwin::tools::run_scenario(loaded, out_dir, opt);
+  if (!score) {
+    std::cerr << "tracetwin: score: nothing to score (see " << out_dir << "/report.json)\n";
+    return kExitError;
+  }
+  if (json)
+    std::cout << tracetwin::tools::training_json(*score, series).dump(2) << '\n';
+  else
+    std::cout << tracetwin::tools::training_text(*score);
+  return kExitOk;
 }
 
 int cmd_probe(const std::vector<std::string>& a) {
@@ -592,6 +647,7 @@ int main(int argc, char** argv) {
     if (cmd == "sweep") return cmd_sweep(a);
     if (cmd == "compare") return cmd_compare(a);
     if (cmd == "tune") return cmd_tune(a);
+    if (cmd == "score") return cmd_score(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -10,10 +10,13 @@
 #include <iostream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "evaluate.hpp"
 #include "images.hpp"
 #include "output_folder.hpp"
 #include "recording.hpp"
+#include "training_score.hpp"
 #include "tracetwin/core/cell_calibration.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
@@ -254,7 +257,8 @@ std::string scanner_calibration_json(const core::PipelineResult& r, const Evalua
 
 std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const Expectations& ex,
-                        const std::optional<ReplayReport>& replay = std::nullopt) {
+                        const std::optional<ReplayReport>& replay = std::nullopt,
+                        const std::optional<TrainingScore>& training = std::nullopt) {
   std::ostringstream o;
   o << "{\n  \"scenario\": " << str(ls.scenario.name) << ",\n  \"seed\": " << ls.scenario.seed;
   if (replay) {
@@ -365,7 +369,9 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"joint_margin_deg\": "
     << (r.test_run.program.points.empty() ? std::string("null")
                                           : num(r.joint_margin_rad * 180.0 / M_PI))
-    << ", \"targets\": " << r.targets.size() << "}\n  },\n  \"expect\": {";
+    << ", \"targets\": " << r.targets.size() << "}\n  },\n  \"training\": "
+    << (training ? training_json(*training, false).dump() : std::string("null"))
+    << ",\n  \"expect\": {";
   bool first = true;
   for (const auto& [k, v] : ex.max)
     o << (first ? "" : ", ") << str(k) << ": " << num(v), first = false;
@@ -870,6 +876,25 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     }
   }
 
+  // The demonstration as a trainer would score it (a taught path on the twin, or a replay of one).
+  std::optional<TrainingScore> training;
+  if (have_truth && ls.setup.given_path.empty() && !r.pen.empty() && curve.points.size() >= 2) {
+    try {
+      training = score_demonstration(r.pen, r.pen_tip_offset, curve);
+      training->outcome.present = true;
+      training->outcome.failed_stage = r.failed_stage;
+      training->outcome.pass = ev.pass;
+      if (ev.reconstructed.present) training->outcome.reconstructed_max_mm = ev.reconstructed.max_mm;
+      if (ev.executed_corrected.present) {
+        training->outcome.executed_corrected_max_mm = ev.executed_corrected.max_mm;
+        training->outcome.executed_corrected_mean_mm = ev.executed_corrected.mean_mm;
+      }
+    } catch (const std::invalid_argument& e) {
+      r.warnings.push_back(std::string("no training score: ") + e.what());
+    }
+    if (opt.training) *opt.training = training;
+  }
+
   phase = "outputs";
   std::vector<std::string> pngs;
   for (std::size_t k = 0; k < r.scans.size(); ++k) {
@@ -913,7 +938,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (!curve.points.empty()) write_ply(out.file("true_curve.ply"), curve.points, &curve.normals);
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
     write_ply(out.file("true_curve_final.ply"), curve_now.points, &curve_now.normals);
-  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report));
+  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report, training));
   write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";

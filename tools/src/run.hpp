@@ -1,10 +1,12 @@
 // `tracetwin run`: one scenario through the pipeline on the twin or real devices, its report and programs.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "recording.hpp"
+#include "training_score.hpp"
 #include "wiring.hpp"
 
 namespace tracetwin::tools {
@@ -23,6 +25,9 @@ struct RunOptions {
   /// `calibrate all --out FILE`: the run stops once the cell is calibrated and writes the cell
   /// calibration file (core/cell_calibration.hpp) instead of a report.
   std::string calibration_file;
+  /// When set, the demonstration's training score (training_score.hpp) is stored here too
+  /// (`tracetwin score`); it is in report.json `training` either way.
+  std::optional<TrainingScore>* training = nullptr;
 };
 
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,
