@@ -7,6 +7,7 @@ add_library(tracetwin_sim
   src/ground_truth.cpp
   src/operator.cpp
   src/robot_survey.cpp
+  src/scene_geometry.cpp
   src/sim_kinect.cpp
   src/sim_robot.cpp
   src/sim_tracker.cpp

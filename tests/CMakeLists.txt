@@ -233,6 +233,18 @@ add_test(NAME score_gets_worse_with_a_noisier_hand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
+# tracetwin ui in Debian's Chromium, headless (puppeteer-core from tools/ui's npm packages):
+# a guided run through the page's buttons = tracetwin run; refusals; a training attempt scored.
+find_program(TRACETWIN_CHROMIUM chromium)
+find_program(TRACETWIN_NODE node)
+if(NOT TRACETWIN_CHROMIUM OR NOT TRACETWIN_NODE)
+  message(FATAL_ERROR "chromium or node not found: run tools/bootstrap")
+endif()
+add_test(NAME ui_in_a_real_browser
+         COMMAND ${TRACETWIN_NODE} ${TRACETWIN_SOURCE_DIR}/tools/ui/test/ui_browser.mjs
+                 $<TARGET_FILE:tracetwin> ${TRACETWIN_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/ui_browser ${TRACETWIN_CHROMIUM})
+set_tests_properties(ui_in_a_real_browser PROPERTIES TIMEOUT 900)
 # Tuning: an NLopt search whose evaluations are sweep rows, its best set an overlay.
 add_test(NAME tune_two_parameters
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune.sh $<TARGET_FILE:tracetwin>

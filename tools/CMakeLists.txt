@@ -12,6 +12,24 @@ if(NOT TRACETWIN_PLOTLY_JS)
   message(FATAL_ERROR "plotly.js not found in /usr/share/python3-plotly: run tools/bootstrap")
 endif()
 
+# tracetwin ui: Boost.Beast (header-only, Debian's libboost-dev) and the front end in tools/ui,
+# its npm packages (three.js) installed by tools/bootstrap, copied into the build's ui/ folder.
+find_package(Boost 1.74 REQUIRED)
+find_package(Threads REQUIRED)
+set(TRACETWIN_UI_SRC ${CMAKE_CURRENT_SOURCE_DIR}/ui)
+set(TRACETWIN_UI_DIR ${CMAKE_BINARY_DIR}/ui)
+foreach(f three.module.js three.core.js)
+  if(NOT EXISTS ${TRACETWIN_UI_SRC}/node_modules/three/build/${f})
+    message(FATAL_ERROR "three.js (${f}) not in tools/ui/node_modules: run tools/bootstrap")
+  endif()
+  configure_file(${TRACETWIN_UI_SRC}/node_modules/three/build/${f} ${TRACETWIN_UI_DIR}/lib/${f} COPYONLY)
+endforeach()
+configure_file(${TRACETWIN_UI_SRC}/node_modules/three/examples/jsm/controls/OrbitControls.js
+               ${TRACETWIN_UI_DIR}/lib/OrbitControls.js COPYONLY)
+foreach(f index.html app.js style.css)
+  configure_file(${TRACETWIN_UI_SRC}/${f} ${TRACETWIN_UI_DIR}/${f} COPYONLY)
+endforeach()
+
 add_library(tracetwin_cli STATIC
   src/evaluate.cpp
   src/run.cpp
@@ -29,13 +47,17 @@ add_library(tracetwin_cli STATIC
   src/sweep_report.cpp
   src/tune.cpp
   src/training_score.cpp
+  src/ui_server.cpp
+  src/ui.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}")
+target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}"
+                           TRACETWIN_UI_DIR="${TRACETWIN_UI_DIR}")
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB SQLite::SQLite3
-          nlohmann_json::nlohmann_json PkgConfig::NLOPT_CXX tracetwin_warnings)
+          nlohmann_json::nlohmann_json PkgConfig::NLOPT_CXX Boost::headers Threads::Threads
+          tracetwin_warnings)
 
 add_executable(tracetwin src/main.cpp)
 target_link_libraries(tracetwin PRIVATE tracetwin_cli tracetwin_warnings)

@@ -221,15 +221,28 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
     last_time = std::max(last_time, t);
   };
   // Runs one stage, timed.
+  // Runs one stage, timed. A stage the operator takes part in is taken again while the
+  // observer asks for it after a failure (each try is a stage in r.stages).
   auto stage = [&](const std::string& name, bool compute, const std::function<void()>& body) {
-    current = name;
-    obs.stage_started(name);
-    const auto t0 = std::chrono::steady_clock::now();
-    body();
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    r.stages.push_back({name, s, compute});
-    if (compute) r.compute_seconds += s;
-    obs.stage_finished(name, s);
+    const bool operator_stage = name == "pen calibration" || name == "teach";
+    for (;;) {
+      current = name;
+      obs.stage_started(name);
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        body();
+      } catch (const StageError& e) {
+        if (!operator_stage || !obs.retry(name, e.what())) throw;
+        obs.stage_failed(name);
+        continue;
+      }
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      r.stages.push_back({name, s, compute});
+      if (compute) r.compute_seconds += s;
+      obs.stage_finished(name, s);
+      obs.stage_result(name, r);
+      return;
+    }
   };
   ExecutionFrames frames;
   frames.T_flange_tcp = setup_.T_flange_tcp;
@@ -479,21 +492,24 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         });
       }
       if (setup_.calibrations_only) return r;
-      stage("teach", false, [&] {
-        r.pen = operator_take("teach");
-        if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
-      });
-      stage("filter", true, [&] {
-        r.demonstrated = tip_path(r.pen, r.pen_tip_offset);
-        r.filtered = smooth_path(r.demonstrated, params_.filter);
-      });
-      stage("segment", true, [&] {
-        r.resampled = resample(r.filtered.positions, params_.resample.spacing_m);
-        r.segments = segment_and_classify(r.resampled, params_.segment, params_.classify);
-      });
-      stage("reconstruct path", true, [&] {
-        r.path_reconstructed = reconstruct_path(r.resampled, r.segments, params_.reconstruct);
-      });
+      // The demonstration and the path made of it, until the person reviewing it accepts it.
+      do {
+        stage("teach", false, [&] {
+          r.pen = operator_take("teach");
+          if (!setup_.work_body.empty()) r.T_tracker_work_teach = measure_work("teach");
+        });
+        stage("filter", true, [&] {
+          r.demonstrated = tip_path(r.pen, r.pen_tip_offset);
+          r.filtered = smooth_path(r.demonstrated, params_.filter);
+        });
+        stage("segment", true, [&] {
+          r.resampled = resample(r.filtered.positions, params_.resample.spacing_m);
+          r.segments = segment_and_classify(r.resampled, params_.segment, params_.classify);
+        });
+        stage("reconstruct path", true, [&] {
+          r.path_reconstructed = reconstruct_path(r.resampled, r.segments, params_.reconstruct);
+        });
+      } while (!obs.accept("path", r));
       stage("scan planning", true, [&] {
         r.scan_targets = plan_scans(r.path_reconstructed, T_tracker_base.translation(),
                                     T_tracker_base.linear().col(2), params_.scan);

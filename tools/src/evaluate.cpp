@@ -62,6 +62,7 @@ TruthRecorder::TruthRecorder(std::shared_ptr<sim::World> world) : world_(std::mo
 void TruthRecorder::stage_started(const std::string& stage) {
   if (progress) std::cerr << "tracetwin: " << stage << " ..." << std::flush;
   if (on_stage) on_stage(stage, true);
+  if (also) also->stage_started(stage);
 }
 void TruthRecorder::stage_finished(const std::string& stage, double seconds) {
   if (progress) {
@@ -69,12 +70,16 @@ void TruthRecorder::stage_finished(const std::string& stage, double seconds) {
     std::cerr << " " << std::fixed << seconds << " s\n" << std::defaultfloat;
   }
   if (on_stage) on_stage(stage, false);
+  if (also) also->stage_finished(stage, seconds);
 }
-void TruthRecorder::stage_failed(const std::string& /*stage*/) {
+void TruthRecorder::stage_failed(const std::string& stage) {
   if (progress) std::cerr << " failed\n";
+  if (on_stage) on_stage(stage, false);
+  if (also) also->stage_failed(stage);
 }
 void TruthRecorder::on_path(const std::string& run, bool active) {
   state_->active = active ? run : std::string();
+  if (also) also->on_path(run, active);
 }
 
 namespace {

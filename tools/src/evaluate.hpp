@@ -50,6 +50,17 @@ struct TruthRecorder : core::PipelineObserver {
   bool tool_tip_in_cone(int pose, int poses) override {
     return on_tool_tip ? on_tool_tip(pose, poses) : false;
   }
+  void stage_result(const std::string& stage, const core::PipelineResult& r) override {
+    if (also) also->stage_result(stage, r);
+  }
+  bool accept(const std::string& what, const core::PipelineResult& r) override {
+    return also ? also->accept(what, r) : true;
+  }
+  bool retry(const std::string& stage, const std::string& error) override {
+    return also ? also->retry(stage, error) : false;
+  }
+  /// A second observer that sees every call (a live view, a person reviewing the steps).
+  core::PipelineObserver* also = nullptr;
   /// Who sets the tool's tip in the calibration cone (the twin's operator, or a replay).
   std::function<bool(int, int)> on_tool_tip;
   const std::map<std::string, core::Points>& tcp() const { return state_->tcp; }  ///< per run

@@ -25,6 +25,7 @@
 #include "sweep.hpp"
 #include "sweep_report.hpp"
 #include "tune.hpp"
+#include "ui.hpp"
 #include "wiring.hpp"
 
 #ifndef TRACETWIN_VERSION
@@ -131,6 +132,18 @@ Usage:
       (--json: one JSON object, --series with the per-sample deviation); the run's report in
       DIR (default out/<scenario>_score). Exit 0 when scored, 2 when there was nothing to
       score (an error before or in the teach stage).
+  tracetwin ui [SCENARIO] [--port N] [--bind ADDR] [--speed X] [--out DIR] [--set ...]
+  tracetwin ui [SCENARIO] --train [--trainee NAME] [--db FILE] [...]
+      The cell in a browser (http://127.0.0.1:N/, default port 8080; --bind 0.0.0.0 opens it
+      to the network): the twin live (workpiece, robot, tracked bodies, the pen's trace as it
+      is drawn, scan cloud, paths, targets). Guided: each step (calibrate, teach, scan, fuse,
+      program, test run, correct, final run) started from the page, the demonstrated path
+      reviewed (accept or redo); outputs and report.json as `tracetwin run` writes them
+      (default out/<scenario>_ui). --train: attempts of the simulated operator at a chosen
+      skill, each scored against the task's truth with hints, stored per trainee in SQLite
+      (default out/<scenario>_train/training.sqlite) with a progress chart. --speed: simulated
+      seconds per wall second while the operator demonstrates (default 1; 0 as fast as
+      possible). --ready-file F: written with the address once it listens.
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
 
@@ -297,6 +310,42 @@ int cmd_run(const std::vector<std::string>& a) {
   }
   if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
   return tracetwin::tools::run_scenario(loaded, out_dir, opt);
+}
+
+int cmd_ui(const std::vector<std::string>& a) {
+  std::vector<std::string> rest{a[0], a[1]};
+  tracetwin::tools::UiOptions o;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    auto value = [&](const char* what) -> std::string {
+      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs " + what);
+      return a[++i];
+    };
+    if (a[i] == "--port") {
+      o.port = static_cast<int>(integer_option("--port", value("a port"), 0, 65535));
+    } else if (a[i] == "--bind") {
+      o.bind = value("an address");
+    } else if (a[i] == "--train") {
+      o.train = true;
+    } else if (a[i] == "--trainee") {
+      o.trainee = value("a name");
+    } else if (a[i] == "--db") {
+      o.db = value("a file");
+    } else if (a[i] == "--out") {
+      o.out_dir = value("a folder");
+    } else if (a[i] == "--assets") {
+      o.assets_dir = value("a folder");
+    } else if (a[i] == "--speed") {
+      o.speed = number_option("--speed", value("a number"), 0.0, 1e6);
+    } else if (a[i] == "--ready-file") {
+      o.ready_file = value("a file");
+    } else {
+      rest.push_back(a[i]);
+    }
+  }
+  const Args args = parse_scenario_args(rest, 2);
+  o.scenario = args.scenario;
+  o.overrides = args.overrides;
+  return tracetwin::tools::run_ui(o);
 }
 
 int cmd_score(const std::vector<std::string>& a) {
@@ -648,6 +697,7 @@ int main(int argc, char** argv) {
     if (cmd == "compare") return cmd_compare(a);
     if (cmd == "tune") return cmd_tune(a);
     if (cmd == "score") return cmd_score(a);
+    if (cmd == "ui") return cmd_ui(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

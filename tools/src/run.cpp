@@ -709,6 +709,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   auto& camera = devices->camera;
   TruthRecorder rec(world);
   rec.progress = opt.progress;
+  rec.also = opt.observer;
   phase = "pipeline";
   core::PipelineSetup setup = ls.setup;
   setup.calibrations_only = !opt.calibration_file.empty();
@@ -769,6 +770,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     const bool given = !ls.setup.given_path.empty();
     curve =
         given ? given_path_truth(*world, truth, ls.setup.given_path) : truth.curve(ls.cell.task);
+    if (opt.on_devices) opt.on_devices(world, curve);
     sim::Operator op(world, ls.operator_settings);
     // The pen lies beside the table until the operator picks it up to calibrate or teach.
     op.hold(twin_operator::pen_away());
@@ -846,7 +848,10 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       ev.scanner_mount_error->true_focal_scale_pct = true_camera->focal_scale * 100.0;
     }
   }
-  if (const auto* st = dynamic_cast<const sim::SimTracker*>(tracker.get()))
+  // The twin's tracker inside a live view's wrapper too; not a recording's: its replay cannot
+  // report these views, and a replay's report equals its recording's number for number.
+  if (const auto* st =
+          dynamic_cast<const sim::SimTracker*>(record ? tracker.get() : devices->made_tracker))
     for (const auto& v : st->view_stats()) {
       const double n = v.views ? static_cast<double>(v.views) : 1.0;
       ev.tracker_views.push_back({v.body, static_cast<double>(v.partly_hidden) / n,

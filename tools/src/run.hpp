@@ -1,6 +1,8 @@
 // `tracetwin run`: one scenario through the pipeline on the twin or real devices, its report and programs.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,6 +30,11 @@ struct RunOptions {
   /// When set, the demonstration's training score (training_score.hpp) is stored here too
   /// (`tracetwin score`); it is in report.json `training` either way.
   std::optional<TrainingScore>* training = nullptr;
+  /// Follows the run beside the evaluator (tracetwin ui: live view, steps, reviews).
+  core::PipelineObserver* observer = nullptr;
+  /// The twin only (not a replay): called once its devices are made, before the pipeline
+  /// runs, with its world and the task's true curve (tracker frame): a live view hooks it.
+  std::function<void(std::shared_ptr<sim::World>, const sim::TaskCurve&)> on_devices;
 };
 
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,

@@ -274,6 +274,12 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
   return s;
 }
 
+double distance_to_task(const sim::TaskCurve& task, const Eigen::Vector3d& p) {
+  if (task.points.size() < 2 || task.normals.size() != task.points.size()) return 0.0;
+  std::vector<double> arc(task.points.size() + 1, 0.0);  // not needed for the distance
+  return closest(task, arc, p).distance_m;
+}
+
 nlohmann::json training_json(const TrainingScore& s, bool with_series) {
   using nlohmann::json;
   json parts = json::object();

@@ -92,6 +92,9 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
                                   const Eigen::Vector3d& tip_offset, const sim::TaskCurve& task,
                                   const TrainingParams& params = {});
 
+/// The distance of `p` from the task curve (same frame), m: the live trace's colour.
+double distance_to_task(const sim::TaskCurve& task, const Eigen::Vector3d& p);
+
 /// The score as JSON (report.json `training`, `tracetwin score --json`). `with_series` adds the
 /// per-sample arrays.
 nlohmann::json training_json(const TrainingScore& s, bool with_series);

@@ -23,6 +23,7 @@ std::unique_ptr<Devices> make_devices(const LoadedScenario& ls, const DeviceWrap
   d->tracker = registry.create_tracker(ls.scenario, d->shared);
   d->camera = registry.create_camera(ls.scenario, d->shared);
   if (wrap.robot) d->robot = wrap.robot(std::move(d->robot));
+  d->made_tracker = d->tracker.get();
   if (wrap.tracker) d->tracker = wrap.tracker(std::move(d->tracker));
   if (wrap.camera) d->camera = wrap.camera(std::move(d->camera));
   return d;

@@ -39,6 +39,8 @@ struct Devices {
   std::unique_ptr<hal::Robot> robot;
   std::unique_ptr<hal::Tracker> tracker;
   std::unique_ptr<hal::DepthCamera> camera;
+  /// The tracker as made, inside any wrapper (owned by `tracker`).
+  const hal::Tracker* made_tracker = nullptr;
 };
 /// Optional decorators applied to each device as it is made (each gets the device and returns
 /// the one the pipeline sees).

@@ -100,6 +100,8 @@ std::vector<Eigen::Isometry3d> sample_waypoints(const Eigen::Isometry3d& T_track
                                                 const std::vector<Eigen::Isometry3d>& waypoints,
                                                 double spacing_m);
 
+struct PipelineResult;
+
 /// Follows the run: progress and, for the evaluator, when the robot is on the path itself.
 class PipelineObserver {
  public:
@@ -115,6 +117,18 @@ class PipelineObserver {
   /// (straight, then tilted ~20° each way), and to confirm: true. false (the default): nobody
   /// can, and the stage asks for calibration.tool.body_tcp_xyz_mm instead.
   virtual bool tool_tip_in_cone(int /*pose*/, int /*poses*/) { return false; }
+  /// After each stage: the results so far (a live view shows them as they come).
+  virtual void stage_result(const std::string& /*stage*/, const PipelineResult& /*r*/) {}
+  /// A person reviews what the steps so far made before the run goes on: `what` is "path" (the
+  /// demonstration filtered, segmented and reconstructed). true (the default) accepts it; false
+  /// redoes it: the demonstration is taken again and the path stages rerun on it.
+  virtual bool accept(const std::string& /*what*/, const PipelineResult& /*r*/) {
+    return true;
+  }
+  /// A stage the operator takes part in ("pen calibration", "teach") failed with `error`:
+  /// true takes it again (the operator pivots or demonstrates anew); false (the default)
+  /// stops the run with the error.
+  virtual bool retry(const std::string& /*stage*/, const std::string& /*error*/) { return false; }
 };
 
 struct StageTime {

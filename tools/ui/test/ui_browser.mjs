@@ -1,0 +1,191 @@
+// tracetwin ui in Debian's Chromium, headless, driven through the DevTools protocol
+// (puppeteer-core with the system browser): a guided run from its first step to the final run
+// through the page's own buttons gives the report `tracetwin run` gives; the live view moves
+// while the operator demonstrates; bad messages, a step out of order and a second page are
+// refused with a clear message while the run goes on; a training attempt gets a score.
+// Screenshots go to OUT_DIR. Usage: node ui_browser.mjs TRACETWIN SOURCE_DIR OUT_DIR [CHROMIUM]
+import puppeteer from 'puppeteer-core';
+import { spawn, spawnSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+
+const [exe, src, out, chromium = '/usr/bin/chromium'] = process.argv.slice(2);
+fs.rmSync(out, { recursive: true, force: true });
+fs.mkdirSync(out, { recursive: true });
+const scenario = path.join(src, 'scenarios/default.yaml');
+const seed = '5';
+const servers = [];
+let browser = null;
+
+function fail(msg) {
+  console.error('FAIL: ' + msg);
+  throw new Error(msg);
+}
+// JSON with its keys sorted (the server's JSON library orders them; report.json keeps its own).
+const canonical = (v) => JSON.stringify(v, (k, x) => (x && typeof x === 'object' && !Array.isArray(x)
+  ? Object.fromEntries(Object.keys(x).sort().map((key) => [key, x[key]])) : x));
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+async function until(what, fn, seconds = 240) {
+  const end = Date.now() + seconds * 1000;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) fail('timed out waiting for ' + what);
+    await sleep(100);
+  }
+}
+async function startUi(name, extra) {
+  const ready = path.join(out, name + '.ready');
+  const log = fs.openSync(path.join(out, name + '.log'), 'w');
+  const p = spawn(exe, ['ui', scenario, '--seed', seed, '--port', '0', '--speed', '0', '--out',
+    path.join(out, name), '--ready-file', ready, ...extra], { stdio: ['ignore', log, log] });
+  const exited = new Promise((r) => p.on('exit', (code, sig) => r({ code, sig })));
+  servers.push(p);
+  await until(name + ' to listen', () => fs.existsSync(ready), 60);
+  return { url: fs.readFileSync(ready, 'utf8').trim(), proc: p, exited };
+}
+async function openPage(url, name) {
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1400, height: 850 });
+  const problems = [];
+  page.on('console', (m) => { if (m.type() === 'error') problems.push(`${name} console: ${m.text()}`); });
+  page.on('pageerror', (e) => problems.push(`${name} page error: ${e.message}`));
+  page.on('requestfailed', (r) => problems.push(`${name} request failed: ${r.url()}`));
+  await page.goto(url, { waitUntil: 'load' });
+  await until(name + ' hello', () => page.evaluate(() => window.tt && window.tt.hello !== null));
+  return { page, problems };
+}
+const tt = (page, expr, ...args) => page.evaluate(expr, ...args);
+// The page's own button, clicked as its handler sees a click (a synthetic mouse click waits on
+// scrolling and hit-testing that a software-rendered headless page can starve).
+async function press(page, selector) {
+  const ok = await page.evaluate((s) => {
+    const b = document.querySelector(s);
+    if (!b || b.disabled || b.offsetParent === null) return false;
+    b.click();
+    return true;
+  }, selector);
+  if (!ok) fail(`button ${selector} is missing, hidden or disabled`);
+}
+
+async function main() {
+  // The CLI's run of the same scenario and seed: the guided run must report the same.
+  const cli = spawnSync(exe, ['run', scenario, '--seed', seed, '--out', path.join(out, 'cli')],
+    { encoding: 'utf8' });
+  if (cli.status !== 0 && cli.status !== 1) fail('tracetwin run: ' + cli.stderr);
+  const cliReport = JSON.parse(fs.readFileSync(path.join(out, 'cli/report.json'), 'utf8'));
+
+  browser = await puppeteer.launch({
+    executablePath: chromium,
+    headless: true,
+    protocolTimeout: 120000,
+    args: ['--no-sandbox', '--headless=new', '--use-gl=angle', '--use-angle=swiftshader',
+      '--enable-unsafe-swiftshader', '--disable-background-networking', '--disable-component-update',
+      '--disable-sync', '--no-first-run', '--disable-quic'],
+    userDataDir: fs.mkdtempSync(path.join(out, 'profile-')),
+  });
+
+  // ---- guided run ----
+  const g = await startUi('guided', []);
+  const { page, problems } = await openPage(g.url, 'guided');
+  await until('the scene', () => tt(page, () => window.tt.geoms > 10));
+  await until('the first step to wait', () => tt(page, () => window.tt.steps.calibrate === 'waiting'));
+  await page.screenshot({ path: path.join(out, 'guided_start.png') });
+
+  // Bad input from another connection: each refused with a message, the server goes on.
+  const refusals = await page.evaluate(() => new Promise((resolve) => {
+    const got = [];
+    const w = new WebSocket(`ws://${location.host}/ws`);
+    w.onmessage = (e) => {
+      const m = JSON.parse(e.data);
+      if (m.type === 'error') got.push(m.message);
+      if (got.length === 5) { w.close(); resolve(got); }
+    };
+    w.onopen = () => {
+      w.send('not json at all');
+      w.send('{"cmd": "fly"}');
+      w.send(new Uint8Array([1, 2, 3]));
+      w.send('{"cmd": "step", "step": "scan"}');
+      w.send('{"cmd": "step"}');
+    };
+    setTimeout(() => resolve(got), 10000);
+  }));
+  const want = ['not a JSON object', "unknown command 'fly'", 'binary messages', "step 'scan' is not next: next is 'calibrate'",
+    'step needs "step"'];
+  for (const w of want)
+    if (!refusals.some((r) => r.includes(w))) fail(`no refusal '${w}' in ${JSON.stringify(refusals)}`);
+
+  const order = ['calibrate', 'teach', 'scan', 'fuse', 'program', 'test', 'correct', 'final'];
+  for (const step of order) {
+    await until(`step ${step} to wait`, () => tt(page, (s) => window.tt.steps[s] === 'waiting', step));
+    await press(page, `button[data-step="${step}"]`);
+    if (step === 'teach') {
+      // The live view moves and the trace grows while the operator demonstrates.
+      const f0 = await tt(page, () => window.tt.frames);
+      await until('the trace', () => tt(page, () => window.tt.trace > 50));
+      await until('frames', () => tt(page, (f) => window.tt.frames > f + 5, f0));
+      // A second page observes: it cannot drive while the run goes on.
+      const second = await openPage(g.url, 'second');
+      const said = await second.page.evaluate(() => new Promise((resolve) => {
+        const w = new WebSocket(`ws://${location.host}/ws`);
+        w.onmessage = (e) => { const m = JSON.parse(e.data); if (m.type === 'error') resolve(m.message); };
+        w.onopen = () => w.send('{"cmd": "step", "step": "scan"}');
+        setTimeout(() => resolve(''), 10000);
+      }));
+      if (!said.includes('this page observes') && !said.includes('is not next'))
+        fail('the second page was not refused: ' + said);
+      problems.push(...second.problems);
+      await until('the review', () => tt(page, () => window.tt.steps.teach === 'review'), 300);
+      await page.screenshot({ path: path.join(out, 'guided_review.png') });
+      await press(page, '#accept');
+    }
+    if (step === 'fuse') await until('the fused path', () => tt(page, () => window.tt.data.reconstructed > 10));
+  }
+  const done = await until('the run to end', () => tt(page, () => window.tt.done), 300);
+  await sleep(500);
+  await page.screenshot({ path: path.join(out, 'guided_done.png') });
+  if (!done.report) fail('no report at the end');
+  for (const k of ['demonstrated', 'reconstructed', 'executed_initial', 'executed_corrected', 'orientation']) {
+    const a = canonical(done.report.metrics[k]), b = canonical(cliReport.metrics[k]);
+    if (a !== b) fail(`metrics.${k} differ from tracetwin run's:\n${a}\n${b}`);
+  }
+  if (done.report.pass !== cliReport.pass) fail('pass differs from tracetwin run');
+  const stages = await tt(page, () => Object.keys(window.tt.steps).length);
+  if (stages !== order.length) fail(`${stages} steps seen`);
+  if (problems.length) fail(problems.join('\n'));
+  g.proc.kill('SIGTERM');
+  const ge = await g.exited;
+  if (ge.code !== 0) fail(`the guided server exited ${ge.code} ${ge.sig}`);
+
+  // ---- training ----
+  const t = await startUi('train', ['--train', '--trainee', 'alice']);
+  const tr = await openPage(t.url, 'train');
+  await until('the train panel', () => tt(tr.page, () => window.tt.hello.mode === 'train'));
+  const scores = [];
+  for (const lateral of ['3', '0.3']) {
+    await tr.page.evaluate((v) => { document.getElementById('lateral').value = v; }, lateral);
+    await press(tr.page, '#attempt');
+    await until('the attempt to start', () => tt(tr.page, () => window.tt.done === null), 30);
+    await until('the trace', () => tt(tr.page, () => window.tt.trace > 50), 120);
+    const n = scores.length + 1;
+    await until(`attempt ${n}'s score`, () => tt(tr.page, (k) => window.tt.attempts.length === k, n), 300);
+    const s = await tt(tr.page, () => window.tt.score);
+    if (typeof s.score !== 'number' || !Array.isArray(s.hints) || !s.series) fail('a score without figures');
+    scores.push(s.score);
+  }
+  await tr.page.screenshot({ path: path.join(out, 'training.png') });
+  if (!(scores[1] > scores[0])) fail(`the careful attempt did not score better: ${scores}`);
+  if (tr.problems.length) fail(tr.problems.join('\n'));
+  t.proc.kill('SIGTERM');
+  await t.exited;
+  console.log(`ok: guided run = tracetwin run (seed ${seed}); refusals: ${refusals.length}; training scores ${scores.map((s) => s.toFixed(1))}`);
+}
+
+main()
+  .then(async () => { if (browser) await browser.close(); process.exit(0); })
+  .catch(async (e) => {
+    console.error(e.stack || e);
+    for (const p of servers) p.kill('SIGKILL');
+    if (browser) await browser.close().catch(() => {});
+    process.exit(1);
+  });
