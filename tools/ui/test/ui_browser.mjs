@@ -157,6 +157,27 @@ async function main() {
   const ge = await g.exited;
   if (ge.code !== 0) fail(`the guided server exited ${ge.code} ${ge.sig}`);
 
+  // ---- a demonstration redone from its review: teach waits again and is taken anew ----
+  const r = await startUi('redo', []);
+  const rp = await openPage(r.url, 'redo');
+  for (const step of ['calibrate', 'teach']) {
+    await until(`redo: ${step} to wait`, () => tt(rp.page, (s) => window.tt.steps[s] === 'waiting', step));
+    await press(rp.page, `button[data-step="${step}"]`);
+  }
+  await until('redo: the review', () => tt(rp.page, () => window.tt.steps.teach === 'review'), 300);
+  await press(rp.page, '#redo');
+  await until('redo: teach to wait again', () => tt(rp.page, () => window.tt.steps.teach === 'waiting'), 60);
+  await press(rp.page, 'button[data-step="teach"]');
+  await until('redo: the second trace', () => tt(rp.page, () => window.tt.trace > 50), 120);
+  await until('redo: the second review', () => tt(rp.page, () => window.tt.steps.teach === 'review'), 300);
+  if (rp.problems.length) fail(rp.problems.join('\n'));
+  r.proc.kill('SIGTERM');
+  const re = await r.exited;
+  if (re.code !== 0) fail(`the redo server exited ${re.code} ${re.sig}`);
+  const stopped = JSON.parse(fs.readFileSync(path.join(out, 'redo/report.json'), 'utf8'));
+  const teaches = stopped.stages.filter((s) => s.name === 'teach').length;
+  if (teaches !== 2) fail(`the redone run taught ${teaches} times`);
+
   // ---- training ----
   const t = await startUi('train', ['--train', '--trainee', 'alice']);
   const tr = await openPage(t.url, 'train');
