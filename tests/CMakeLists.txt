@@ -197,6 +197,10 @@ set_tests_properties(fuzz_natnet_brief fuzz_simple_message_brief fuzz_recording_
 tracetwin_test(test_training test_training.cpp)
 target_link_libraries(test_training PRIVATE tracetwin_cli)
 
+find_package(Boost 1.74 REQUIRED)  # the test talks to the ui server with a Beast client
+tracetwin_test(test_ui_server test_ui_server.cpp)
+target_link_libraries(test_ui_server PRIVATE tracetwin_cli Boost::headers)
+
 tracetwin_test(test_motoros test_motoros.cpp)
 target_link_libraries(test_motoros PRIVATE tracetwin_cli)
 

@@ -447,16 +447,46 @@ std::string slurp(const std::string& file) {
 
 std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
-                        const std::vector<std::string>& pngs) {
+                        const std::vector<std::string>& pngs,
+                        const std::optional<TrainingScore>& training) {
   std::ostringstream h;
   h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: "
     << html_text(ls.scenario.name) << "</title><style>body{font-family:sans-serif;margin:1em}"
     << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
-    << "text-align:right}.plot{width:100%;height:600px}</style><script>"
+    << "text-align:right}.plot{width:100%;height:600px}"
+    << "#verdict{font-size:1.4em;font-weight:bold;padding:.5em 1em;border-radius:4px;color:#fff}"
+    << ".pass{background:#2a7d2a}.fail{background:#b22222}.stopped{background:#8a5a00}"
+    << "td.ok{background:#dff3df}td.miss{background:#f8d4d4}</style><script>"
     << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << html_text(ls.scenario.name)
-    << "</h1><p>" << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed << ", "
-    << (ev.pass ? "<b>PASS</b>" : "<b>FAIL</b>")
-    << (r.error.empty() ? "" : " — error: " + html_text(r.error)) << "</p>";
+    << "</h1><p>" << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed
+    << "</p>";
+  // The verdict first, then each bound beside its figure.
+  auto sig3 = [](double v) {
+    std::ostringstream o;
+    o.precision(3);
+    o << v;
+    return o.str();
+  };
+  const bool stopped = !r.failed_stage.empty();
+  h << "<div id=\"verdict\" class=\"" << (stopped ? "stopped" : ev.pass ? "pass" : "fail")
+    << "\">"
+    << (stopped ? "STOPPED in stage '" + html_text(r.failed_stage) + "': " + html_text(r.error)
+                : ev.pass ? std::string("WITHIN BOUNDS")
+                          : "A BOUND MISSED (" + std::to_string(ev.misses.size()) + ")")
+    << "</div>";
+  h << "<h2>Bounds (expect:)</h2><table id=\"bounds\"><tr><th>figure</th><th>value</th>"
+       "<th>bound</th></tr>";
+  for (const auto& [key, bound] : ls.expect.max) {
+    const auto it = ev.figures.find(key);
+    const bool budget = key == "compute_seconds";  // reported, never a verdict
+    const bool have = it != ev.figures.end();
+    const bool ok = have && it->second <= bound;
+    h << "<tr><td>" << html_text(key) << (budget ? " (a budget, not a verdict)" : "")
+      << "</td><td class=\"" << (budget || !have ? "" : ok ? "ok" : "miss") << "\">"
+      << (have ? sig3(it->second) : std::string("—")) << "</td><td>&le; " << sig3(bound)
+      << "</td></tr>";
+  }
+  h << "</table>";
   // What the run was asked for: the command line's overrides and every parameter it used.
   h << "<details><summary>parameters" << (ls.overrides.empty() ? "" : " (with --set)")
     << "</summary>";
@@ -466,6 +496,12 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     h << "</p>";
   }
   h << "<pre>" << html_text(parameters_json(ls.pipeline, ls.setup)) << "</pre></details>";
+  if (training) {
+    h << "<h2>The demonstration, as a trainer scores it</h2><p id=\"training\"><b>"
+      << sig3(training->score) << " / 100</b></p><ul>";
+    for (const auto& hint : training->hints) h << "<li>" << html_text(hint) << "</li>";
+    h << "</ul><pre>" << html_text(training_text(*training)) << "</pre>";
+  }
   if (!r.warnings.empty()) {
     h << "<h2>Warnings</h2><ul>";
     for (const auto& w : r.warnings) h << "<li>" << html_text(w) << "</li>";
@@ -944,7 +980,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
     write_ply(out.file("true_curve_final.ply"), curve_now.points, &curve_now.normals);
   write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report, training));
-  write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs));
+  write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs, training));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
   for (const auto& t : ev.timing) std::cerr << "tracetwin: timing: " << t << "\n";

@@ -342,6 +342,7 @@ class UiApp : public core::PipelineObserver {
   // --- from the run's thread (PipelineObserver) ---
   void stage_started(const std::string& stage) override {
     std::unique_lock<std::mutex> l(m_);
+    if (quitting_) throw UiClosed();  // an attempt or a run between its gates
     const std::string step = step_of(stage);
     if (!o_.train && !step.empty() && step != step_) {
       if (!step_.empty()) publish_locked("step:" + step_, step_msg(step_, "done"));
@@ -398,7 +399,7 @@ class UiApp : public core::PipelineObserver {
       fig["segments"] = r.segments.size();
     }
     if (stage == "cloud") {
-      data("cloud", r.cloud.points, 30000);
+      data("cloud", r.cloud.points, 20000);
       data("edges", r.edges);
       fig["cloud_points"] = r.cloud.points.size();
       fig["scans"] = r.scans.size();

@@ -178,8 +178,32 @@ struct UiServer::Impl : std::enable_shared_from_this<UiServer::Impl> {
                          if (ec) return;
                          const auto s = self->server.lock();
                          if (!s) return;
+                         // A page from another site may not open the cell's socket (a
+                         // browser sends its Origin; other clients need not).
+                         const auto origin = self->req[http::field::origin];
+                         const bool foreign =
+                             !origin.empty() &&
+                             origin != "http://" + std::string(self->req[http::field::host]);
+                         if (websocket::is_upgrade(self->req) &&
+                             (self->req.target() != "/ws" || foreign)) {
+                           auto res = std::make_shared<http::response<http::string_body>>(
+                               foreign ? http::status::forbidden : http::status::not_found,
+                               self->req.version());
+                           res->set(http::field::content_type, "text/plain");
+                           res->body() = foreign ? "a page from " + std::string(origin) +
+                                                       " may not open this socket\n"
+                                                 : "the socket is at /ws\n";
+                           res->keep_alive(false);
+                           res->prepare_payload();
+                           http::async_write(self->stream, *res,
+                                             [self, res](beast::error_code, std::size_t) {
+                                               beast::error_code ignored;
+                                               self->stream.socket().shutdown(
+                                                   tcp::socket::shutdown_send, ignored);
+                                             });
+                           return;
+                         }
                          if (websocket::is_upgrade(self->req)) {
-                           if (self->req.target() != "/ws") return;
                            self->stream.expires_never();
                            std::make_shared<Ws>(self->stream.release_socket(), self->server)
                                ->start(std::move(self->req));

@@ -10,9 +10,10 @@ const tt = (window.tt = { frames: 0, trace: 0, geoms: 0, steps: {}, errors: [], 
 
 // ---- 3D view ----
 const view = $('view');
-// Drawn when something changed, at most 10 times a second: a software-rendered browser (no
-// GPU) keeps time for the page's own work.
+// Drawn when something changed, at most `?fps=N` times a second (default 10): a browser that
+// renders in software (no GPU) keeps time for the page's own work with a low N.
 let dirty = true, lastRender = 0;
+const renderInterval = 1000 / (Number(new URLSearchParams(location.search).get('fps')) || 10);
 let renderer = null;
 try {
   renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
@@ -161,7 +162,7 @@ function clearTrace() {
 }
 
 function render(now) {
-  if (renderer && dirty && now - lastRender >= 100) {
+  if (renderer && dirty && now - lastRender >= renderInterval) {
     dirty = false;
     lastRender = now;
     renderer.render(scene, camera);

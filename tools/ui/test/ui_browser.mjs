@@ -2,7 +2,8 @@
 // (puppeteer-core with the system browser): a guided run from its first step to the final run
 // through the page's own buttons gives the report `tracetwin run` gives; the live view moves
 // while the operator demonstrates; bad messages, a step out of order and a second page are
-// refused with a clear message while the run goes on; a training attempt gets a score.
+// refused with a clear message while the run goes on; a training attempt gets a score; the
+// CLI's report.html opens with no console errors and shows its verdict and bounds.
 // Screenshots go to OUT_DIR. Usage: node ui_browser.mjs TRACETWIN SOURCE_DIR OUT_DIR [CHROMIUM]
 import puppeteer from 'puppeteer-core';
 import { spawn, spawnSync } from 'node:child_process';
@@ -34,6 +35,14 @@ async function until(what, fn, seconds = 240) {
     await sleep(100);
   }
 }
+// A screenshot is an artifact for people, not a verdict: one the software-rendered browser does
+// not deliver in time is left out with a note.
+async function shot(page, name) {
+  const t = new Promise((r) => setTimeout(() => r('timed out'), 45000));
+  const r = await Promise.race([page.screenshot({ path: path.join(out, name), captureBeyondViewport: false })
+    .then(() => 'ok', (e) => e.message), t]);
+  if (r !== 'ok') console.log(`note: screenshot ${name} not taken (${r})`);
+}
 async function startUi(name, extra) {
   const ready = path.join(out, name + '.ready');
   const log = fs.openSync(path.join(out, name + '.log'), 'w');
@@ -46,12 +55,13 @@ async function startUi(name, extra) {
 }
 async function openPage(url, name) {
   const page = await browser.newPage();
-  await page.setViewport({ width: 1400, height: 850 });
+  await page.setViewport({ width: 1200, height: 750 });
   const problems = [];
   page.on('console', (m) => { if (m.type() === 'error') problems.push(`${name} console: ${m.text()}`); });
   page.on('pageerror', (e) => problems.push(`${name} page error: ${e.message}`));
   page.on('requestfailed', (r) => problems.push(`${name} request failed: ${r.url()}`));
-  await page.goto(url, { waitUntil: 'load' });
+  // Two frames a second: the software renderer shares two cores with the twin.
+  await page.goto(url + '?fps=2', { waitUntil: 'load' });
   await until(name + ' hello', () => page.evaluate(() => window.tt && window.tt.hello !== null));
   return { page, problems };
 }
@@ -90,7 +100,7 @@ async function main() {
   const { page, problems } = await openPage(g.url, 'guided');
   await until('the scene', () => tt(page, () => window.tt.geoms > 10));
   await until('the first step to wait', () => tt(page, () => window.tt.steps.calibrate === 'waiting'));
-  await page.screenshot({ path: path.join(out, 'guided_start.png') });
+  await shot(page, 'guided_start.png');
 
   // Bad input from another connection: each refused with a message, the server goes on.
   const refusals = await page.evaluate(() => new Promise((resolve) => {
@@ -136,14 +146,14 @@ async function main() {
         fail('the second page was not refused: ' + said);
       problems.push(...second.problems);
       await until('the review', () => tt(page, () => window.tt.steps.teach === 'review'), 300);
-      await page.screenshot({ path: path.join(out, 'guided_review.png') });
+      await shot(page, 'guided_review.png');
       await press(page, '#accept');
     }
     if (step === 'fuse') await until('the fused path', () => tt(page, () => window.tt.data.reconstructed > 10));
   }
   const done = await until('the run to end', () => tt(page, () => window.tt.done), 300);
   await sleep(500);
-  await page.screenshot({ path: path.join(out, 'guided_done.png') });
+  await shot(page, 'guided_done.png');
   if (!done.report) fail('no report at the end');
   for (const k of ['demonstrated', 'reconstructed', 'executed_initial', 'executed_corrected', 'orientation']) {
     const a = canonical(done.report.metrics[k]), b = canonical(cliReport.metrics[k]);
@@ -194,11 +204,30 @@ async function main() {
     if (typeof s.score !== 'number' || !Array.isArray(s.hints) || !s.series) fail('a score without figures');
     scores.push(s.score);
   }
-  await tr.page.screenshot({ path: path.join(out, 'training.png') });
+  await shot(tr.page, 'training.png');
   if (!(scores[1] > scores[0])) fail(`the careful attempt did not score better: ${scores}`);
   if (tr.problems.length) fail(tr.problems.join('\n'));
   t.proc.kill('SIGTERM');
   await t.exited;
+  // ---- the CLI's report.html: no console errors, the verdict banner, every bound ----
+  {
+    const rp = await browser.newPage();
+    const errs = [];
+    rp.on('console', (m) => { if (m.type() === 'error') errs.push(m.text()); });
+    rp.on('pageerror', (e) => errs.push(e.message));
+    await rp.goto('file://' + path.resolve(out, 'cli/report.html'), { waitUntil: 'load', timeout: 120000 });
+    const v = await rp.evaluate(() => {
+      const b = document.getElementById('verdict');
+      return { text: b ? b.textContent : null, cls: b ? b.className : null,
+               rows: document.querySelectorAll('#bounds tr').length - 1 };
+    });
+    await shot(rp, 'report_html.png');
+    if (errs.length) fail('report.html console: ' + errs.join('; '));
+    if (v.cls !== (cliReport.pass ? 'pass' : 'fail')) fail('report.html verdict: ' + JSON.stringify(v));
+    if (v.rows !== Object.keys(cliReport.expect).length) fail(`report.html shows ${v.rows} bounds`);
+    await rp.close();
+  }
+
   console.log(`ok: guided run = tracetwin run (seed ${seed}); refusals: ${refusals.length}; training scores ${scores.map((s) => s.toFixed(1))}`);
 }
 
