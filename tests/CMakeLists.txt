@@ -249,6 +249,22 @@ add_test(NAME ui_in_a_real_browser
                  $<TARGET_FILE:tracetwin> ${TRACETWIN_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/ui_browser ${TRACETWIN_CHROMIUM})
 set_tests_properties(ui_in_a_real_browser PROPERTIES TIMEOUT 900)
+# The ui refuses what it cannot serve before it listens, naming the option.
+add_test(NAME cli_ui_trainee_is_a_plain_name
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml|--train|--trainee|../x|--port|0"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=--trainee '../x': 1-40 letters"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_ui_needs_the_twin
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/hardware/real_cell.yaml|--port|0"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=is not a twin scenario"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME cli_ui_bind_is_an_address
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml|--bind|nonsense|--port|0"
+                 -DEXPECT_RC=2 "-DEXPECT_OUT=--bind nonsense: not an IP address"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 # Tuning: an NLopt search whose evaluations are sweep rows, its best set an overlay.
 add_test(NAME tune_two_parameters
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune.sh $<TARGET_FILE:tracetwin>

@@ -446,39 +446,26 @@ class UiApp : public core::PipelineObserver {
   }
   bool accept(const std::string& what, const core::PipelineResult& r) override {
     if (o_.train) return true;
-    std::unique_lock<std::mutex> l(m_);
-    review_ = what;
-    answer_ = 0;
     json m = step_msg(step_, "review");
     m["review"] = what;
     m["segments"] = r.segments.size();
-    publish_locked("step:" + step_, m.dump());
-    cv_.wait(l, [&] { return answer_ != 0 || quitting_; });
-    review_.clear();
-    if (quitting_) throw UiClosed();
-    if (answer_ == 2) {
-      // Taken again: the page waits on teach once more.
-      publish_locked("step:" + step_, step_msg(step_, "redo"));
-      step_.clear();
-      return false;
-    }
-    return true;
+    if (ask(review_, what, m) == 1) return true;
+    // Taken again: the page waits on teach once more.
+    std::lock_guard<std::mutex> l(m_);
+    publish_locked("step:" + step_, step_msg(step_, "redo"));
+    step_.clear();
+    return false;
   }
   bool retry(const std::string& stage, const std::string& error) override {
     if (o_.train) return false;
-    std::unique_lock<std::mutex> l(m_);
-    retry_ = stage;
-    answer_ = 0;
     json m = step_msg(step_, "failed");
     m["stage"] = stage;
     m["error"] = error;
     m["can_retry"] = true;
-    publish_locked("step:" + step_, m.dump());
-    cv_.wait(l, [&] { return answer_ != 0 || quitting_; });
-    retry_.clear();
-    if (quitting_) throw UiClosed();
-    if (answer_ == 1) publish_locked("step:" + step_, step_msg(step_, "running"));
-    return answer_ == 1;
+    if (ask(retry_, stage, m) != 1) return false;
+    std::lock_guard<std::mutex> l(m_);
+    publish_locked("step:" + step_, step_msg(step_, "running"));
+    return true;
   }
 
  private:
@@ -510,6 +497,18 @@ class UiApp : public core::PipelineObserver {
   void error(int client, const std::string& text, std::unique_lock<std::mutex>& l) {
     l.unlock();
     error(client, text);
+  }
+  // Shows `m` to every page and waits for the driving page's answer (1: accept / retry, 2:
+  // redo / abort); `pending` names what is asked meanwhile (the commands check it).
+  int ask(std::string& pending, const std::string& what, const json& m) {
+    std::unique_lock<std::mutex> l(m_);
+    pending = what;
+    answer_ = 0;
+    publish_locked("step:" + step_, m);
+    cv_.wait(l, [&] { return answer_ != 0 || quitting_; });
+    pending.clear();
+    if (quitting_) throw UiClosed();
+    return answer_;
   }
   // Kept for pages that join later (the latest message of each key), and sent to all.
   void publish_locked(const std::string& key, const json& msg) { publish_locked(key, msg.dump()); }
