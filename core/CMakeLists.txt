@@ -23,4 +23,9 @@ target_include_directories(tracetwin_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PCL REQUIRED IMPORTED_TARGET pcl_common pcl_kdtree pcl_search pcl_filters
                   pcl_surface)
-target_link_libraries(tracetwin_core PUBLIC tracetwin_hal PRIVATE PkgConfig::PCL tracetwin_warnings)
+# OpenMP (GCC's libgomp, which PCL's FLANN already loads): per-point loops of the cloud stages on
+# both cores, each point's result stored at its index, so the output does not depend on the
+# threads' schedule.
+find_package(OpenMP REQUIRED)
+target_link_libraries(tracetwin_core PUBLIC tracetwin_hal
+                      PRIVATE PkgConfig::PCL OpenMP::OpenMP_CXX tracetwin_warnings)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include <pcl/filters/radius_outlier_removal.h>
@@ -203,22 +204,51 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   return out;
 }
 
+namespace {
+std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
+                                        const pcl::KdTreeFLANN<pcl::PointXYZ>& st,
+                                        const Cloud& s, std::size_t i, double radius_m,
+                                        double exclude_m, double sagitta_m, bool keep_unfitted,
+                                        double tight);
+}  // namespace
+
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m, double sagitta_m,
                      bool keep_unfitted) {
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
   st.setInputCloud(s);
   const double tight = std::cos(10.0 * M_PI / 180.0);
+  // Each edge point's corner is fitted from its own neighbourhood: both cores, each result at
+  // its point's index, then collected in order.
+  const auto n_points = static_cast<std::ptrdiff_t>(cloud.points.size());
+  std::vector<std::optional<Vector3d>> fitted(cloud.points.size());
+#pragma omp parallel for schedule(dynamic, 16) num_threads(2)
+  for (std::ptrdiff_t ii = 0; ii < n_points; ++ii) {
+    const auto i = static_cast<std::size_t>(ii);
+    if (!cloud.edge[i]) continue;
+    fitted[i] = corner_point_at(cloud, st, *s, i, radius_m, exclude_m, sagitta_m, keep_unfitted, tight);
+  }
   Points out;
+  for (const auto& f : fitted)
+    if (f) out.push_back(*f);
+  return out;
+}
+
+namespace {
+// One edge point's corner: the two faces in its neighbourhood and their intersection line's
+// point nearest to it; `keep_unfitted`: the point itself where no corner fits.
+std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
+                                        const pcl::KdTreeFLANN<pcl::PointXYZ>& st,
+                                        const Cloud& s, std::size_t i, double radius_m,
+                                        double exclude_m, double sagitta_m, bool keep_unfitted,
+                                        double tight) {
   std::vector<int> nb;
   std::vector<float> nd;
-  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
-    if (!cloud.edge[i]) continue;
+  const std::optional<Vector3d> unfitted =
+      keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
+  {
     const Vector3d& e = cloud.points[i];
-    if (st.radiusSearch((*s)[i], radius_m, nb, nd) < 10) {
-      if (keep_unfitted) out.push_back(e);
-      continue;
-    }
+    if (st.radiusSearch(s[i], radius_m, nb, nd) < 10) return unfitted;
     // The two largest clusters of normals among the non-edge neighbours.
     std::vector<int> pool;
     for (int k : nb)
@@ -257,8 +287,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
       if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= apart) rest.push_back(k);
     biggest(rest, f2);
     if (f1.size() < 5 || f2.size() < 5) {
-      if (keep_unfitted) out.push_back(e);
-      continue;
+      return unfitted;
     }
     auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
       Points pts;
@@ -273,8 +302,7 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
     plane(f2, n2, d2);
     Vector3d dir = n1.cross(n2);
     if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
-      if (keep_unfitted) out.push_back(e);
-      continue;
+      return unfitted;
     }
     if (exclude_m > 0.0) {
       // Refit each face on its points away from the (first) edge line: outside MLS's rounding.
@@ -316,18 +344,17 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
         plane(g2, n2, d2);
         dir = n1.cross(n2);
         if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
-          if (keep_unfitted) out.push_back(e);
-          continue;
+          return unfitted;
         }
       }
     }
     // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
     Eigen::Matrix3d A;
     A << n1.transpose(), n2.transpose(), dir.transpose();
-    out.push_back(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
+    return Vector3d(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
   }
-  return out;
 }
+}  // namespace
 
 std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
                                    const Vector3d& reference, double slab_m) {
