@@ -258,7 +258,8 @@ std::string scanner_calibration_json(const core::PipelineResult& r, const Evalua
 std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const Expectations& ex,
                         const std::optional<ReplayReport>& replay = std::nullopt,
-                        const std::optional<TrainingScore>& training = std::nullopt) {
+                        const std::optional<TrainingScore>& training = std::nullopt,
+                        double wall_seconds = 0.0) {
   std::ostringstream o;
   o << "{\n  \"scenario\": " << str(ls.scenario.name) << ",\n  \"seed\": " << ls.scenario.seed;
   if (replay) {
@@ -280,6 +281,8 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
       << ", \"compute\": " << (r.stages[i].compute ? "true" : "false") << "}";
   o << "],\n  \"compute_seconds\": " << num(r.compute_seconds)
     << ",\n  \"simulated_seconds\": " << num(r.simulated_seconds)
+    << ",\n  \"wall_seconds\": " << num(wall_seconds) << ",\n  \"realtime_factor\": "
+    << (wall_seconds > 0.0 ? num(r.simulated_seconds / wall_seconds) : std::string("null"))
     << ",\n  \"error\": " << (r.error.empty() ? "null" : str(r.error))
     << ",\n  \"failed_stage\": " << (r.failed_stage.empty() ? "null" : str(r.failed_stage))
     << ",\n  \"fusion\": " << str(r.fusion) << ",\n  \"warnings\": [";
@@ -763,6 +766,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (world)
     true_mount = world->body_pose(world->body_id("scanner")).inverse() *
                  world->camera_pose(world->camera_id("kinect_depth"));
+  // The run's wall time, from the pipeline's start to its end (with the twin's simulation).
+  const auto wall0 = std::chrono::steady_clock::now();
   if (replay) {
     if (recording.twin) {
       // The truth first: another recording's is refused before anything runs.
@@ -839,6 +844,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
   }
+  const double wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (setup.calibrations_only) {
     if (!r.failed_stage.empty()) throw std::runtime_error(r.error);
     phase = "outputs";
@@ -979,7 +986,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (!curve.points.empty()) write_ply(out.file("true_curve.ply"), curve.points, &curve.normals);
   if (!curve_now.points.empty())  // where the final run had to go (the work may have moved)
     write_ply(out.file("true_curve_final.ply"), curve_now.points, &curve_now.normals);
-  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report, training));
+  write_file(out.file("report.json"), report_json(ls, r, ev, ls.expect, replay_report, training, wall_seconds));
   write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs, training));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
