@@ -7,8 +7,7 @@
 #     round(executed_initial_max_mm, 2) AS init_max,
 #     round(executed_corrected_max_mm, 2) AS corr_max,
 #     round(executed_corrected_mean_mm, 2) AS corr_mean,
-#     round(orientation_mean_deg, 2) AS ori_mean, pass,
-#     round(compute_seconds, 2) AS compute_s FROM runs ORDER BY 1"
+#     round(orientation_mean_deg, 2) AS ori_mean, pass FROM runs ORDER BY 1"
 name: library
 scenarios: [..]
 seeds: [42]

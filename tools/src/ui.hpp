@@ -27,7 +27,8 @@ struct UiOptions {
   std::string ready_file;  ///< written with the page's address once it listens
 };
 
-/// Serves until SIGINT / SIGTERM; returns the exit status (0, or 2 when it cannot start).
+/// Serves the page while the process runs; an interrupt or a terminate signal ends it. Returns
+/// 0, or 2 when it cannot start.
 int run_ui(const UiOptions& options);
 
 }  // namespace tracetwin::tools
