@@ -250,21 +250,25 @@ add_test(NAME ui_in_a_real_browser
                  ${CMAKE_CURRENT_BINARY_DIR}/ui_browser ${TRACETWIN_CHROMIUM})
 set_tests_properties(ui_in_a_real_browser PROPERTIES TIMEOUT 900)
 # The ui refuses what it cannot serve before it listens, naming the option.
-add_test(NAME cli_ui_trainee_is_a_plain_name
-         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
-                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml|--train|--trainee|../x|--port|0"
-                 -DEXPECT_RC=2 "-DEXPECT_OUT=--trainee '../x': 1-40 letters"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
-add_test(NAME cli_ui_needs_the_twin
-         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
-                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/hardware/real_cell.yaml|--port|0"
-                 -DEXPECT_RC=2 "-DEXPECT_OUT=is not a twin scenario"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
-add_test(NAME cli_ui_bind_is_an_address
-         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
-                 "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml|--bind|nonsense|--port|0"
-                 -DEXPECT_RC=2 "-DEXPECT_OUT=--bind nonsense: not an IP address"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+foreach(bad "trainee_is_a_plain_name|default.yaml|--train|--trainee|../x|=--trainee '../x': 1-40 letters"
+            "needs_the_twin|hardware/real_cell.yaml|=is not a twin scenario"
+            "bind_is_an_address|default.yaml|--bind|nonsense|=--bind nonsense: not an IP address")
+  string(FIND "${bad}" "|=" at)
+  string(SUBSTRING "${bad}" 0 ${at} args)
+  math(EXPR from "${at} + 2")
+  string(SUBSTRING "${bad}" ${from} -1 expected)
+  string(REPLACE "|" ";" parts "${args}")
+  list(POP_FRONT parts name scenario)
+  string(REPLACE ";" "|" rest "${parts}")
+  if(rest)
+    set(rest "|${rest}")
+  endif()
+  add_test(NAME cli_ui_${name}
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                   "-DARGS_PIPE=ui|${TRACETWIN_SOURCE_DIR}/scenarios/${scenario}${rest}|--port|0"
+                   -DEXPECT_RC=2 "-DEXPECT_OUT=${expected}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endforeach()
 # Tuning: an NLopt search whose evaluations are sweep rows, its best set an overlay.
 add_test(NAME tune_two_parameters
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune.sh $<TARGET_FILE:tracetwin>

@@ -205,11 +205,123 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
 }
 
 namespace {
+// One edge point's corner: the two faces in its neighbourhood and their intersection line's
+// point nearest to it; `keep_unfitted`: the point itself where no corner fits.
 std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
                                         const pcl::KdTreeFLANN<pcl::PointXYZ>& st,
                                         const Cloud& s, std::size_t i, double radius_m,
-                                        double exclude_m, double sagitta_m, bool keep_unfitted,
-                                        double tight);
+                                        double exclude_m, double sagitta_m, bool keep_unfitted) {
+  const double tight = std::cos(10.0 * M_PI / 180.0);  // normals of one face: within 10°
+  std::vector<int> nb;
+  std::vector<float> nd;
+  const std::optional<Vector3d> unfitted =
+      keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
+  const Vector3d& e = cloud.points[i];
+  if (st.radiusSearch(s[i], radius_m, nb, nd) < 10) return unfitted;
+  // The two largest clusters of normals among the non-edge neighbours.
+  std::vector<int> pool;
+  for (int k : nb)
+    if (!cloud.edge[static_cast<std::size_t>(k)]) pool.push_back(k);
+  auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
+    std::size_t best = 0;
+    int bs = -1;
+    // Candidate centres: at most 48 of the set (evenly spread); support over all of it.
+    const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
+    for (std::size_t a = 0; a < set.size(); a += stride) {
+      int sup = 0;
+      for (int k : set)
+        sup += cloud.normals[static_cast<std::size_t>(set[a])].dot(
+                   cloud.normals[static_cast<std::size_t>(k)]) > tight;
+      if (sup > bs) bs = sup, best = a;
+    }
+    members.clear();
+    if (set.empty()) return;
+    for (int k : set)
+      if (cloud.normals[static_cast<std::size_t>(set[best])].dot(
+              cloud.normals[static_cast<std::size_t>(k)]) > tight)
+        members.push_back(k);
+  };
+  std::vector<int> f1, f2, rest;
+  biggest(pool, f1);
+  // The second face is sought among the normals more than 30° from the first's (the corner
+  // needs faces at least that far apart, below): a face curved across the neighbourhood
+  // (the wave slab's top, its normal turning 27° over 40 mm) splits into several 10° clusters,
+  // and the two largest were often both of it (freeform_edge: 45 mm stretches without a
+  // corner point).
+  Vector3d m1 = Vector3d::Zero();
+  for (int k : f1) m1 += cloud.normals[static_cast<std::size_t>(k)];
+  const Vector3d c1 = m1.norm() > 1e-12 ? Vector3d(m1.normalized()) : Vector3d::UnitZ();
+  const double apart = std::cos(30.0 * M_PI / 180.0);
+  for (int k : pool)
+    if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= apart) rest.push_back(k);
+  biggest(rest, f2);
+  if (f1.size() < 5 || f2.size() < 5) {
+    return unfitted;
+  }
+  auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
+    Points pts;
+    for (int k : m) pts.push_back(cloud.points[static_cast<std::size_t>(k)]);
+    const Pca c = pca(pts);
+    n = c.axes.col(2);
+    d = n.dot(c.mean);
+  };
+  Vector3d n1, n2;
+  double d1, d2;
+  plane(f1, n1, d1);
+  plane(f2, n2, d2);
+  Vector3d dir = n1.cross(n2);
+  if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
+    return unfitted;
+  }
+  if (exclude_m > 0.0) {
+    // Refit each face on its points away from the (first) edge line: outside MLS's rounding.
+    Eigen::Matrix3d A0;
+    A0 << n1.transpose(), n2.transpose(), dir.transpose();
+    const Vector3d on = A0.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e)));
+    const Vector3d u = dir.normalized();
+    auto far = [&](const std::vector<int>& m) {
+      std::vector<int> keep;
+      std::vector<double> along;
+      for (int k : m) {
+        const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
+        const double a = q.dot(u);
+        if ((q - a * u).norm() >= exclude_m) keep.push_back(k), along.push_back(a);
+      }
+      if (sagitta_m <= 0.0 || keep.size() < 10) return keep;
+      // A face curved along the edge: its normals turn along it at 1/R (least-squares slope
+      // of n·u over a). A plane fitted over |a| <= w lies about w²/(6R) inside the face, so
+      // only the points with |a| <= sqrt(6 R sagitta) are kept.
+      double sa = 0, sn = 0, saa = 0, san = 0;
+      for (std::size_t j = 0; j < keep.size(); ++j) {
+        const double nu = cloud.normals[static_cast<std::size_t>(keep[j])].dot(u);
+        sa += along[j], sn += nu, saa += along[j] * along[j], san += along[j] * nu;
+      }
+      const double n = static_cast<double>(keep.size());
+      const double var = saa - sa * sa / n;
+      if (!(var > 0.0)) return keep;
+      const double curv = std::abs((san - sa * sn / n) / var);  // 1/R
+      const double w = std::sqrt(6.0 * sagitta_m / std::max(curv, 1e-9));
+      if (w >= radius_m) return keep;
+      std::vector<int> near;
+      for (std::size_t j = 0; j < keep.size(); ++j)
+        if (std::abs(along[j]) <= w) near.push_back(keep[j]);
+      return near;
+    };
+    const std::vector<int> g1 = far(f1), g2 = far(f2);
+    if (g1.size() >= 5 && g2.size() >= 5) {
+      plane(g1, n1, d1);
+      plane(g2, n2, d2);
+      dir = n1.cross(n2);
+      if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
+        return unfitted;
+      }
+    }
+  }
+  // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
+  Eigen::Matrix3d A;
+  A << n1.transpose(), n2.transpose(), dir.transpose();
+  return Vector3d(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
+}
 }  // namespace
 
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m, double sagitta_m,
@@ -217,7 +329,6 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
   Cloud::Ptr s = to_pcl(cloud.points);
   pcl::KdTreeFLANN<pcl::PointXYZ> st;
   st.setInputCloud(s);
-  const double tight = std::cos(10.0 * M_PI / 180.0);
   // Each edge point's corner is fitted from its own neighbourhood: both cores, each result at
   // its point's index, then collected in order.
   const auto n_points = static_cast<std::ptrdiff_t>(cloud.points.size());
@@ -226,135 +337,13 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
   for (std::ptrdiff_t ii = 0; ii < n_points; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     if (!cloud.edge[i]) continue;
-    fitted[i] = corner_point_at(cloud, st, *s, i, radius_m, exclude_m, sagitta_m, keep_unfitted, tight);
+    fitted[i] = corner_point_at(cloud, st, *s, i, radius_m, exclude_m, sagitta_m, keep_unfitted);
   }
   Points out;
   for (const auto& f : fitted)
     if (f) out.push_back(*f);
   return out;
 }
-
-namespace {
-// One edge point's corner: the two faces in its neighbourhood and their intersection line's
-// point nearest to it; `keep_unfitted`: the point itself where no corner fits.
-std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
-                                        const pcl::KdTreeFLANN<pcl::PointXYZ>& st,
-                                        const Cloud& s, std::size_t i, double radius_m,
-                                        double exclude_m, double sagitta_m, bool keep_unfitted,
-                                        double tight) {
-  std::vector<int> nb;
-  std::vector<float> nd;
-  const std::optional<Vector3d> unfitted =
-      keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
-  {
-    const Vector3d& e = cloud.points[i];
-    if (st.radiusSearch(s[i], radius_m, nb, nd) < 10) return unfitted;
-    // The two largest clusters of normals among the non-edge neighbours.
-    std::vector<int> pool;
-    for (int k : nb)
-      if (!cloud.edge[static_cast<std::size_t>(k)]) pool.push_back(k);
-    auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
-      std::size_t best = 0;
-      int bs = -1;
-      // Candidate centres: at most 48 of the set (evenly spread); support over all of it.
-      const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
-      for (std::size_t a = 0; a < set.size(); a += stride) {
-        int sup = 0;
-        for (int k : set)
-          sup += cloud.normals[static_cast<std::size_t>(set[a])].dot(
-                     cloud.normals[static_cast<std::size_t>(k)]) > tight;
-        if (sup > bs) bs = sup, best = a;
-      }
-      members.clear();
-      if (set.empty()) return;
-      for (int k : set)
-        if (cloud.normals[static_cast<std::size_t>(set[best])].dot(
-                cloud.normals[static_cast<std::size_t>(k)]) > tight)
-          members.push_back(k);
-    };
-    std::vector<int> f1, f2, rest;
-    biggest(pool, f1);
-    // The second face is sought among the normals more than 30° from the first's (the corner
-    // needs faces at least that far apart, below): a face curved across the neighbourhood
-    // (the wave slab's top, its normal turning 27° over 40 mm) splits into several 10° clusters,
-    // and the two largest were often both of it (freeform_edge: 45 mm stretches without a
-    // corner point).
-    Vector3d m1 = Vector3d::Zero();
-    for (int k : f1) m1 += cloud.normals[static_cast<std::size_t>(k)];
-    const Vector3d c1 = m1.norm() > 1e-12 ? Vector3d(m1.normalized()) : Vector3d::UnitZ();
-    const double apart = std::cos(30.0 * M_PI / 180.0);
-    for (int k : pool)
-      if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= apart) rest.push_back(k);
-    biggest(rest, f2);
-    if (f1.size() < 5 || f2.size() < 5) {
-      return unfitted;
-    }
-    auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
-      Points pts;
-      for (int k : m) pts.push_back(cloud.points[static_cast<std::size_t>(k)]);
-      const Pca c = pca(pts);
-      n = c.axes.col(2);
-      d = n.dot(c.mean);
-    };
-    Vector3d n1, n2;
-    double d1, d2;
-    plane(f1, n1, d1);
-    plane(f2, n2, d2);
-    Vector3d dir = n1.cross(n2);
-    if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
-      return unfitted;
-    }
-    if (exclude_m > 0.0) {
-      // Refit each face on its points away from the (first) edge line: outside MLS's rounding.
-      Eigen::Matrix3d A0;
-      A0 << n1.transpose(), n2.transpose(), dir.transpose();
-      const Vector3d on = A0.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e)));
-      const Vector3d u = dir.normalized();
-      auto far = [&](const std::vector<int>& m) {
-        std::vector<int> keep;
-        std::vector<double> along;
-        for (int k : m) {
-          const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
-          const double a = q.dot(u);
-          if ((q - a * u).norm() >= exclude_m) keep.push_back(k), along.push_back(a);
-        }
-        if (sagitta_m <= 0.0 || keep.size() < 10) return keep;
-        // A face curved along the edge: its normals turn along it at 1/R (least-squares slope
-        // of n·u over a). A plane fitted over |a| <= w lies about w²/(6R) inside the face, so
-        // only the points with |a| <= sqrt(6 R sagitta) are kept.
-        double sa = 0, sn = 0, saa = 0, san = 0;
-        for (std::size_t j = 0; j < keep.size(); ++j) {
-          const double nu = cloud.normals[static_cast<std::size_t>(keep[j])].dot(u);
-          sa += along[j], sn += nu, saa += along[j] * along[j], san += along[j] * nu;
-        }
-        const double n = static_cast<double>(keep.size());
-        const double var = saa - sa * sa / n;
-        if (!(var > 0.0)) return keep;
-        const double curv = std::abs((san - sa * sn / n) / var);  // 1/R
-        const double w = std::sqrt(6.0 * sagitta_m / std::max(curv, 1e-9));
-        if (w >= radius_m) return keep;
-        std::vector<int> near;
-        for (std::size_t j = 0; j < keep.size(); ++j)
-          if (std::abs(along[j]) <= w) near.push_back(keep[j]);
-        return near;
-      };
-      const std::vector<int> g1 = far(f1), g2 = far(f2);
-      if (g1.size() >= 5 && g2.size() >= 5) {
-        plane(g1, n1, d1);
-        plane(g2, n2, d2);
-        dir = n1.cross(n2);
-        if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
-          return unfitted;
-        }
-      }
-    }
-    // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
-    Eigen::Matrix3d A;
-    A << n1.transpose(), n2.transpose(), dir.transpose();
-    return Vector3d(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
-  }
-}
-}  // namespace
 
 std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
                                    const Vector3d& reference, double slab_m) {

@@ -17,8 +17,9 @@ struct OnCurve {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(), tangent = Eigen::Vector3d::UnitX();
 };
 
-// The closest point of the polyline (closed: the last point joins the first).
-OnCurve closest(const sim::TaskCurve& c, const std::vector<double>& arc, const Eigen::Vector3d& p) {
+// The closest point of the polyline (closed: the last point joins the first); its arc length
+// along it from `arc` (each point's), left 0 without.
+OnCurve closest(const sim::TaskCurve& c, const std::vector<double>* arc, const Eigen::Vector3d& p) {
   OnCurve best;
   best.distance_m = 1e300;
   const std::size_t n = c.points.size();
@@ -31,7 +32,7 @@ OnCurve closest(const sim::TaskCurve& c, const std::vector<double>& arc, const E
     const double dist = (a + u * d - p).norm();
     if (dist < best.distance_m) {
       best.distance_m = dist;
-      best.arc_m = arc[i] + u * std::sqrt(l2);
+      best.arc_m = arc ? (*arc)[i] + u * std::sqrt(l2) : 0.0;
       Eigen::Vector3d nrm = (1.0 - u) * c.normals[i] + u * c.normals[j];
       best.normal = nrm.norm() > 0.0 ? nrm.normalized() : c.normals[i];
       if (l2 > 0.0) best.tangent = d / std::sqrt(l2);
@@ -77,7 +78,7 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
   for (const auto& f : pen) {
     if (!f.valid) continue;
     const Eigen::Vector3d tip = f.pose * tip_offset;
-    const OnCurve on = closest(task, arc, tip);
+    const OnCurve on = closest(task, &arc, tip);
     const Eigen::Vector3d a = f.pose.linear() * axis_in_pen;
     const double tilt = std::acos(std::clamp(a.dot(on.normal), -1.0, 1.0)) * 180.0 / M_PI;
     const Eigen::Vector3d t = (on.tangent - on.tangent.dot(on.normal) * on.normal).normalized();
@@ -276,8 +277,7 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
 
 double distance_to_task(const sim::TaskCurve& task, const Eigen::Vector3d& p) {
   if (task.points.size() < 2 || task.normals.size() != task.points.size()) return 0.0;
-  std::vector<double> arc(task.points.size() + 1, 0.0);  // not needed for the distance
-  return closest(task, arc, p).distance_m;
+  return closest(task, nullptr, p).distance_m;
 }
 
 nlohmann::json training_json(const TrainingScore& s, bool with_series) {

@@ -552,13 +552,11 @@ class UiApp : public core::PipelineObserver {
       if (g.body > 0 && std::find(bodies_.begin(), bodies_.end(), g.body) == bodies_.end())
         bodies_.push_back(g.body);
     }
-    core::Points curve_tracker = task.points;
     publish_locked("scene", json{{"type", "scene"},
                                  {"geoms", geoms},
                                  {"bodies", frame_bodies(*world)},
-                                 {"task", flat_mm(curve_tracker, T_view_tracker_, 5000)}}
+                                 {"task", flat_mm(task.points, T_view_tracker_, 5000)}}
                                 .dump());
-    world_ = world;
     last_frame_ = std::chrono::steady_clock::now() - std::chrono::seconds(1);
     world->add_hook([this](sim::World& w) { on_physics(w); });
   }
@@ -576,7 +574,6 @@ class UiApp : public core::PipelineObserver {
     const auto now = std::chrono::steady_clock::now();
     if (now - last_frame_ >= std::chrono::milliseconds(33)) {
       last_frame_ = now;
-      ++frames_;
       server_->broadcast(json{{"type", "frame"},
                               {"t", std::round(w.time() * 1e3) / 1e3},
                               {"stage", stage_},
@@ -734,7 +731,6 @@ class UiApp : public core::PipelineObserver {
   std::size_t warnings_seen_ = 0;
 
   // Live view (the run's thread, under m_).
-  std::shared_ptr<sim::World> world_;
   sim::TaskCurve task_;
   Eigen::Isometry3d T_view_tracker_ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d tip_ = Eigen::Vector3d::Zero();
@@ -742,7 +738,6 @@ class UiApp : public core::PipelineObserver {
   std::vector<int> bodies_;
   std::chrono::steady_clock::time_point last_frame_, last_trace_, pace_wall0_;
   double pace_sim0_ = -1.0;
-  std::uint64_t frames_ = 0;
 };
 
 }  // namespace
