@@ -398,12 +398,16 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
   std::vector<Isometry3d> targets = hand_eye_targets(
       centre, T_tracker_base.linear().col(2), T_tracker_base.translation(), scan.standoff_m, tilt_rad,
       params.azimuths);
-  // Each view on its own: one out of reach is left out, not the calibration.
+  // Each view on its own: one out of reach is left out, not the calibration. The views are
+  // spread evenly around the work by design, so none is searched for elsewhere (a searched
+  // view swings toward its neighbours and tilts steeper).
   std::vector<Isometry3d> flange;
+  ScanParams planned_only = scan;
+  planned_only.view_search = false;
   for (const Isometry3d& t : targets) {
     std::vector<Isometry3d> one{t}, f;
     try {
-      reachable_scan_poses(robot, one, T_base_tracker, T_flange_scanner, scan.standoff_m, f);
+      reachable_scan_poses(robot, one, T_base_tracker, T_flange_scanner, planned_only, f);
     } catch (const StageError&) {
       continue;
     }

@@ -132,6 +132,11 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
   p.scan.max_plane_tilt_rad =
       M_PI / 180.0 *
       sc.number("max_plane_tilt_deg", 180.0 / M_PI * p.scan.max_plane_tilt_rad, 0.0, 90.0);
+  p.scan.view_search = sc.boolean("view_search", p.scan.view_search);
+  p.scan.min_standoff_m = mm(sc, "min_standoff_mm", p.scan.min_standoff_m, 100.0, 5000.0);
+  p.scan.max_standoff_m = mm(sc, "max_standoff_mm", p.scan.max_standoff_m, 100.0, 5000.0);
+  if (p.scan.min_standoff_m > p.scan.max_standoff_m)
+    sc.error("min_standoff_mm", "must not exceed max_standoff_mm");
   p.scan.joint_speed_fraction =
       sc.number("joint_speed_fraction", p.scan.joint_speed_fraction, 0.001, 1.0);
   p.scan.settle_s = sc.number("settle_s", p.scan.settle_s, 0.0, 60.0);

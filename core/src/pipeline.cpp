@@ -520,17 +520,23 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             measure_flange_scanner(robot_, tracker_, T_tracker_base, r.scanner);
         std::vector<Isometry3d> flange;
         reachable_scan_poses(robot_, r.scan_targets, frames.T_base_tracker, T_flange_scanner,
-                             params_.scan.standoff_m, flange, &r.scan_views);
+                             params_.scan, flange, &r.scan_views);
         for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
           const ScanView& v = r.scan_views[k];
-          if (v.tilt_rad < v.planned_tilt_rad - 1e-3) {
-            // A side view tilted back sees less of the face beyond the edge (none at 0°).
+          if (v.side_view < 1.0 - 1e-3) {
+            // A side view turned or tilted back sees less of the face beyond the edge.
             std::ostringstream m;
             m.precision(3);
             m << "scan " << k << ": the planned view (tilted " << v.planned_tilt_rad * 180.0 / M_PI
               << "° from up) is out of reach"
               << (v.planned_error.empty() ? "" : " (" + v.planned_error + ")") << "; scanned from "
-              << v.tilt_rad * 180.0 / M_PI << "°: the face beyond the edge may be unseen";
+              << v.tilt_rad * 180.0 / M_PI << "°";
+            if (std::abs(v.swing_rad) > 1e-6) m << ", swung " << v.swing_rad * 180.0 / M_PI << "°";
+            m << " at " << v.standoff_m * 1e3 << " mm: "
+              << (v.side_view < 0.5 ? "the face beyond the edge may be unseen"
+                                    : "it sees the face beyond the edge less directly (" +
+                                          std::to_string(std::lround(100 * v.side_view)) +
+                                          " % of the planned view)");
             r.warnings.push_back(m.str());
           }
         }

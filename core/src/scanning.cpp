@@ -1,6 +1,7 @@
 #include "tracetwin/core/scanning.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -148,53 +149,215 @@ Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracker,
   return (T_tracker_base * robot.flange_pose()).inverse() * s.pose * cal.T_body_scanner;
 }
 
+namespace {
+
+/// One view of the search: the view axis's tilt from up and the swing of its direction about
+/// up (from the planned one), the stand-off, and how well it sees the face beside the path.
+struct ViewCandidate {
+  double tilt = 0.0, swing = 0.0, standoff = 0.0, side_view = 1.0, quality = 1.0;
+};
+
+/// The views the search tries after the planned one, best first (see ScanParams::view_search).
+std::vector<ViewCandidate> search_candidates(double planned_tilt, const ScanParams& params) {
+  const double deg = M_PI / 180.0;
+  std::vector<double> tilts{planned_tilt}, swings{0.0};
+  if (planned_tilt > 1e-3) {
+    // A side view: steeper, shallower, its direction swung about up. The camera's offset
+    // beyond the path is standoff · sin tilt · cos swing, which is also how directly it sees
+    // the face beside the path; a steeper tilt swung farther keeps that sight with the camera
+    // moved aside and lower, which an arm at the end of its reach may still get to.
+    tilts = {planned_tilt, planned_tilt + 10 * deg, planned_tilt + 20 * deg};
+    if (planned_tilt > 15 * deg) tilts.push_back(planned_tilt - 10 * deg);
+    swings = {0.0, 20 * deg, -20 * deg, 40 * deg, -40 * deg, 60 * deg, -60 * deg};
+  }
+  std::vector<double> standoffs{params.standoff_m};
+  for (const double d : {0.05, 0.10, -0.05, 0.15})
+    if (params.standoff_m + d >= params.min_standoff_m - 1e-9 &&
+        params.standoff_m + d <= params.max_standoff_m + 1e-9)
+      standoffs.push_back(params.standoff_m + d);
+  std::vector<ViewCandidate> out;
+  for (const double t : tilts)
+    for (const double w : swings)
+      for (const double s : standoffs) {
+        ViewCandidate c{t, w, s};
+        // The face beside the path is seen along sin(tilt)·cos(swing) of the view axis; a view
+        // that sees it at less than half the planned view's does not count as seeing it.
+        c.side_view =
+            planned_tilt > 1e-3 ? std::sin(t) * std::cos(w) / std::sin(planned_tilt) : 1.0;
+        if (c.side_view < 0.5) continue;
+        // The Kinect's axial noise grows with the square of the range (REFERENCE.md section 2);
+        // a shorter stand-off than planned is no better (nearer the device's minimum range).
+        c.quality = std::min(c.side_view, 1.0) * std::min(1.0, std::pow(params.standoff_m / s, 2));
+        out.push_back(c);
+      }
+  std::stable_sort(out.begin(), out.end(), [&](const ViewCandidate& a, const ViewCandidate& b) {
+    if (std::abs(a.quality - b.quality) > 1e-9) return a.quality > b.quality;
+    // Equal sight: the view nearest the planned one (10° of turn counted like 50 mm).
+    auto off = [&](const ViewCandidate& c) {
+      return std::abs(c.tilt - planned_tilt) + std::abs(c.swing) +
+             std::abs(c.standoff - params.standoff_m) * (10.0 * M_PI / 180.0) / 0.05;
+    };
+    return off(a) < off(b);
+  });
+  return out;
+}
+
+/// The same flange pose with the wrist's other solution: (R, B, T) → (R + π, −B, T + π), each
+/// wrapped into its range; empty when the robot has no joints named R, B and T.
+std::optional<Eigen::VectorXd> flipped_wrist(const hal::Robot& robot, const Eigen::VectorXd& q) {
+  const std::vector<std::string> names = robot.joint_names();
+  auto index = [&](const char* n) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+  };
+  const int r = index("R"), b = index("B"), t = index("T");
+  if (r < 0 || b < 0 || t < 0 || q.size() != static_cast<Eigen::Index>(names.size())) return {};
+  const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
+  Eigen::VectorXd f = q;
+  f[b] = -q[b];
+  for (const int k : {r, t}) {
+    f[k] = q[k] + M_PI;
+    while (f[k] > hi[k]) f[k] -= 2.0 * M_PI;
+    while (f[k] < lo[k]) f[k] += 2.0 * M_PI;
+  }
+  return f;
+}
+
+/// The nearest joint's distance from its limit; joints that span a full turn do not count.
+double joint_margin(const hal::Robot& robot, const Eigen::VectorXd& q) {
+  const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
+  double m = std::numeric_limits<double>::infinity();
+  for (Eigen::Index k = 0; k < q.size() && k < lo.size(); ++k)
+    if (hi[k] - lo[k] < 2.0 * M_PI - 1e-3) m = std::min({m, q[k] - lo[k], hi[k] - q[k]});
+  return m;
+}
+
+/// The search's second pass: its best candidates, each from kRestartSeeds seeds.
+constexpr std::size_t kRestartCandidates = 12;
+constexpr int kRestartSeeds = 8;
+constexpr std::array<int, 8> kPrimes{2, 3, 5, 7, 11, 13, 17, 19};
+
+}  // namespace
+
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
                           const Isometry3d& T_base_tracker, const Isometry3d& T_flange_scanner,
-                          double standoff, std::vector<Isometry3d>& flange,
+                          const ScanParams& params, std::vector<Isometry3d>& flange,
                           std::vector<ScanView>* views) {
   flange.clear();
   if (views) views->clear();
   std::optional<Eigen::VectorXd> seed;
   const Vector3d up = T_base_tracker.linear().transpose().col(2);  // base z in the tracker
+  auto tilt_of = [&](const Isometry3d& X) {
+    return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
+  };
+  // Restart seeds: joints spread evenly over each joint's range (a fixed low-discrepancy
+  // sequence, so the same search finds the same view every time).
+  std::vector<std::optional<Eigen::VectorXd>> restart_seeds;
+  {
+    const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
+    for (int r = 1; r <= kRestartSeeds; ++r) {
+      Eigen::VectorXd q(lo.size());
+      for (Eigen::Index j = 0; j < lo.size(); ++j) {
+        const double u = std::fmod(0.5 + r * std::sqrt(static_cast<double>(kPrimes[j % 8])), 1.0);
+        q[j] = lo[j] + (0.1 + 0.8 * u) * (hi[j] - lo[j]);
+      }
+      restart_seeds.emplace_back(q);
+    }
+  }
   for (std::size_t k = 0; k < targets.size(); ++k) {
     const Isometry3d planned = targets[k];
-    const Vector3d p = planned * Vector3d(0, 0, standoff);  // the path point on the axis
+    const Vector3d p = planned * Vector3d(0, 0, params.standoff_m);  // the path point on the axis
+    const Vector3d a0 = -planned.linear().col(2);  // from the path toward the scanner
+    const double planned_tilt = tilt_of(planned);
+    ScanView best;
+    Isometry3d best_T, best_F;
+    Eigen::VectorXd best_q;
     bool found = false;
+    int tried = 0;
     std::string planned_error;
-    for (const double tilt_scale : {1.0, 0.5, 0.0}) {
-      for (const double spin_deg : {0.0, 180.0, 90.0, 270.0}) {
-        Isometry3d T = planned;
-        const Vector3d a = -planned.linear().col(2);  // from the path toward the scanner
-        const Vector3d axis = a.cross(up);
-        if (tilt_scale < 1.0 && axis.norm() > 1e-9) {
-          const double ang = std::atan2(axis.norm(), a.dot(up));
-          T.linear() =
-              Eigen::AngleAxisd((1.0 - tilt_scale) * ang, axis.normalized()) * planned.linear();
-        }
-        T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
-        T.translation() = p - standoff * T.linear().col(2);
-        const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
-        const hal::IkResult ik = robot.inverse_kinematics(F, seed);
-        if (!ik.ok && tilt_scale == 1.0 && spin_deg == 0.0) planned_error = ik.error;
+    bool restarts = false;
+    // One view: the planned orientation turned to `a` (the shortest turn), spun about the
+    // optical axis, at stand-off `standoff`. True when reached.
+    auto try_view = [&](const Vector3d& a, double spin_deg, double standoff, double side_view,
+                        double swing, bool with_flip) {
+      Isometry3d T = planned;
+      T.linear() = Eigen::Quaterniond::FromTwoVectors(a0, a).toRotationMatrix() * planned.linear();
+      T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
+      T.translation() = p - standoff * T.linear().col(2);
+      const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
+      std::vector<std::optional<Eigen::VectorXd>> seeds{seed};
+      if (restarts) seeds.insert(seeds.end(), restart_seeds.begin(), restart_seeds.end());
+      for (std::size_t s = 0; s < seeds.size(); ++s) {
+        ++tried;
+        const hal::IkResult ik = robot.inverse_kinematics(F, seeds[s]);
+        if (!ik.ok && planned_error.empty() && tried == 1) planned_error = ik.error;
+        if (with_flip && s == 0)
+          if (auto f = flipped_wrist(robot, ik.position_rad)) seeds.push_back(f);
         if (!ik.ok) continue;
-        seed = ik.position_rad;
-        if (views) {
-          auto tilt = [&](const Isometry3d& X) {
-            return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
-          };
-          views->push_back({tilt(planned), tilt(T), spin_deg * M_PI / 180.0, planned_error});
-        }
-        targets[k] = T;
-        flange.push_back(F);
+        best = {planned_tilt, tilt_of(T), spin_deg * M_PI / 180.0, planned_error, standoff,
+                side_view,    swing,      joint_margin(robot, ik.position_rad)};
+        best_T = T;
+        best_F = F;
+        best_q = ik.position_rad;
         found = true;
-        break;
+        return true;
       }
-      if (found) break;
+      return false;
+    };
+    const std::array<double, 4> turns{0.0, 180.0, 90.0, 270.0};
+    const std::array<double, 8> all_turns{0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0};
+    // The planned view, turned about its axis.
+    for (const double spin : turns)
+      if ((found = try_view(a0, spin, params.standoff_m, 1.0, 0.0, false))) break;
+    // Views near it that see the face beside the path as well or nearly so; when none is
+    // reached from the last pose's joints (or the wrist's other solution), the best of them
+    // again from joints spread over the arm's range (the solver is local: it stalls on the
+    // way to an arm configuration far from its seed).
+    if (!found && params.view_search) {
+      const Vector3d side = (a0 - a0.dot(up) * up).norm() > 1e-9
+                                ? Vector3d((a0 - a0.dot(up) * up).normalized())
+                                : Vector3d(up.unitOrthogonal());
+      const std::vector<ViewCandidate> candidates = search_candidates(planned_tilt, params);
+      for (const bool again : {false, true}) {
+        restarts = again;
+        for (std::size_t i = 0; i < candidates.size() && !found; ++i) {
+          if (again && i >= kRestartCandidates) break;
+          const ViewCandidate& c = candidates[i];
+          const Vector3d dir = Eigen::AngleAxisd(c.swing, up) * side;
+          const Vector3d a = std::cos(c.tilt) * up + std::sin(c.tilt) * dir;
+          for (const double spin : again ? std::vector<double>(turns.begin(), turns.end())
+                                         : std::vector<double>(all_turns.begin(), all_turns.end()))
+            if ((found = try_view(a, spin, c.standoff, c.side_view, c.swing, !again))) break;
+        }
+        if (found) break;
+      }
+      restarts = false;
+    }
+    // Tilted halfway, then fully back toward up: less (or none) of the face beside the path.
+    if (!found) {
+      const Vector3d axis = a0.cross(up);
+      for (const double tilt_scale : {0.5, 0.0}) {
+        const Vector3d a = axis.norm() > 1e-9
+                               ? Vector3d(Eigen::AngleAxisd((1.0 - tilt_scale) * planned_tilt,
+                                                            axis.normalized()) *
+                                          a0)
+                               : a0;
+        const double side_view = planned_tilt > 1e-3 ? tilt_scale : 1.0;
+        for (const double spin : turns)
+          if ((found = try_view(a, spin, params.standoff_m, side_view, 0.0, false))) break;
+        if (found) break;
+      }
     }
     if (!found) {
       throw StageError("scan planning", "scan pose " + std::to_string(k) +
-                                            " cannot be reached, turned or tilted back");
+                                            " cannot be reached, turned, moved or tilted back");
     }
+    best.planned_error = planned_error;
+    best.candidates = tried;
+    seed = best_q;
+    if (views) views->push_back(best);
+    targets[k] = best_T;
+    flange.push_back(best_F);
   }
 }
 

@@ -120,6 +120,9 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"max_turn_deg\": " << num(p.scan.max_turn_rad * 180.0 / M_PI)
     << ", \"side_tilt_deg\": " << num(p.scan.side_tilt_rad * 180.0 / M_PI)
     << ", \"max_plane_tilt_deg\": " << num(p.scan.max_plane_tilt_rad * 180.0 / M_PI)
+    << ", \"view_search\": " << (p.scan.view_search ? "true" : "false")
+    << ", \"min_standoff_mm\": " << num(p.scan.min_standoff_m * 1e3)
+    << ", \"max_standoff_mm\": " << num(p.scan.max_standoff_m * 1e3)
     << ", \"frames_per_scan\": " << p.scan.frames_per_scan
     << ", \"joint_speed_fraction\": " << num(p.scan.joint_speed_fraction)
     << ", \"settle_s\": " << num(p.scan.settle_s) << ", \"measure_s\": " << num(p.scan.measure_s)
@@ -292,7 +295,11 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     const core::ScanView& v = r.scan_views[i];
     o << (i ? ", " : "") << "{\"planned_tilt_deg\": " << num(v.planned_tilt_rad * 180.0 / M_PI)
       << ", \"tilt_deg\": " << num(v.tilt_rad * 180.0 / M_PI)
-      << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI);
+      << ", \"spin_deg\": " << num(v.spin_rad * 180.0 / M_PI)
+      << ", \"swing_deg\": " << num(v.swing_rad * 180.0 / M_PI)
+      << ", \"standoff_mm\": " << num(v.standoff_m * 1e3) << ", \"side_view\": " << num(v.side_view)
+      << ", \"joint_margin_deg\": " << num(v.joint_margin_rad * 180.0 / M_PI)
+      << ", \"candidates\": " << v.candidates;
     if (i < ev.scan_poses.size()) {
       const Evaluation::ScanPose& e = ev.scan_poses[i];
       o << ", \"pose_error\": {\"position_mm\": " << num(e.position_mm)
@@ -562,14 +569,17 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
   h << "</table>";
   if (!r.scan_views.empty()) {
     h << "<h2>Scan views</h2><table><tr><th>scan</th><th>planned tilt (deg)</th>"
-         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th><th>merge ICP: RMS as "
+         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th><th>tilt swung (deg)</th>"
+         "<th>stand-off (mm)</th><th>sight of the face beside the path (planned 1)</th>"
+         "<th>merge ICP: RMS as "
          "tracked / after (mm), move (mm)</th><th>scanner pose error (truth): mm, deg, mm at "
          "the standoff</th></tr>";
     for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
       const core::ScanView& v = r.scan_views[k];
       h << "<tr><td>" << k << "</td><td>" << num(v.planned_tilt_rad * 180.0 / M_PI) << "</td><td>"
         << num(v.tilt_rad * 180.0 / M_PI) << "</td><td>" << num(v.spin_rad * 180.0 / M_PI)
-        << "</td><td>";
+        << "</td><td>" << num(v.swing_rad * 180.0 / M_PI) << "</td><td>"
+        << num(v.standoff_m * 1e3) << "</td><td>" << num(v.side_view) << "</td><td>";
       if (k > 0 && k < r.scans.size() && r.scans[k].merge_tracked_rms_m > 0.0) {
         const core::Scan& sc = r.scans[k];
         h << num(sc.merge_tracked_rms_m * 1e3) << " / " << num(sc.merge_rms_m * 1e3) << ", "

@@ -35,6 +35,18 @@ struct ScanParams {
   /// viewed as a straight one (from up made perpendicular to it), not along its plane's normal
   /// (90: never).
   double max_plane_tilt_rad = 45.0 * M_PI / 180.0;
+  /// `view_search`: a planned view the arm cannot reach is looked for nearby before it is
+  /// tilted back (which loses the face beyond the edge): other turns about the optical axis,
+  /// the tilt's direction swung about the path's normal, a steeper or shallower tilt, a longer
+  /// or shorter stand-off, and the wrist's other solution. Off: only the four turns, then
+  /// tilted back.
+  bool view_search = true;
+  /// `min_standoff_mm` / `max_standoff_mm`: the stand-offs the search may use. The Kinect v1
+  /// measures from about 0.5 m (REFERENCE.md section 2); its axial noise grows with the
+  /// square of the range (1.24 mm at 0.55 m, about 2 mm at 0.7 m), so the search prefers
+  /// the planned stand-off and looks at most 0.15 m beyond it.
+  double min_standoff_m = 0.50;
+  double max_standoff_m = 0.70;
   double joint_speed_fraction = 0.3;  ///< `joint_speed_fraction`: the MOVJ to a scan pose
   double settle_s = 0.3;              ///< `settle_s`: wait after the motion before measuring
   double measure_s = 0.2;             ///< `measure_s`: tracker averaging of the scanner pose
@@ -103,23 +115,34 @@ Eigen::Isometry3d measure_flange_scanner(hal::Robot& robot, hal::Tracker& tracke
                                          const ScannerCalibration& calibration);
 
 /// How a scan pose was reached: the view axis's tilt from the robot base's "up" as planned and
-/// as used, and the turn about the optical axis.
+/// as used, the turn about the optical axis, and what the view search changed.
 struct ScanView {
   double planned_tilt_rad = 0.0;
   double tilt_rad = 0.0;
   double spin_rad = 0.0;
   std::string planned_error;  ///< why the planned view (no turn) was refused, if it was
+  double standoff_m = 0.0;    ///< the stand-off used
+  /// The view's share of the planned view's sight of the face beside the path (1: as planned;
+  /// sin tilt · cos swing against sin planned tilt), and the swing of the tilt's direction
+  /// about the path's normal.
+  double side_view = 1.0;
+  double swing_rad = 0.0;
+  double joint_margin_rad = 0.0;  ///< the nearest joint's distance from its limit
+  int candidates = 0;             ///< views tried (inverse kinematics asked) for this pose
 };
 
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
-/// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free), then
-/// its view axis tilted halfway and then fully back toward the robot base's "up", keeping the
-/// path point on the optical axis at the stand-off; `targets` are updated and `flange` gets
-/// their flange poses (eq. 5.3). Throws StageError("scan planning") naming a pose none of these
-/// reach.
+/// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free); with
+/// `view_search`, views near it that see the face beside the path as well or nearly so are
+/// tried next, in order of how well they see it and how close their stand-off is to the
+/// planned one (see ScanParams::view_search), each with the wrist's two solutions, taking the
+/// first reached; then its view axis is tilted
+/// halfway and then fully back toward the robot base's "up". The path point stays on the
+/// optical axis. `targets` are updated and `flange` gets their flange poses (eq. 5.3). Throws
+/// StageError("scan planning") naming a pose none of these reach.
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Eigen::Isometry3d>& targets,
                           const Eigen::Isometry3d& T_base_tracker,
-                          const Eigen::Isometry3d& T_flange_scanner, double standoff_m,
+                          const Eigen::Isometry3d& T_flange_scanner, const ScanParams& params,
                           std::vector<Eigen::Isometry3d>& flange,
                           std::vector<ScanView>* views = nullptr);
 
