@@ -237,6 +237,10 @@ add_test(NAME score_gets_worse_with_a_noisier_hand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
+# tracetwin generate: a family of placements, each file valid, within its ranges, reproducible.
+add_test(NAME generate_a_family_of_placements
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/generate.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
 # tracetwin ui in Debian's Chromium, headless (puppeteer-core from tools/ui's npm packages):
 # a guided run through the page's buttons = tracetwin run; refusals; a training attempt scored.
 find_program(TRACETWIN_CHROMIUM chromium)

@@ -49,6 +49,7 @@ add_library(tracetwin_cli STATIC
   src/training_score.cpp
   src/ui_server.cpp
   src/ui.cpp
+  src/generate.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_JS}"
@@ -56,7 +57,7 @@ target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWI
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs ZLIB::ZLIB SQLite::SQLite3
-          nlohmann_json::nlohmann_json PkgConfig::NLOPT_CXX Boost::headers Threads::Threads
+          nlohmann_json::nlohmann_json PkgConfig::NLOPT_CXX Boost::headers Threads::Threads yaml-cpp
           tracetwin_warnings)
 
 add_executable(tracetwin src/main.cpp)

@@ -1,5 +1,6 @@
 // The tracetwin command line. Only tools/ prints; libraries return values or throw.
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -17,6 +18,7 @@
 
 #include "dump.hpp"
 #include "emulators.hpp"
+#include "generate.hpp"
 #include "output_folder.hpp"
 #include "probe.hpp"
 #include "recording.hpp"
@@ -144,6 +146,12 @@ Usage:
       (default out/<scenario>_train/training.sqlite) with a progress chart. --speed: simulated
       seconds per wall second while the operator demonstrates (default 1; 0 as fast as
       possible). --ready-file F: written with the address once it listens.
+  tracetwin generate [SCENARIO] --out DIR [--count N] [--seed S] [--dx-mm LO,HI]
+                [--dy-mm LO,HI] [--yaw-deg LO,HI]
+      A family of N scenarios (default 20) from one: the same cell and task with the work
+      object moved across the table by offsets drawn uniformly (default ±100 mm along x,
+      ±150 mm along y, any turn about the vertical; seed S, default 1), each file validated,
+      written into DIR for a sweep over the folder (a spec with `scenarios: [DIR]`).
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
 
@@ -388,6 +396,55 @@ int cmd_score(const std::vector<std::string>& a) {
     std::cout << tracetwin::tools::training_json(*score, series).dump(2) << '\n';
   else
     std::cout << tracetwin::tools::training_text(*score);
+  return kExitOk;
+}
+
+// "LO,HI" as two numbers within [lo, hi].
+std::array<double, 2> range_option(const std::string& option, const std::string& text, double lo,
+                                   double hi) {
+  const auto comma = text.find(',');
+  if (comma == std::string::npos)
+    throw std::invalid_argument(option + ": expected LOW,HIGH, got '" + text + "'");
+  return {number_option(option, text.substr(0, comma), lo, hi),
+          number_option(option, text.substr(comma + 1), lo, hi)};
+}
+
+int cmd_generate(const std::vector<std::string>& a) {
+  tracetwin::tools::FamilySpec spec;
+  spec.base = TRACETWIN_DEFAULT_SCENARIO;
+  bool have_base = false;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    const std::string& s = a[i];
+    auto value = [&]() {
+      if (i + 1 >= a.size()) throw std::invalid_argument(s + " needs a value");
+      return a[++i];
+    };
+    if (s == "--out") {
+      spec.out_dir = value();
+    } else if (s == "--count") {
+      spec.count = static_cast<int>(integer_option(s, value(), 1, 100000));
+    } else if (s == "--seed") {
+      spec.seed = integer_option(s, value(), 0, std::numeric_limits<std::uint64_t>::max());
+    } else if (s == "--dx-mm") {
+      spec.dx_mm = range_option(s, value(), -5000, 5000);
+    } else if (s == "--dy-mm") {
+      spec.dy_mm = range_option(s, value(), -5000, 5000);
+    } else if (s == "--yaw-deg") {
+      spec.yaw_deg = range_option(s, value(), -360, 360);
+    } else if (!s.empty() && s[0] == '-') {
+      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin generate --help)");
+    } else if (!have_base) {
+      spec.base = s;
+      have_base = true;
+    } else {
+      throw std::invalid_argument("unexpected argument '" + s + "' (one base scenario)");
+    }
+  }
+  if (spec.out_dir.empty()) throw std::invalid_argument("generate: --out DIR is required");
+  const auto registry = tracetwin::tools::make_registry();
+  for (const auto& g : tracetwin::tools::generate_family(spec, registry))
+    std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
+              << g.yaw_deg << " deg\n";
   return kExitOk;
 }
 
@@ -698,6 +755,7 @@ int main(int argc, char** argv) {
     if (cmd == "tune") return cmd_tune(a);
     if (cmd == "score") return cmd_score(a);
     if (cmd == "ui") return cmd_ui(a);
+    if (cmd == "generate") return cmd_generate(a);
     std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "splitmix.hpp"
 #include "tracetwin/hal/config.hpp"
 
 namespace tracetwin::tools {
@@ -27,18 +28,6 @@ nlohmann::json json_value(const std::string& text) {
   if (text == "true") return true;
   if (text == "false") return false;
   return text;
-}
-
-// splitmix64 (Steele, Lea, Flood 2014): the same draws on every platform and library.
-std::uint64_t next_random(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-double uniform(std::uint64_t& state, double lo, double hi) {
-  const double u = static_cast<double>(next_random(state) >> 11) * 0x1.0p-53;
-  return lo + (hi - lo) * u;
 }
 
 std::string number_text(double v) {

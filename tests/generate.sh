@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# tracetwin generate: a family of placements from one scenario. Every file loads (`check`),
+# its work pose lies within the ranges asked for, a move after programming keeps its place on
+# the platform, the same seed writes the same files byte for byte, and bad requests are
+# refused naming the option or the file.
+# Usage: generate.sh TRACETWIN SOURCE_DIR
+set -euo pipefail
+exe=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+base=$src/scenarios/moved_workpiece.yaml
+"$exe" generate "$base" --out "$tmp/a" --count 6 --seed 7 --dx-mm -50,80 --dy-mm -120,-20 \
+  --yaw-deg 10,170 >"$tmp/a.txt" 2>&1 || fail "generate: $(cat "$tmp/a.txt")"
+n=$(ls "$tmp/a"/*.yaml | wc -l)
+[ "$n" -eq 6 ] || fail "expected 6 files, got $n"
+for f in "$tmp/a"/*.yaml; do
+  out=$("$exe" check "$f" 2>&1) || fail "check $f: $out"
+done
+# Placements within the ranges about the base's work pose [650, 0, 300] mm, turn 0 (its
+# after-programming pose [630, 80, 300] mm, turned 12°), the move kept relative to the platform.
+python3 - "$tmp/a" <<'PY' || fail "placements"
+import glob, math, re, sys
+def pose(text, key):
+    m = re.search(key + r":\s*\n\s*xyz_mm: \[([^\]]*)\]\s*\n\s*rpy_deg: \[([^\]]*)\]", text)
+    return [float(v) for v in m.group(1).split(",")], [float(v) for v in m.group(2).split(",")]
+for f in sorted(glob.glob(sys.argv[1] + "/*.yaml")):
+    t = open(f).read()
+    (x, y, z), (r, p, yaw) = pose(t, "work_pose")
+    (mx, my, mz), (_, _, myaw) = pose(t, "work_pose_after_programming")
+    assert -50 <= x - 650 <= 80 and -120 <= y <= -20 and z == 300, (f, x, y, z)
+    assert 10 <= yaw <= 170 and r == 0 and p == 0, (f, yaw)
+    # The move after programming, in the platform's frame, as in the base file.
+    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+    dx, dy = c * (mx - x) + s * (my - y), -s * (mx - x) + c * (my - y)
+    turn = (myaw - yaw + 180) % 360 - 180
+    assert abs(dx + 20) < 0.01 and abs(dy - 80) < 0.01 and abs(turn - 12) < 0.01, (f, dx, dy, turn)
+print("placements ok")
+PY
+"$exe" generate "$base" --out "$tmp/b" --count 6 --seed 7 --dx-mm -50,80 --dy-mm -120,-20 \
+  --yaw-deg 10,170 >/dev/null 2>&1 || fail "second generate"
+diff -r "$tmp/a" "$tmp/b" >/dev/null || fail "the same seed wrote different files"
+"$exe" generate "$base" --out "$tmp/c" --count 6 --seed 8 >/dev/null 2>&1 || fail "seed 8"
+if diff -r "$tmp/a" "$tmp/c" >/dev/null; then fail "another seed wrote the same files"; fi
+expect_error() {
+  local want=$1; shift
+  local out rc=0
+  out=$("$exe" generate "$@" 2>&1) || rc=$?
+  [ "$rc" -eq 2 ] || fail "generate $*: exit $rc, expected 2"
+  grep -qF -- "$want" <<<"$out" || fail "generate $*: '$out' does not say '$want'"
+}
+expect_error "--dx-mm: expected LOW,HIGH" "$base" --out "$tmp/d" --dx-mm 5
+expect_error "--yaw-deg: expected LOW,HIGH with LOW <= HIGH" "$base" --out "$tmp/d" --yaw-deg 10,-10
+expect_error "--out DIR is required" "$base"
+expect_error "is not a twin scenario" "$src/scenarios/hardware/real_cell.yaml" --out "$tmp/d"
+expect_error "--count: 0 is outside" "$base" --out "$tmp/d" --count 0
+echo "generate ok"
