@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# tracetwin generate: a family of placements from one scenario. Every file loads (`check`),
-# its work pose lies within the ranges asked for, a move after programming keeps its place on
-# the platform, the same seed writes the same files byte for byte, and bad requests are
-# refused naming the option or the file.
+# tracetwin generate: a family of placements (and sizes) from one scenario. Every file loads
+# (`check`), its work pose lies within the ranges asked for, a move after programming keeps its
+# place on the platform, a resized box stays within its range on the platform, the same seed
+# writes the same files byte for byte, and bad requests are refused naming the option or file.
 # Usage: generate.sh TRACETWIN SOURCE_DIR
 set -euo pipefail
 exe=$1
@@ -43,6 +43,29 @@ PY
 diff -r "$tmp/a" "$tmp/b" >/dev/null || fail "the same seed wrote different files"
 "$exe" generate "$base" --out "$tmp/c" --count 6 --seed 8 >/dev/null 2>&1 || fail "seed 8"
 if diff -r "$tmp/a" "$tmp/c" >/dev/null; then fail "another seed wrote the same files"; fi
+# Resized workpieces: each file's box within 70-140 % of the base's 250 x 120 x 80 mm, standing
+# on the platform (its centre at half its height), and loadable.
+"$exe" generate "$src/scenarios/default.yaml" --out "$tmp/s" --count 4 --seed 3 --size-pct 70,140 \
+  >"$tmp/s.txt" 2>&1 || fail "generate --size-pct: $(cat "$tmp/s.txt")"
+for f in "$tmp/s"/*.yaml; do
+  out=$("$exe" check "$f" 2>&1) || fail "check $f: $out"
+done
+python3 - "$tmp/s" <<'PY' || fail "resized workpieces"
+import glob, re, sys
+files = sorted(glob.glob(sys.argv[1] + "/*_workpiece.xml"))
+assert len(files) == 4, files
+sizes = set()
+for f in files:
+    g = re.search(r'<geom[^>]*name="wp_body"[^>]*>', open(f).read()).group(0)
+    hx, hy, hz = (float(v) for v in re.search(r'size="([^"]*)"', g).group(1).split())
+    z = float(re.search(r'pos="([^"]*)"', g).group(1).split()[2])
+    for h, base in ((hx, 0.125), (hy, 0.06), (hz, 0.04)):
+        assert 0.7 - 1e-9 <= h / base <= 1.4 + 1e-9, (f, h, base)
+    assert abs(z - hz) < 1e-12, (f, z, hz)
+    sizes.add((hx, hy, hz))
+assert len(sizes) == 4, sizes
+print("sizes ok")
+PY
 expect_error() {
   local want=$1; shift
   local out rc=0
@@ -55,4 +78,6 @@ expect_error "--yaw-deg: expected LOW,HIGH with LOW <= HIGH" "$base" --out "$tmp
 expect_error "--out DIR is required" "$base"
 expect_error "is not a twin scenario" "$src/scenarios/hardware/real_cell.yaml" --out "$tmp/d"
 expect_error "--count: 0 is outside" "$base" --out "$tmp/d" --count 0
+expect_error "is a mesh: only a box or a cylinder" "$src/scenarios/freeform_edge.yaml" --out "$tmp/d" --size-pct 80,120
+expect_error "--size-pct: expected LOW,HIGH" "$base" --out "$tmp/d" --size-pct 120
 echo "generate ok"

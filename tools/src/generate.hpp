@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,12 +23,18 @@ struct FamilySpec {
   std::array<double, 2> dx_mm{-100.0, 100.0};
   std::array<double, 2> dy_mm{-150.0, 150.0};
   std::array<double, 2> yaw_deg{-180.0, 180.0};
+  /// When set, the workpiece resized too: its width, depth and height (a cylinder: its
+  /// diameter and height) each scaled by a share drawn in this range (per cent of the base's),
+  /// written as the family's own workpiece file beside each scenario. Box and cylinder
+  /// workpieces only (a mesh has no sizes to scale).
+  std::optional<std::array<double, 2>> size_pct;
 };
 
 struct GeneratedScenario {
   std::string file;
   std::string name;
   double x_mm = 0.0, y_mm = 0.0, yaw_deg = 0.0;  ///< the work pose drawn (absolute)
+  std::array<double, 3> size_pct{100.0, 100.0, 100.0};  ///< the workpiece's scale per axis
 };
 
 /// Writes the family; every file is loaded back and validated like `tracetwin check`. Throws

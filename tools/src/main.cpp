@@ -147,11 +147,12 @@ Usage:
       seconds per wall second while the operator demonstrates (default 1; 0 as fast as
       possible). --ready-file F: written with the address once it listens.
   tracetwin generate [SCENARIO] --out DIR [--count N] [--seed S] [--dx-mm LO,HI]
-                [--dy-mm LO,HI] [--yaw-deg LO,HI]
+                [--dy-mm LO,HI] [--yaw-deg LO,HI] [--size-pct LO,HI]
       A family of N scenarios (default 20) from one: the same cell and task with the work
       object moved across the table by offsets drawn uniformly (default ±100 mm along x,
-      ±150 mm along y, any turn about the vertical; seed S, default 1), each file validated,
-      written into DIR for a sweep over the folder (a spec with `scenarios: [DIR]`).
+      ±150 mm along y, any turn about the vertical; seed S, default 1) and, with --size-pct,
+      a box or cylinder workpiece resized (each dimension a share drawn in the range), each
+      file validated, written into DIR for a sweep over the folder (`scenarios: [DIR]`).
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
 
@@ -431,6 +432,8 @@ int cmd_generate(const std::vector<std::string>& a) {
       spec.dy_mm = range_option(s, value(), -5000, 5000);
     } else if (s == "--yaw-deg") {
       spec.yaw_deg = range_option(s, value(), -360, 360);
+    } else if (s == "--size-pct") {
+      spec.size_pct = range_option(s, value(), 1, 1000);
     } else if (!s.empty() && s[0] == '-') {
       throw std::invalid_argument("unknown option '" + s + "' (see tracetwin generate --help)");
     } else if (!have_base) {
@@ -442,9 +445,14 @@ int cmd_generate(const std::vector<std::string>& a) {
   }
   if (spec.out_dir.empty()) throw std::invalid_argument("generate: --out DIR is required");
   const auto registry = tracetwin::tools::make_registry();
-  for (const auto& g : tracetwin::tools::generate_family(spec, registry))
+  for (const auto& g : tracetwin::tools::generate_family(spec, registry)) {
     std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
-              << g.yaw_deg << " deg\n";
+              << g.yaw_deg << " deg";
+    if (spec.size_pct)
+      std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / "
+                << g.size_pct[2] << " %";
+    std::cout << '\n';
+  }
   return kExitOk;
 }
 
