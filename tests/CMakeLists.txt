@@ -115,6 +115,13 @@ add_test(NAME cli_run_unreachable
                  -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;cell.work_pose.xyz_mm=[1400,0,300]\;--out\;${CMAKE_CURRENT_BINARY_DIR}/unreachable
                  -DEXPECT_RC=2 -DEXPECT_OUT=cannot be reached
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# The cube placed where the tool calibration's motion to its cone passes: the scanner on the
+# flange runs into it, and the error says what blocks the arm (was: "did not settle").
+add_test(NAME cli_run_blocked_arm
+         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
+                 -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/cube_corner.yaml\;--set\;cell.work_pose.xyz_mm=[607.4,-135.6,300]\;--set\;cell.work_pose.rpy_deg=[0,0,140.6]\;--out\;${CMAKE_CURRENT_BINARY_DIR}/blocked_arm
+                 "-DEXPECT_RC=2" "-DEXPECT_OUT=the arm is blocked: scanner touches workpiece/wp_body"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME cli_run_no_scan_points
          COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin>
                  -DARGS=run\;${TRACETWIN_SOURCE_DIR}/scenarios/default.yaml\;--set\;pipeline.scan.standoff_mm=350\;--out\;${CMAKE_CURRENT_BINARY_DIR}/no_scan_points

@@ -285,9 +285,10 @@ TEST(ScanPlanning, UnreachableSideViewsAreTiltedBackAndReported) {
 }
 
 // A far view the arm reaches only when the tilt's direction is swung away from straight beyond
-// the work (20° beyond at most): the search finds a view that still sees the face beside the
-// path (the tilt kept, swung 40°: cos 40° of its sight) instead of tilting it back; without the
-// search it is tilted back halfway (half the sight).
+// the work (24° beyond at most): the search finds a view that still sees the face beside the
+// path (the tilt kept, swung 20°: cos 20° of its sight; swung 40° it would see the face at
+// 71°, beyond max_face_incidence) instead of tilting it back; without the search it is tilted
+// back halfway (half the sight).
 TEST(ScanPlanning, TheViewSearchFindsASideViewThatStillSeesTheFace) {
   core::Points line;
   for (double y = -0.1; y <= 0.1 + 1e-12; y += 0.01) line.emplace_back(0.7, y, 0.4);
@@ -298,17 +299,17 @@ TEST(ScanPlanning, TheViewSearchFindsASideViewThatStillSeesTheFace) {
     sp.view_search = search;
     std::vector<Isometry3d> targets = core::plan_scans(line, base, up, sp), flange;
     std::vector<core::ScanView> views;
-    ViewLimitedRobot robot(20.0);
+    ViewLimitedRobot robot(24.0);
     core::reachable_scan_poses(robot, targets, I, I, sp, flange, &views);
     ASSERT_EQ(views.size(), 2u);
     const std::size_t far = views[0].side_view < views[1].side_view ? 0 : 1;
     EXPECT_NEAR(views[1 - far].side_view, 1.0, 1e-9);
     if (search) {
       EXPECT_NEAR(views[far].tilt_rad, sp.side_tilt_rad, 1e-6);
-      EXPECT_NEAR(std::abs(views[far].swing_rad), 40.0 * M_PI / 180.0, 1e-9);
-      EXPECT_NEAR(views[far].side_view, std::cos(40.0 * M_PI / 180.0), 1e-9);
+      EXPECT_NEAR(std::abs(views[far].swing_rad), 20.0 * M_PI / 180.0, 1e-9);
+      EXPECT_NEAR(views[far].side_view, std::cos(20.0 * M_PI / 180.0), 1e-9);
       EXPECT_NEAR(views[far].standoff_m, sp.standoff_m, 1e-12);
-    } else {  // tilted back halfway (12.5° is within the 20°): half the sight
+    } else {  // tilted back halfway (12.5° is within the 24°): half the sight
       EXPECT_NEAR(views[far].tilt_rad, 0.5 * sp.side_tilt_rad, 1e-6);
       EXPECT_NEAR(views[far].side_view, 0.5, 1e-9);
     }

@@ -133,6 +133,9 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
       M_PI / 180.0 *
       sc.number("max_plane_tilt_deg", 180.0 / M_PI * p.scan.max_plane_tilt_rad, 0.0, 90.0);
   p.scan.view_search = sc.boolean("view_search", p.scan.view_search);
+  p.scan.max_face_incidence_rad =
+      M_PI / 180.0 *
+      sc.number("max_face_incidence_deg", 180.0 / M_PI * p.scan.max_face_incidence_rad, 1.0, 89.0);
   p.scan.min_standoff_m = mm(sc, "min_standoff_mm", p.scan.min_standoff_m, 100.0, 5000.0);
   p.scan.max_standoff_m = mm(sc, "max_standoff_mm", p.scan.max_standoff_m, 100.0, 5000.0);
   if (p.scan.min_standoff_m > p.scan.max_standoff_m)

@@ -162,12 +162,12 @@ std::vector<ViewCandidate> search_candidates(double planned_tilt, const ScanPara
   const double deg = M_PI / 180.0;
   std::vector<double> tilts{planned_tilt}, swings{0.0};
   if (planned_tilt > 1e-3) {
-    // A side view: steeper, shallower, its direction swung about up. The camera's offset
-    // beyond the path is standoff · sin tilt · cos swing, which is also how directly it sees
-    // the face beside the path; a steeper tilt swung farther keeps that sight with the camera
-    // moved aside and lower, which an arm at the end of its reach may still get to.
-    tilts = {planned_tilt, planned_tilt + 10 * deg, planned_tilt + 20 * deg};
-    if (planned_tilt > 15 * deg) tilts.push_back(planned_tilt - 10 * deg);
+    // A side view: steeper, its direction swung about up. The camera's offset beyond the path
+    // is standoff · sin tilt · cos swing, which is also how directly it sees the face beside
+    // the path; a steeper tilt swung farther keeps that sight with the camera moved aside and
+    // lower, which an arm at the end of its reach may still get to. (A shallower tilt sees the
+    // face less directly than the planned view.)
+    tilts = {planned_tilt, planned_tilt + 10 * deg, planned_tilt + 20 * deg, planned_tilt + 30 * deg};
     swings = {0.0, 20 * deg, -20 * deg, 40 * deg, -40 * deg, 60 * deg, -60 * deg};
   }
   std::vector<double> standoffs{params.standoff_m};
@@ -180,11 +180,16 @@ std::vector<ViewCandidate> search_candidates(double planned_tilt, const ScanPara
     for (const double w : swings)
       for (const double s : standoffs) {
         ViewCandidate c{t, w, s};
-        // The face beside the path is seen along sin(tilt)·cos(swing) of the view axis; a view
-        // that sees it at less than half the planned view's does not count as seeing it.
-        c.side_view =
-            planned_tilt > 1e-3 ? std::sin(t) * std::cos(w) / std::sin(planned_tilt) : 1.0;
-        if (c.side_view < 0.5) continue;
+        // The face beside the path is seen along sin(tilt)·cos(swing) of the view axis. Beyond
+        // max_face_incidence (or the planned view's own incidence, if that is larger), it
+        // returns too few and too noisy points to fit a corner to.
+        const double sight = std::sin(t) * std::cos(w);
+        if (planned_tilt > 1e-3 &&
+            sight < std::min(std::cos(params.max_face_incidence_rad), std::sin(planned_tilt)) - 1e-9)
+          continue;
+        c.side_view = planned_tilt > 1e-3 ? sight / std::sin(planned_tilt) : 1.0;
+        // Tilted beyond max_face_incidence, the face the path runs on is the grazing one.
+        if (t > params.max_face_incidence_rad + 1e-9 && t > planned_tilt) continue;
         // The Kinect's axial noise grows with the square of the range (REFERENCE.md section 2);
         // a shorter stand-off than planned is no better (nearer the device's minimum range).
         c.quality = std::min(c.side_view, 1.0) * std::min(1.0, std::pow(params.standoff_m / s, 2));

@@ -366,12 +366,40 @@ bool SimRobot::motion_done() {
   return true;
 }
 
+std::string SimRobot::blocking_contacts() const {
+  // What holds the arm back: the contacts now between a body of the arm (the chain from the
+  // base's children on, tool included) and anything that is not part of it.
+  const mjModel* m = world_->model();
+  const mjData* d = world_->data();
+  const int base = world_->body_id("base_link");
+  auto on_arm = [&](int body) {
+    for (int b = body; b > 0; b = m->body_parentid[b])
+      if (b == base) return true;
+    return false;
+  };
+  auto name = [&](int geom) {
+    const char* g = mj_id2name(m, mjOBJ_GEOM, geom);
+    const char* b = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[geom]);
+    return std::string(b ? b : "?") + (g ? std::string("/") + g : std::string());
+  };
+  std::ostringstream out;
+  int n = 0;
+  for (int i = 0; i < d->ncon && n < 3; ++i) {
+    const int g1 = d->contact[i].geom1, g2 = d->contact[i].geom2;
+    const bool a1 = on_arm(m->geom_bodyid[g1]), a2 = on_arm(m->geom_bodyid[g2]);
+    if (a1 == a2) continue;
+    out << (n++ ? "; " : ": the arm is blocked: ") << name(a1 ? g1 : g2) << " touches "
+        << name(a1 ? g2 : g1);
+  }
+  return out.str();
+}
+
 void SimRobot::wait_motion_done() {
   while (!motion_done()) {
     if (world_->time() > plan_->t0 + plan_->duration() + 5.0) {
       const double e = (measured_q() - plan_->q.back()).cwiseAbs().maxCoeff();
       throw std::runtime_error("robot: did not settle within 5 s after the motion (joint error " +
-                               std::to_string(e) + " rad)");
+                               std::to_string(e) + " rad)" + blocking_contacts());
     }
     world_->advance(settings_.control_period_s);
   }

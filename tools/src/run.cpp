@@ -121,6 +121,7 @@ std::string parameters_json(const core::PipelineParams& p, const core::PipelineS
     << ", \"side_tilt_deg\": " << num(p.scan.side_tilt_rad * 180.0 / M_PI)
     << ", \"max_plane_tilt_deg\": " << num(p.scan.max_plane_tilt_rad * 180.0 / M_PI)
     << ", \"view_search\": " << (p.scan.view_search ? "true" : "false")
+    << ", \"max_face_incidence_deg\": " << num(p.scan.max_face_incidence_rad * 180.0 / M_PI)
     << ", \"min_standoff_mm\": " << num(p.scan.min_standoff_m * 1e3)
     << ", \"max_standoff_mm\": " << num(p.scan.max_standoff_m * 1e3)
     << ", \"frames_per_scan\": " << p.scan.frames_per_scan

@@ -41,6 +41,12 @@ struct ScanParams {
   /// or shorter stand-off, and the wrist's other solution. Off: only the four turns, then
   /// tilted back.
   bool view_search = true;
+  /// `max_face_incidence_deg`: a searched view must see the face beside the path (and the one
+  /// the path runs on) within this angle of its normal. The Kinect's axial noise stays near
+  /// its frontal value up to about 60-70° and rises steeply beyond (Nguyen et al. 2012,
+  /// REFERENCE.md section 2), and a face at incidence θ gets cos θ of the frontal point
+  /// density. The planned 25° side view sees a vertical face beside the edge at 65°.
+  double max_face_incidence_rad = 70.0 * M_PI / 180.0;
   /// `min_standoff_mm` / `max_standoff_mm`: the stand-offs the search may use. The Kinect v1
   /// measures from about 0.5 m (REFERENCE.md section 2); its axial noise grows with the
   /// square of the range (1.24 mm at 0.55 m, about 2 mm at 0.7 m), so the search prefers

@@ -101,6 +101,9 @@ class SimRobot final : public hal::Robot {
   struct Plan;
   void hook(World& w);
   Eigen::VectorXd measured_q() const;
+  /// ": the arm is blocked: <body/geom> touches <body/geom>" for up to three contacts between
+  /// the arm and something else, or empty.
+  std::string blocking_contacts() const;
   void require_ready(const char* what) const;
   void begin(std::shared_ptr<Plan> plan);
 
