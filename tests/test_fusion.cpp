@@ -681,3 +681,24 @@ TEST(Fusion, TheScannedEdgeConfirmsALineOrAnArc) {
   const auto loose = core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, 2e-3);
   EXPECT_EQ(loose[0].kind, core::SegmentClass::Straight);
 }
+
+// A right-angle corner whose second leg's face beyond was not scanned: edge points along the
+// first leg only. The coverage says how much of the path they confirm and where they stop:
+// the second leg from 20 mm (the radius) past the corner on.
+TEST(Registration, EdgeCoverageSaysWhereNoScannedEdgeConfirmsThePath) {
+  core::Points path, edges;
+  for (int i = 0; i <= 100; ++i) path.emplace_back(1e-3 * i, 0.0, 0.0);
+  for (int i = 1; i <= 100; ++i) path.emplace_back(0.1, 1e-3 * i, 0.0);
+  for (int i = 0; i <= 400; ++i) edges.emplace_back(0.25e-3 * i, 0.3e-3, -0.2e-3);
+  const core::EdgeCoverage c = core::edge_coverage(path, edges, 20e-3);
+  // Second-leg points within 20 mm of the edge's end (0.1, 0.0003): y < 19.7 mm.
+  EXPECT_NEAR(c.gap_from_m, 0.120, 1.01e-3);
+  EXPECT_NEAR(c.gap_to_m, 0.200, 1e-9);
+  EXPECT_NEAR(c.share, 120.0 / 201.0, 1.5 / 201.0);
+  // Both legs scanned: everything confirmed, no gap.
+  for (int i = 1; i <= 400; ++i) edges.emplace_back(0.1 + 0.3e-3, 0.25e-3 * i, -0.2e-3);
+  const core::EdgeCoverage all = core::edge_coverage(path, edges, 20e-3);
+  EXPECT_DOUBLE_EQ(all.share, 1.0);
+  EXPECT_DOUBLE_EQ(all.gap_to_m - all.gap_from_m, 0.0);
+  EXPECT_DOUBLE_EQ(core::edge_coverage(path, {}, 20e-3).share, 0.0);
+}

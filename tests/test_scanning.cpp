@@ -208,6 +208,38 @@ TEST(HandEye, ViewsTurnedAboutOneAxisAreRefused) {
   EXPECT_THROW(core::calibrate_hand_eye({}, kDrawing, {}), core::StageError);
 }
 
+// A right-angle corner (two 100 mm legs, the hand's 2 mm of noise across them) turns 90°, more
+// than max_turn's 70°: it is cut at the corner, not at equal lengths, and each leg's side views
+// are tilted about that leg (a view tilted about the diagonal would see each face beyond at 45°
+// more incidence). Before, a corner stayed one stretch viewed about its diagonal.
+TEST(ScanPlanning, ACornerIsCutAtItsCorner) {
+  const Vector3d up = Vector3d::UnitZ(), robot(0, 0, 0.4);
+  core::Points corner;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> hand(0.0, 0.7e-3);
+  for (double u = 0.0; u < 0.1; u += 1e-3) corner.emplace_back(0.55 + u, -0.05 + hand(rng), 0.38);
+  for (double u = 0.0; u <= 0.1 + 1e-9; u += 1e-3)
+    corner.emplace_back(0.65 + hand(rng), -0.05 + u, 0.38);
+  core::ScanParams sp;
+  sp.side_tilt_rad = 0.0;
+  const auto t = core::plan_scans(corner, robot, up, sp);
+  ASSERT_EQ(t.size(), 2u);
+  // Each view over its leg's middle (the centre of mass of the leg's points).
+  const Vector3d leg1(0.6, -0.05, 0.38), leg2(0.65, 0.0, 0.38);
+  const Vector3d p0 = t[0] * Vector3d(0, 0, sp.standoff_m), p1 = t[1] * Vector3d(0, 0, sp.standoff_m);
+  EXPECT_LT((p0 - leg1).norm(), 3e-3) << p0.transpose();
+  EXPECT_LT((p1 - leg2).norm(), 3e-3) << p1.transpose();
+  // Side views about each leg: the first pair turned about x, the second about y.
+  sp.side_tilt_rad = 25.0 * M_PI / 180.0;
+  const auto ts = core::plan_scans(corner, robot, up, sp);
+  ASSERT_EQ(ts.size(), 4u);
+  EXPECT_LT(std::abs(ts[0].linear().col(2).x()), 0.05);
+  EXPECT_LT(std::abs(ts[2].linear().col(2).y()), 0.05);
+  core::ScanParams wide = sp;  // a limit the corner stays within: one stretch, as before
+  wide.max_turn_rad = 120.0 * M_PI / 180.0;
+  EXPECT_EQ(core::plan_scans(corner, robot, up, wide).size(), 2u);
+}
+
 namespace {
 // A robot that reaches a flange pose only when the scanner it carries looks at most
 // `max_away_deg` beyond the work: the view axis (flange z, from the scanner toward the work) may

@@ -31,6 +31,9 @@ constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 constexpr double kMaxGivenPathTargets = 1e5;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
+// A stretch of the path this long with no scanned edge near it is reported (shorter ones are
+// the corner points' own gaps: MLS rounds a part's corner over 2-3 mm).
+constexpr double kUnconfirmedStretch = 10e-3;
 // Tool calibration: how long the robot holds each orientation of the tip in the cone (s), and
 // how far it backs out of the cone along the tool axis before going home (m).
 constexpr double kToolHoldSeconds = 0.5;
@@ -645,6 +648,22 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         r.trimmed_end = ends.trimmed_end;
         segments_registered = segments_within(segments, ends);
         r.registered = std::move(ends.path);
+        if (r.registration_accepted && !none && r.edges.size() >= 3) {
+          // Where no edge point lies near the path, the face beyond it was not seen: the path
+          // is the demonstration's there, and the report says where.
+          r.edge_coverage = edge_coverage(r.registered, r.edges, params_.fusion.radius_m);
+          const EdgeCoverage& c = r.edge_coverage;
+          if (c.gap_to_m - c.gap_from_m >= kUnconfirmedStretch) {
+            std::ostringstream m;
+            m.precision(3);
+            m << "registration: the scanned edge confirms " << std::lround(100 * c.share)
+              << " % of the path; from " << c.gap_from_m * 1e3 << " to " << c.gap_to_m * 1e3
+              << " mm along it no edge point lies within " << params_.fusion.radius_m * 1e3
+              << " mm (fusion.radius_mm): there the path is the demonstration's (the face beyond "
+                 "the edge was not scanned there)";
+            r.warnings.push_back(m.str());
+          }
+        }
       });
       stage("reconstruct", true, [&] {
         if (!setup_.surface_fusion) r.fusion = "path_only: calibration.surface_fusion is off";

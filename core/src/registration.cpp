@@ -511,6 +511,31 @@ double share_over_face(const Points& path, const Points& surface, double radius_
   return static_cast<double>(over) / static_cast<double>(path.size());
 }
 
+EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radius_m) {
+  EdgeCoverage c;
+  if (path.empty()) return c;
+  const std::vector<double> arc = arc_lengths(path);
+  std::vector<bool> near(path.size(), false);
+  if (!edges.empty()) {
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud(to_pcl(edges));
+    std::vector<int> idx(1);
+    std::vector<float> d2(1);
+    for (std::size_t i = 0; i < path.size(); ++i)
+      near[i] = tree.nearestKSearch(pt(path[i]), 1, idx, d2) == 1 &&
+                d2[0] <= radius_m * radius_m;
+  }
+  std::size_t count = 0;
+  for (std::size_t i = 0, run = 0; i < path.size(); ++i) {
+    count += near[i];
+    if (near[i]) continue;
+    if (i == 0 || near[i - 1]) run = i;
+    if (arc[i] - arc[run] >= c.gap_to_m - c.gap_from_m) c.gap_from_m = arc[run], c.gap_to_m = arc[i];
+  }
+  c.share = static_cast<double>(count) / static_cast<double>(path.size());
+  return c;
+}
+
 Points reconstruct_with_surface(const Points& path, const Points& edge, const Points& surface,
                                 const SurfaceReconstructParams& p) {
   if (path.size() < 3) throw StageError("reconstruct", "the path has fewer than 3 points");

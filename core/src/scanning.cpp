@@ -72,60 +72,91 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
     N.normalize();
     if (N.dot(up) < 0) N = -N;
   }
-  // Stretches of at most max_span of arc length, and as many more (equal in arc length) as it
-  // takes for each one's direction to turn by at most max_turn: a side view sees the face
-  // beyond the edge where it runs across the view, and a half rim (180°) seen from beyond its
-  // middle shows the wall at its middle only (cylinder_arc's path-only ends were 1.8 mm off).
+  // Stretches of at most max_span of arc length, each cut again while its direction turns by
+  // more than max_turn (a side view tilted about the stretch's direction sees the face beyond
+  // the edge at its ends turned by half the turn: sight sin tilt · cos(turn / 2)): at a corner
+  // where the path turns sharply, else at its middle (an arc).
   const double length = polyline_length(path);
-  int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+  const std::vector<double> arc = arc_lengths(path);
+  // The direction at each point: the chord over ± 7.5 mm of arc (the hand's noise averaged).
+  std::vector<Vector3d> dir(path.size(), Vector3d::Zero());
+  for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {
+    while (arc[j] - arc[a] > 7.5e-3) ++a;
+    while (b + 1 < path.size() && arc[b + 1] - arc[j] <= 7.5e-3) ++b;
+    const std::size_t lo = a == j && j > 0 ? j - 1 : a;  // sparse points: the neighbours
+    const std::size_t hi = b == j && j + 1 < path.size() ? j + 1 : b;
+    if ((path[hi] - path[lo]).norm() > 1e-9) dir[j] = (path[hi] - path[lo]).normalized();
+  }
+  auto index_at = [&](double s_m) {  // the first point at or beyond arc length s
+    return static_cast<std::size_t>(std::lower_bound(arc.begin(), arc.end(), s_m) - arc.begin());
+  };
+  auto mean_dir = [&](std::size_t from, std::size_t to) {  // over [from, to]
+    Vector3d m = Vector3d::Zero();
+    for (std::size_t j = from; j <= to && j < path.size(); ++j) m += dir[j];
+    return m.norm() > 1e-9 ? Vector3d(m.normalized()) : m;
+  };
+  auto angle = [](const Vector3d& u, const Vector3d& v) {
+    return std::acos(std::clamp(u.dot(v), -1.0, 1.0));
+  };
+  // How far a stretch turns: its first quarter's mean direction against its last quarter's.
+  auto turn_of = [&](std::size_t first, std::size_t last) {
+    const double q = 0.25 * (arc[last] - arc[first]);
+    const Vector3d u = mean_dir(first, std::max(first, index_at(arc[first] + q)));
+    const Vector3d v = mean_dir(std::min(last, index_at(arc[last] - q)), last);
+    return u.norm() > 0.5 && v.norm() > 0.5 ? angle(u, v) : 0.0;
+  };
+  constexpr double kCornerWindow = 10e-3;  // the turn at a point: directions ± this apart
+  constexpr double kMinStretch = 2.0 * kCornerWindow;
+  constexpr std::size_t kMaxStretches = 16;
+  std::vector<std::pair<std::size_t, std::size_t>> stretches;  // first, last point (inclusive)
   {
-    const std::vector<double> arc = arc_lengths(path);
-    // The direction at each point: the chord over ± 7.5 mm of arc (the hand's noise averaged).
-    std::vector<Vector3d> dir(path.size(), Vector3d::Zero());
-    for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {
-      while (arc[j] - arc[a] > 7.5e-3) ++a;
-      while (b + 1 < path.size() && arc[b + 1] - arc[j] <= 7.5e-3) ++b;
-      const std::size_t lo = a == j && j > 0 ? j - 1 : a;  // sparse points: the neighbours
-      const std::size_t hi = b == j && j + 1 < path.size() ? j + 1 : b;
-      if ((path[hi] - path[lo]).norm() > 1e-9) dir[j] = (path[hi] - path[lo]).normalized();
+    const int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+    std::size_t first = 0;
+    for (int k = 1; k <= n; ++k) {
+      std::size_t last = k == n ? path.size() - 1 : index_at(length * k / n);
+      last = std::clamp(last, first, path.size() - 1);
+      stretches.emplace_back(first, last);
+      first = std::min(last + 1, path.size() - 1);
+      if (last + 1 >= path.size()) break;
     }
-    auto turns_too_much = [&](int stretches) {
-      for (int k = 0; k < stretches; ++k) {
-        const double from = length * k / stretches, to = length * (k + 1) / stretches;
-        Vector3d mean = Vector3d::Zero();
-        for (std::size_t j = 0; j < path.size(); ++j)
-          if (arc[j] >= from && arc[j] <= to) mean += dir[j];
-        if (mean.norm() < 1e-9) continue;  // no direction to judge (a point or two)
-        mean.normalize();
-        for (std::size_t j = 0; j < path.size(); ++j)
-          if (arc[j] >= from && arc[j] <= to && dir[j].norm() > 0.5 &&
-              dir[j].dot(mean) < std::cos(0.5 * params.max_turn_rad))
-            return true;
+  }
+  for (std::size_t k = 0; params.max_turn_rad < M_PI && k < stretches.size();) {
+    const auto [first, last] = stretches[k];
+    if (stretches.size() >= kMaxStretches || arc[last] - arc[first] < 2.0 * kMinStretch ||
+        turn_of(first, last) <= params.max_turn_rad) {
+      ++k;
+      continue;
+    }
+    // The sharpest turn at least kMinStretch from either end; a corner when it turns by more
+    // than half of max_turn within ± kCornerWindow, else (an arc) the stretch's middle.
+    std::size_t cut = index_at(0.5 * (arc[first] + arc[last]));
+    double sharpest = 0.0;
+    for (std::size_t j = index_at(arc[first] + kMinStretch); j < path.size() && j <= last &&
+                                                             arc[j] <= arc[last] - kMinStretch;
+         ++j) {
+      const Vector3d u = dir[std::max(first, index_at(arc[j] - kCornerWindow))];
+      const Vector3d v = dir[std::min(last, index_at(arc[j] + kCornerWindow))];
+      if (u.norm() < 0.5 || v.norm() < 0.5) continue;
+      if (const double t = angle(u, v); t > sharpest) {
+        sharpest = t;
+        if (t > 0.5 * params.max_turn_rad) cut = j;
       }
-      return false;
-    };
-    while (params.max_turn_rad < M_PI && n < 16 && turns_too_much(n)) ++n;
+    }
+    if (sharpest <= 0.5 * params.max_turn_rad) cut = index_at(0.5 * (arc[first] + arc[last]));
+    cut = std::clamp(cut, first + 1, last - 1);
+    stretches[k] = {first, cut};
+    stretches.insert(stretches.begin() + static_cast<std::ptrdiff_t>(k) + 1, {cut + 1, last});
   }
   std::vector<Isometry3d> out;
-  double s = 0.0;
-  std::size_t i = 0;
-  for (int k = 0; k < n; ++k) {
-    const double end = length * (k + 1) / n;
-    const std::size_t first = i;
-    Vector3d sum = path[i];
-    int count = 1;
-    while (i + 1 < path.size() && s + (path[i + 1] - path[i]).norm() <= end + 1e-12) {
-      s += (path[i + 1] - path[i]).norm();
-      ++i;
-      sum += path[i];
-      ++count;
-    }
-    const Vector3d centre = sum / count;
-    if (params.side_tilt_rad <= 0.0 || i <= first) {
+  for (const auto& [first, last] : stretches) {
+    Vector3d sum = Vector3d::Zero();
+    for (std::size_t j = first; j <= last; ++j) sum += path[j];
+    const Vector3d centre = sum / static_cast<double>(last - first + 1);
+    if (params.side_tilt_rad <= 0.0 || last <= first) {
       out.push_back(scanner_target(centre, N, robot, params.standoff_m));
       continue;
     }
-    Vector3d d = pca(path, first, i + 1).axes.col(0);
+    Vector3d d = pca(path, first, last + 1).axes.col(0);
     d = (d - d.dot(N) * N).normalized();
     for (double sign : {1.0, -1.0}) {
       const Vector3d Nk = Eigen::AngleAxisd(sign * params.side_tilt_rad, d) * N;

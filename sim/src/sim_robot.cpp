@@ -359,6 +359,15 @@ bool SimRobot::motion_done() {
   for (int i = 0; i < 7; ++i) qd[i] = world_->data()->qvel[dof_adr_[i]];
   if (err.cwiseAbs().maxCoeff() > settings_.settle_tolerance_rad ||
       qd.cwiseAbs().maxCoeff() > 20.0 * settings_.settle_tolerance_rad) {
+    // A controller stops a motion whose joints stay off their commanded end (Yaskawa's
+    // position-deviation alarm); the twin does so 5 s after the plan ends.
+    if (world_->time() > plan_->t0 + plan_->duration() + 5.0) {
+      const double e = err.cwiseAbs().maxCoeff();
+      hold_ = measured_q();  // the alarm stops the arm where it is
+      plan_.reset();
+      throw std::runtime_error("robot: did not settle within 5 s after the motion (joint error " +
+                               std::to_string(e) + " rad)" + blocking_contacts());
+    }
     return false;
   }
   hold_ = plan_->q.back();
@@ -395,14 +404,7 @@ std::string SimRobot::blocking_contacts() const {
 }
 
 void SimRobot::wait_motion_done() {
-  while (!motion_done()) {
-    if (world_->time() > plan_->t0 + plan_->duration() + 5.0) {
-      const double e = (measured_q() - plan_->q.back()).cwiseAbs().maxCoeff();
-      throw std::runtime_error("robot: did not settle within 5 s after the motion (joint error " +
-                               std::to_string(e) + " rad)" + blocking_contacts());
-    }
-    world_->advance(settings_.control_period_s);
-  }
+  while (!motion_done()) world_->advance(settings_.control_period_s);
 }
 
 }  // namespace tracetwin::sim

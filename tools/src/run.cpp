@@ -350,7 +350,10 @@ std::string report_json(const LoadedScenario& ls, const core::PipelineResult& r,
     << ", \"share_over_face\": " << num(r.share_over_face)
     << ", \"edge_points\": " << r.edges.size() << ", \"cloud_points\": " << r.cloud.points.size()
     << ", \"cloud_voxel_mm\": " << num(r.cloud_voxel_m * 1e3) << ", \"scans\": " << r.scans.size()
-    << ", \"segments_fitted\": " << r.segments_fitted << "}"
+    << ", \"segments_fitted\": " << r.segments_fitted
+    << ", \"edge_coverage\": " << num(r.edge_coverage.share)
+    << ", \"unconfirmed_from_mm\": " << num(r.edge_coverage.gap_from_m * 1e3)
+    << ", \"unconfirmed_to_mm\": " << num(r.edge_coverage.gap_to_m * 1e3) << "}"
     << ",\n    \"tracker_partly_hidden\": {";
   for (std::size_t i = 0; i < ev.tracker_views.size(); ++i)
     o << (i ? ", " : "") << str(ev.tracker_views[i].body) << ": "

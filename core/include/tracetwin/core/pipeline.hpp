@@ -186,6 +186,7 @@ struct PipelineResult {
   /// "location", "direction" or "none" as set, or "none: the path runs over a face" when the
   /// scan showed no edge along a path that lies over a scanned face.
   std::string registration_method;
+  EdgeCoverage edge_coverage;    ///< how much of the registered path the scanned edge confirms
   double share_over_face = 0.0;  ///< share_over_face() when no corner point was found
   /// "scan" when the path was fused with the scan, "path_only: <why>" when it was not (or
   /// "given path").

@@ -129,6 +129,16 @@ std::pair<double, double> nearest_distances(const Points& a, const Points& b);
 /// StageError("registration") for fewer than 2 path points.
 double share_over_face(const Points& path, const Points& surface, double radius_m);
 
+/// How much of a path the scanned edge confirms: the share of its points with an edge point
+/// within `radius_m`, and the longest run of points without one (arc lengths from the path's
+/// start, m; empty when every point has one). Where a face beyond the edge was not seen, the
+/// fused path is the demonstration's there.
+struct EdgeCoverage {
+  double share = 0.0;
+  double gap_from_m = 0.0, gap_to_m = 0.0;
+};
+EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radius_m);
+
 /// The scan's word on the classification (§6.3): for each straight or circular segment of
 /// `path` (the registered path-only reconstruction, indexed like `segments`), the edge points
 /// within band_m of its points farther than 2 band_m from its ends (a corner's other leg lies

@@ -24,9 +24,12 @@ namespace tracetwin::core {
 struct ScanParams {
   double standoff_m = 0.55;  ///< `standoff_mm`: scanner to path (Kinect ≈ 50–55 cm, §5.2)
   double max_span_m = 0.30;  ///< `max_span_mm`: the longest stretch of path one scan covers
-  /// `max_turn_deg`: the most a stretch's direction may turn (180: no limit). 120 keeps a
-  /// right-angle corner (±45°) and the wave's ±30° in one stretch and cuts a half rim in two.
-  double max_turn_rad = 120.0 * M_PI / 180.0;
+  /// `max_turn_deg`: the most a stretch's direction may turn, first quarter to last (180: no
+  /// limit); a stretch that turns more is cut at its sharpest corner, or its middle. A side
+  /// view tilted about the stretch's direction sees the face beyond the edge at the stretch's
+  /// ends turned by half the turn: at 25° tilt and a 70° turn, at 70° incidence (see
+  /// max_face_incidence_deg), the most that still gives a corner to fit to.
+  double max_turn_rad = 70.0 * M_PI / 180.0;
   /// `side_tilt_deg`: each stretch is scanned twice, from N turned ± this about the stretch's
   /// direction, so both faces of an edge are seen (looking straight down at an edge, the side
   /// face is at grazing incidence and the Kinect returns nothing from it). 0: one view along N.
