@@ -104,6 +104,8 @@ void prepare(ViewData& v, const HandEyeParams& prm) {
   v.usable.assign(v.p.size(), 0);
   v.var.assign(v.p.size(), 1.0);
   std::vector<double> curvature(v.p.size(), 1.0);
+  // Each point's normal on its own (both cores; the tree is only read).
+#pragma omp parallel for schedule(dynamic, 64) num_threads(2) firstprivate(idx, d2)
   for (std::size_t i = 0; i < v.p.size(); ++i) {
     const double z = v.p[i].z() / 0.55;
     v.var[i] = z * z * z * z;
@@ -177,29 +179,36 @@ Eigen::VectorXd residuals(const std::vector<Match>& m, const std::vector<ViewDat
 
 std::vector<Match> match(const std::vector<ViewData>& v, const std::vector<char>& use,
                          const Model& model, double reach, const HandEyeParams& prm) {
-  std::vector<Match> out;
   const Isometry3d Xi = model.X.inverse();
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
-  for (std::size_t i = 0; i < v.size(); ++i) {
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  for (std::size_t i = 0; i < v.size(); ++i)
+    for (std::size_t j = 0; j < v.size(); ++j)
+      if (i != j && use[i] && use[j]) pairs.emplace_back(i, j);
+  // Each pair of views on its own (both cores; the kd-trees are only read), the matches put
+  // together in the pairs' order: the same matches as one after the other.
+  std::vector<std::vector<Match>> per_pair(pairs.size());
+#pragma omp parallel for schedule(dynamic, 1) num_threads(2)
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto [i, j] = pairs[k];
+    std::vector<int> idx(1);
+    std::vector<float> d2(1);
     const std::size_t step = std::max<std::size_t>(1, v[i].p.size() / prm.samples_per_pair);
-    if (!use[i]) continue;
-    for (std::size_t j = 0; j < v.size(); ++j) {
-      if (i == j || !use[j]) continue;
-      const Isometry3d M = Xi * v[j].T.inverse() * v[i].T * model.X;
-      for (std::size_t a = (i * 7 + j) % step; a < v[i].p.size(); a += step) {
-        if (!v[i].usable[a]) continue;
-        // into view j's frame, then back to where the device would have put it there
-        const Vector3d q = model.c.unapply(M * model.c.apply(v[i].p[a]));
-        if (v[j].tree.nearestKSearch(detail::to_pcl_point(q), 1, idx, d2) != 1) continue;
-        if (d2[0] > reach * reach) continue;
-        const auto b = static_cast<std::size_t>(idx[0]);
-        if (!v[j].usable[b]) continue;
-        if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < kMatchNormalCos) continue;
-        out.push_back({i, j, v[i].p[a], v[j].p[b], v[j].n[b], 1.0 / (v[i].var[a] + v[j].var[b])});
-      }
+    const Isometry3d M = Xi * v[j].T.inverse() * v[i].T * model.X;
+    for (std::size_t a = (i * 7 + j) % step; a < v[i].p.size(); a += step) {
+      if (!v[i].usable[a]) continue;
+      // into view j's frame, then back to where the device would have put it there
+      const Vector3d q = model.c.unapply(M * model.c.apply(v[i].p[a]));
+      if (v[j].tree.nearestKSearch(detail::to_pcl_point(q), 1, idx, d2) != 1) continue;
+      if (d2[0] > reach * reach) continue;
+      const auto b = static_cast<std::size_t>(idx[0]);
+      if (!v[j].usable[b]) continue;
+      if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < kMatchNormalCos) continue;
+      per_pair[k].push_back(
+          {i, j, v[i].p[a], v[j].p[b], v[j].n[b], 1.0 / (v[i].var[a] + v[j].var[b])});
     }
   }
+  std::vector<Match> out;
+  for (auto& m : per_pair) out.insert(out.end(), m.begin(), m.end());
   return out;
 }
 }  // namespace
