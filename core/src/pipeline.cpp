@@ -54,6 +54,19 @@ const hal::RigidBodySample& plausible(const hal::RigidBodySample& s, const std::
   return s;
 }
 
+// Back to the joint configuration `q` in joint space at a fifth of top speed: the very one the
+// robot left (an IK of that pose from where it is now may pick another wrist or elbow, and the
+// program's joints are solved from where the robot stands).
+void return_to(hal::Robot& robot, const Eigen::VectorXd& q_home) {
+  const Eigen::VectorXd q = robot.joint_state().position_rad;
+  const Eigen::VectorXd vmax = robot.max_speed_rad_s();
+  double t = 0.5;
+  for (Eigen::Index j = 0; j < q.size() && j < q_home.size() && j < vmax.size(); ++j)
+    t = std::max(t, std::abs(q_home[j] - q[j]) / (0.2 * vmax[j]));
+  robot.start(hal::JointTrajectory{{t, q_home}});
+  robot.wait_motion_done();
+}
+
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
   p.reserve(T.size());
@@ -431,15 +444,7 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         up.pose.translation() -= kToolRetreat * up.pose.linear().col(2);
         up.motion = hal::MotionType::Linear;
         robot_.move_to(up);
-        // In joint space to the very configuration it left (an IK of the home pose from the
-        // last orientation may pick another, past a wrist limit), at a fifth of top speed.
-        const Eigen::VectorXd q = robot_.joint_state().position_rad;
-        const Eigen::VectorXd vmax = robot_.max_speed_rad_s();
-        double t = 0.5;
-        for (Eigen::Index j = 0; j < q.size() && j < home_q.size() && j < vmax.size(); ++j)
-          t = std::max(t, std::abs(home_q[j] - q[j]) / (0.2 * vmax[j]));
-        robot_.start(hal::JointTrajectory{{t, home_q}});
-        robot_.wait_motion_done();
+        return_to(robot_, home_q);
       });
     }
 
@@ -543,7 +548,10 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
             r.warnings.push_back(m.str());
           }
         }
+        const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
         r.scans = acquire_scans(robot_, tracker_, camera_, flange, r.scanner, params_.scan);
+        // A searched view may have taken the wrist's other solution: home as before the scans.
+        return_to(robot_, home_q);
       });
       // The views' ICP is the pipeline's own computation, not the robot's motion.
       stage("scan merge", true, [&] { merged = merge_scans(r.scans, params_.scan); });
@@ -684,9 +692,15 @@ PipelineResult Pipeline::run(const std::function<bool()>& demonstration_done,
         r.reconstructed = resample(r.reconstructed, params_.resample.spacing_m);
       });
       stage("target frames", true, [&] {
+        // Where two faces meet at the path, the tool works on the one the scanner looked down
+        // on: the mean direction toward all the views (a searched side view alone can face
+        // the face beyond the edge more than the top).
+        const Vector3d centre = pca(r.reconstructed).mean;
+        Vector3d toward = Vector3d::Zero();
+        for (const Scan& sc : r.scans)
+          toward += (sc.T_tracker_scanner.translation() - centre).normalized();
         r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
-                                 (scanner_origin - pca(r.reconstructed).mean).normalized(),
-                                 params_.frames.normal_slab_m);
+                                 toward.normalized(), params_.frames.normal_slab_m);
         r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);
         ContactFrameOptions co;
         co.direction_window_m = params_.frames.direction_window_m;
