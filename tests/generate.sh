@@ -66,6 +66,14 @@ for f in files:
 assert len(sizes) == 4, sizes
 print("sizes ok")
 PY
+# A cylinder has one diameter: its x and y shares are the same.
+out=$("$exe" generate "$src/scenarios/cylinder_arc.yaml" --out "$tmp/c2" --count 3 --size-pct 70,140 2>&1) \
+  || fail "generate a cylinder: $out"
+python3 - <<PY || fail "cylinder shares: $out"
+import re
+rows = re.findall(r"workpiece ([0-9.]+) / ([0-9.]+) / ([0-9.]+) %", """$out""")
+assert len(rows) == 3 and all(a == b for a, b, _ in rows), rows
+PY
 expect_error() {
   local want=$1; shift
   local out rc=0

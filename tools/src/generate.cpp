@@ -84,9 +84,9 @@ void move_path_key(YAML::Node section, const char* key, const fs::path& base_dir
 }
 
 // The workpiece MJCF with its `wp_body` geom scaled by `scale` (x, y, z shares; a cylinder's
-// radius by x): the geom's size and its position, so that it still stands on its frame's
-// origin (the platform).
-std::string resized_workpiece(const std::string& file, const std::array<double, 3>& scale) {
+// radius by x, and `scale`'s y set to it): the geom's size and its position, so that it still
+// stands on its frame's origin (the platform).
+std::string resized_workpiece(const std::string& file, std::array<double, 3>& scale) {
   std::ifstream in(file);
   if (!in) throw std::runtime_error("generate: cannot read the workpiece " + file);
   std::stringstream buf;
@@ -103,6 +103,7 @@ std::string resized_workpiece(const std::string& file, const std::array<double, 
   if (type != "box" && type != "cylinder")
     throw std::invalid_argument("generate: --size-pct: the workpiece " + file + " is a " + type +
                                 ": only a box or a cylinder has sizes to scale");
+  if (type == "cylinder") scale[1] = scale[0];  // its diameter, both across the table
   const std::array<double, 3> s = type == "box" ? scale : std::array<double, 3>{scale[0], scale[2], 1.0};
   auto rescale = [&](const std::string& attr, const std::array<double, 3>& k) {
     std::smatch a;
@@ -190,6 +191,13 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
       for (double& k : scale) k = draw(*spec.size_pct) / 100.0;
     YAML::Node doc = YAML::Clone(root);
     doc["name"] = nm.str();
+    if (spec.size_pct) {
+      const fs::path wp = out / (nm.str() + "_workpiece.xml");
+      std::ofstream o(wp);
+      o << resized_workpiece(base.cell.workpiece, scale);
+      if (!o) throw std::runtime_error("generate: cannot write " + wp.string());
+      doc["cell"]["workpiece"] = wp.filename().string();
+    }
     doc["seed"] = base.scenario.seed + static_cast<std::uint64_t>(k);
     std::ostringstream d;
     d << base.scenario.description << " (placed " << number(dx) << ", " << number(dy)
@@ -201,13 +209,6 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
     doc["description"] = d.str();
     doc["cell"]["work_pose"] = pose_node(placed);
     if (moved) doc["cell"]["work_pose_after_programming"] = pose_node(placed * work.inverse() * *moved);
-    if (spec.size_pct) {
-      const fs::path wp = out / (nm.str() + "_workpiece.xml");
-      std::ofstream o(wp);
-      o << resized_workpiece(base.cell.workpiece, scale);
-      if (!o) throw std::runtime_error("generate: cannot write " + wp.string());
-      doc["cell"]["workpiece"] = wp.filename().string();
-    }
     const fs::path file = out / (nm.str() + ".yaml");
     {
       std::ofstream o(file);
