@@ -129,7 +129,7 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
     }
     // The sharpest turn at least kMinStretch from either end; a corner when it turns by more
     // than half of max_turn within ± kCornerWindow, else (an arc) the stretch's middle.
-    std::size_t cut = index_at(0.5 * (arc[first] + arc[last]));
+    std::size_t sharpest_at = 0;
     double sharpest = 0.0;
     for (std::size_t j = index_at(arc[first] + kMinStretch); j < path.size() && j <= last &&
                                                              arc[j] <= arc[last] - kMinStretch;
@@ -137,13 +137,12 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
       const Vector3d u = dir[std::max(first, index_at(arc[j] - kCornerWindow))];
       const Vector3d v = dir[std::min(last, index_at(arc[j] + kCornerWindow))];
       if (u.norm() < 0.5 || v.norm() < 0.5) continue;
-      if (const double t = angle(u, v); t > sharpest) {
-        sharpest = t;
-        if (t > 0.5 * params.max_turn_rad) cut = j;
-      }
+      if (const double t = angle(u, v); t > sharpest) sharpest = t, sharpest_at = j;
     }
-    if (sharpest <= 0.5 * params.max_turn_rad) cut = index_at(0.5 * (arc[first] + arc[last]));
-    cut = std::clamp(cut, first + 1, last - 1);
+    const std::size_t cut =
+        std::clamp(sharpest > 0.5 * params.max_turn_rad ? sharpest_at
+                                                        : index_at(0.5 * (arc[first] + arc[last])),
+                   first + 1, last - 1);
     stretches[k] = {first, cut};
     stretches.insert(stretches.begin() + static_cast<std::ptrdiff_t>(k) + 1, {cut + 1, last});
   }
@@ -305,37 +304,38 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
     const Vector3d p = planned * Vector3d(0, 0, params.standoff_m);  // the path point on the axis
     const Vector3d a0 = -planned.linear().col(2);  // from the path toward the scanner
     const double planned_tilt = tilt_of(planned);
-    ScanView best;
-    Isometry3d best_T, best_F;
-    Eigen::VectorXd best_q;
+    ScanView chosen;
+    Isometry3d chosen_T, chosen_F;
+    Eigen::VectorXd chosen_q;
     bool found = false;
     int tried = 0;
     std::string planned_error;
-    bool restarts = false;
+    enum class Seeds { last, with_flip, restarts };
     // One view: the planned orientation turned to `a` (the shortest turn), spun about the
-    // optical axis, at stand-off `standoff`. True when reached.
+    // optical axis, at stand-off `standoff`, its IK from the last pose's joints (and the
+    // wrist's other solution of the first try, or the restart seeds). True when reached.
     auto try_view = [&](const Vector3d& a, double spin_deg, double standoff, double side_view,
-                        double swing, bool with_flip) {
+                        double swing, Seeds from) {
       Isometry3d T = planned;
       T.linear() = Eigen::Quaterniond::FromTwoVectors(a0, a).toRotationMatrix() * planned.linear();
       T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
       T.translation() = p - standoff * T.linear().col(2);
       const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
       std::vector<std::optional<Eigen::VectorXd>> seeds{seed};
-      if (restarts) seeds.insert(seeds.end(), restart_seeds.begin(), restart_seeds.end());
+      if (from == Seeds::restarts)
+        seeds.insert(seeds.end(), restart_seeds.begin(), restart_seeds.end());
       for (std::size_t s = 0; s < seeds.size(); ++s) {
         ++tried;
         const hal::IkResult ik = robot.inverse_kinematics(F, seeds[s]);
         if (!ik.ok && planned_error.empty() && tried == 1) planned_error = ik.error;
-        if (with_flip && s == 0)
+        if (from == Seeds::with_flip && s == 0)
           if (auto f = flipped_wrist(robot, ik.position_rad)) seeds.push_back(f);
         if (!ik.ok) continue;
-        best = {planned_tilt, tilt_of(T), spin_deg * M_PI / 180.0, planned_error, standoff,
-                side_view,    swing,      joint_margin(robot, ik.position_rad)};
-        best_T = T;
-        best_F = F;
-        best_q = ik.position_rad;
-        found = true;
+        chosen = {planned_tilt, tilt_of(T), spin_deg * M_PI / 180.0, planned_error, standoff,
+                  side_view,    swing,      joint_margin(robot, ik.position_rad)};
+        chosen_T = T;
+        chosen_F = F;
+        chosen_q = ik.position_rad;
         return true;
       }
       return false;
@@ -344,7 +344,7 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
     const std::array<double, 8> all_turns{0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0};
     // The planned view, turned about its axis.
     for (const double spin : turns)
-      if ((found = try_view(a0, spin, params.standoff_m, 1.0, 0.0, false))) break;
+      if ((found = try_view(a0, spin, params.standoff_m, 1.0, 0.0, Seeds::last))) break;
     // Views near it that see the face beside the path as well or nearly so; when none is
     // reached from the last pose's joints (or the wrist's other solution), the best of them
     // again from joints spread over the arm's range (the solver is local: it stalls on the
@@ -355,7 +355,6 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
                                 : Vector3d(up.unitOrthogonal());
       const std::vector<ViewCandidate> candidates = search_candidates(planned_tilt, params);
       for (const bool again : {false, true}) {
-        restarts = again;
         for (std::size_t i = 0; i < candidates.size() && !found; ++i) {
           if (again && i >= kRestartCandidates) break;
           const ViewCandidate& c = candidates[i];
@@ -363,11 +362,12 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
           const Vector3d a = std::cos(c.tilt) * up + std::sin(c.tilt) * dir;
           for (const double spin : again ? std::vector<double>(turns.begin(), turns.end())
                                          : std::vector<double>(all_turns.begin(), all_turns.end()))
-            if ((found = try_view(a, spin, c.standoff, c.side_view, c.swing, !again))) break;
+            if ((found = try_view(a, spin, c.standoff, c.side_view, c.swing,
+                                   again ? Seeds::restarts : Seeds::with_flip)))
+              break;
         }
         if (found) break;
       }
-      restarts = false;
     }
     // Tilted halfway, then fully back toward up: less (or none) of the face beside the path.
     if (!found) {
@@ -380,7 +380,7 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
                                : a0;
         const double side_view = planned_tilt > 1e-3 ? tilt_scale : 1.0;
         for (const double spin : turns)
-          if ((found = try_view(a, spin, params.standoff_m, side_view, 0.0, false))) break;
+          if ((found = try_view(a, spin, params.standoff_m, side_view, 0.0, Seeds::last))) break;
         if (found) break;
       }
     }
@@ -388,12 +388,12 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
       throw StageError("scan planning", "scan pose " + std::to_string(k) +
                                             " cannot be reached, turned, moved or tilted back");
     }
-    best.planned_error = planned_error;
-    best.candidates = tried;
-    seed = best_q;
-    if (views) views->push_back(best);
-    targets[k] = best_T;
-    flange.push_back(best_F);
+    chosen.planned_error = planned_error;
+    chosen.candidates = tried;
+    seed = chosen_q;
+    if (views) views->push_back(chosen);
+    targets[k] = chosen_T;
+    flange.push_back(chosen_F);
   }
 }
 

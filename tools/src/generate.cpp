@@ -25,29 +25,6 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-// A platform pose as the scenario writes it (xyz_mm, fixed-axis rpy_deg) and back.
-Eigen::Isometry3d pose_of(const YAML::Node& n, const std::string& where) {
-  const auto v3 = [&](const char* key, bool required) {
-    Eigen::Vector3d v = Eigen::Vector3d::Zero();
-    if (!n[key]) {
-      if (required) throw std::invalid_argument(where + "." + key + ": is required");
-      return v;
-    }
-    if (!n[key].IsSequence() || n[key].size() != 3)
-      throw std::invalid_argument(where + "." + key + ": expected [x, y, z]");
-    for (int i = 0; i < 3; ++i) v[i] = n[key][i].as<double>();
-    return v;
-  };
-  const Eigen::Vector3d xyz = v3("xyz_mm", true), rpy = v3("rpy_deg", false) * kDeg;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = xyz;
-  T.linear() = (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  return T;
-}
-
 // To a thousandth (of a mm or a degree): far below what a placement means.
 std::string number(double v) {
   std::ostringstream s;
@@ -55,19 +32,19 @@ std::string number(double v) {
   return s.str();
 }
 
+// A platform pose as a scenario writes it: xyz_mm (T's translation, in mm) and fixed-axis
+// rpy_deg (R = Rz·Ry·Rx, pitch within ±90°).
 YAML::Node pose_node(const Eigen::Isometry3d& T) {
-  // Fixed-axis roll, pitch, yaw (R = Rz·Ry·Rx), pitch within ±90°.
   const Eigen::Matrix3d& R = T.linear();
   const Eigen::Vector3d rpy(std::atan2(R(2, 1), R(2, 2)), std::asin(std::clamp(-R(2, 0), -1.0, 1.0)),
                             std::atan2(R(1, 0), R(0, 0)));
   YAML::Node n, xyz, rpy_deg;
   for (int i = 0; i < 3; ++i) xyz.push_back(number(T.translation()[i]));
   for (int i = 0; i < 3; ++i) rpy_deg.push_back(number(rpy[i] / kDeg));
-  auto& rpy_node = rpy_deg;
   xyz.SetStyle(YAML::EmitterStyle::Flow);
-  rpy_node.SetStyle(YAML::EmitterStyle::Flow);
+  rpy_deg.SetStyle(YAML::EmitterStyle::Flow);
   n["xyz_mm"] = xyz;
-  n["rpy_deg"] = rpy_node;
+  n["rpy_deg"] = rpy_deg;
   return n;
 }
 
@@ -147,13 +124,17 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
   const fs::path base_dir = fs::absolute(spec.base).parent_path();
   YAML::Node root = YAML::LoadFile(spec.base);
   YAML::Node cell = root["cell"];
-  if (!cell || !cell.IsMap() || !cell["work_pose"])
+  if (!base.cell.work_pose_set || !cell || !cell.IsMap())
     throw std::invalid_argument("generate: " + spec.base +
                                 ": cell.work_pose is required (the placement the family varies)");
-  const Eigen::Isometry3d work = pose_of(cell["work_pose"], "cell.work_pose");
+  // The poses as the scenario gave them (its includes applied), in millimetres.
+  auto in_mm = [](Eigen::Isometry3d T) {
+    T.translation() *= 1e3;
+    return T;
+  };
+  const Eigen::Isometry3d work = in_mm(base.cell.T_world_work);
   std::optional<Eigen::Isometry3d> moved;
-  if (cell["work_pose_after_programming"])
-    moved = pose_of(cell["work_pose_after_programming"], "cell.work_pose_after_programming");
+  if (base.cell.T_world_work_moved) moved = in_mm(*base.cell.T_world_work_moved);
   const std::string name = base.scenario.name;
   const fs::path out = spec.out_dir;
   fs::create_directories(out);
