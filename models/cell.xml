@@ -23,7 +23,9 @@
   <statistic extent="2" center="0.5 0 0.8"/>
 
   <include file="ia20/ia20.xml"/>
-  <include file="workpieces/assets.xml"/>
+  <!-- What the workpiece file brings to the top level (its assets, its tasks): sim::World maps
+       workpiece_assets.xml to that part of the file the scenario names. -->
+  <include file="workpiece_assets.xml"/>
 
   <asset>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"

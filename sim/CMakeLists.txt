@@ -11,12 +11,16 @@ add_library(tracetwin_sim
   src/sim_kinect.cpp
   src/sim_robot.cpp
   src/sim_tracker.cpp
+  src/workpiece_file.cpp
   src/world.cpp
 )
 target_include_directories(tracetwin_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # OpenMP: the Kinect model's per-row passes on both cores (each pixel's result at its index; the
 # random draws stay in one stream, in pixel order).
 find_package(OpenMP REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 target_link_libraries(tracetwin_sim
   PUBLIC tracetwin_hal
-  PRIVATE mujoco::mujoco OpenGL::EGL OpenGL::OpenGL OpenMP::OpenMP_CXX tracetwin_warnings)
+  PRIVATE mujoco::mujoco OpenGL::EGL OpenGL::OpenGL OpenMP::OpenMP_CXX PkgConfig::TINYXML2
+          tracetwin_warnings)

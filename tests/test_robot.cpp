@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <mujoco/mujoco.h>
@@ -27,7 +30,8 @@ std::shared_ptr<sim::World> make_world(const std::string& workpiece = "box_250x1
   c.workpiece = kModels + "/workpieces/" + workpiece + ".xml";
   c.task = workpiece == "cylinder_150"    ? "top_edge"
            : workpiece == "freeform_wave" ? "front_top_edge"
-                                          : "top_front_edge";
+           : workpiece == "l_part_200x160" ? "inner_corner"
+                                           : "top_front_edge";
   return sim::make_world(c, seed);
 }
 
@@ -308,6 +312,121 @@ TEST(GroundTruth, TaskCurvesAreTheWorkpiecesEdges) {
   }
   EXPECT_LT(worst, 0.1);
 }
+
+namespace {
+// The height where a ray straight down at (x, y) of the workpiece frame first meets the
+// workpiece body's geoms (NaN: it misses them).
+double height_at(const sim::World& w, double x, double y) {
+  const mjModel* m = w.model();
+  const Eigen::Isometry3d T = w.body_pose(w.body_id("workpiece"));
+  const Eigen::Vector3d from = T * Eigen::Vector3d(x, y, 0.5), dir = T.linear() * -Eigen::Vector3d::UnitZ();
+  int geom = -1;
+  const mjtNum d = mj_ray(m, w.data(), from.data(), dir.data(), nullptr, 1, -1, &geom);
+  if (d < 0 || m->geom_bodyid[geom] != w.body_id("workpiece")) return std::nan("");
+  return 0.5 - d;
+}
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+}  // namespace
+
+// A workpiece file brings its own mesh and its tasks as data: the wedge's sloped top and the L's
+// open inside corner are in the scene exactly as the file draws them, and its task curves are
+// the polylines it lists, with their normals.
+TEST(GroundTruth, AWorkpieceFileBringsItsMeshAndItsTasks) {
+  auto wedge = make_world("wedge_200x120");
+  EXPECT_NEAR(height_at(*wedge, -0.09, 0.0), 0.04 + 0.3 * 0.01, 1e-6);  // top z = 0.04 + 0.3 (x + 0.1)
+  EXPECT_NEAR(height_at(*wedge, 0.05, 0.03), 0.04 + 0.3 * 0.15, 1e-6);
+  const sim::TaskCurve e = sim::GroundTruth(wedge).curve_in_workpiece("top_front_edge", 1e-3);
+  EXPECT_FALSE(e.closed);
+  EXPECT_NEAR((e.points.back() - e.points.front()).norm(), std::hypot(0.2, 0.06), 1e-9);
+  for (std::size_t i = 0; i < e.points.size(); i += 20) {
+    EXPECT_NEAR(e.points[i].z(), 0.04 + 0.3 * (e.points[i].x() + 0.1), 1e-9);
+    EXPECT_NEAR(e.normals[i].dot(Eigen::Vector3d(-0.3, 0, 1).normalized()), 1.0, 1e-9);
+  }
+  auto l = make_world("l_part_200x160");
+  EXPECT_NEAR(height_at(*l, -0.06, 0.05), 0.06, 1e-6);  // on the left arm
+  EXPECT_NEAR(height_at(*l, 0.06, -0.05), 0.06, 1e-6);  // on the front arm
+  EXPECT_TRUE(std::isnan(height_at(*l, 0.05, 0.05)));    // the open corner: no part there
+  const sim::GroundTruth gl(l);
+  const sim::TaskCurve c = gl.curve_in_workpiece("inner_corner", 1e-3);
+  EXPECT_NEAR(c.points.front().x(), 0.1, 1e-12);
+  EXPECT_NEAR(c.points.back().y(), 0.08, 1e-12);
+  EXPECT_EQ(c.points.size(), 221u);  // 130 + 90 mm at 1 mm
+  EXPECT_TRUE(gl.curve_in_workpiece("top_outline", 1e-3).closed);
+  const auto names = gl.curve_names();
+  EXPECT_EQ(names, (std::vector<std::string>{"inner_corner", "top_front_edge", "top_outline"}));
+  // A mesh from a file, named relative to the workpiece file: a binary STL tetrahedron with
+  // its corner at the origin and 0.1 m legs (80-byte header, a count, 50 bytes a triangle).
+  std::filesystem::create_directories(::testing::TempDir() + "meshes");
+  {
+    std::ofstream stl(::testing::TempDir() + "meshes/tet.stl", std::ios::binary);
+    const float v[4][3] = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}, {0, 0, 0.1f}};
+    const int tri[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+    const std::string header(80, ' ');
+    stl.write(header.data(), 80);
+    const std::uint32_t n = 4;
+    stl.write(reinterpret_cast<const char*>(&n), 4);
+    for (const auto& t : tri) {
+      const float normal[3] = {0, 0, 0};
+      stl.write(reinterpret_cast<const char*>(normal), 12);
+      for (int k : t) stl.write(reinterpret_cast<const char*>(v[k]), 12);
+      const std::uint16_t attr = 0;
+      stl.write(reinterpret_cast<const char*>(&attr), 2);
+    }
+  }
+  sim::CellConfig tc;
+  tc.model = kModels + "/cell.xml";
+  tc.workpiece = write_temp("wp_tet.xml",
+                            "<mujoco><asset><mesh name='tet' file='meshes/tet.stl'/></asset>"
+                            "<custom><text name='task:edge' data='0 0 0 0 0 1 0.1 0 0 0 0 1'/></custom>"
+                            "<worldbody><geom type='mesh' mesh='tet' contype='0' conaffinity='0'/>"
+                            "</worldbody></mujoco>");
+  tc.task = "edge";
+  EXPECT_NEAR(height_at(*sim::make_world(tc, 1), 0.02, 0.02), 0.06, 1e-6);
+}
+
+// A workpiece file that is not one, or a task that is not a polyline, is refused naming the
+// file and what was expected.
+TEST(GroundTruth, ABadWorkpieceFileIsNamed) {
+  auto load = [](const std::string& file) {
+    sim::CellConfig c;
+    c.model = kModels + "/cell.xml";
+    c.workpiece = file;
+    return sim::make_world(c, 1);
+  };
+  auto message = [&](const std::string& file) {
+    try {
+      auto w = load(file);
+      sim::GroundTruth(w).curve_names();
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string opt = write_temp("wp_option.xml", "<mujoco><option timestep='0.01'/><worldbody>"
+                                                      "<geom type='box' size='.1 .1 .1'/></worldbody></mujoco>");
+  EXPECT_NE(message(opt).find(opt + ": <option> is not part of a workpiece file"), std::string::npos)
+      << message(opt);
+  const std::string few = write_temp(
+      "wp_few.xml", "<mujoco><custom><text name='task:edge' data='0 0 0.1 0 0 1 0.1 0'/></custom>"
+                    "<worldbody><geom type='box' size='.1 .1 .1'/></worldbody></mujoco>");
+  EXPECT_NE(message(few).find("text 'task:edge': expected a name and x y z nx ny nz"), std::string::npos)
+      << message(few);
+  const std::string word = write_temp(
+      "wp_word.xml", "<mujoco><custom><text name='task:edge' data='0 0 0.1 0 0 1 0.1 0 0.1 0 0 up'/>"
+                     "</custom><worldbody><geom type='box' size='.1 .1 .1'/></worldbody></mujoco>");
+  EXPECT_NE(message(word).find("'up' is not a number"), std::string::npos) << message(word);
+  const std::string mixed = write_temp("wp_mixed.xml", "<mujoco><geom type='box' size='.1 .1 .1'/>"
+                                                       "<worldbody/></mujoco>");
+  EXPECT_NE(message(mixed).find("geoms beside <worldbody>"), std::string::npos) << message(mixed);
+  const std::string broken = write_temp("wp_broken.xml", "<mujoco><worldbody>");
+  EXPECT_NE(message(broken).find(broken + ": not XML"), std::string::npos) << message(broken);
+}
+
 
 TEST(Motion, AShortLinearMoveTimedByItsTurnKeepsItsSpeed) {
   // 1.2 mm at 15.6 mm/s with a 0.78° turn: the turn (60°/s, ramping at 240°/s²) takes a little

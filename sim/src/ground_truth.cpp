@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <sstream>
 #include <stdexcept>
 
 #include <mujoco/mujoco.h>
@@ -54,21 +55,74 @@ TaskCurve arc(const std::string& name, const V3& centre, double r, double a0, do
   return c;
 }
 
-// The curves of the workpiece geom `wp_body`, in the workpiece body's frame.
-std::map<std::string, TaskCurve> workpiece_curves(const World& w, double h) {
+// The tasks the workpiece file declares as data: <text name="task:NAME" data="x y z nx ny nz
+// ..."/>, a polyline in the workpiece body's frame (m) with the surface normal at each vertex
+// (turning linearly along each leg), closed when its last vertex is its first. A <text>, not a
+// <numeric>: MuJoCo's parser caps a numeric's data at 500 numbers.
+void add_data_tasks(const World& w, double h, std::map<std::string, TaskCurve>& out) {
   const mjModel* m = w.model();
-  const int g = w.geom_id("wp_body");
+  const std::string prefix = "task:";
+  for (int i = 0; i < m->ntext; ++i) {
+    const std::string key = m->names + m->name_textadr[i];
+    if (key.rfind(prefix, 0) != 0) continue;
+    const std::string name = key.substr(prefix.size());
+    const std::string where = "workpiece " + w.config().workpiece + ": text '" + key + "'";
+    std::istringstream in(m->text_data + m->text_adr[i]);
+    std::vector<double> d;
+    for (std::string word; in >> word;) {
+      std::size_t used = 0;
+      double v = 0.0;
+      try {
+        v = std::stod(word, &used);
+      } catch (const std::exception&) {
+      }
+      if (used != word.size() || !std::isfinite(v))
+        throw std::invalid_argument(where + ": '" + word + "' is not a number");
+      d.push_back(v);
+    }
+    if (name.empty() || d.size() % 6 != 0 || d.size() < 12)
+      throw std::invalid_argument(where + ": expected a name and x y z nx ny nz for each of at "
+                                  "least two vertices (" + std::to_string(d.size()) + " numbers)");
+    std::vector<V3> p, nrm;
+    for (std::size_t k = 0; k < d.size(); k += 6) {
+      p.emplace_back(d[k], d[k + 1], d[k + 2]);
+      const V3 nk(d[k + 3], d[k + 4], d[k + 5]);
+      if (!(nk.norm() > 1e-9))
+        throw std::invalid_argument(where + ": vertex " + std::to_string(k / 6) + " has no normal");
+      nrm.push_back(nk.normalized());
+    }
+    const bool closed = p.size() > 2 && (p.front() - p.back()).norm() < 1e-9;
+    TaskCurve c{name, {}, {}, closed};
+    for (std::size_t k = 0; k + 1 < p.size(); ++k)
+      add_segment(c, p[k], p[k + 1], nrm[k], nrm[k + 1], h);
+    c.points.push_back(p.back());
+    c.normals.push_back(nrm.back());
+    if (!out.emplace(name, std::move(c)).second)
+      throw std::invalid_argument(where + ": the task '" + name + "' is given twice");
+  }
+}
+
+// The workpiece's task curves in its body's frame: those of its `wp_body` geom when that is a
+// box or a cylinder (its top edges and lines on its top), and those its file declares.
+std::map<std::string, TaskCurve> workpiece_curves(const World& w, double h) {
+  std::map<std::string, TaskCurve> out;
+  add_data_tasks(w, h, out);
+  const mjModel* m = w.model();
+  const int g = mj_name2id(m, mjOBJ_GEOM, "wp_body");
+  if (g < 0 || (m->geom_type[g] != mjGEOM_BOX && m->geom_type[g] != mjGEOM_CYLINDER)) return out;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // geom in its body
   T.translation() = V3(m->geom_pos[3 * g], m->geom_pos[3 * g + 1], m->geom_pos[3 * g + 2]);
   T.linear() = Eigen::Quaterniond(m->geom_quat[4 * g], m->geom_quat[4 * g + 1],
                                   m->geom_quat[4 * g + 2], m->geom_quat[4 * g + 3])
                    .toRotationMatrix();
   const double* s = m->geom_size + 3 * g;
-  std::map<std::string, TaskCurve> out;
   auto put = [&](TaskCurve c) {
     for (auto& p : c.points) p = T * p;
     for (auto& n : c.normals) n = T.linear() * n;
-    out[c.name] = std::move(c);
+    const std::string name = c.name;
+    if (!out.emplace(name, std::move(c)).second)
+      throw std::invalid_argument("workpiece " + w.config().workpiece + ": task '" + name +
+                                  "' is given twice (the box and cylinder edges are built in)");
   };
   const V3 up = V3::UnitZ();
   switch (m->geom_type[g]) {
@@ -92,53 +146,8 @@ std::map<std::string, TaskCurve> workpiece_curves(const World& w, double h) {
       put(arc("top_arc", V3(0, 0, top), r, -0.5 * M_PI, 0.5 * M_PI, h, false));
       break;
     }
-    case mjGEOM_MESH: {
-      // The front top edge of the wave slab: the mesh vertices with the smallest y among the
-      // upper ones, ordered in x; it is exactly the rendered and ray-cast edge.
-      const int mesh = m->geom_dataid[g];
-      const int v0 = m->mesh_vertadr[mesh], nv = m->mesh_vertnum[mesh];
-      std::vector<V3> v;
-      double ymin = 1e9, zmin = 1e9;
-      for (int i = 0; i < nv; ++i) {
-        const float* p = m->mesh_vert + 3 * (v0 + i);
-        v.emplace_back(T * V3(p[0], p[1], p[2]));
-        ymin = std::min(ymin, v.back().y());
-        zmin = std::min(zmin, v.back().z());
-      }
-      std::vector<V3> edge;  // front (smallest y) and not on the bottom face
-      for (const auto& p : v)
-        if (std::abs(p.y() - ymin) < 1e-6 && p.z() > zmin + 1e-6) edge.push_back(p);
-      std::sort(edge.begin(), edge.end(), [](const V3& a, const V3& b) { return a.x() < b.x(); });
-      // The mesh stands for the smooth wave z = 60 + 15 sin(2πx / 160) mm in 2.5 mm facets,
-      // whose normals step by up to 3.3°. The wave's normal at a vertex is the mean of its two
-      // facets' (their chord slopes average to the derivative there, to h² f‴ / 6: 0.004°), and
-      // along a facet it turns from one vertex's to the next: that is the truth the tool's
-      // orientation is judged by, not the facet's (up to 1.65° off the wave mid-way).
-      TaskCurve c{"front_top_edge", {}, {}, false};
-      std::vector<V3> facet;
-      for (std::size_t i = 0; i + 1 < edge.size(); ++i) {
-        const V3 t = (edge[i + 1] - edge[i]).normalized();
-        facet.push_back(t.cross(V3::UnitY()).normalized());  // top surface normal, +z side
-      }
-      // At the two end vertices the turn is carried on from the neighbouring facets.
-      auto at_vertex = [&](std::size_t i) {
-        const std::size_t n = facet.size();
-        if (n < 2) return facet.front();
-        if (i == 0) return V3((1.5 * facet[0] - 0.5 * facet[1]).normalized());
-        if (i >= n) return V3((1.5 * facet[n - 1] - 0.5 * facet[n - 2]).normalized());
-        return V3((facet[i - 1] + facet[i]).normalized());
-      };
-      for (std::size_t i = 0; i + 1 < edge.size(); ++i)
-        add_segment(c, edge[i], edge[i + 1], at_vertex(i), at_vertex(i + 1), h);
-      c.points.push_back(edge.back());
-      c.normals.push_back(at_vertex(edge.size() - 1));
-      out[c.name] = std::move(c);  // the vertices are already in the body frame
-      break;
-    }
     default:
-      throw std::invalid_argument(
-          "ground truth: workpiece geom wp_body has a type with no task "
-          "curves (box, cylinder or mesh expected)");
+      break;
   }
   return out;
 }
@@ -181,8 +190,11 @@ TaskCurve GroundTruth::curve_in_workpiece(const std::string& name, double h) con
   if (it == all.end()) {
     std::string known;
     for (const auto& kv : all) known += (known.empty() ? "" : ", ") + kv.first;
-    throw std::invalid_argument("the workpiece " + world_->config().workpiece +
-                                " has no task curve '" + name + "' (it has: " + known + ")");
+    throw std::invalid_argument(
+        "the workpiece " + world_->config().workpiece + " has no task curve '" + name +
+        "' (it has: " + (known.empty() ? "none" : known) +
+        "; a file declares one as <custom><text name=\"task:NAME\" data=\"x y z nx ny nz "
+        "...\"/>)");
   }
   return it->second;
 }

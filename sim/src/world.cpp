@@ -1,24 +1,16 @@
 #include "tracetwin/sim/world.hpp"
 
 #include <cstring>
-#include <fstream>
 #include <functional>
-#include <sstream>
 #include <stdexcept>
 
 #include <mujoco/mujoco.h>
 
+#include "workpiece_file.hpp"
+
 namespace tracetwin::sim {
 
 namespace {
-std::string read_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(what + ": cannot read " + path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 Eigen::Isometry3d pose_from(const mjtNum* pos, const mjtNum* mat) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() = Eigen::Vector3d(pos[0], pos[1], pos[2]);
@@ -30,13 +22,14 @@ Eigen::Isometry3d pose_from(const mjtNum* pos, const mjtNum* mat) {
 World::World(const WorldConfig& config) : config_(config) {
   auto vfs = std::make_unique<mjVFS>();
   mj_defaultVFS(vfs.get());
-  if (!config.workpiece.empty()) {
-    const std::string wp = read_file(config.workpiece, "workpiece");
-    if (mj_makeEmptyFileVFS(vfs.get(), "workpiece.xml", static_cast<int>(wp.size())) != 0) {
+  const WorkpieceParts parts = config.workpiece.empty()
+                                  ? WorkpieceParts{empty_mjcf(), empty_mjcf()}
+                                  : split_workpiece_file(config.workpiece);
+  for (const auto& [name, text] : {std::pair{"workpiece.xml", &parts.body_xml},
+                                   std::pair{"workpiece_assets.xml", &parts.top_xml}}) {
+    if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(text->size())) != 0)
       throw std::runtime_error("world: cannot stage the workpiece in MuJoCo's virtual file system");
-    }
-    const int idx = mj_findFileVFS(vfs.get(), "workpiece.xml");
-    std::memcpy(vfs->filedata[idx], wp.data(), wp.size());
+    std::memcpy(vfs->filedata[mj_findFileVFS(vfs.get(), name)], text->data(), text->size());
   }
   char err[1000] = "";
   model_ = mj_loadXML(config.cell_model.c_str(), vfs.get(), err, sizeof(err));
