@@ -149,7 +149,7 @@ set_tests_properties(cli_probe_robot PROPERTIES PASS_REGULAR_EXPRESSION
   "\"joint_names\": \\[\"S\", \"L\", \"E\", \"U\", \"R\", \"B\", \"T\"\\].*\"ik_success_fraction\".*\"realtime_factor\"")
 
 tracetwin_test(test_kinect test_kinect.cpp)
-target_link_libraries(test_kinect PRIVATE tracetwin_sim)
+target_link_libraries(test_kinect PRIVATE tracetwin_sim tracetwin_core)
 
 tracetwin_test(test_hand_eye test_hand_eye.cpp)
 target_link_libraries(test_hand_eye PRIVATE tracetwin_sim tracetwin_core)
@@ -300,7 +300,8 @@ set_tests_properties(sweep_on_a_private_slurm PROPERTIES TIMEOUT 600)
 # Bad sweep specs exit 2 naming the cause, before anything runs.
 foreach(bad "unknown_key|sweep_unknown_key.yaml:3:1: seed: unknown key"
             "empty_grid|grid.pipeline.fusion.alpha: has no values"
-            "no_such_parameter|pipeline.fusion.alfa: unknown key 'alfa'")
+            "no_such_parameter|pipeline.fusion.alfa: unknown key 'alfa'"
+            "own_seeds_and_seeds|own_seeds: each scenario at its own seed: give no seeds")
   string(REPLACE "|" ";" parts "${bad}")
   list(GET parts 0 name)
   list(GET parts 1 expected)

@@ -74,6 +74,45 @@ import re
 rows = re.findall(r"workpiece ([0-9.]+) / ([0-9.]+) / ([0-9.]+) %", """$out""")
 assert len(rows) == 3 and all(a == b for a, b, _ in rows), rows
 PY
+# A family file: each scenario's workpiece and task drawn from its list (a box resized within its
+# own range), the operator's pace and steadiness within theirs, named after the family, and
+# --count over the file's count.
+cat >"$tmp/fam.yaml" <<EOF
+family: mix
+base: $src/scenarios/default.yaml
+count: 40
+seed: 5
+yaw_deg: [0, 360]
+workpieces:
+  - {file: $src/models/workpieces/box_250x120.xml, tasks: [top_front_edge, top_corner], size_pct: [90, 110]}
+  - {file: $src/models/workpieces/wedge_200x120.xml, tasks: [top_front_edge]}
+  - {file: $src/models/workpieces/l_part_200x160.xml, tasks: [inner_corner]}
+operator: {speed_mm_s: [30, 50], lateral_rms_mm: [0.5, 1.0]}
+EOF
+"$exe" generate "$tmp/fam.yaml" --out "$tmp/f" --count 12 >"$tmp/f.txt" 2>&1 || fail "generate a family file: $(cat "$tmp/f.txt")"
+n=$(ls "$tmp/f"/mix_p*.yaml | wc -l)
+[ "$n" -eq 12 ] || fail "family file: expected 12 files named mix_pK, got $n"
+for f in "$tmp/f"/mix_p*.yaml; do
+  out=$("$exe" check "$f" 2>&1) || fail "check $f: $out"
+done
+python3 - "$tmp/f" <<'PY' || fail "family draws"
+import glob, re, sys
+tasks = {"box_250x120": {"top_front_edge", "top_corner"}, "wedge_200x120": {"top_front_edge"},
+         "l_part_200x160": {"inner_corner"}}
+seen = set()
+for f in sorted(glob.glob(sys.argv[1] + "/mix_p*.yaml")):
+    t = open(f).read()
+    wp = re.search(r"workpiece: (\S+)", t).group(1)
+    task = re.search(r"task: (\S+)", t).group(1)
+    kind = "box_250x120" if wp.endswith("_workpiece.xml") else re.sub(r".*/|\.xml$", "", wp)
+    assert task in tasks[kind], (f, wp, task)
+    seen.add(kind)
+    speed = float(re.search(r"speed_mm_s: ([0-9.]+)", t).group(1))
+    lateral = float(re.search(r"lateral_rms_mm: ([0-9.]+)", t).group(1))
+    assert 30 <= speed <= 50 and 0.5 <= lateral <= 1.0, (f, speed, lateral)
+assert seen == set(tasks), seen
+print("family draws ok")
+PY
 expect_error() {
   local want=$1; shift
   local out rc=0
@@ -88,4 +127,8 @@ expect_error "is not a twin scenario" "$src/scenarios/hardware/real_cell.yaml" -
 expect_error "--count: 0 is outside" "$base" --out "$tmp/d" --count 0
 expect_error "is a mesh: only a box or a cylinder" "$src/scenarios/freeform_edge.yaml" --out "$tmp/d" --size-pct 80,120
 expect_error "--size-pct: expected LOW,HIGH" "$base" --out "$tmp/d" --size-pct 120
+printf 'family: bad\nbase: %s\nworkpieces:\n  - {file: %s, size_pct: [50]}\n' \
+  "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/bad.yaml"
+expect_error "workpieces[0].tasks" "$tmp/bad.yaml" --out "$tmp/d"
+expect_error "expected [LOW, HIGH]" "$tmp/bad.yaml" --out "$tmp/d"
 echo "generate ok"

@@ -103,6 +103,65 @@ std::string resized_workpiece(const std::string& file, std::array<double, 3>& sc
 
 }  // namespace
 
+namespace {
+// [LOW, HIGH] at `key`, within [lo, hi]; absent: `def`.
+std::optional<std::array<double, 2>> range_at(hal::ConfigSection& s, std::string_view key,
+                                              std::optional<std::array<double, 2>> def, double lo,
+                                              double hi) {
+  if (!s.has(key)) return def;
+  const std::vector<double> v = s.numbers(key, {});
+  if (v.size() != 2 || !(v[0] <= v[1]) || v[0] < lo || v[1] > hi) {
+    std::ostringstream m;
+    m << "expected [LOW, HIGH] with " << lo << " <= LOW <= HIGH <= " << hi;
+    s.error(key, m.str());
+    return def;
+  }
+  return std::array<double, 2>{v[0], v[1]};
+}
+}  // namespace
+
+bool is_family_file(const std::string& path) {
+  try {
+    const YAML::Node n = YAML::LoadFile(path);
+    return n.IsMap() && n["family"];
+  } catch (const std::exception&) {
+    return false;  // not readable or not YAML: loaded as a scenario, which names the problem
+  }
+}
+
+FamilySpec load_family_file(const std::string& path) {
+  auto diag = std::make_shared<hal::ConfigDiagnostics>();
+  hal::ConfigSection root = hal::ConfigSection::load_file(path, diag);
+  FamilySpec spec;
+  spec.name = root.required_text("family");
+  spec.base = root.existing_file("base", "");
+  if (spec.base.empty()) root.error("base", "required: the scenario the family varies");
+  spec.count = static_cast<int>(root.integer("count", spec.count, 1, 100000));
+  spec.seed = root.unsigned_integer("seed", spec.seed);
+  spec.dx_mm = *range_at(root, "dx_mm", spec.dx_mm, -5000, 5000);
+  spec.dy_mm = *range_at(root, "dy_mm", spec.dy_mm, -5000, 5000);
+  spec.yaw_deg = *range_at(root, "yaw_deg", spec.yaw_deg, -360, 360);
+  for (hal::ConfigSection w : root.sections("workpieces")) {
+    WorkpieceChoice c;
+    c.file = w.existing_file("file", "");
+    if (c.file.empty()) w.error("file", "required: the workpiece MJCF");
+    c.tasks = w.texts("tasks", {});
+    if (c.tasks.empty()) w.error("tasks", "required: a list of the workpiece's task names");
+    c.size_pct = range_at(w, "size_pct", std::nullopt, 1, 1000);
+    w.finish();
+    spec.workpieces.push_back(std::move(c));
+  }
+  if (root.has("operator")) {
+    hal::ConfigSection op = root.section("operator");
+    spec.speed_mm_s = range_at(op, "speed_mm_s", std::nullopt, 1, 1000);
+    spec.lateral_rms_mm = range_at(op, "lateral_rms_mm", std::nullopt, 0, 20);
+    op.finish();
+  }
+  root.finish();
+  diag->throw_if_any();
+  return spec;
+}
+
 std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
                                                const hal::DeviceRegistry& registry) {
   if (spec.count < 1 || spec.count > 100000)
@@ -134,7 +193,7 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
   const Eigen::Isometry3d work = in_mm(base.cell.T_world_work);
   std::optional<Eigen::Isometry3d> moved;
   if (base.cell.T_world_work_moved) moved = in_mm(*base.cell.T_world_work_moved);
-  const std::string name = base.scenario.name;
+  const std::string name = spec.name.empty() ? base.scenario.name : spec.name;
   const fs::path out = spec.out_dir;
   fs::create_directories(out);
   // Paths are written relative to the family's folder; the cell's files always (their
@@ -166,23 +225,42 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
     placed.translation() += Eigen::Vector3d(dx, dy, 0.0);
     std::ostringstream nm;
     nm << name << "_p" << std::setw(digits) << std::setfill('0') << k;
+    // The workpiece and task: the base's, or one drawn from the family's list.
+    std::string workpiece = base.cell.workpiece, task = base.cell.task;
+    std::optional<std::array<double, 2>> size_pct = spec.size_pct;
+    if (!spec.workpieces.empty()) {
+      const WorkpieceChoice& c = spec.workpieces[next_random(state) % spec.workpieces.size()];
+      workpiece = c.file;
+      task = c.tasks[next_random(state) % c.tasks.size()];
+      size_pct = c.size_pct;
+    }
     std::array<double, 3> scale{1.0, 1.0, 1.0};
-    if (spec.size_pct)
-      for (double& k : scale) k = draw(*spec.size_pct) / 100.0;
+    if (size_pct)
+      for (double& k : scale) k = draw(*size_pct) / 100.0;
     YAML::Node doc = YAML::Clone(root);
     doc["name"] = nm.str();
-    if (spec.size_pct) {
+    if (size_pct) {
       const fs::path wp = out / (nm.str() + "_workpiece.xml");
       std::ofstream o(wp);
-      o << resized_workpiece(base.cell.workpiece, scale);
+      o << resized_workpiece(workpiece, scale);
       if (!o) throw std::runtime_error("generate: cannot write " + wp.string());
       doc["cell"]["workpiece"] = wp.filename().string();
+    } else if (!spec.workpieces.empty()) {
+      doc["cell"]["workpiece"] = moved_path(workpiece, fs::current_path(), out);
     }
+    doc["cell"]["task"] = task;
+    if (spec.speed_mm_s) doc["operator"]["speed_mm_s"] = number(draw(*spec.speed_mm_s));
+    if (spec.lateral_rms_mm)
+      doc["operator"]["lateral_rms_mm"] = number(
+          std::round(100.0 * uniform(state, (*spec.lateral_rms_mm)[0], (*spec.lateral_rms_mm)[1])) /
+          100.0);
     doc["seed"] = base.scenario.seed + static_cast<std::uint64_t>(k);
     std::ostringstream d;
     d << base.scenario.description << " (placed " << number(dx) << ", " << number(dy)
       << " mm and " << number(dyaw) << "° from " << fs::path(spec.base).filename().string();
-    if (spec.size_pct)
+    if (!spec.workpieces.empty())
+      d << ", " << fs::path(workpiece).stem().string() << " " << task;
+    if (size_pct)
       d << ", the workpiece scaled to " << number(100 * scale[0]) << " / " << number(100 * scale[1])
         << " / " << number(100 * scale[2]) << " %";
     d << ")";
@@ -207,7 +285,9 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
                                   ": an include: sets cell.work_pose over the placement drawn");
     family.push_back({file.string(), nm.str(), placed.translation().x(), placed.translation().y(),
                       hal::rotation_rpy(placed.linear()).z() / kDeg,
-                      {100 * scale[0], 100 * scale[1], 100 * scale[2]}});
+                      {100 * scale[0], 100 * scale[1], 100 * scale[2]},
+                      fs::path(workpiece).filename().string(),
+                      task});
   }
   return family;
 }

@@ -13,7 +13,16 @@
 
 namespace tracetwin::tools {
 
+/// One workpiece a family draws: its file, the tasks drawn from (uniformly), and optionally a
+/// resize range (per cent of its size; box and cylinder workpieces only).
+struct WorkpieceChoice {
+  std::string file;
+  std::vector<std::string> tasks;
+  std::optional<std::array<double, 2>> size_pct;
+};
+
 struct FamilySpec {
+  std::string name;     ///< the scenarios' names are NAME_pK (empty: the base's name)
   std::string base;     ///< the scenario the family varies (its cell.work_pose is required)
   std::string out_dir;  ///< written into (created); an existing file of the same name is replaced
   int count = 20;       ///< scenarios drawn
@@ -28,13 +37,28 @@ struct FamilySpec {
   /// written as the family's own workpiece file beside each scenario. Box and cylinder
   /// workpieces only (a mesh has no sizes to scale).
   std::optional<std::array<double, 2>> size_pct;
+  /// When not empty, each scenario's workpiece and task drawn from these (uniformly), each
+  /// with its own size range instead of `size_pct`.
+  std::vector<WorkpieceChoice> workpieces;
+  /// When set, the demonstrating hand drawn too: operator.speed_mm_s, operator.lateral_rms_mm.
+  std::optional<std::array<double, 2>> speed_mm_s, lateral_rms_mm;
 };
+
+/// A family file (`family: NAME` at its top): `base` (a scenario, relative to the file),
+/// `count`, `seed`, `dx_mm`, `dy_mm`, `yaw_deg` ([LOW, HIGH]), `workpieces` (a list of
+/// {file, tasks: [...], size_pct: [LOW, HIGH]}), `operator: {speed_mm_s, lateral_rms_mm}`.
+/// Throws hal::ConfigError naming the file and the field.
+FamilySpec load_family_file(const std::string& path);
+
+/// Whether `path` is a family file (a YAML map with a `family` key) rather than a scenario.
+bool is_family_file(const std::string& path);
 
 struct GeneratedScenario {
   std::string file;
   std::string name;
   double x_mm = 0.0, y_mm = 0.0, yaw_deg = 0.0;  ///< the work pose drawn (absolute)
   std::array<double, 3> size_pct{100.0, 100.0, 100.0};  ///< the workpiece's scale per axis
+  std::string workpiece, task;  ///< as the scenario names them
 };
 
 /// Writes the family; every file is loaded back and validated like `tracetwin check`. Throws

@@ -149,13 +149,16 @@ Usage:
       (default out/<scenario>_train/training.sqlite) with a progress chart. --speed: simulated
       seconds per wall second while the operator demonstrates (default 1; 0 as fast as
       possible). --ready-file F: written with the address once it listens.
-  tracetwin generate [SCENARIO] --out DIR [--count N] [--seed S] [--dx-mm LO,HI]
+  tracetwin generate [SCENARIO | FAMILY.yaml] --out DIR [--count N] [--seed S] [--dx-mm LO,HI]
                 [--dy-mm LO,HI] [--yaw-deg LO,HI] [--size-pct LO,HI]
       A family of N scenarios (default 20) from one: the same cell and task with the work
       object moved across the table by offsets drawn uniformly (default ±100 mm along x,
       ±150 mm along y, any turn about the vertical; seed S, default 1) and, with --size-pct,
       a box or cylinder workpiece resized (each dimension a share drawn in the range), each
       file validated, written into DIR for a sweep over the folder (`scenarios: [DIR]`).
+      A family file (`family: NAME`; scenarios/families/) names the base and the ranges, and
+      the workpieces and tasks to draw from, and the operator's speed and lateral error;
+      options given beside it override its fields.
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
   tracetwin params [SCENARIO] [--set ...] [--json | --markdown] [--out FILE]
@@ -417,16 +420,35 @@ std::array<double, 2> range_option(const std::string& option, const std::string&
 }
 
 int cmd_generate(const std::vector<std::string>& a) {
+  // Every option takes a value: the one argument that is not an option or a value is the base
+  // scenario or the family file, read first so that the options override its fields.
+  std::size_t positional = 0;
+  for (std::size_t i = 2; i < a.size(); ++i) {
+    if (!a[i].empty() && a[i][0] == '-') {
+      ++i;
+    } else if (positional == 0) {
+      positional = i;
+    } else {
+      throw std::invalid_argument("unexpected argument '" + a[i] +
+                                  "' (one base scenario or family file)");
+    }
+  }
   tracetwin::tools::FamilySpec spec;
   spec.base = TRACETWIN_DEFAULT_SCENARIO;
-  bool have_base = false;
+  if (positional && tracetwin::tools::is_family_file(a[positional])) {
+    spec = tracetwin::tools::load_family_file(a[positional]);
+  } else if (positional) {
+    spec.base = a[positional];
+  }
   for (std::size_t i = 2; i < a.size(); ++i) {
     const std::string& s = a[i];
     auto value = [&]() {
       if (i + 1 >= a.size()) throw std::invalid_argument(s + " needs a value");
       return a[++i];
     };
-    if (s == "--out") {
+    if (i == positional) {
+      continue;
+    } else if (s == "--out") {
       spec.out_dir = value();
     } else if (s == "--count") {
       spec.count = static_cast<int>(integer_option(s, value(), 1, 100000));
@@ -440,13 +462,8 @@ int cmd_generate(const std::vector<std::string>& a) {
       spec.yaw_deg = range_option(s, value(), -360, 360);
     } else if (s == "--size-pct") {
       spec.size_pct = range_option(s, value(), 1, 1000);
-    } else if (!s.empty() && s[0] == '-') {
-      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin generate --help)");
-    } else if (!have_base) {
-      spec.base = s;
-      have_base = true;
     } else {
-      throw std::invalid_argument("unexpected argument '" + s + "' (one base scenario)");
+      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin generate --help)");
     }
   }
   if (spec.out_dir.empty()) throw std::invalid_argument("generate: --out DIR is required");
@@ -454,7 +471,8 @@ int cmd_generate(const std::vector<std::string>& a) {
   for (const auto& g : tracetwin::tools::generate_family(spec, registry)) {
     std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
               << g.yaw_deg << " deg";
-    if (spec.size_pct)
+    if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
+    if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})
       std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / "
                 << g.size_pct[2] << " %";
     std::cout << '\n';

@@ -99,6 +99,11 @@ void validate_sweep(SweepSpec& spec) {
     overrides.insert(overrides.end(), extra.begin(), extra.end());
     return std::make_pair(rec.scenario, overrides);
   };
+  if (spec.own_seeds) {
+    spec.replay_seeds.clear();
+    for (const auto& file : spec.scenario_files)
+      spec.replay_seeds.push_back(load_and_validate(file, {}, registry).scenario.seed);
+  }
   if (spec.replays) {
     spec.replay_seeds.clear();
     for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
@@ -127,7 +132,9 @@ void validate_sweep(SweepSpec& spec) {
       r.parameters.insert(r.parameters.end(), spec.parameter_sets[p].begin(),
                           spec.parameter_sets[p].end());
       auto overrides = r.overrides();
-      if (!spec.replays) overrides.push_back("seed=" + std::to_string(spec.seeds.front()));
+      if (!spec.replays)
+        overrides.push_back("seed=" + std::to_string(spec.own_seeds ? spec.replay_seeds.at(s)
+                                                                    : spec.seeds.front()));
       try {
         if (spec.replays) {
           const auto [file, all] = recorded(s, r.overrides());

@@ -218,12 +218,16 @@ SweepSpec load_sweep_spec(const std::string& file) {
     spec.scenario_files.push_back(p.lexically_normal().string());
   }
 
-  if (spec.replays) {
-    // Each recording's own seed (replay_seeds).
+  spec.own_seeds = root.boolean("own_seeds", false);
+  if (spec.own_seeds && (spec.replays || root.has("seeds") || root.has("seed_range")))
+    root.error("own_seeds", "each scenario at its own seed: give no seeds or seed_range beside it");
+  if (spec.replays || spec.own_seeds) {
+    // Each recording's or scenario file's own seed (own_seeds_of).
   } else if (root.has("seeds") == root.has("seed_range")) {
     root.numbers("seeds", {});
     root.numbers("seed_range", {});
-    root.error("seeds", "give either seeds: [a, b, ...] or seed_range: [first, last]");
+    root.error("seeds", "give either seeds: [a, b, ...], seed_range: [first, last] or "
+                        "own_seeds: true");
   } else if (root.has("seeds")) {
     for (double s : root.numbers("seeds", {})) {
       if (s < 0 || s != std::floor(s) || s > 9.0e15)
@@ -269,7 +273,8 @@ std::vector<SweepRun> plan_runs(const SweepSpec& spec) {
   for (const auto& set : spec.parameter_sets) {
     for (std::size_t s = 0; s < spec.scenarios.size(); ++s) {
       const std::vector<std::uint64_t> seeds =
-          spec.replays ? std::vector<std::uint64_t>{spec.replay_seeds.at(s)} : spec.seeds;
+          spec.replays || spec.own_seeds ? std::vector<std::uint64_t>{spec.replay_seeds.at(s)}
+                                         : spec.seeds;
       for (const auto seed : seeds) {
         SweepRun r;
         r.scenario = spec.scenarios[s];

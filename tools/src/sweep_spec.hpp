@@ -3,7 +3,8 @@
 //
 //   name: alpha                      # default: the file's stem
 //   scenarios: [../default.yaml]     # relative to the spec's folder; a folder: its *.yaml
-//   seeds: [1, 2, 3]                 # or seed_range: [1, 10] (both ends included)
+//   seeds: [1, 2, 3]                 # or seed_range: [1, 10] (both ends included), or
+//                                    # own_seeds: true (each at the seed its file gives)
 //   replays: [rec1, rec2]            # instead of scenarios and seeds: recordings (run
 //                                    # --record) rerun with each parameter set (run --replay)
 //   fixed: {pipeline.x: 1}           # set on every run (optional)
@@ -73,8 +74,9 @@ struct SweepSpec {
   std::vector<std::string> scenarios;       ///< as written (recording folders for replays)
   std::vector<std::string> scenario_files;  ///< resolved
   bool replays = false;                     ///< scenarios are recordings (`replays:`)
-  /// Seeds of every scenario; for replays, each recording's own (set by the caller that
-  /// reads the recordings: replay_seeds[i] for scenarios[i]).
+  bool own_seeds = false;                   ///< each scenario at its file's seed
+  /// Seeds of every scenario; for replays or own_seeds, each recording's or file's own (set by
+  /// the caller that reads them: replay_seeds[i] for scenarios[i]).
   std::vector<std::uint64_t> seeds;
   std::vector<std::uint64_t> replay_seeds;
   ParameterSet fixed;
