@@ -4,6 +4,7 @@ add_library(tracetwin_core
   src/cell_calibration.cpp
   src/cloud.cpp
   src/execution.cpp
+  src/face_boundary.cpp
   src/geometry.cpp
   src/hand_eye.cpp
   src/kalman.cpp

@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
+#include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/face_boundary.hpp"
+#include "tracetwin/core/scanning.hpp"
 #include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/world.hpp"
 
@@ -331,4 +335,49 @@ TEST(SimKinect, AStillViewReusesItsRenderAndAMovedOneIsRenderedAgain) {
     deeper += moved[i] > first[i];
   }
   EXPECT_GT(deeper, finite / 2) << "1 µm up: most of the scene a little farther";
+}
+
+// Where a face ends at a step the camera cannot see down (the box's walls, all facing away from
+// a camera above its middle), face_boundary_points puts the edge on the face's plane and inside
+// the true edge by less than two point spacings on each of the four sides (the projector on one
+// side, rows and columns across the others), as the pipeline scans: 15 frames averaged, the
+// default cloud processing at the pixel footprint's voxel. Measured: 1.3-1.4 spacings inside
+// here (1.3 mm); 0.7-1.9 mm over views tilted up to 35 deg or aimed elsewhere: the pixels a
+// step loses depend on the view, which is why the boundary is not on by default.
+TEST(SimKinect, TheEdgeWhereAScannedFaceEndsIsTheBoxsEdge) {
+  auto w = scene(3);
+  const double standoff = 0.55;
+  place(*w, Eigen::Vector3d(0, 0, 0.1 + standoff), -Eigen::Vector3d::UnitZ());
+  sim::SimKinect k(w, sim::KinectSettings{});
+  const hal::DepthFrame d = core::capture_averaged(k, 15);
+  const Eigen::Isometry3d T = k.T_world_camera();
+  core::Points cloud;
+  for (const auto& p : d.points) cloud.push_back(T * p);
+  core::CloudParams cp;
+  cp.voxel_m = standoff / 580.0;
+  // Each side's top edge, as a hand would trace it: 1.5 mm inside it, 120 mm long.
+  for (int side = 0; side < 4; ++side) {
+    const Eigen::Vector3d out = Eigen::AngleAxisd(side * M_PI / 2, Eigen::Vector3d::UnitZ()) *
+                                Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d along = Eigen::Vector3d::UnitZ().cross(out);
+    core::Points path;
+    for (int i = 0; i <= 120; ++i)
+      path.push_back(0.0985 * out + (i - 60) * 1e-3 * along + Eigen::Vector3d(0, 0, 0.1));
+    const core::SurfaceCloud sc = core::process_cloud(cloud, T.translation(), path, cp);
+    core::FaceBoundaryParams bp;
+    bp.enabled = true;
+    const core::FaceBoundary b = core::face_boundary_points(path, sc, {}, bp);
+    ASSERT_GT(b.points.size(), 100u) << "side " << side;
+    std::vector<double> across, height;
+    for (const auto& p : b.points) {
+      across.push_back(p.dot(out) - 0.1);
+      height.push_back(p.z() - 0.1);
+    }
+    const double a = core::median(across), h = core::median(height);
+    std::cout << "side " << side << ": the edge " << 1e3 * a << " mm beyond the box's, "
+              << 1e3 * h << " mm above, spacing " << 1e3 * b.spacing_m << " mm\n";
+    EXPECT_LT(a, 0.0) << "side " << side;
+    EXPECT_GT(a, -2.0 * b.spacing_m) << "side " << side;
+    EXPECT_LT(std::abs(h), 0.5e-3) << "side " << side;
+  }
 }

@@ -126,6 +126,15 @@ void visit_cloud(PipelineParams& p, V& v) {
            "a face curved along the edge is fitted only where a plane stays this close to it");
   v.boolean("corner_keep_unfitted", p.cloud.corner_keep_unfitted,
             "keep an edge point with only one face seen around it");
+  v.boolean("boundary", p.boundary.enabled,
+            "where no corner point lies near the path, the edge is where the scanned face "
+            "beside it ends");
+  v.length("boundary_gap_mm", p.boundary.gap_m, 0.5, 200.0, "mm",
+           "a path point with no corner point this close gets its edge from the face's end");
+  v.length("boundary_radius_mm", p.boundary.radius_m, 1.0, 200.0, "mm",
+           "the face's end is looked for within this of the path point");
+  v.number("boundary_inset_samples", p.boundary.inset_samples, 0.0, 20.0, "",
+           "a scanned face ends this many point spacings inside its true border");
   v.end();
 }
 

@@ -1,5 +1,7 @@
 #include "tracetwin/core/pipeline.hpp"
 
+#include "tracetwin/core/face_boundary.hpp"
+
 #include <chrono>
 #include <exception>
 #include <limits>
@@ -711,6 +713,19 @@ void Run::stage_registration() {
   if (!none) {
     r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
                             params_.cloud.corner_sagitta_m, params_.cloud.corner_keep_unfitted);
+    // Where no two faces meet near the path, the face beside it may still end there: the edge
+    // of a part whose other face no reachable view saw.
+    const Points boundary =
+        face_boundary_points(r.path_reconstructed, r.cloud, r.edges, params_.boundary).points;
+    r.boundary_points = boundary.size();
+    r.edges.insert(r.edges.end(), boundary.begin(), boundary.end());
+    if (!boundary.empty()) {
+      std::ostringstream m;
+      m << "registration: " << boundary.size() << " of the path's points have no corner point "
+        << "within " << 1e3 * params_.boundary.gap_m << " mm (the face beyond the edge was not "
+        << "scanned there); their edge is where the scanned face beside them ends";
+      r.warnings.push_back(m.str());
+    }
     if (r.edges.size() < 3) {
       // No two faces meet along the path. If it runs over a scanned face, there is no
       // edge to register to (the calibrations put path and scan in one frame) and the

@@ -397,6 +397,32 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
   }
 }
 
+hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size_t pose) {
+  hal::DepthFrame out = camera.capture();
+  if (frames <= 1) return out;
+  // Per-pixel mean over the frames; a pixel counts when valid in at least half of them.
+  const std::size_t N = out.pixel_count();
+  std::vector<double> sum(N, 0.0);
+  std::vector<int> count(N, 0);
+  auto add = [&](const hal::DepthFrame& f) {
+    if (f.pixel_count() != N)
+      throw StageError("scan", "depth frames of different sizes at scan pose " + std::to_string(pose));
+    for (std::size_t i = 0; i < N; ++i)
+      if (f.valid[i]) sum[i] += f.depth_m[i], ++count[i];
+  };
+  add(out);
+  for (int f = 1; f < frames; ++f) add(camera.capture());
+  const int need = (frames + 1) / 2;
+  for (std::size_t i = 0; i < N; ++i) {
+    const bool ok = count[i] >= need;
+    out.valid[i] = ok ? 1 : 0;
+    out.depth_m[i] = ok ? static_cast<float>(sum[i] / count[i]) : 0.0f;
+  }
+  out.raw.clear();  // no longer the device's raw values
+  out.derive_from_depth_m();
+  return out;
+}
+
 std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
                                 const std::vector<Isometry3d>& targets,
                                 const ScannerCalibration& cal, const ScanParams& params) {
@@ -415,30 +441,7 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
                                    "' at scan pose " + std::to_string(k));
     }
     Scan scan;
-    scan.frame = camera.capture();
-    if (params.frames_per_scan > 1) {
-      // Per-pixel mean over the frames; a pixel counts when valid in at least half of them.
-      const std::size_t N = scan.frame.pixel_count();
-      std::vector<double> sum(N, 0.0);
-      std::vector<int> count(N, 0);
-      auto add = [&](const hal::DepthFrame& f) {
-        if (f.pixel_count() != N)
-          throw StageError("scan",
-                           "depth frames of different sizes at scan pose " + std::to_string(k));
-        for (std::size_t i = 0; i < N; ++i)
-          if (f.valid[i]) sum[i] += f.depth_m[i], ++count[i];
-      };
-      add(scan.frame);
-      for (int f = 1; f < params.frames_per_scan; ++f) add(camera.capture());
-      const int need = (params.frames_per_scan + 1) / 2;
-      for (std::size_t i = 0; i < N; ++i) {
-        const bool ok = count[i] >= need;
-        scan.frame.valid[i] = ok ? 1 : 0;
-        scan.frame.depth_m[i] = ok ? static_cast<float>(sum[i] / count[i]) : 0.0f;
-      }
-      scan.frame.raw.clear();  // no longer the device's raw values
-      scan.frame.derive_from_depth_m();
-    }
+    scan.frame = capture_averaged(camera, params.frames_per_scan, k);
     if (scan.frame.points.empty()) {
       throw StageError("scan", "the depth frame at scan pose " + std::to_string(k) +
                                    " has no valid pixel (nothing within the camera's range)");

@@ -113,6 +113,7 @@ json registration(const core::PipelineResult& r) {
           {"segments_demoted", r.segments_demoted},
           {"share_over_face", figure(r.share_over_face)},
           {"edge_points", r.edges.size()},
+          {"boundary_points", r.boundary_points},
           {"cloud_points", r.cloud.points.size()},
           {"cloud_voxel_mm", figure(r.cloud_voxel_m * 1e3)},
           {"scans", r.scans.size()},

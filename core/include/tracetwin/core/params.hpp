@@ -4,6 +4,7 @@
 #pragma once
 
 #include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/face_boundary.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/path.hpp"
@@ -30,6 +31,7 @@ struct PipelineParams {
   ReconstructParams reconstruct;    ///< `pipeline.reconstruct`
   ProgramParams program;            ///< `pipeline.program`
   CloudParams cloud;                ///< `pipeline.cloud`
+  FaceBoundaryParams boundary;      ///< `pipeline.cloud.boundary*`: edges where a face ends
   RegistrationParams registration;  ///< `pipeline.registration`
   SurfaceReconstructParams fusion;  ///< `pipeline.fusion`: surface-assisted reconstruction
   ScanParams scan;                  ///< `pipeline.scan`: poses, acquisition, merge

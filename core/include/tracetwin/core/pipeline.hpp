@@ -188,7 +188,8 @@ struct PipelineResult {
   std::vector<std::string> warnings;
   SurfaceCloud cloud;
   double cloud_voxel_m = 0.0;  ///< the voxel edge the cloud stage used (CloudParams::voxel_m)
-  Points edges;  ///< corner points
+  Points edges;  ///< corner points, then the face boundary's points
+  std::size_t boundary_points = 0;  ///< of `edges`, those where a face ends (face_boundary_points)
   PathRegistration registration;
   bool registration_accepted = false;  ///< judge_registration's verdict (RMS and move bounds)
   double registration_move_m = 0.0;    ///< the farthest the registration moves a path point

@@ -169,6 +169,10 @@ struct Scan {
   Points points;                     ///< in the tracker frame, merge applied
 };
 
+/// `frames` depth frames of a still view averaged per pixel (a pixel counts when valid in at
+/// least half of them); one frame as it came when frames <= 1. `pose` names the view in errors.
+hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size_t pose = 0);
+
 /// Moves to each flange target (MOVJ), waits settle_s, measures the scanner's body with the
 /// tracker (not the robot's belief, §5.3), captures one depth frame and transforms it into the
 /// tracker frame. Throws StageError("scan") naming the pose when
