@@ -127,6 +127,12 @@ expect_error "is not a twin scenario" "$src/scenarios/hardware/real_cell.yaml" -
 expect_error "--count: 0 is outside" "$base" --out "$tmp/d" --count 0
 expect_error "is a mesh: only a box or a cylinder" "$src/scenarios/freeform_edge.yaml" --out "$tmp/d" --size-pct 80,120
 expect_error "--size-pct: expected LOW,HIGH" "$base" --out "$tmp/d" --size-pct 120
+# Placed where the arm reaches the task: 0.9-1.0 m beyond the default platform it never does,
+# and the generator says so rather than writing a family no run can program.
+printf 'family: far\nbase: %s\ndx_mm: [900, 1000]\nreach_margin_deg: 5\n' \
+  "$src/scenarios/default.yaml" >"$tmp/far.yaml"
+expect_error "no placement in 100 draws within the ranges lets the arm reach its task" \
+  "$tmp/far.yaml" --out "$tmp/d" --count 1
 printf 'family: bad\nbase: %s\nworkpieces:\n  - {file: %s, size_pct: [50]}\n' \
   "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/bad.yaml"
 expect_error "workpieces[0].tasks" "$tmp/bad.yaml" --out "$tmp/d"

@@ -56,6 +56,7 @@ add_library(tracetwin_cli STATIC
   src/ui_server.cpp
   src/ui.cpp
   src/generate.cpp
+  src/task_reach.cpp
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_MIN_JS}"

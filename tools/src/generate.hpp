@@ -42,11 +42,16 @@ struct FamilySpec {
   std::vector<WorkpieceChoice> workpieces;
   /// When set, the demonstrating hand drawn too: operator.speed_mm_s, operator.lateral_rms_mm.
   std::optional<std::array<double, 2>> speed_mm_s, lateral_rms_mm;
+  /// When set, a draw is kept only when the arm reaches every point of its task (the tool on
+  /// the true curve along its normal, nominal kinematics) with each joint this far inside its
+  /// limits; otherwise drawn again: a cell designer places work within reach.
+  std::optional<double> reach_margin_deg;
 };
 
 /// A family file (`family: NAME` at its top): `base` (a scenario, relative to the file),
 /// `count`, `seed`, `dx_mm`, `dy_mm`, `yaw_deg` ([LOW, HIGH]), `workpieces` (a list of
-/// {file, tasks: [...], size_pct: [LOW, HIGH]}), `operator: {speed_mm_s, lateral_rms_mm}`.
+/// {file, tasks: [...], size_pct: [LOW, HIGH]}), `operator: {speed_mm_s, lateral_rms_mm}`,
+/// `reach_margin_deg`.
 /// Throws hal::ConfigError naming the file and the field.
 FamilySpec load_family_file(const std::string& path);
 
@@ -59,6 +64,7 @@ struct GeneratedScenario {
   double x_mm = 0.0, y_mm = 0.0, yaw_deg = 0.0;  ///< the work pose drawn (absolute)
   std::array<double, 3> size_pct{100.0, 100.0, 100.0};  ///< the workpiece's scale per axis
   std::string workpiece, task;  ///< as the scenario names them
+  int redrawn = 0;              ///< draws thrown away as out of reach before this one
 };
 
 /// Writes the family; every file is loaded back and validated like `tracetwin check`. Throws
