@@ -133,6 +133,11 @@ printf 'family: far\nbase: %s\ndx_mm: [900, 1000]\nreach_margin_deg: 5\n' \
   "$src/scenarios/default.yaml" >"$tmp/far.yaml"
 expect_error "no placement in 100 draws within the ranges lets the arm reach its task" \
   "$tmp/far.yaml" --out "$tmp/d" --count 1
+# ... and clear of the cell's calibration moves: a cube beside the tool calibration's cone
+# (0.50, -0.32 m) is in the scanner's way when the tool tilts in the cone.
+printf 'family: near\nbase: %s\ndx_mm: [-76, -76]\ndy_mm: [-101.5, -101.5]\nyaw_deg: [-63.6, -63.6]\nreach_margin_deg: 5\nmax_draws: 2\nworkpieces:\n  - {file: %s, tasks: [top_corner]}\n' \
+  "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/near.yaml"
+expect_error "the tool calibration: robot: did not settle" "$tmp/near.yaml" --out "$tmp/d" --count 1
 printf 'family: bad\nbase: %s\nworkpieces:\n  - {file: %s, size_pct: [50]}\n' \
   "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/bad.yaml"
 expect_error "workpieces[0].tasks" "$tmp/bad.yaml" --out "$tmp/d"

@@ -27,9 +27,8 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 // The task checked for reach every 5 mm (a program's targets lie 1-2 mm apart; the arm's reach
-// changes over tens of millimetres), each draw at most this many times.
+// changes over tens of millimetres).
 constexpr double kReachSpacingM = 5e-3;
-constexpr int kMaxDraws = 100;
 
 // To a thousandth (of a mm or a degree): far below what a placement means.
 std::string number(double v) {
@@ -126,7 +125,7 @@ std::optional<std::array<double, 2>> range_at(hal::ConfigSection& s, std::string
 }  // namespace
 
 // One scenario of the family, drawn from `state` and written; with reach_margin_deg, none (and
-// why) when the arm does not reach its task.
+// why) when the arm does not reach its task or the work blocks the tool calibration's moves.
 std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     const FamilySpec& spec, const hal::DeviceRegistry& registry, const LoadedScenario& base,
     const YAML::Node& root, const Eigen::Isometry3d& work,
@@ -206,6 +205,8 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
   if (spec.reach_margin_deg) {
     const TaskReach reach = task_reach(check, kReachSpacingM, *spec.reach_margin_deg * kDeg);
     if (!reach.all()) return {std::nullopt, reach.first_miss};
+    if (std::string blocked = tool_calibration_blocked(check); !blocked.empty())
+      return {std::nullopt, blocked};
   }
   return {GeneratedScenario{file.string(), nm.str(), placed.translation().x(),
                             placed.translation().y(), hal::rotation_rpy(placed.linear()).z() / kDeg,
@@ -247,6 +248,7 @@ FamilySpec load_family_file(const std::string& path) {
   }
   if (root.has("reach_margin_deg"))
     spec.reach_margin_deg = root.number("reach_margin_deg", 5.0, 0.0, 90.0);
+  spec.max_draws = static_cast<int>(root.integer("max_draws", spec.max_draws, 1, 100000));
   if (root.has("operator")) {
     hal::ConfigSection op = root.section("operator");
     spec.speed_mm_s = range_at(op, "speed_mm_s", std::nullopt, 1, 1000);
@@ -317,10 +319,11 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
         family.push_back(std::move(*g));
         break;
       }
-      if (attempt == kMaxDraws)
+      if (attempt == spec.max_draws)
         throw std::invalid_argument("generate: draw " + std::to_string(k) + ": no placement in " +
-                                    std::to_string(kMaxDraws) + " draws within the ranges lets the "
-                                    "arm reach its task (the last: " + why + ")");
+                                    std::to_string(spec.max_draws) + " draws within the ranges "
+                                    "lets the arm reach its task clear of the work (the last: " +
+                                    why + ")");
     }
   }
   return family;

@@ -44,14 +44,16 @@ struct FamilySpec {
   std::optional<std::array<double, 2>> speed_mm_s, lateral_rms_mm;
   /// When set, a draw is kept only when the arm reaches every point of its task (the tool on
   /// the true curve along its normal, nominal kinematics) with each joint this far inside its
-  /// limits; otherwise drawn again: a cell designer places work within reach.
+  /// limits, and the twin's tool calibration at the cell's cone runs clear of the work;
+  /// otherwise drawn again: a cell designer places work within reach, clear of the fixtures.
   std::optional<double> reach_margin_deg;
+  int max_draws = 100;  ///< draws per scenario before the family is refused (`max_draws`)
 };
 
 /// A family file (`family: NAME` at its top): `base` (a scenario, relative to the file),
 /// `count`, `seed`, `dx_mm`, `dy_mm`, `yaw_deg` ([LOW, HIGH]), `workpieces` (a list of
 /// {file, tasks: [...], size_pct: [LOW, HIGH]}), `operator: {speed_mm_s, lateral_rms_mm}`,
-/// `reach_margin_deg`.
+/// `reach_margin_deg`, `max_draws`.
 /// Throws hal::ConfigError naming the file and the field.
 FamilySpec load_family_file(const std::string& path);
 

@@ -159,7 +159,8 @@ Usage:
       A family file (`family: NAME`; scenarios/families/) names the base and the ranges, and
       the workpieces and tasks to draw from, the operator's speed and lateral error, and
       reach_margin_deg (a draw whose task the arm does not reach, each joint that far inside
-      its limits, is drawn again); options given beside it override its fields.
+      its limits, or whose work blocks the tool calibration, is drawn again, at most
+      max_draws times); options given beside it override its fields.
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
   tracetwin params [SCENARIO] [--set ...] [--json | --markdown] [--out FILE]
@@ -473,7 +474,8 @@ int cmd_generate(const std::vector<std::string>& a) {
     std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
               << g.yaw_deg << " deg";
     if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
-    if (g.redrawn > 0) std::cout << " (drawn again " << g.redrawn << "x: out of the arm's reach)";
+    if (g.redrawn > 0)
+      std::cout << " (drawn again " << g.redrawn << "x: out of reach or in the tool calibration's way)";
     if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})
       std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / "
                 << g.size_pct[2] << " %";

@@ -6,6 +6,7 @@
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/sim_robot.hpp"
+#include "twin_operator.hpp"
 
 namespace tracetwin::tools {
 
@@ -60,6 +61,20 @@ TaskReach task_reach(const LoadedScenario& scenario, double spacing_m, double ma
     }
   }
   return out;
+}
+
+std::string tool_calibration_blocked(const LoadedScenario& scenario) {
+  auto world = sim::make_world(scenario.cell, scenario.scenario.seed);
+  sim::SimRobot robot(world, sim::SimRobotSettings{});
+  robot.connect();
+  robot.set_servo(true);
+  try {
+    for (int k = 0; k < scenario.setup.tool_poses; ++k)
+      twin_operator::tool_tip_in_cone(robot, *world, k, scenario.setup.tool_poses);
+  } catch (const std::exception& e) {
+    return std::string("the tool calibration: ") + e.what();
+  }
+  return "";
 }
 
 }  // namespace tracetwin::tools

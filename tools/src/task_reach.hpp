@@ -23,4 +23,9 @@ struct TaskReach {
 /// `margin_rad` inside its limits.
 TaskReach task_reach(const LoadedScenario& scenario, double spacing_m, double margin_rad);
 
+/// Whether the twin's tool calibration (the tip jogged into the cell's calibration cone in each
+/// of the scenario's tool orientations, tools/src/twin_operator.hpp) runs clear of the placed
+/// work: empty when it does, else why not ("... the arm is blocked: scanner touches ...").
+std::string tool_calibration_blocked(const LoadedScenario& scenario);
+
 }  // namespace tracetwin::tools
