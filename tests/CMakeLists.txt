@@ -250,6 +250,11 @@ add_test(NAME score_gets_worse_with_a_noisier_hand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
+# The generated family's first draws (scenarios/families/table.yaml) within their bounds.
+add_test(NAME family_subset_within_bounds
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/family_subset.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(family_subset_within_bounds PROPERTIES TIMEOUT 600)
 # tracetwin generate: a family of placements, each file valid, within its ranges, reproducible.
 add_test(NAME generate_a_family_of_placements
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/generate.sh $<TARGET_FILE:tracetwin>
