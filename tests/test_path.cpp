@@ -401,3 +401,24 @@ TEST(Fits, MedianIsTheUpperMiddleValue) {
   EXPECT_EQ(core::median({-1.0}), -1.0);
   EXPECT_THROW(core::median({}), std::invalid_argument);
 }
+
+// Two nearly collinear lines (a false break along one edge: the second 2° off and 0.5 mm
+// across) meet 14 mm back along the first: the break point stays between its neighbours, and
+// the reconstructed path never turns back over itself.
+TEST(Reconstruction, ABreakBetweenNearlyParallelLinesDoesNotFoldThePath) {
+  Points p;
+  for (int i = 0; i <= 50; ++i) p.emplace_back(1e-3 * i, 0.0, 0.0);
+  const double t = std::tan(2.0 * M_PI / 180.0);
+  for (int i = 51; i <= 100; ++i) p.emplace_back(1e-3 * i, 0.5e-3 + 1e-3 * (i - 50) * t, 0.0);
+  std::vector<core::Segment> segs(2);
+  segs[0].first = 0, segs[0].last = 50, segs[1].first = 50, segs[1].last = 100;
+  for (auto& s : segs) {
+    s.kind = core::SegmentClass::Straight;
+    s.line = core::fit_line(Points(p.begin() + static_cast<long>(s.first) + (s.first ? 1 : 0),
+                                   p.begin() + static_cast<long>(s.last) + 1));
+  }
+  const Points r = core::reconstruct_path(p, segs, {});
+  for (std::size_t i = 1; i < r.size(); ++i)
+    EXPECT_GT((r[i] - r[i - 1]).x(), 0.0) << "the path turns back at point " << i;
+  EXPECT_LT((r[50] - p[50]).norm(), 1e-3);
+}

@@ -33,6 +33,16 @@ Eigen::Vector3d reconstruct_point(const Points& nb, const Eigen::Vector3d& p, in
   return p + beta * (full - p);
 }
 
+namespace {
+// Whether x, put at index b of the path, lies ahead of the point before it and behind the one
+// after it (each along the path's direction there): the path passes it without turning back.
+bool between_neighbours(const Points& path, std::size_t b, const Eigen::Vector3d& x) {
+  if (b == 0 || b + 1 >= path.size()) return true;
+  const Eigen::Vector3d along = path[b + 1] - path[b - 1];
+  return (x - path[b - 1]).dot(along) > 0.0 && (path[b + 1] - x).dot(along) > 0.0;
+}
+}  // namespace
+
 Points reconstruct_path(const Points& path, const std::vector<Segment>& segments,
                         const ReconstructParams& rp) {
   if (path.empty()) throw StageError("reconstruct", "the path is empty");
@@ -77,10 +87,14 @@ Points reconstruct_path(const Points& path, const std::vector<Segment>& segments
     const Segment &s0 = segments[si], &s1 = segments[si + 1];
     Eigen::Vector3d corner;
     // Nearly parallel lines (a shallow bend, a user's bump) meet far from the break point, if
-    // at all: their corner is used only when it lies within the reconstruction radius.
+    // at all: their corner is used only when it lies within the reconstruction radius, and
+    // between its neighbours along the path. Two lines 2° apart and 0.5 mm across meet 14 mm
+    // along them: taking that corner would send the path back over itself (a fold the
+    // distance to the edge does not show, but the tool turns round on it).
     if (rp.lines && s0.kind == SegmentClass::Straight && s1.kind == SegmentClass::Straight &&
         closest_approach(s0.line, s1.line, corner, 1e-3) &&
-        (corner - path[b]).norm() <= rp.radius_m) {
+        (corner - path[b]).norm() <= rp.radius_m &&
+        between_neighbours(out, b, path[b] + rp.beta * (corner - path[b]))) {
       out[b] = path[b] + rp.beta * (corner - path[b]);
       continue;
     }
