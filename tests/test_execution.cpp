@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <sstream>
 
 #include "sim_fixtures.hpp"
+#include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/hal/config.hpp"
@@ -494,4 +496,31 @@ TEST(RobotCalibration, AResidualNoWorkingCellLeavesStopsTheCalibration) {
     stopped = true;
   }
   EXPECT_TRUE(stopped) << "a non-finite tracker sample passed the calibration";
+}
+
+// The contact frames of a right-angle corner traced at 1.5 mm (direction as a chord over ± 10
+// mm of arc) turn the tool by about 9.5° a target, well under the program's 30° warning; a
+// frame spun by 85° is found, with the target before it.
+TEST(Program, TheLargestTurnBetweenTargetsFindsAFold) {
+  core::ContactFrameOptions o;
+  o.direction_window_m = 10e-3;
+  core::Points corner;
+  for (int i = 0; i <= 60; ++i) corner.emplace_back(1.5e-3 * i, 0.0, 0.0);
+  for (int i = 1; i <= 60; ++i) corner.emplace_back(0.09, 1.5e-3 * i, 0.0);
+  const std::vector<Eigen::Vector3d> up(corner.size(), Eigen::Vector3d::UnitZ());
+  const core::TargetTurn smooth = core::largest_target_turn(core::contact_frames(corner, up, o));
+  EXPECT_GT(smooth.angle_rad, 5.0 * M_PI / 180.0);
+  EXPECT_LT(smooth.angle_rad, 12.0 * M_PI / 180.0);
+  // Frames along a line whose tool is spun by 85° for targets 50-56 (p39's program: its path
+  // doubled back there, and the direction with it).
+  std::vector<Eigen::Isometry3d> frames(100, Eigen::Isometry3d::Identity());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    frames[i].translation() = Eigen::Vector3d(1.5e-3 * i, 0, 0);
+    if (i >= 50 && i <= 56) frames[i].linear() = Eigen::AngleAxisd(85.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  }
+  const core::TargetTurn t = core::largest_target_turn(frames);
+  std::cout << "corner " << smooth.angle_rad * 180 / M_PI << " deg a target\n";
+  EXPECT_NEAR(t.angle_rad, 85.0 * M_PI / 180.0, 1e-9);
+  EXPECT_EQ(t.at, 49u);
+  EXPECT_EQ(core::largest_target_turn({}).angle_rad, 0.0);
 }

@@ -394,6 +394,16 @@ RobotProgram make_program(const std::vector<Isometry3d>& targets, const hal::Rob
   return prog;
 }
 
+TargetTurn largest_target_turn(const std::vector<Isometry3d>& targets) {
+  TargetTurn t;
+  for (std::size_t i = 1; i < targets.size(); ++i) {
+    const double a =
+        Eigen::AngleAxisd(targets[i - 1].linear().transpose() * targets[i].linear()).angle();
+    if (a > t.angle_rad) t.angle_rad = a, t.at = i - 1;
+  }
+  return t;
+}
+
 std::string to_jbi(const RobotProgram& p, const std::string& date) {
   std::ostringstream s;
   char buf[160];

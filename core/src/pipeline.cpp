@@ -30,6 +30,11 @@ constexpr double kDemonstrationTimeout = 900.0;
 // Joint margin a turn of the tool about its axis must gain over the first feasible turn to be
 // chosen instead (rad): 5°.
 constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
+// A tool turning more than this between two consecutive targets: the targets lie 1-2 mm apart
+// and a frame's direction is a chord over ± frames.direction_window_mm (10 mm), so even a
+// right-angle corner turns the tool by about 9.5° a target (test_execution); three times that
+// is a path that doubles back or a normal taken from the wrong face.
+constexpr double kSuspectTargetTurn = 30.0 * M_PI / 180.0;
 // The most targets a given path may be sampled into.
 constexpr double kMaxGivenPathTargets = 1e5;
 // How long the work body is measured (s).
@@ -921,6 +926,18 @@ void Run::stage_program() {
   }
   if (!feasible) throw StageError("program", first_error.substr(first_error.find(':') + 2));
   r.joint_margin_rad = best;
+  const TargetTurn turn = largest_target_turn(r.targets);
+  r.max_target_turn_rad = turn.angle_rad;
+  r.max_target_turn_at = turn.at;
+  if (r.max_target_turn_rad > kSuspectTargetTurn) {
+    const std::size_t i = r.max_target_turn_at;
+    std::ostringstream m;
+    m << "program: the tool turns " << std::lround(r.max_target_turn_rad * 180.0 / M_PI)
+      << "° between targets " << i << " and " << i + 1 << " ("
+      << 1e3 * (r.targets[i + 1].translation() - r.targets[i].translation()).norm()
+      << " mm apart): the path doubles back or a normal is taken from another face there";
+    r.warnings.push_back(m.str());
+  }
 }
 
 // The program offset along the tool axis, run and measured by the tracker (§7.3).

@@ -176,6 +176,7 @@ json metrics(const core::PipelineResult& r, const Evaluation& ev) {
   m["tracker_rays_dropped"] = dropped;
   m["calibration"] = calibration(r, ev);
   m["program"] = {{"tool_spin_deg", figure(r.tool_spin_deg)},
+                  {"max_target_turn_deg", figure(r.max_target_turn_rad * kDeg)},
                   {"joint_margin_deg", r.test_run.program.points.empty()
                                            ? json(nullptr)
                                            : figure(r.joint_margin_rad * kDeg)},

@@ -132,6 +132,14 @@ struct RobotProgram {
 RobotProgram make_program(const std::vector<Eigen::Isometry3d>& flange_targets,
                           const hal::Robot& robot, const ProgramParams& params);
 
+/// The largest turn of the tool between two consecutive target frames, and the first of the
+/// two (0 and 0 for fewer than two frames).
+struct TargetTurn {
+  double angle_rad = 0.0;
+  std::size_t at = 0;
+};
+TargetTurn largest_target_turn(const std::vector<Eigen::Isometry3d>& targets);
+
 /// A Yaskawa INFORM job (.JBI) with Cartesian positions in the robot frame (mm, deg; Rx Ry Rz
 /// fixed angles about x, y, z) and MOVJ/MOVL instructions. `date` as YYYY/MM/DD HH:MM.
 std::string to_jbi(const RobotProgram& program, const std::string& date);
