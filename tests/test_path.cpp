@@ -422,3 +422,29 @@ TEST(Reconstruction, ABreakBetweenNearlyParallelLinesDoesNotFoldThePath) {
     EXPECT_GT((r[i] - r[i - 1]).x(), 0.0) << "the path turns back at point " << i;
   EXPECT_LT((r[50] - p[50]).norm(), 1e-3);
 }
+
+// A false break near the end of a straight edge leaves a short piece whose line the hand's drift
+// turns by more than a few degrees (here 4 mm across over its last 40 mm: 5.7°). At the default
+// merge angle (half the break test's 25.8°) the pieces are one straight segment again; at 5° they
+// were not, and the corner of the two lines sent the path back over itself.
+TEST(Segmentation, AShortPieceTheHandDriftedAcrossIsMergedBack) {
+  std::mt19937_64 rng(12);
+  const Eigen::Isometry3d T = random_pose(rng);
+  Points p;
+  for (int i = 0; i <= 1000; ++i) {
+    const double x = 0.25 * i / 1000.0;
+    const double u = std::abs(x - 0.205);  // the slip that breaks the edge, 45 mm from its end
+    double y = u < 0.005 ? 2.5e-3 * (1.0 - u / 0.005) : 0.0;
+    if (x > 0.21) y += 4e-3 * (x - 0.21) / 0.04;  // the drift over the last 40 mm
+    p.push_back(T * Eigen::Vector3d(x, y, 0));
+  }
+  const Points path = core::resample(add_hand_noise(p, 0.2e-3, 0.02e-3, rng), 1.5e-3);
+  core::SegmentParams sp;
+  core::ClassifyParams cp;
+  cp.merge_collinear_rad = 5.0 * M_PI / 180.0;
+  ASSERT_GE(core::segment_and_classify(path, sp, cp).size(), 2u)
+      << "the slip must break the edge and the pieces differ by more than 5° for this test";
+  const auto merged = core::segment_and_classify(path, sp, core::ClassifyParams{});
+  ASSERT_EQ(merged.size(), 1u);
+  EXPECT_EQ(merged[0].kind, core::SegmentClass::Straight);
+}

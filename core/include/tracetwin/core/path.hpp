@@ -80,8 +80,12 @@ struct ClassifyParams {
   double circle_rms_ratio = 0.03;    ///< `circle_rms_ratio`
   /// `merge_collinear_deg`: neighbouring straight segments whose directions differ by less
   /// than this are one segment when the line through both passes the residual test (0: off).
-  /// The hand's noise breaks a straight edge now and then (occluded_teaching: at 187 of 250 mm).
-  double merge_collinear_rad = 5.0 * M_PI / 180.0;
+  /// The hand's wobble breaks a straight edge now and then: the break test sees a local 8 mm
+  /// chord turn by its 25.8° (segment.min_dot 0.9), while lines fitted over the two sides of a
+  /// real corner that sharp differ by about as much. Half of it, 12.9°: the sides of a false
+  /// break differ only by the hand's drift over their length (1 mm over 40 mm is 1.4°, a few
+  /// degrees at worst); a real bend of that size fails the joined line's residual test.
+  double merge_collinear_rad = 12.9 * M_PI / 180.0;
 };
 
 /// Splits at the breaks and classifies each segment: straight when either the FVE or the
