@@ -567,17 +567,12 @@ std::vector<Eigen::Isometry3d> contact_frames(const Points& path,
   }
   const std::vector<double> s = arc_lengths(path);
   std::vector<Eigen::Isometry3d> out;
-  std::size_t lo = 0, hi = 0;
   for (std::size_t i = 0; i < path.size(); ++i) {
     Vector3d D;
     if (o.direction_window_m > 0.0) {
-      while (s[i] - s[lo] > o.direction_window_m) ++lo;
-      while (hi + 1 < path.size() && s[hi + 1] - s[i] <= o.direction_window_m) ++hi;
-      D = path[std::max(hi, std::min(i + 1, path.size() - 1))] -
-          path[std::min(lo, i == 0 ? 0 : i - 1)];
-      if (D.norm() < 1e-12)
+      D = chord_direction(path, s, i, o.direction_window_m);
+      if (D.isZero())
         throw StageError("target frames", "two path points coincide at " + std::to_string(i));
-      D.normalize();
     } else {
       D = direction_at(path, i);
     }

@@ -27,9 +27,7 @@ constexpr double kFacePlaneM = 2e-3;
 constexpr double kSlabM = 2e-3;
 // The face reaches the window's rim on its own side when its points come this close to it.
 constexpr double kRimM = 2.5e-3;
-}  // namespace
 
-namespace {
 // Where the face beside path point i ends across the path, if it does: the outermost face
 // point's offset `end` along `across` (pointing out of the face), the face's point spacing and
 // its plane.
@@ -43,11 +41,8 @@ std::optional<FaceEnd> face_end_at(const Points& path, const std::vector<double>
                                    double radius_m) {
   const Vector3d& p = path[i];
   // The path's direction: the chord over ± 5 mm of arc (the hand's wobble averaged).
-  std::size_t a = i, b = i;
-  while (a > 0 && arc[i] - arc[a] < 5e-3) --a;
-  while (b + 1 < path.size() && arc[b] - arc[i] < 5e-3) ++b;
-  if ((path[b] - path[a]).norm() < 1e-6) return std::nullopt;
-  const Vector3d t = (path[b] - path[a]).normalized();
+  const Vector3d t = chord_direction(path, arc, i, 5e-3);
+  if (t.isZero()) return std::nullopt;
   std::vector<int> idx;
   std::vector<float> d2;
   if (tree.radiusSearch(to_pcl_point(p), radius_m, idx, d2) < 10) return std::nullopt;

@@ -224,6 +224,16 @@ std::vector<double> arc_lengths(const Points& points) {
   return s;
 }
 
+Eigen::Vector3d chord_direction(const Points& points, const std::vector<double>& arc,
+                                std::size_t i, double half_window_m) {
+  std::size_t lo = i, hi = i;
+  while (lo > 0 && arc[i] - arc[lo - 1] <= half_window_m) --lo;
+  while (hi + 1 < points.size() && arc[hi + 1] - arc[i] <= half_window_m) ++hi;
+  const Eigen::Vector3d d = points[std::max(hi, std::min(i + 1, points.size() - 1))] -
+                            points[std::min(lo, i == 0 ? 0 : i - 1)];
+  return d.norm() < 1e-12 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(d.normalized());
+}
+
 double polyline_length(const Points& points, std::size_t first, std::size_t last) {
   double l = 0.0;
   for (std::size_t i = first + 1; i < last; ++i) l += (points[i] - points[i - 1]).norm();

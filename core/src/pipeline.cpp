@@ -928,9 +928,8 @@ void Run::stage_program() {
   r.joint_margin_rad = best;
   const TargetTurn turn = largest_target_turn(r.targets);
   r.max_target_turn_rad = turn.angle_rad;
-  r.max_target_turn_at = turn.at;
-  if (r.max_target_turn_rad > kSuspectTargetTurn) {
-    const std::size_t i = r.max_target_turn_at;
+  if (turn.angle_rad > kSuspectTargetTurn) {
+    const std::size_t i = turn.at;
     std::ostringstream m;
     m << "program: the tool turns " << std::lround(r.max_target_turn_rad * 180.0 / M_PI)
       << "° between targets " << i << " and " << i + 1 << " ("

@@ -205,10 +205,9 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     throw std::invalid_argument("generate: " + spec.base +
                                 ": an include: sets cell.work_pose over the placement drawn");
   if (spec.reach_margin_deg) {
-    const TaskReach reach = task_reach(check, kReachSpacingM, *spec.reach_margin_deg * kDeg);
-    if (!reach.all()) return {std::nullopt, reach.first_miss};
-    if (std::string blocked = tool_calibration_blocked(check); !blocked.empty())
-      return {std::nullopt, blocked};
+    if (std::string why = placement_problem(check, kReachSpacingM, *spec.reach_margin_deg * kDeg);
+        !why.empty())
+      return {std::nullopt, why};
   }
   return {GeneratedScenario{file.string(), nm.str(), placed.translation().x(),
                             placed.translation().y(), hal::rotation_rpy(placed.linear()).z() / kDeg,

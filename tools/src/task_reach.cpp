@@ -10,14 +10,14 @@
 
 namespace tracetwin::tools {
 
-TaskReach task_reach(const LoadedScenario& scenario, double spacing_m, double margin_rad) {
-  auto world = sim::make_world(scenario.cell, scenario.scenario.seed);
-  const sim::SimRobot robot(world, sim::SimRobotSettings{});
+namespace {
+// The first task point the arm misses and why, or empty.
+std::string task_miss(const LoadedScenario& scenario, const std::shared_ptr<sim::World>& world,
+                      const sim::SimRobot& robot, double spacing_m, double margin_rad) {
   const sim::TaskCurve curve = sim::GroundTruth(world).curve(scenario.cell.task, spacing_m);
   const Eigen::Isometry3d T_world_tracker = world->T_world_tracker();
   const Eigen::Isometry3d T_base_world = robot.T_world_base().inverse();
   const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
-  TaskReach out;
   std::optional<Eigen::VectorXd> seed;
   const std::size_t n = curve.points.size();
   for (std::size_t i = 0; i < n; ++i) {
@@ -27,7 +27,6 @@ TaskReach task_reach(const LoadedScenario& scenario, double spacing_m, double ma
     const Eigen::Vector3d t = T_world_tracker.linear() * (curve.points[b] - curve.points[a]);
     const Eigen::Vector3d z = -normal.normalized();
     const Eigen::Vector3d x = (t - t.dot(z) * z).normalized();
-    ++out.points;
     std::string why;
     bool ok = false;
     for (double sign : {1.0, -1.0}) {
@@ -51,21 +50,22 @@ TaskReach task_reach(const LoadedScenario& scenario, double spacing_m, double ma
       ok = true;
       break;
     }
-    if (ok) {
-      ++out.reached;
-    } else if (out.first_miss.empty()) {
+    if (!ok) {
       std::ostringstream m;
       m << "task point " << i << " (" << 1e3 * p.x() << ", " << 1e3 * p.y() << ", " << 1e3 * p.z()
         << " mm in the world): " << why;
-      out.first_miss = m.str();
+      return m.str();
     }
   }
-  return out;
+  return "";
 }
+}  // namespace
 
-std::string tool_calibration_blocked(const LoadedScenario& scenario) {
+std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad) {
   auto world = sim::make_world(scenario.cell, scenario.scenario.seed);
   sim::SimRobot robot(world, sim::SimRobotSettings{});
+  if (std::string miss = task_miss(scenario, world, robot, spacing_m, margin_rad); !miss.empty())
+    return miss;
   robot.connect();
   robot.set_servo(true);
   try {

@@ -91,6 +91,10 @@ double eval_polynomial(const Eigen::VectorXd& c, double x, double scale);
 double polyline_length(const Points& points, std::size_t first, std::size_t last);
 /// The arc length along a polyline at each of its points (0 at the first).
 std::vector<double> arc_lengths(const Points& points);
+/// The chord from the first to the last point within ± half_window_m of arc length of point i
+/// (at least its neighbours), `arc` = arc_lengths(points); zero where they coincide.
+Eigen::Vector3d chord_direction(const Points& points, const std::vector<double>& arc,
+                                std::size_t i, double half_window_m);
 
 /// The median of `values` (for an even count the upper of the two middle values), the scale of
 /// the "beyond 3× the median" outlier tests. Throws std::invalid_argument when empty.

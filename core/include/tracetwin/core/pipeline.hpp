@@ -208,9 +208,8 @@ struct PipelineResult {
   std::vector<Eigen::Vector3d> normals;
   std::vector<Eigen::Isometry3d> targets;  ///< TCP target frames, tracker frame
   double tool_spin_deg = 0.0;              ///< the turn about the tool axis the program uses
-  /// The largest turn of the tool between two consecutive targets, and where (the first one).
+  /// The largest turn of the tool between two consecutive targets.
   double max_target_turn_rad = 0.0;
-  std::size_t max_target_turn_at = 0;
   double joint_margin_rad = 0.0;           ///< the program's smallest distance to a joint limit
   Eigen::Isometry3d T_tracker_work_teach = Eigen::Isometry3d::Identity();  ///< T_T^Wold
   Eigen::Isometry3d T_tracker_work_now = Eigen::Isometry3d::Identity();    ///< T_T^Wnew
