@@ -250,7 +250,8 @@ add_test(NAME score_gets_worse_with_a_noisier_hand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
-# The generated family's first draws (scenarios/families/table.yaml) within their bounds.
+# Two draws of the generated family (scenarios/families/table.yaml) within their bounds, one of
+# them only with a view added on a stretch the first scans left unseen.
 add_test(NAME family_subset_within_bounds
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/family_subset.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})

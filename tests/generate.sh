@@ -138,6 +138,22 @@ expect_error "no placement in 100 draws within the ranges lets the arm reach its
 printf 'family: near\nbase: %s\ndx_mm: [-76, -76]\ndy_mm: [-101.5, -101.5]\nyaw_deg: [-63.6, -63.6]\nreach_margin_deg: 5\nmax_draws: 2\nworkpieces:\n  - {file: %s, tasks: [top_corner]}\n' \
   "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/near.yaml"
 expect_error "the tool calibration: robot: did not settle" "$tmp/near.yaml" --out "$tmp/d" --count 1
+# ... and, with scan_reach, where a scanner pose sees the face beyond the task's edge: the
+# default box turned 90 deg has its front face (below the edge) looking away from the robot at
+# 0.71 m, where a view from beyond it is out of the arm's reach; turned 0 or 180 deg the face
+# looks along y and a side view reaches it.
+for yaw in 90 0 180; do
+  printf 'family: away\nbase: %s\ndx_mm: [0, 0]\ndy_mm: [0, 0]\nyaw_deg: [%s, %s]\nreach_margin_deg: 5\nmax_draws: 1\n' \
+    "$src/scenarios/default.yaml" "$yaw" "$yaw" >"$tmp/away$yaw.yaml"
+  out=$("$exe" generate "$tmp/away$yaw.yaml" --out "$tmp/w$yaw" --count 1 2>&1) \
+    || fail "turned $yaw deg without scan_reach: $out"
+  echo "scan_reach: true" >>"$tmp/away$yaw.yaml"
+done
+expect_error "see it (the last: the face beyond the edge at task point" "$tmp/away90.yaml" --out "$tmp/d" --count 1
+for yaw in 0 180; do
+  out=$("$exe" generate "$tmp/away$yaw.yaml" --out "$tmp/w$yaw" --count 1 2>&1) \
+    || fail "turned $yaw deg with scan_reach: $out"
+done
 printf 'family: bad\nbase: %s\nworkpieces:\n  - {file: %s, size_pct: [50]}\n' \
   "$src/scenarios/default.yaml" "$src/models/workpieces/cube_100.xml" >"$tmp/bad.yaml"
 expect_error "workpieces[0].tasks" "$tmp/bad.yaml" --out "$tmp/d"

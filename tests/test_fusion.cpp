@@ -593,6 +593,35 @@ TEST(Registration, APathOverAFaceIsToldFromOneAlongAnEdge) {
   EXPECT_THROW(core::share_over_face({Vector3d::Zero()}, scan, 20e-3), core::StageError);
 }
 
+// A half arc of a rim (the edge runs on past both its ends) that the registration moved 1 mm
+// along its symmetry axis: both ends then run 1 mm past the hand's. They are put back at the
+// hand's ends along the path (cut where the path passes their projection); a path moved the
+// other way, short of the hand's ends, is lengthened along its end steps to them.
+TEST(PathEnds, TheRegisteredEndsStayWhereTheHandsWere) {
+  core::Points hand;
+  const double r = 0.08;
+  for (int i = 0; i <= 180; ++i) {
+    const double a = -0.5 * M_PI + M_PI * i / 180.0;
+    hand.emplace_back(r * std::cos(a), r * std::sin(a), 0.0);
+  }
+  for (const double shift : {-1e-3, 1e-3}) {
+    core::Points moved;
+    for (const auto& p : hand) moved.push_back(p + Vector3d(shift, 0.0, 0.0));
+    const core::PathEnds e = core::keep_hand_ends(moved, hand);
+    // Both ends at the hand's (0, -r) and (0, r), the moved path's length changed by the
+    // 1 mm along each end's tangent: cut back when moved past them, lengthened when short.
+    EXPECT_LT((e.path.front() - hand.front()).norm(), 0.05e-3) << shift;
+    EXPECT_LT((e.path.back() - hand.back()).norm(), 0.05e-3) << shift;
+    EXPECT_NEAR(core::polyline_length(e.path) - core::polyline_length(moved), 2.0 * shift, 0.05e-3)
+        << shift;
+    EXPECT_EQ(e.path.size() + e.first + e.trimmed_end, moved.size());
+  }
+  // Unmoved: unchanged.
+  const core::PathEnds same = core::keep_hand_ends(hand, hand);
+  EXPECT_EQ(same.first + same.trimmed_end, 0u);
+  EXPECT_LT((same.path.front() - hand.front()).norm(), 1e-12);
+}
+
 // The corner points of an edge stop short of the part's corner (MLS rounds it; on the twin's
 // parts 1.8-3.2 mm): here 2.5 mm. A hand that runs 2 mm past the corner is trimmed back to it
 // (within the 3 mm allowance), one that falls off round the corner loses the fallen points,
@@ -754,10 +783,24 @@ TEST(Registration, EdgeCoverageSaysWhereNoScannedEdgeConfirmsThePath) {
   EXPECT_NEAR(c.gap_from_m, 0.120, 1.01e-3);
   EXPECT_NEAR(c.gap_to_m, 0.200, 1e-9);
   EXPECT_NEAR(c.share, 120.0 / 201.0, 1.5 / 201.0);
+  ASSERT_EQ(c.gaps.size(), 1u);
+  EXPECT_DOUBLE_EQ(c.gaps[0].first, c.gap_from_m);
+  EXPECT_DOUBLE_EQ(c.gaps[0].second, c.gap_to_m);
+  // Two stretches unseen (the edge missing 40-70 mm along the first leg too): both listed, in
+  // order along the path; the longest is the one the report names.
+  core::Points holed;
+  for (const auto& e : edges)
+    if (e.x() < 0.040 - 20e-3 || e.x() > 0.070 + 20e-3) holed.push_back(e);
+  const core::EdgeCoverage two = core::edge_coverage(path, holed, 20e-3);
+  ASSERT_EQ(two.gaps.size(), 2u);
+  EXPECT_NEAR(two.gaps[0].first, 0.040, 1.01e-3);
+  EXPECT_NEAR(two.gaps[0].second, 0.070, 1.01e-3);
+  EXPECT_NEAR(two.gap_from_m, 0.120, 1.01e-3);
   // Both legs scanned: everything confirmed, no gap.
   for (int i = 1; i <= 400; ++i) edges.emplace_back(0.1 + 0.3e-3, 0.25e-3 * i, -0.2e-3);
   const core::EdgeCoverage all = core::edge_coverage(path, edges, 20e-3);
   EXPECT_DOUBLE_EQ(all.share, 1.0);
   EXPECT_DOUBLE_EQ(all.gap_to_m - all.gap_from_m, 0.0);
+  EXPECT_TRUE(all.gaps.empty());
   EXPECT_DOUBLE_EQ(core::edge_coverage(path, {}, 20e-3).share, 0.0);
 }

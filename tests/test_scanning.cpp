@@ -1,6 +1,7 @@
 // Scan planning (eq. 5.1–5.3) and the scanner's hand-eye calibration on synthetic box scans.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -36,6 +37,47 @@ TEST(ScanPlanning, TargetFrameFollowsEquationFiveTwo) {
   EXPECT_NEAR(in_cam.z(), 0.55, 1e-12);
   EXPECT_THROW(core::scanner_target(p, Vector3d::UnitZ(), p + Vector3d(0, 0, 1), 0.55),
                core::StageError);
+}
+
+// A stretch the first scans left without a corner point gets a side view of its own, centred on
+// it and tilted toward the side where the cloud has no face (the face beyond the edge): a box's
+// top face scanned on the -y side of an edge along x, the view from +y. With the top face on
+// neither side known, both sides; longest stretch first, at most max_added_views in all.
+TEST(ScanPlanning, AnUnseenStretchGetsASideViewFromTheUnseenSide) {
+  core::Points path, top;
+  for (int i = 0; i <= 300; ++i) path.emplace_back(0.5 + 1e-3 * i, 0.0, 0.3);
+  for (int i = 0; i <= 300; i += 2)
+    for (int j = 1; j <= 50; ++j) top.emplace_back(0.5 + 1e-3 * i, -2e-3 * j, 0.3);
+  const Vector3d robot(0.0, 0.0, 0.4), up = Vector3d::UnitZ();
+  core::ScanParams params;
+  const std::vector<std::pair<double, double>> stretches{{0.020, 0.060}, {0.150, 0.250}};
+  const auto views = core::plan_added_views(path, stretches, top, robot, up, params);
+  ASSERT_EQ(views.size(), 2u);
+  // Longest first: centred on the 150-250 mm stretch (x = 0.70), then on 20-60 mm (x = 0.54).
+  const std::array<double, 2> centres{0.70, 0.54};
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Vector3d c = views[k].translation();
+    const Vector3d on_axis = views[k] * Vector3d(0, 0, params.standoff_m);
+    EXPECT_NEAR(on_axis.x(), centres[k], 1.01e-3) << k;
+    EXPECT_NEAR(on_axis.z(), 0.3, 1e-9) << k;
+    // From the +y side, tilted side_tilt from up.
+    EXPECT_NEAR(c.y(), params.standoff_m * std::sin(params.side_tilt_rad), 1e-9) << k;
+    EXPECT_NEAR(c.z() - 0.3, params.standoff_m * std::cos(params.side_tilt_rad), 1e-9) << k;
+  }
+  // The same face on the +y side: the view from -y.
+  core::Points mirrored;
+  for (const auto& p : top) mirrored.emplace_back(p.x(), -p.y(), p.z());
+  EXPECT_LT(core::plan_added_views(path, {stretches[1]}, mirrored, robot, up, params)
+                .front()
+                .translation()
+                .y(),
+            0.0);
+  // No cloud near the stretch: both sides, and the budget holds.
+  EXPECT_EQ(core::plan_added_views(path, {stretches[1]}, {}, robot, up, params).size(), 2u);
+  params.max_added_views = 3;
+  EXPECT_EQ(core::plan_added_views(path, stretches, {}, robot, up, params).size(), 3u);
+  params.max_added_views = 0;
+  EXPECT_TRUE(core::plan_added_views(path, stretches, top, robot, up, params).empty());
 }
 
 TEST(ScanPlanning, LongPathsGetSeveralPosesAndStraightOnesLookDown) {

@@ -222,6 +222,8 @@ void visit_scan(PipelineParams& p, V& v) {
            "merge ICP: nor when it moves the scan's points farther (RMS) than this");
   v.integer("frames_per_scan", p.scan.frames_per_scan, 1, 100,
             "depth frames averaged per pixel at each scan pose");
+  v.integer("max_added_views", p.scan.max_added_views, 0, 32,
+            "side views added on stretches of the path the first scans left with no corner point");
   v.boolean("merge_icp", p.scan.merge_icp, "later scans ICP-aligned to the first (thesis 5.3)");
   v.length("merge_max_pair_mm", p.scan.merge_max_pair_m, 0.1, 1000.0, "mm",
            "merge ICP: pairs farther apart are ignored");
@@ -241,6 +243,8 @@ void visit_ends(PipelineParams& p, V& v) {
            "how far short of an edge's real end its corner points may stop (MLS rounds it)");
   v.length("off_edge_mm", p.ends.off_edge_m, 0.0, 100.0, "mm",
            "a point past the last corner point farther than this from the edge's line is off it");
+  v.boolean("hand_ends", p.ends.hand_ends,
+            "the registered path's ends put back where the hand's were along it");
   v.boolean("end_face", p.ends.end_face,
             "the path stops at the part's end face where the scan shows one");
   v.length("end_face_radius_mm", p.ends.end_face_radius_m, 1.0, 100.0, "mm",

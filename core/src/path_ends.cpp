@@ -90,6 +90,48 @@ PathEnds trim_path_ends(const Points& path, const Points& edges, const PathEndPa
   return out;
 }
 
+namespace {
+// How many points to drop from the front of `path` (and where its new first point goes) so that
+// it starts at `at`'s projection onto it; a path that starts beyond `at` gets its first point
+// moved back along its first step instead (nothing dropped).
+std::pair<std::size_t, Vector3d> start_at(const Points& path, const Vector3d& at, double reach_m) {
+  const Vector3d out = (path[0] - path[1]).normalized();  // outward along the first step
+  const double before = (at - path[0]).dot(out);
+  if (before > 0.0) return {0, path[0] + before * out};  // the path starts short of the hand
+  double best = std::numeric_limits<double>::infinity(), arc = 0.0;
+  std::pair<std::size_t, Vector3d> cut{0, path[0]};
+  for (std::size_t i = 0; i + 1 < path.size() && arc <= reach_m; ++i) {
+    const Vector3d a = path[i], ab = path[i + 1] - a;
+    const double L2 = ab.squaredNorm();
+    const double t = L2 > 0.0 ? std::clamp((at - a).dot(ab) / L2, 0.0, 1.0) : 0.0;
+    const Vector3d q = a + t * ab;
+    if (const double d = (q - at).norm(); d < best) {
+      best = d;
+      cut = t >= 1.0 ? std::pair{i + 1, path[i + 1]} : std::pair{i, q};
+    }
+    arc += std::sqrt(L2);
+  }
+  return cut;
+}
+}  // namespace
+
+PathEnds keep_hand_ends(const Points& registered, const Points& hand, double reach_m) {
+  PathEnds e;
+  e.path = registered;
+  if (registered.size() < 3 || hand.size() < 2) return e;
+  const auto [first, p0] = start_at(registered, hand.front(), reach_m);
+  Points back(registered.rbegin(), registered.rend());
+  const auto [last, p1] = start_at(back, hand.back(), reach_m);
+  if (first + last + 2 > registered.size()) return e;  // the hand's ends cross: keep it all
+  e.first = first;
+  e.trimmed_end = last;
+  e.path.assign(registered.begin() + static_cast<std::ptrdiff_t>(first),
+                registered.end() - static_cast<std::ptrdiff_t>(last));
+  e.path.front() = p0;
+  e.path.back() = p1;
+  return e;
+}
+
 std::vector<Segment> segments_within(const std::vector<Segment>& segments, const PathEnds& ends) {
   std::vector<Segment> out;
   if (ends.path.empty()) return out;

@@ -284,6 +284,8 @@ class Run {
   void stage_scan();
   void stage_merge();
   void stage_cloud();
+  void stage_added_views();
+  std::vector<std::pair<double, double>> unseen_stretches() const;
   void stage_registration();
   void apply_registration(bool none);
   void stage_reconstruct();
@@ -354,6 +356,15 @@ PipelineResult Run::all() {
       // The views' ICP is the pipeline's own computation, not the robot's motion.
       stage("scan merge", true, [&] { stage_merge(); });
       stage("cloud", true, [&] { stage_cloud(); });
+      // Stretches the first scans left with no corner point get views of their own.
+      if (!unseen_stretches().empty()) {
+        const std::size_t before = r.scans.size();
+        stage("added views", false, [&] { stage_added_views(); });
+        if (r.scans.size() > before) {
+          stage("scan merge", true, [&] { stage_merge(); });
+          stage("cloud", true, [&] { stage_cloud(); });
+        }
+      }
       stage("registration", true, [&] { stage_registration(); });
       stage("reconstruct", true, [&] { stage_reconstruct(); });
       stage("target frames", true, [&] { stage_target_frames(); });
@@ -707,6 +718,70 @@ void Run::stage_cloud() {
   if (cp.voxel_m < 0.0) cp.voxel_m = params_.scan.standoff_m / r.camera_intrinsics.fx;
   r.cloud_voxel_m = cp.voxel_m;
   r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, cp);
+  r.edges.clear();
+  if (!params_.registration.none)
+    r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
+                            params_.cloud.corner_sagitta_m, params_.cloud.corner_keep_unfitted);
+}
+
+// Stretches of the path-only path at least kUnconfirmedStretch long with no corner point within
+// the fusion radius (the face beyond the edge unseen there), while views may still be added. The
+// path and the scan share the tracker frame (the calibrations), to within far less than the
+// radius.
+std::vector<std::pair<double, double>> Run::unseen_stretches() const {
+  std::vector<std::pair<double, double>> out;
+  if (params_.registration.none || r.edges.size() < 3 || params_.scan.max_added_views <= 0)
+    return out;
+  int added = 0;
+  for (const ScanView& v : r.scan_views) added += v.added;
+  if (added > 0) return out;  // views are added once
+  const EdgeCoverage c = edge_coverage(r.path_reconstructed, r.edges, params_.fusion.radius_m);
+  for (const auto& g : c.gaps)
+    if (g.second - g.first >= kUnconfirmedStretch) out.push_back(g);
+  return out;
+}
+
+// A side view of each unseen stretch (plan_added_views), taken where the arm reaches one that
+// sees the face beyond the edge; one it reaches only tilted back is left out (it would see
+// nothing new) and said.
+void Run::stage_added_views() {
+  std::vector<Isometry3d> targets = plan_added_views(
+      r.path_reconstructed, unseen_stretches(), r.cloud.points,
+      r.robot_calibration.T_tracker_base.translation(),
+      r.robot_calibration.T_tracker_base.linear().col(2), params_.scan);
+  const Isometry3d T_flange_scanner =
+      measure_flange_scanner(robot_, tracker_, r.robot_calibration.T_tracker_base, r.scanner);
+  std::vector<Isometry3d> flange, kept;
+  std::vector<ScanView> views;
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    std::vector<Isometry3d> one{targets[k]}, f;
+    std::vector<ScanView> v;
+    try {
+      reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan, f,
+                           &v);
+    } catch (const StageError&) {
+      v.clear();
+    }
+    if (v.empty() || v.front().side_view < 0.5) {
+      r.warnings.push_back("added view " + std::to_string(k) +
+                           ": no reachable view sees the face beyond the edge of an unseen "
+                           "stretch; left out");
+      continue;
+    }
+    v.front().added = true;
+    views.push_back(v.front());
+    kept.push_back(one.front());
+    flange.push_back(f.front());
+  }
+  if (flange.empty()) return;
+  const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
+  std::vector<Scan> scans = acquire_scans(robot_, tracker_, camera_, flange, r.scanner, params_.scan);
+  return_to(robot_, home_q);
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    r.scans.push_back(std::move(scans[k]));
+    r.scan_views.push_back(views[k]);
+    r.scan_targets.push_back(kept[k]);
+  }
 }
 
 // The path registered to the corner points (§6.4), or to the face when it runs over one; the
@@ -716,8 +791,7 @@ void Run::stage_registration() {
   r.registration_method =
       none ? "none" : (params_.registration.direction_space ? "direction" : "location");
   if (!none) {
-    r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
-                            params_.cloud.corner_sagitta_m, params_.cloud.corner_keep_unfitted);
+    // r.edges: the cloud stage's corner points.
     // Where no two faces meet near the path, the face beside it may still end there: the edge
     // of a part whose other face no reachable view saw.
     const Points boundary =
@@ -814,8 +888,14 @@ void Run::apply_registration(bool none) {
       for (const auto& p : reconstruct_path(r.resampled, segments, params_.reconstruct))
         r.registered.push_back(r.registration.T * p);
     }
-    ends = trim_path_ends(r.registered, r.edges, params_.ends,
+    PathEnds hand;
+    hand.path = r.registered;
+    if (params_.ends.hand_ends && !r.registration.T.isApprox(Isometry3d::Identity()))
+      hand = keep_hand_ends(r.registered, r.path_reconstructed);
+    ends = trim_path_ends(hand.path, r.edges, params_.ends,
                           EndFaces{&r.cloud.points, &r.cloud.normals});
+    ends.first += hand.first;
+    ends.trimmed_end += hand.trimmed_end;
   } else {
     ends.path = r.registered;
   }

@@ -542,7 +542,11 @@ EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radiu
   for (std::size_t i = 0, run = 0; i < path.size(); ++i) {
     count += near[i];
     if (near[i]) continue;
-    if (i == 0 || near[i - 1]) run = i;
+    if (i == 0 || near[i - 1]) {
+      run = i;
+      c.gaps.emplace_back(arc[i], arc[i]);
+    }
+    c.gaps.back().second = arc[i];
     if (arc[i] - arc[run] >= c.gap_to_m - c.gap_from_m) c.gap_from_m = arc[run], c.gap_to_m = arc[i];
   }
   c.share = static_cast<double>(count) / static_cast<double>(path.size());

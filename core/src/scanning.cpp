@@ -165,6 +165,61 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
   return out;
 }
 
+std::vector<Isometry3d> plan_added_views(const Points& path,
+                                         const std::vector<std::pair<double, double>>& stretches,
+                                         const Points& surface, const Vector3d& robot,
+                                         const Vector3d& up, const ScanParams& params) {
+  std::vector<std::pair<double, double>> order = stretches;
+  std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) {
+    return a.second - a.first > b.second - b.first;
+  });
+  const std::vector<double> arc = arc_lengths(path);
+  // The face beside the path: surface points within this of the stretch's middle, across it.
+  constexpr double kNear = 15e-3;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  if (!surface.empty()) tree.setInputCloud(detail::to_pcl(surface));
+  std::vector<Isometry3d> out;
+  for (const auto& [from, to] : order) {
+    if (out.size() >= static_cast<std::size_t>(params.max_added_views)) break;
+    const auto first = static_cast<std::size_t>(
+        std::lower_bound(arc.begin(), arc.end(), from - 1e-9) - arc.begin());
+    auto last = static_cast<std::size_t>(
+        std::upper_bound(arc.begin(), arc.end(), to + 1e-9) - arc.begin());
+    if (last > 0) --last;
+    if (first >= path.size() || last <= first) continue;
+    const std::size_t mid = static_cast<std::size_t>(
+        std::lower_bound(arc.begin(), arc.end(), 0.5 * (from + to)) - arc.begin());
+    const Vector3d centre = path[std::min(mid, path.size() - 1)];
+    Vector3d d = path[last] - path[first];
+    Vector3d N = up - up.dot(d.normalized()) * d.normalized();
+    if (d.norm() < 1e-9 || N.norm() < 1e-9) continue;
+    d.normalize();
+    N.normalize();
+    const Vector3d across = d.cross(N);  // the side a +side_tilt turn about d moves the camera to
+    // Which side the scanned face lies on: the mean offset across the path of the surface points
+    // near the middle (the face beside the path); the view looks from the other side.
+    double offset = 0.0;
+    int count = 0;
+    if (!surface.empty()) {
+      std::vector<int> idx;
+      std::vector<float> d2;
+      tree.radiusSearch(detail::to_pcl_point(centre), kNear, idx, d2);
+      for (const int i : idx) {
+        const double o = (surface[static_cast<std::size_t>(i)] - centre).dot(across);
+        if (std::abs(o) > 0.25 * kNear) offset += o > 0 ? 1.0 : -1.0, ++count;
+      }
+    }
+    std::vector<double> signs{1.0, -1.0};
+    if (count > 0 && std::abs(offset) > 0.5 * count) signs = {offset > 0 ? -1.0 : 1.0};
+    for (const double sign : signs) {
+      if (out.size() >= static_cast<std::size_t>(params.max_added_views)) break;
+      const Vector3d Nk = Eigen::AngleAxisd(sign * params.side_tilt_rad, d) * N;
+      out.push_back(scanner_target(centre, Nk, robot, params.standoff_m));
+    }
+  }
+  return out;
+}
+
 Isometry3d scan_flange_target(const Isometry3d& T_base_tracker, const Isometry3d& T_tracker_scanner,
                               const Isometry3d& T_flange_scanner) {
   return T_base_tracker * T_tracker_scanner * T_flange_scanner.inverse();  // eq. 5.3

@@ -10,6 +10,7 @@ dx_mm: [-100, 100]           # the platform's origin along the robot's x (0.55-0
 dy_mm: [-150, 150]           # and across (the table's middle 0.3 m)
 yaw_deg: [0, 360]            # any turn about the table's normal
 reach_margin_deg: 5          # placed where the arm reaches the task (a joint 5 deg inside its limits)
+scan_reach: true             # and holds a scanner pose that sees the face beyond the task's edge
 workpieces:
   - file: ../../models/workpieces/box_250x120.xml
     tasks: [top_front_edge, top_corner]

@@ -156,6 +156,12 @@ Eigen::Isometry3d World::T_world_tracker() const {
   return site_pose(site_id("tracker_frame"));
 }
 
+double World::ray(const Eigen::Vector3d& from, const Eigen::Vector3d& dir) const {
+  const Eigen::Vector3d u = dir.normalized();
+  int geom = -1;
+  return mj_ray(model_, data_, from.data(), u.data(), nullptr, 1, -1, &geom);
+}
+
 void World::set_mocap_pose(int body, const Eigen::Isometry3d& T) {
   const int mocap = model_->body_mocapid[body];
   if (mocap < 0) {

@@ -137,19 +137,53 @@ void write_scenario_file(const fs::path& file, const YAML::Node& doc, const Fami
   if (!o) throw std::runtime_error("generate: cannot write " + file.string());
 }
 
-// One scenario of the family, drawn from `state` and written; with reach_margin_deg, none (and
-// why) when the arm does not reach its task or the work blocks the tool calibration's moves.
+// Drawn to a tenth of a millimetre or degree, so the file says exactly what was drawn.
+double drawn(std::uint64_t& state, const std::array<double, 2>& r) {
+  return std::round(10.0 * uniform(state, r[0], r[1])) / 10.0;
+}
+
+// What one scenario of the family works on and who demonstrates: the workpiece, its task and
+// size, the hand's pace and steadiness. Drawn once per scenario; only its placement is drawn
+// again when a placement is refused, so the family keeps the parts in the shares drawn.
+struct PartDraw {
+  std::string workpiece, task;
+  std::optional<std::array<double, 2>> size_pct;
+  std::array<double, 3> scale{1.0, 1.0, 1.0};
+  std::optional<double> speed_mm_s, lateral_rms_mm;
+};
+
+PartDraw draw_part(const FamilySpec& spec, const LoadedScenario& base, std::uint64_t& state) {
+  PartDraw p;
+  p.workpiece = base.cell.workpiece;
+  p.task = base.cell.task;
+  p.size_pct = spec.size_pct;
+  if (!spec.workpieces.empty()) {
+    const WorkpieceChoice& c = spec.workpieces[next_random(state) % spec.workpieces.size()];
+    p.workpiece = c.file;
+    p.task = c.tasks[next_random(state) % c.tasks.size()];
+    p.size_pct = c.size_pct;
+  }
+  if (p.size_pct)
+    for (double& k : p.scale) k = drawn(state, *p.size_pct) / 100.0;
+  if (spec.speed_mm_s) p.speed_mm_s = drawn(state, *spec.speed_mm_s);
+  if (spec.lateral_rms_mm)
+    p.lateral_rms_mm =
+        std::round(100.0 * uniform(state, (*spec.lateral_rms_mm)[0], (*spec.lateral_rms_mm)[1])) /
+        100.0;
+  return p;
+}
+
+// One scenario of the family: `part` placed as drawn from `state`, and written; with
+// reach_margin_deg, none (and why) when the arm does not reach its task, the work blocks the
+// tool calibration's moves or (scan_reach) no scanner pose sees the face beyond its edge.
 std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     const FamilySpec& spec, const hal::DeviceRegistry& registry, const LoadedScenario& base,
     const YAML::Node& root, const Eigen::Isometry3d& work,
     const std::optional<Eigen::Isometry3d>& moved, const std::string& name, const fs::path& out,
-    int k, std::uint64_t& state) {
+    int k, const PartDraw& part, std::uint64_t& state) {
   const int digits = static_cast<int>(std::to_string(spec.count).size());
-  // Drawn to a tenth of a millimetre or degree, so the file says exactly what was drawn.
-  const auto draw = [&](const std::array<double, 2>& r) {
-    return std::round(10.0 * uniform(state, r[0], r[1])) / 10.0;
-  };
-  const double dx = draw(spec.dx_mm), dy = draw(spec.dy_mm), dyaw = draw(spec.yaw_deg);
+  const double dx = drawn(state, spec.dx_mm), dy = drawn(state, spec.dy_mm),
+               dyaw = drawn(state, spec.yaw_deg);
   // The platform turned about its own origin's vertical and moved across the table; a move
   // after programming keeps its place relative to the platform.
   Eigen::Isometry3d placed = work;
@@ -157,18 +191,10 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
   placed.translation() += Eigen::Vector3d(dx, dy, 0.0);
   std::ostringstream nm;
   nm << name << "_p" << std::setw(digits) << std::setfill('0') << k;
-  // The workpiece and task: the base's, or one drawn from the family's list.
-  std::string workpiece = base.cell.workpiece, task = base.cell.task;
-  std::optional<std::array<double, 2>> size_pct = spec.size_pct;
-  if (!spec.workpieces.empty()) {
-    const WorkpieceChoice& c = spec.workpieces[next_random(state) % spec.workpieces.size()];
-    workpiece = c.file;
-    task = c.tasks[next_random(state) % c.tasks.size()];
-    size_pct = c.size_pct;
-  }
-  std::array<double, 3> scale{1.0, 1.0, 1.0};
-  if (size_pct)
-    for (double& k : scale) k = draw(*size_pct) / 100.0;
+  const std::string& workpiece = part.workpiece;
+  const std::string& task = part.task;
+  const std::optional<std::array<double, 2>>& size_pct = part.size_pct;
+  std::array<double, 3> scale = part.scale;
   YAML::Node doc = YAML::Clone(root);
   doc["name"] = nm.str();
   if (size_pct) {
@@ -181,11 +207,8 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     doc["cell"]["workpiece"] = moved_path(workpiece, fs::current_path(), out);
   }
   doc["cell"]["task"] = task;
-  if (spec.speed_mm_s) doc["operator"]["speed_mm_s"] = number(draw(*spec.speed_mm_s));
-  if (spec.lateral_rms_mm)
-    doc["operator"]["lateral_rms_mm"] = number(
-        std::round(100.0 * uniform(state, (*spec.lateral_rms_mm)[0], (*spec.lateral_rms_mm)[1])) /
-        100.0);
+  if (part.speed_mm_s) doc["operator"]["speed_mm_s"] = number(*part.speed_mm_s);
+  if (part.lateral_rms_mm) doc["operator"]["lateral_rms_mm"] = number(*part.lateral_rms_mm);
   doc["seed"] = base.scenario.seed + static_cast<std::uint64_t>(k);
   std::ostringstream d;
   d << base.scenario.description << " (placed " << number(dx) << ", " << number(dy)
@@ -205,14 +228,15 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     throw std::invalid_argument("generate: " + spec.base +
                                 ": an include: sets cell.work_pose over the placement drawn");
   if (spec.reach_margin_deg) {
-    if (std::string why = placement_problem(check, kReachSpacingM, *spec.reach_margin_deg * kDeg);
+    if (std::string why = placement_problem(check, kReachSpacingM, *spec.reach_margin_deg * kDeg,
+                                             spec.scan_reach);
         !why.empty())
       return {std::nullopt, why};
   }
   return {GeneratedScenario{file.string(), nm.str(), placed.translation().x(),
                             placed.translation().y(), hal::rotation_rpy(placed.linear()).z() / kDeg,
                             {100 * scale[0], 100 * scale[1], 100 * scale[2]},
-                            fs::path(workpiece).filename().string(), task},
+                            fs::path(workpiece).filename().string(), task, 0, {}},
           ""};
 }
 
@@ -249,6 +273,7 @@ FamilySpec load_family_file(const std::string& path) {
   }
   if (root.has("reach_margin_deg"))
     spec.reach_margin_deg = root.number("reach_margin_deg", 5.0, 0.0, 90.0);
+  spec.scan_reach = root.boolean("scan_reach", spec.scan_reach);
   spec.max_draws = static_cast<int>(root.integer("max_draws", spec.max_draws, 1, 100000));
   if (root.has("operator")) {
     hal::ConfigSection op = root.section("operator");
@@ -311,19 +336,24 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
   std::uint64_t state = spec.seed;
   std::vector<GeneratedScenario> family;
   for (int k = 1; k <= spec.count; ++k) {
-    // A draw whose task the arm does not reach is drawn again (the same file names).
-    std::string miss;
+    // A placement the arm cannot work or scan at is drawn again (the same part, the same file
+    // names).
+    const PartDraw part = draw_part(spec, base, state);
+    std::vector<std::string> rejected;
     for (int attempt = 1;; ++attempt) {
-      auto [g, why] = write_draw(spec, registry, base, root, work, moved, name, out, k, state);
+      auto [g, why] = write_draw(spec, registry, base, root, work, moved, name, out, k, part, state);
       if (g) {
         g->redrawn = attempt - 1;
+        g->rejected = std::move(rejected);
         family.push_back(std::move(*g));
         break;
       }
+      rejected.push_back(why);
       if (attempt == spec.max_draws)
         throw std::invalid_argument("generate: draw " + std::to_string(k) + ": no placement in " +
                                     std::to_string(spec.max_draws) + " draws within the ranges "
-                                    "lets the arm reach its task clear of the work (the last: " +
+                                    "lets the arm reach its task clear of the work" +
+                                    std::string(spec.scan_reach ? " and see it" : "") + " (the last: " +
                                     why + ")");
     }
   }

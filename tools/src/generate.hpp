@@ -47,13 +47,17 @@ struct FamilySpec {
   /// limits, and the twin's tool calibration at the cell's cone runs clear of the work;
   /// otherwise drawn again: a cell designer places work within reach, clear of the fixtures.
   std::optional<double> reach_margin_deg;
+  /// `scan_reach`: with reach_margin_deg, the draw must also let a scanner pose within that
+  /// margin see the face beyond the task's edge wherever the task runs along one (a cell
+  /// designer places work so the scanner can see what the method measures).
+  bool scan_reach = false;
   int max_draws = 100;  ///< draws per scenario before the family is refused (`max_draws`)
 };
 
 /// A family file (`family: NAME` at its top): `base` (a scenario, relative to the file),
 /// `count`, `seed`, `dx_mm`, `dy_mm`, `yaw_deg` ([LOW, HIGH]), `workpieces` (a list of
 /// {file, tasks: [...], size_pct: [LOW, HIGH]}), `operator: {speed_mm_s, lateral_rms_mm}`,
-/// `reach_margin_deg`, `max_draws`.
+/// `reach_margin_deg`, `scan_reach`, `max_draws`.
 /// Throws hal::ConfigError naming the file and the field.
 FamilySpec load_family_file(const std::string& path);
 
@@ -67,6 +71,7 @@ struct GeneratedScenario {
   std::array<double, 3> size_pct{100.0, 100.0, 100.0};  ///< the workpiece's scale per axis
   std::string workpiece, task;  ///< as the scenario names them
   int redrawn = 0;              ///< draws thrown away as out of reach before this one
+  std::vector<std::string> rejected;  ///< why each of them was (placement_problem's words)
 };
 
 /// Writes the family; every file is loaded back and validated like `tracetwin check`. Throws

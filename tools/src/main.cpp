@@ -159,8 +159,9 @@ Usage:
       A family file (`family: NAME`; scenarios/families/) names the base and the ranges, and
       the workpieces and tasks to draw from, the operator's speed and lateral error, and
       reach_margin_deg (a draw whose task the arm does not reach, each joint that far inside
-      its limits, or whose work blocks the tool calibration, is drawn again, at most
-      max_draws times); options given beside it override its fields.
+      its limits, or whose work blocks the tool calibration, or with scan_reach: true whose
+      face beyond the task's edge no scanner pose within that margin sees, is drawn again, at
+      most max_draws times); options given beside it override its fields.
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
   tracetwin params [SCENARIO] [--set ...] [--json | --markdown] [--out FILE]
@@ -474,8 +475,19 @@ int cmd_generate(const std::vector<std::string>& a) {
     std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
               << g.yaw_deg << " deg";
     if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
-    if (g.redrawn > 0)
-      std::cout << " (drawn again " << g.redrawn << "x: out of reach or in the tool calibration's way)";
+    if (g.redrawn > 0) {
+      // Why the draws before it were thrown away, by kind (placement_problem's first words).
+      int task = 0, tool = 0, scan = 0;
+      for (const auto& why : g.rejected)
+        ++(why.rfind("task point", 0) == 0 ? task : why.rfind("the face beyond", 0) == 0 ? scan : tool);
+      std::cout << " (drawn again " << g.redrawn << "x:";
+      const char* sep = " ";
+      for (const auto& [n, what] : {std::pair{task, "task out of reach"},
+                                    {tool, "in the tool calibration's way"},
+                                    {scan, "the face beyond its edge unseen"}})
+        if (n > 0) std::cout << sep << what << " " << n, sep = ", ";
+      std::cout << ")";
+    }
     if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})
       std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / "
                 << g.size_pct[2] << " %";

@@ -85,7 +85,8 @@ json scan_views(const core::PipelineResult& r, const Evaluation& ev) {
            {"standoff_mm", figure(v.standoff_m * 1e3)},
            {"side_view", figure(v.side_view)},
            {"joint_margin_deg", figure(v.joint_margin_rad * kDeg)},
-           {"candidates", v.candidates}};
+           {"candidates", v.candidates},
+           {"added", v.added}};
     if (i < ev.scan_poses.size()) {
       const Evaluation::ScanPose& e = ev.scan_poses[i];
       o["pose_error"] = {{"position_mm", figure(e.position_mm)},

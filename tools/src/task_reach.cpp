@@ -1,5 +1,8 @@
 #include "task_reach.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <optional>
 #include <sstream>
 
@@ -11,13 +14,19 @@
 namespace tracetwin::tools {
 
 namespace {
+// Each joint at least margin_rad inside its limits.
+bool within_margin(const sim::SimRobot& robot, const Eigen::VectorXd& q, double margin_rad) {
+  const Eigen::ArrayXd a = q.array();
+  return !((a - robot.lower_limits_rad().array() < margin_rad).any() ||
+           (robot.upper_limits_rad().array() - a < margin_rad).any());
+}
+
 // The first task point the arm misses and why, or empty.
 std::string task_miss(const LoadedScenario& scenario, const std::shared_ptr<sim::World>& world,
                       const sim::SimRobot& robot, double spacing_m, double margin_rad) {
   const sim::TaskCurve curve = sim::GroundTruth(world).curve(scenario.cell.task, spacing_m);
   const Eigen::Isometry3d T_world_tracker = world->T_world_tracker();
   const Eigen::Isometry3d T_base_world = robot.T_world_base().inverse();
-  const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
   std::optional<Eigen::VectorXd> seed;
   const std::size_t n = curve.points.size();
   for (std::size_t i = 0; i < n; ++i) {
@@ -41,8 +50,7 @@ std::string task_miss(const LoadedScenario& scenario, const std::shared_ptr<sim:
         why = ik.error;
         continue;
       }
-      const Eigen::ArrayXd q = ik.position_rad.array();
-      if ((q - lo.array() < margin_rad).any() || (hi.array() - q < margin_rad).any()) {
+      if (!within_margin(robot, ik.position_rad, margin_rad)) {
         why = "a joint within the margin of its limit";
         continue;
       }
@@ -59,13 +67,123 @@ std::string task_miss(const LoadedScenario& scenario, const std::shared_ptr<sim:
   }
   return "";
 }
+
+
+// Which side of the task the face beyond its edge lies on (a unit vector across the path, in
+// the working face), or none where the task has no edge there: a ray dropped along -normal from
+// 20 mm above a point 3 mm to one side meets the working face within 5 mm of the path's height
+// on the face's side and falls past it on the edge's side. A path in the middle of a face, a
+// concave corner (both sides meet a face) or a thin rib (neither does) has no such side.
+std::optional<Eigen::Vector3d> beyond_side(const sim::World& world, const Eigen::Vector3d& p,
+                                           const Eigen::Vector3d& normal,
+                                           const Eigen::Vector3d& across) {
+  constexpr double kAside = 3e-3, kAbove = 20e-3, kFaceBand = 5e-3;
+  auto falls_past = [&](const Eigen::Vector3d& side) {
+    const double d = world.ray(p + kAside * side + kAbove * normal, -normal);
+    return d < 0.0 || d > kAbove + kFaceBand;
+  };
+  const bool plus = falls_past(across), minus = falls_past(-across);
+  if (plus == minus) return std::nullopt;
+  return plus ? across : Eigen::Vector3d(-across);
+}
+
+// The first stretch of the task where no scanner pose the arm can hold sees the face beyond the
+// edge, or empty. Every `kEvery` of arc length (and at both ends) a view is looked for that sees
+// the working face and the face beyond it at most 70 deg from their normals (the Kinect's
+// usable incidence, ScanParams::max_face_incidence_rad's figure; the face beyond is taken
+// perpendicular to the working face, as on the boxes, wedge, L-part and cylinder), at a
+// stand-off of 0.50-0.70 m (the Kinect's depth range at its best accuracy, REFERENCE.md section
+// 2), turned any way about its axis, each joint `margin_rad` inside its limits. The search is
+// wider than the pipeline's planner (core::reachable_scan_poses) so that a placement it rejects
+// has no such view at all, and one the planner fails on stays in the family as the planner's
+// miss. The flange-to-camera offset is the twin's own: this is the scenario author's check.
+std::string scan_view_miss(const LoadedScenario& scenario, const std::shared_ptr<sim::World>& world,
+                           const sim::SimRobot& robot, double margin_rad) {
+  constexpr double kEvery = 40e-3, kDeg = M_PI / 180.0;
+  const double min_sight = std::cos(70.0 * kDeg);
+  const sim::GroundTruth truth(world);
+  const sim::TaskCurve curve = truth.curve(scenario.cell.task, 1e-3);
+  const Eigen::Isometry3d T_world_tracker = world->T_world_tracker();
+  const Eigen::Isometry3d T_flange_camera = truth.flange().inverse() * truth.scanner();
+  const Eigen::Isometry3d T_base_world = robot.T_world_base().inverse();
+  const Eigen::Vector3d robot_at = robot.T_world_base().translation();
+  // Restart seeds spread over each joint's range (the IK is local).
+  std::vector<std::optional<Eigen::VectorXd>> seeds{std::nullopt};
+  {
+    const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
+    constexpr std::array<int, 8> primes{2, 3, 5, 7, 11, 13, 17, 19};
+    for (int r = 1; r <= 8; ++r) {
+      Eigen::VectorXd q(lo.size());
+      for (Eigen::Index j = 0; j < lo.size(); ++j)
+        q[j] = lo[j] + (0.1 + 0.8 * std::fmod(0.5 + r * std::sqrt(double(primes[j % 8])), 1.0)) *
+                           (hi[j] - lo[j]);
+      seeds.emplace_back(q);
+    }
+  }
+  const std::size_t n = curve.points.size();
+  std::vector<std::size_t> at;
+  {
+    double s = 0.0, next = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i > 0) s += (curve.points[i] - curve.points[i - 1]).norm();
+      if (s >= next - 1e-9 || i + 1 == n) at.push_back(i), next = s + kEvery;
+    }
+  }
+  for (const std::size_t i : at) {
+    const Eigen::Vector3d p = T_world_tracker * curve.points[i];
+    const Eigen::Vector3d normal = (T_world_tracker.linear() * curve.normals[i]).normalized();
+    const std::size_t a = i >= 5 ? i - 5 : 0, b = std::min(n - 1, i + 5);
+    Eigen::Vector3d t = T_world_tracker.linear() * (curve.points[b] - curve.points[a]);
+    t = (t - t.dot(normal) * normal).normalized();
+    const std::optional<Eigen::Vector3d> out = beyond_side(*world, p, normal, normal.cross(t));
+    if (!out) continue;
+    bool seen = false;
+    for (std::size_t s = 0; s < seeds.size() && !seen; ++s)
+      for (const double tilt : {25.0, 35.0, 45.0, 55.0, 65.0})
+        for (const double swing : {0.0, 30.0, -30.0, 50.0, -50.0, 70.0, -70.0}) {
+          const Eigen::Vector3d side = std::cos(swing * kDeg) * *out + std::sin(swing * kDeg) * t;
+          const Eigen::Vector3d axis =
+              std::cos(tilt * kDeg) * normal + std::sin(tilt * kDeg) * side;  // path to camera
+          if (axis.dot(*out) < min_sight || seen) continue;
+          for (const double standoff : {0.55, 0.50, 0.60, 0.65, 0.70}) {
+            Eigen::Vector3d y = robot_at - p;  // the image's "down" toward the robot, then turned
+            y = (y - y.dot(axis) * axis).normalized();
+            for (int spin = 0; spin < 8 && !seen; ++spin) {
+              Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+              T_world_camera.linear().col(1) = y;  // x right, y down, z along the view
+              T_world_camera.linear().col(2) = -axis;
+              T_world_camera.linear().col(0) = y.cross(-axis);
+              T_world_camera.linear() =
+                  T_world_camera.linear() * Eigen::AngleAxisd(spin * 45.0 * kDeg, Eigen::Vector3d::UnitZ());
+              T_world_camera.translation() = p + standoff * axis;
+              const hal::IkResult ik = robot.inverse_kinematics(
+                  T_base_world * T_world_camera * T_flange_camera.inverse(), seeds[s]);
+              seen = ik.ok && within_margin(robot, ik.position_rad, margin_rad);
+            }
+            if (seen) break;
+          }
+        }
+    if (!seen) {
+      std::ostringstream m;
+      m << "the face beyond the edge at task point " << i << " (" << 1e3 * p.x() << ", "
+        << 1e3 * p.y() << ", " << 1e3 * p.z()
+        << " mm in the world) is seen from no scanner pose the arm holds";
+      return m.str();
+    }
+  }
+  return "";
+}
 }  // namespace
 
-std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad) {
+std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad,
+                              bool scan_views) {
   auto world = sim::make_world(scenario.cell, scenario.scenario.seed);
   sim::SimRobot robot(world, sim::SimRobotSettings{});
   if (std::string miss = task_miss(scenario, world, robot, spacing_m, margin_rad); !miss.empty())
     return miss;
+  if (scan_views)
+    if (std::string miss = scan_view_miss(scenario, world, robot, margin_rad); !miss.empty())
+      return miss;
   robot.connect();
   robot.set_servo(true);
   try {

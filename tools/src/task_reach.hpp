@@ -1,7 +1,8 @@
 // Whether a drawn twin cell is one a designer would lay out: the robot reaches its task as its
 // program would hold the tool (at each point of the task's true curve the TCP on it, the tool
 // along the surface normal, its x along the path or against it), and the work leaves the cell's
-// calibration moves clear. Used by `tracetwin generate`.
+// calibration moves clear, and (optionally) a scanner pose it can hold sees the face beyond the
+// task's edge. Used by `tracetwin generate`.
 #pragma once
 
 #include <string>
@@ -15,7 +16,10 @@ namespace tracetwin::tools {
 /// each point's IK seeded from the previous one (as a program runs), each joint at least
 /// `margin_rad` inside its limits; and the twin's tool calibration (the tip jogged into the
 /// cell's calibration cone in each of the scenario's tool orientations,
-/// tools/src/twin_operator.hpp) must run clear of the placed work. One twin world for both.
-std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad);
+/// tools/src/twin_operator.hpp) must run clear of the placed work. With `scan_views`, also
+/// wherever the task runs along an edge, the face beyond it must be seen by some scanner pose
+/// the arm holds with that margin (see scan_view_miss). One twin world for all.
+std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad,
+                              bool scan_views = false);
 
 }  // namespace tracetwin::tools

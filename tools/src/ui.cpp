@@ -56,7 +56,7 @@ const std::vector<Step>& steps() {
        {"connect robot", "robot calibration", "tool calibration", "scanner calibration",
         "pen calibration", "given path"}},
       {"teach", "Teach the path", {"teach", "filter", "segment", "reconstruct path"}},
-      {"scan", "Scan the workpiece", {"scan planning", "scan", "scan merge", "cloud"}},
+      {"scan", "Scan the workpiece", {"scan planning", "scan", "scan merge", "cloud", "added views"}},
       {"fuse", "Register and fuse", {"registration", "reconstruct", "target frames"}},
       {"program", "Make the program", {"program"}},
       {"test", "Test run", {"test run"}},

@@ -36,6 +36,14 @@ struct PathEndParams {
   /// radius is corner_radius_mm's (the faces beside an edge are fitted over as much), as a face
   /// seen near grazing incidence is sampled sparsely.
   bool end_face = true;
+  /// `hand_ends`: the registered path's ends put back where the hand's were along it
+  /// (keep_hand_ends) before the scanned edge trims them. The registration aligns the path
+  /// across the edge; along it, where the edge runs on past the task (a rim, an edge longer
+  /// than the task), nothing but the demonstration says where the task ends, and a shift that
+  /// corrects the hand's drift across one stretch moves the ends along another (on a half arc,
+  /// the shift that pulls its middle onto the rim pushes both ends past the task's). Where the
+  /// scanned edge ends (its corner points' reach, an end face), trim_path_ends still cuts.
+  bool hand_ends = true;
   double end_face_radius_m = 20e-3;
   double end_face_max_angle_rad = 30.0 * M_PI / 180.0;
 };
@@ -61,6 +69,13 @@ struct PathEnds {
 /// points beyond it are dropped too. At least two points stay.
 PathEnds trim_path_ends(const Points& path, const Points& edges, const PathEndParams& params,
                         const EndFaces& faces = {});
+
+/// `registered` (the path after the registration, point for point `hand` moved) with its
+/// ends put back at the hand's along the path: an end that runs past the projection of the
+/// hand's end point onto it (within `reach_m` of that end) is cut there, its last point moved
+/// onto the projection; an end short of it is lengthened along its last step. `first` and
+/// `trimmed_end` as trim_path_ends gives them; at least two points stay.
+PathEnds keep_hand_ends(const Points& registered, const Points& hand, double reach_m = 30e-3);
 
 /// `segments` (indices into the untrimmed path) indexed into the trimmed one: shifted by
 /// ends.first, cut at its last point; a segment left with fewer than two points is dropped.

@@ -136,6 +136,8 @@ double share_over_face(const Points& path, const Points& surface, double radius_
 struct EdgeCoverage {
   double share = 0.0;
   double gap_from_m = 0.0, gap_to_m = 0.0;
+  /// Every run without an edge point, [from, to] in arc length along the path, in order.
+  std::vector<std::pair<double, double>> gaps;
 };
 EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radius_m);
 

@@ -81,6 +81,12 @@ struct ScanParams {
   /// second at 30 Hz per pose, take its 1.24 mm axial σ at 0.55 m (Nguyen et al., REFERENCE.md
   /// section 2) to 0.32 mm, below the ~0.3-0.5 mm the hand leaves after filtering.
   int frames_per_scan = 15;
+  /// `max_added_views`: after the first scans, each stretch of the path with no corner point
+  /// near it (the face beyond the edge unseen there, measured from the cloud) gets a side view
+  /// of its own, centred on it, up to this many in all; 0: none. A stretch's own view stands
+  /// nearer its middle than the view of the whole span, which the arm may reach where the
+  /// span's did not. Each costs a motion and frames_per_scan frames.
+  int max_added_views = 4;
 };
 
 /// The scanner's calibration: the optical frame (x right, y down, z forward) in the frame of
@@ -91,6 +97,17 @@ struct ScannerCalibration {
   /// The camera's own error (focal length, depth distortion), applied to every frame's points.
   DepthCorrection depth;
 };
+
+/// The side views added where the first scans left the face beyond the edge unseen: for each
+/// stretch [from, to] (arc length along `path`, m; at most params.max_added_views, longest
+/// first), one view centred on it along up made perpendicular to the stretch, tilted by
+/// side_tilt toward the side of the path where `surface` has no points near the stretch's
+/// middle (the face beside the path was seen, the one beyond it not); both sides when neither
+/// or both have. Scanner frames in the tracker frame, as plan_scans gives them.
+std::vector<Eigen::Isometry3d> plan_added_views(
+    const Points& path, const std::vector<std::pair<double, double>>& stretches,
+    const Points& surface, const Eigen::Vector3d& robot_position, const Eigen::Vector3d& up,
+    const ScanParams& params);
 
 /// Eq. 5.1–5.2: the scanner target frame (in the tracker frame) for path point `p` with
 /// normal `N` (out of the surface): R_b = robot − p, made perpendicular to N; axes
@@ -138,6 +155,7 @@ struct ScanView {
   double swing_rad = 0.0;
   double joint_margin_rad = 0.0;  ///< the nearest joint's distance from its limit
   int candidates = 0;             ///< views tried (inverse kinematics asked) for this pose
+  bool added = false;  ///< added where the first scans left a stretch unseen (plan_added_views)
 };
 
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is

@@ -108,6 +108,11 @@ class World {
   /// The tracker's global frame (site `tracker_frame`).
   Eigen::Isometry3d T_world_tracker() const;
 
+  /// Distance along the unit direction `dir` from `from` (world frame) to the first static or
+  /// moving geom the ray meets (mj_ray over every geom group), or a negative number when it meets
+  /// none. For the scenario author's checks (what a view could see), never for a device.
+  double ray(const Eigen::Vector3d& from, const Eigen::Vector3d& dir) const;
+
   /// Moves a mocap body (the pen, the work platform) and recomputes positions.
   void set_mocap_pose(int body, const Eigen::Isometry3d& T_world_body);
 
