@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -320,6 +321,11 @@ int run_sweep(SweepSpec spec, SweepOptions o, std::ostream& progress) {
            << " already in " << o.db << ", " << todo.size() << " to run on " << o.jobs
            << " worker(s)\n";
 
+  // Runs side by side share the cores: a run's OpenMP workers would otherwise spin after each
+  // parallel region (libgomp's default wait policy) on a core another run needs. Passive
+  // workers sleep instead: the eight scenarios on 2 workers, 2 cores, 51 s -> 35 s. A policy the
+  // user set is kept.
+  if (o.jobs > 1) setenv("OMP_WAIT_POLICY", "passive", 0);
   StopSignals signals;
   std::vector<Child> children;
   std::map<std::string, std::size_t> tally;
