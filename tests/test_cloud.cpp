@@ -308,3 +308,36 @@ TEST(CloudProcessing, ASparselySampledFaceSurvivesTheLocalOutlierRemoval) {
   EXPECT_LT(2 * global_front, local_front);
   EXPECT_LE(local_off, 2);
 }
+
+// The point budget: a cloud that keeps more than max_points after the voxel filter is thinned
+// again with the voxel grown by √(points / max_points), so the same faces are kept, sampled
+// coarser; within the budget nothing changes.
+TEST(CloudProcessing, ACloudOverItsPointBudgetIsSampledCoarser) {
+  std::mt19937_64 rng(3);
+  // Four views' worth of points (overlapping views, as a corner's scans are), 2 mm voxels:
+  // the voxel is coarser than the merged points' spacing.
+  core::Points scan;
+  for (int k = 0; k < 4; ++k) {
+    const core::Points one = scan_box(rng);
+    scan.insert(scan.end(), one.begin(), one.end());
+  }
+  core::CloudParams cp;
+  cp.voxel_m = 2e-3;
+  cp.max_points = 0;
+  const core::SurfaceCloud free = core::process_cloud(scan, kScanner, top_front_edge(), cp);
+  EXPECT_DOUBLE_EQ(free.voxel_m, 2e-3);
+  cp.max_points = static_cast<int>(free.after_radius / 2);
+  const core::SurfaceCloud bound = core::process_cloud(scan, kScanner, top_front_edge(), cp);
+  std::printf("%zu points at 2 mm; a budget of %d: %zu at %.2f mm\n", free.after_radius,
+              cp.max_points, bound.after_radius, bound.voxel_m * 1e3);
+  EXPECT_GT(bound.voxel_m, 2.6e-3);
+  EXPECT_LE(bound.after_radius, static_cast<std::size_t>(1.1 * cp.max_points));
+  EXPECT_GE(bound.after_radius, static_cast<std::size_t>(0.8 * cp.max_points));
+  // Both faces beside the edge are still there: normals up (the top) and along -y (the front).
+  int up = 0, front = 0;
+  for (const auto& n : bound.normals) up += n.z() > 0.9, front += n.y() < -0.9;
+  EXPECT_GT(up, 100);
+  EXPECT_GT(front, 100);
+  cp.max_points = static_cast<int>(2 * free.after_radius);
+  EXPECT_DOUBLE_EQ(core::process_cloud(scan, kScanner, top_front_edge(), cp).voxel_m, 2e-3);
+}

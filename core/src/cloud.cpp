@@ -118,12 +118,22 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     throw StageError("cloud", m.str());
   }
   if (p.voxel_m > 0.0) {
-    Cloud::Ptr v(new Cloud);
-    pcl::VoxelGrid<pcl::PointXYZ> grid;
-    grid.setInputCloud(c);
-    const auto leaf = static_cast<float>(p.voxel_m);
-    grid.setLeafSize(leaf, leaf, leaf);
-    grid.filter(*v);
+    auto thinned = [&](double leaf_m) {
+      Cloud::Ptr v(new Cloud);
+      pcl::VoxelGrid<pcl::PointXYZ> grid;
+      grid.setInputCloud(c);
+      const auto leaf = static_cast<float>(leaf_m);
+      grid.setLeafSize(leaf, leaf, leaf);
+      grid.filter(*v);
+      return v;
+    };
+    out.voxel_m = p.voxel_m;
+    Cloud::Ptr v = thinned(out.voxel_m);
+    if (p.max_points > 0 && v->size() > static_cast<std::size_t>(p.max_points)) {
+      // A surface's count goes with 1 / leaf²: one step to the bound.
+      out.voxel_m *= std::sqrt(static_cast<double>(v->size()) / static_cast<double>(p.max_points));
+      v = thinned(out.voxel_m);
+    }
     c = v;
   }
   // Radius, then statistical outlier removal.

@@ -110,6 +110,9 @@ void visit_cloud(PipelineParams& p, V& v) {
   v.length_or_auto("voxel_mm", p.cloud.voxel_m, 0.0, 50.0,
                    "points in each cube of this edge become their centroid (0: off; auto: the "
                    "scanner's pixel footprint at the stand-off)");
+  v.integer("max_points", p.cloud.max_points, 0, 100000000,
+            "the cropped cloud keeps at most this many points: beyond, the voxel grows (0: no "
+            "bound)");
   v.length("mls_radius_mm", p.cloud.mls_radius_m, 0.5, 200.0, "mm",
            "moving least squares smoothing radius");
   v.integer("mls_order", p.cloud.mls_order, 0, 4, "moving least squares polynomial order");

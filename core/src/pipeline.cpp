@@ -718,6 +718,7 @@ void Run::stage_cloud() {
   if (cp.voxel_m < 0.0) cp.voxel_m = params_.scan.standoff_m / r.camera_intrinsics.fx;
   r.cloud_voxel_m = cp.voxel_m;
   r.cloud = process_cloud(merged, scanner_origin, r.path_reconstructed, cp);
+  r.cloud_voxel_m = r.cloud.voxel_m;
   r.edges.clear();
   if (!params_.registration.none)
     r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,

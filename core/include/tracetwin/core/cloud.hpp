@@ -34,6 +34,14 @@ struct CloudParams {
   /// footprint at the scan stand-off (stand-off / fx: about 1 mm at 0.55 m and 580 px,
   /// REFERENCE.md §2): one view's sampling is kept, overlapping views add no points.
   double voxel_m = -1.0;
+  /// `max_points`: the points the cropped cloud keeps at most after the voxel filter (0: no
+  /// bound). The cloud's cost is points × neighbours in every stage after it; a long or
+  /// turning path seen from many views (a corner: both legs' top and side faces) has more
+  /// surface within crop_radius than a straight edge's two faces. Beyond the bound the voxel
+  /// grows by √(points / max_points) (a surface's count goes with 1 / voxel² once the voxel is
+  /// coarser than the points' spacing), so the cloud covers the same surface, sampled coarser.
+  /// 12 000 points is a 250 mm edge's two faces within the crop radius at the default voxel.
+  int max_points = 12000;
   double mls_radius_m = 10e-3;       ///< `mls_radius_mm`: moving least squares radius
   int mls_order = 2;                 ///< `mls_order`: its polynomial order
   double curvature_radius_m = 5e-3;  ///< `curvature_radius_mm`: PCA neighbourhood
@@ -65,6 +73,7 @@ struct SurfaceCloud {
   std::vector<double> curvature;         ///< surface variation λ3 / (λ1 + λ2 + λ3)
   std::vector<std::uint8_t> edge;        ///< 1 for the top `edge_fraction` by curvature
   std::size_t input = 0, cropped = 0, after_radius = 0, after_statistical = 0;
+  double voxel_m = 0.0;  ///< the voxel edge used (CloudParams::voxel_m, grown by max_points)
   Points edge_points() const;
 };
 
