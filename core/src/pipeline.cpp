@@ -776,13 +776,21 @@ void Run::stage_added_views() {
   }
   if (flange.empty()) return;
   const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
-  std::vector<Scan> scans = acquire_scans(robot_, tracker_, camera_, flange, r.scanner, params_.scan);
-  return_to(robot_, home_q);
-  for (std::size_t k = 0; k < scans.size(); ++k) {
-    r.scans.push_back(std::move(scans[k]));
+  for (std::size_t k = 0; k < flange.size(); ++k) {
+    // An added view the scan cannot use (the tracker loses the scanner's body there, the frame
+    // is empty) is left out: the first scans stand as they were.
+    std::vector<Scan> one;
+    try {
+      one = acquire_scans(robot_, tracker_, camera_, {flange[k]}, r.scanner, params_.scan);
+    } catch (const StageError& e) {
+      r.warnings.push_back("added view " + std::to_string(k) + ": left out: " + e.what());
+      continue;
+    }
+    r.scans.push_back(std::move(one.front()));
     r.scan_views.push_back(views[k]);
     r.scan_targets.push_back(kept[k]);
   }
+  return_to(robot_, home_q);
 }
 
 // The path registered to the corner points (§6.4), or to the face when it runs over one; the
