@@ -3,12 +3,7 @@
 # edge) and draw 4 (a wedge's corner whose planned side views are beyond wrist B's limit,
 # so a stretch of its second leg is scanned only by a view added on it, plan_added_views).
 # Usage: family_subset.sh TRACETWIN SOURCE_DIR
-set -euo pipefail
-exe=$1
-src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/common.sh"
 "$exe" generate "$src/scenarios/families/table.yaml" --out "$tmp/f" --count 4 >"$tmp/g.txt" 2>&1 \
   || fail "generate: $(cat "$tmp/g.txt")"
 grep -q "table_p2.yaml: .*wedge_200x120.xml top_front_edge" "$tmp/g.txt" || fail "draw 2: $(cat "$tmp/g.txt")"

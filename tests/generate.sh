@@ -4,12 +4,7 @@
 # place on the platform, a resized box stays within its range on the platform, the same seed
 # writes the same files byte for byte, and bad requests are refused naming the option or file.
 # Usage: generate.sh TRACETWIN SOURCE_DIR
-set -euo pipefail
-exe=$1
-src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/common.sh"
 base=$src/scenarios/moved_workpiece.yaml
 "$exe" generate "$base" --out "$tmp/a" --count 6 --seed 7 --dx-mm -50,80 --dy-mm -120,-20 \
   --yaw-deg 10,170 >"$tmp/a.txt" 2>&1 || fail "generate: $(cat "$tmp/a.txt")"

@@ -4,12 +4,7 @@
 # REFERENCE.md §4's 0.5-1.5 mm RMS inside) scores strictly worse, its deviation grows, and the
 # same seed gives the same score, number for number; report.json carries the same object.
 # Usage: score.sh TRACETWIN SOURCE_DIR
-set -euo pipefail
-exe=$1
-src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/common.sh"
 scenario=$src/scenarios/default.yaml
 field() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(d$2)" "$1"; }
 levels=(0.3 0.8 1.5 3.0)

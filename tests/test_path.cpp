@@ -366,19 +366,32 @@ TEST(PipelineParams, EveryStageSectionIsReadAndValidated) {
   EXPECT_EQ(d2->issues()[2].field, "pipeline.reconstruct.radiuss_mm");
 }
 
+namespace {
+// A 250 mm straight edge (1001 points, x along it in T's frame) with the hand's triangular
+// sideways slip, 2.5 mm out over 5 mm and back over 5 mm, centred at `slip_at_m`, and from
+// `drift_from_m` on a drift across growing by `drift_m` every 40 mm.
+Points slipped_edge(const Eigen::Isometry3d& T, double slip_at_m, double drift_from_m = 1.0,
+                    double drift_m = 0.0) {
+  Points p;
+  for (int i = 0; i <= 1000; ++i) {
+    const double x = 0.25 * i / 1000.0;
+    const double u = std::abs(x - slip_at_m);
+    double y = u < 0.005 ? 2.5e-3 * (1.0 - u / 0.005) : 0.0;
+    if (x > drift_from_m) y += drift_m * (x - drift_from_m) / 0.04;
+    p.push_back(T * Eigen::Vector3d(x, y, 0));
+  }
+  return p;
+}
+
+}  // namespace
+
 // A slip of the hand (2.5 mm sideways and back over 10 mm) breaks a straight edge; the pieces
 // lie on one line, so they are merged back into one straight segment. A real 30° corner
 // stays broken (Segmentation.CornersBreakWithinTwoMillimetres).
 TEST(Segmentation, CollinearStraightSegmentsAreMerged) {
   std::mt19937_64 rng(11);
   const Eigen::Isometry3d T = random_pose(rng);
-  Points p;
-  for (int i = 0; i <= 1000; ++i) {
-    const double x = 0.25 * i / 1000.0;
-    // A triangular sideways slip: 2.5 mm out over 5 mm and back over 5 mm, at 150 mm.
-    const double u = std::abs(x - 0.155);
-    p.push_back(T * Eigen::Vector3d(x, u < 0.005 ? 2.5e-3 * (1.0 - u / 0.005) : 0.0, 0));
-  }
+  const Points p = slipped_edge(T, 0.155);
   const Points path = core::resample(add_hand_noise(p, 0.2e-3, 0.02e-3, rng), 1.5e-3);
   core::SegmentParams sp;
   core::ClassifyParams cp;
@@ -430,14 +443,8 @@ TEST(Reconstruction, ABreakBetweenNearlyParallelLinesDoesNotFoldThePath) {
 TEST(Segmentation, AShortPieceTheHandDriftedAcrossIsMergedBack) {
   std::mt19937_64 rng(12);
   const Eigen::Isometry3d T = random_pose(rng);
-  Points p;
-  for (int i = 0; i <= 1000; ++i) {
-    const double x = 0.25 * i / 1000.0;
-    const double u = std::abs(x - 0.205);  // the slip that breaks the edge, 45 mm from its end
-    double y = u < 0.005 ? 2.5e-3 * (1.0 - u / 0.005) : 0.0;
-    if (x > 0.21) y += 4e-3 * (x - 0.21) / 0.04;  // the drift over the last 40 mm
-    p.push_back(T * Eigen::Vector3d(x, y, 0));
-  }
+  // The slip that breaks the edge 45 mm from its end, and 4 mm of drift over the last 40 mm.
+  const Points p = slipped_edge(T, 0.205, 0.21, 4e-3);
   const Points path = core::resample(add_hand_noise(p, 0.2e-3, 0.02e-3, rng), 1.5e-3);
   core::SegmentParams sp;
   core::ClassifyParams cp;

@@ -4,12 +4,7 @@
 # the printed values, checked on a seed it did not see; run again, it reuses every row and
 # comes to the same best set.
 # Usage: tune.sh TRACETWIN SOURCE_DIR
-set -euo pipefail
-exe=$1
-src=$2
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/common.sh"
 scenario=$src/scenarios/two_segment_test_path.yaml
 cat >"$tmp/tune.yaml" <<SPEC
 name: tune_test

@@ -284,7 +284,7 @@ class Run {
   void stage_scan();
   void stage_merge();
   void stage_cloud();
-  void stage_added_views();
+  void stage_added_views(const std::vector<std::pair<double, double>>& unseen);
   std::vector<std::pair<double, double>> unseen_stretches() const;
   void stage_registration();
   void apply_registration(bool none);
@@ -357,9 +357,9 @@ PipelineResult Run::all() {
       stage("scan merge", true, [&] { stage_merge(); });
       stage("cloud", true, [&] { stage_cloud(); });
       // Stretches the first scans left with no corner point get views of their own.
-      if (!unseen_stretches().empty()) {
+      if (const auto unseen = unseen_stretches(); !unseen.empty()) {
         const std::size_t before = r.scans.size();
-        stage("added views", false, [&] { stage_added_views(); });
+        stage("added views", false, [&] { stage_added_views(unseen); });
         if (r.scans.size() > before) {
           stage("scan merge", true, [&] { stage_merge(); });
           stage("cloud", true, [&] { stage_cloud(); });
@@ -726,16 +726,12 @@ void Run::stage_cloud() {
 }
 
 // Stretches of the path-only path at least kUnconfirmedStretch long with no corner point within
-// the fusion radius (the face beyond the edge unseen there), while views may still be added. The
-// path and the scan share the tracker frame (the calibrations), to within far less than the
-// radius.
+// the fusion radius (the face beyond the edge unseen there), when views may be added. The path
+// and the scan share the tracker frame (the calibrations), to within far less than the radius.
 std::vector<std::pair<double, double>> Run::unseen_stretches() const {
   std::vector<std::pair<double, double>> out;
   if (params_.registration.none || r.edges.size() < 3 || params_.scan.max_added_views <= 0)
     return out;
-  int added = 0;
-  for (const ScanView& v : r.scan_views) added += v.added;
-  if (added > 0) return out;  // views are added once
   const EdgeCoverage c = edge_coverage(r.path_reconstructed, r.edges, params_.fusion.radius_m);
   for (const auto& g : c.gaps)
     if (g.second - g.first >= kUnconfirmedStretch) out.push_back(g);
@@ -745,9 +741,9 @@ std::vector<std::pair<double, double>> Run::unseen_stretches() const {
 // A side view of each unseen stretch (plan_added_views), taken where the arm reaches one that
 // sees the face beyond the edge; one it reaches only tilted back is left out (it would see
 // nothing new) and said.
-void Run::stage_added_views() {
+void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen) {
   std::vector<Isometry3d> targets = plan_added_views(
-      r.path_reconstructed, unseen_stretches(), r.cloud.points,
+      r.path_reconstructed, unseen, r.cloud.points,
       r.robot_calibration.T_tracker_base.translation(),
       r.robot_calibration.T_tracker_base.linear().col(2), params_.scan);
   const Isometry3d T_flange_scanner =

@@ -325,9 +325,23 @@ double joint_margin(const hal::Robot& robot, const Eigen::VectorXd& q) {
 /// The search's second pass: its best candidates, each from kRestartSeeds seeds.
 constexpr std::size_t kRestartCandidates = 12;
 constexpr int kRestartSeeds = 8;
-constexpr std::array<int, 8> kPrimes{2, 3, 5, 7, 11, 13, 17, 19};
 
 }  // namespace
+
+std::vector<Eigen::VectorXd> spread_joint_seeds(const Eigen::VectorXd& lower,
+                                                const Eigen::VectorXd& upper, int count) {
+  constexpr std::array<int, 8> kPrimes{2, 3, 5, 7, 11, 13, 17, 19};
+  std::vector<Eigen::VectorXd> out;
+  for (int r = 1; r <= count; ++r) {
+    Eigen::VectorXd q(lower.size());
+    for (Eigen::Index j = 0; j < lower.size(); ++j) {
+      const double u = std::fmod(0.5 + r * std::sqrt(static_cast<double>(kPrimes[j % 8])), 1.0);
+      q[j] = lower[j] + (0.1 + 0.8 * u) * (upper[j] - lower[j]);
+    }
+    out.push_back(q);
+  }
+  return out;
+}
 
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
                           const Isometry3d& T_base_tracker, const Isometry3d& T_flange_scanner,
@@ -340,20 +354,10 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
   auto tilt_of = [&](const Isometry3d& X) {
     return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
   };
-  // Restart seeds: joints spread evenly over each joint's range (a fixed low-discrepancy
-  // sequence, so the same search finds the same view every time).
   std::vector<std::optional<Eigen::VectorXd>> restart_seeds;
-  {
-    const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
-    for (int r = 1; r <= kRestartSeeds; ++r) {
-      Eigen::VectorXd q(lo.size());
-      for (Eigen::Index j = 0; j < lo.size(); ++j) {
-        const double u = std::fmod(0.5 + r * std::sqrt(static_cast<double>(kPrimes[j % 8])), 1.0);
-        q[j] = lo[j] + (0.1 + 0.8 * u) * (hi[j] - lo[j]);
-      }
-      restart_seeds.emplace_back(q);
-    }
-  }
+  for (const Eigen::VectorXd& q :
+       spread_joint_seeds(robot.lower_limits_rad(), robot.upper_limits_rad(), kRestartSeeds))
+    restart_seeds.emplace_back(q);
   for (std::size_t k = 0; k < targets.size(); ++k) {
     const Isometry3d planned = targets[k];
     const Vector3d p = planned * Vector3d(0, 0, params.standoff_m);  // the path point on the axis

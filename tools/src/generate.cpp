@@ -176,7 +176,7 @@ PartDraw draw_part(const FamilySpec& spec, const LoadedScenario& base, std::uint
 // One scenario of the family: `part` placed as drawn from `state`, and written; with
 // reach_margin_deg, none (and why) when the arm does not reach its task, the work blocks the
 // tool calibration's moves or (scan_reach) no scanner pose sees the face beyond its edge.
-std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
+std::pair<std::optional<GeneratedScenario>, PlacementProblem> write_draw(
     const FamilySpec& spec, const hal::DeviceRegistry& registry, const LoadedScenario& base,
     const YAML::Node& root, const Eigen::Isometry3d& work,
     const std::optional<Eigen::Isometry3d>& moved, const std::string& name, const fs::path& out,
@@ -228,16 +228,15 @@ std::pair<std::optional<GeneratedScenario>, std::string> write_draw(
     throw std::invalid_argument("generate: " + spec.base +
                                 ": an include: sets cell.work_pose over the placement drawn");
   if (spec.reach_margin_deg) {
-    if (std::string why = placement_problem(check, kReachSpacingM, *spec.reach_margin_deg * kDeg,
-                                             spec.scan_reach);
-        !why.empty())
+    if (PlacementProblem why = placement_problem(check, kReachSpacingM,
+                                                 *spec.reach_margin_deg * kDeg, spec.scan_reach))
       return {std::nullopt, why};
   }
   return {GeneratedScenario{file.string(), nm.str(), placed.translation().x(),
                             placed.translation().y(), hal::rotation_rpy(placed.linear()).z() / kDeg,
                             {100 * scale[0], 100 * scale[1], 100 * scale[2]},
-                            fs::path(workpiece).filename().string(), task, 0, {}},
-          ""};
+                            fs::path(workpiece).filename().string(), task, {}},
+          {}};
 }
 
 bool is_family_file(const std::string& path) {
@@ -339,11 +338,10 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
     // A placement the arm cannot work or scan at is drawn again (the same part, the same file
     // names).
     const PartDraw part = draw_part(spec, base, state);
-    std::vector<std::string> rejected;
+    std::vector<PlacementProblem> rejected;
     for (int attempt = 1;; ++attempt) {
       auto [g, why] = write_draw(spec, registry, base, root, work, moved, name, out, k, part, state);
       if (g) {
-        g->redrawn = attempt - 1;
         g->rejected = std::move(rejected);
         family.push_back(std::move(*g));
         break;
@@ -354,7 +352,7 @@ std::vector<GeneratedScenario> generate_family(const FamilySpec& spec,
                                     std::to_string(spec.max_draws) + " draws within the ranges "
                                     "lets the arm reach its task clear of the work" +
                                     std::string(spec.scan_reach ? " and see it" : "") + " (the last: " +
-                                    why + ")");
+                                    why.why + ")");
     }
   }
   return family;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "task_reach.hpp"
 #include "tracetwin/hal/registry.hpp"
 
 namespace tracetwin::tools {
@@ -70,8 +71,8 @@ struct GeneratedScenario {
   double x_mm = 0.0, y_mm = 0.0, yaw_deg = 0.0;  ///< the work pose drawn (absolute)
   std::array<double, 3> size_pct{100.0, 100.0, 100.0};  ///< the workpiece's scale per axis
   std::string workpiece, task;  ///< as the scenario names them
-  int redrawn = 0;              ///< draws thrown away as out of reach before this one
-  std::vector<std::string> rejected;  ///< why each of them was (placement_problem's words)
+  /// The placements thrown away before this one, and why (placement_problem).
+  std::vector<PlacementProblem> rejected;
 };
 
 /// Writes the family; every file is loaded back and validated like `tracetwin check`. Throws

@@ -475,17 +475,17 @@ int cmd_generate(const std::vector<std::string>& a) {
     std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
               << g.yaw_deg << " deg";
     if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
-    if (g.redrawn > 0) {
-      // Why the draws before it were thrown away, by kind (placement_problem's first words).
-      int task = 0, tool = 0, scan = 0;
-      for (const auto& why : g.rejected)
-        ++(why.rfind("task point", 0) == 0 ? task : why.rfind("the face beyond", 0) == 0 ? scan : tool);
-      std::cout << " (drawn again " << g.redrawn << "x:";
+    if (!g.rejected.empty()) {
+      using Kind = tracetwin::tools::PlacementProblem::Kind;
+      std::cout << " (drawn again " << g.rejected.size() << "x:";
       const char* sep = " ";
-      for (const auto& [n, what] : {std::pair{task, "task out of reach"},
-                                    {tool, "in the tool calibration's way"},
-                                    {scan, "the face beyond its edge unseen"}})
+      for (const auto& [kind, what] : {std::pair{Kind::task_reach, "task out of reach"},
+                                       {Kind::tool_calibration, "in the tool calibration's way"},
+                                       {Kind::scan_view, "the face beyond its edge unseen"}}) {
+        const auto n = std::count_if(g.rejected.begin(), g.rejected.end(),
+                                     [kind = kind](const auto& r) { return r.kind == kind; });
         if (n > 0) std::cout << sep << what << " " << n, sep = ", ";
+      }
       std::cout << ")";
     }
     if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})

@@ -6,10 +6,12 @@
 #include <optional>
 #include <sstream>
 
+#include "tracetwin/core/scanning.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/sim_robot.hpp"
 #include "twin_operator.hpp"
+#include "wiring.hpp"
 
 namespace tracetwin::tools {
 
@@ -87,6 +89,43 @@ std::optional<Eigen::Vector3d> beyond_side(const sim::World& world, const Eigen:
   return plus ? across : Eigen::Vector3d(-across);
 }
 
+// The scanner poses scan_view_miss tries at a point of the task, and the arm that must hold them.
+struct ViewSearch {
+  const sim::SimRobot& robot;
+  std::vector<std::optional<Eigen::VectorXd>> seeds;  ///< IK seeds, each tried over every view
+  Eigen::Isometry3d T_base_world, T_flange_camera;
+  Eigen::Vector3d robot_at;  ///< the robot base in the world (the image's "down" toward it)
+  double margin_rad = 0.0;
+
+  // Whether a view sees the working face (normal `normal`) at `p` and the face beyond the edge
+  // (toward `out`, `along` the path) within 70° of their normals: the camera on the axis
+  // tilted 25-65° from the normal toward `out`, swung up to ±70° about the normal, 0.50-0.70 m
+  // away, turned any of 8 ways about its axis (eq. 5.2's image orientation, core::scanner_target).
+  bool sees(const Eigen::Vector3d& p, const Eigen::Vector3d& normal, const Eigen::Vector3d& along,
+            const Eigen::Vector3d& out) const {
+    constexpr double kDeg = M_PI / 180.0;
+    const double min_sight = std::cos(70.0 * kDeg);
+    for (const auto& seed : seeds)
+      for (const double tilt : {25.0, 35.0, 45.0, 55.0, 65.0})
+        for (const double swing : {0.0, 30.0, -30.0, 50.0, -50.0, 70.0, -70.0}) {
+          const Eigen::Vector3d side = std::cos(swing * kDeg) * out + std::sin(swing * kDeg) * along;
+          const Eigen::Vector3d axis =
+              std::cos(tilt * kDeg) * normal + std::sin(tilt * kDeg) * side;  // path to camera
+          if (axis.dot(out) < min_sight) continue;
+          for (const double standoff : {0.55, 0.50, 0.60, 0.65, 0.70})
+            for (int spin = 0; spin < 8; ++spin) {
+              Eigen::Isometry3d T_world_camera = core::scanner_target(p, axis, robot_at, standoff);
+              T_world_camera.linear() *=
+                  Eigen::AngleAxisd(spin * 45.0 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+              const hal::IkResult ik = robot.inverse_kinematics(
+                  T_base_world * T_world_camera * T_flange_camera.inverse(), seed);
+              if (ik.ok && within_margin(robot, ik.position_rad, margin_rad)) return true;
+            }
+        }
+    return false;
+  }
+};
+
 // The first stretch of the task where no scanner pose the arm can hold sees the face beyond the
 // edge, or empty. Every `kEvery` of arc length (and at both ends) a view is looked for that sees
 // the working face and the face beyond it at most 70 deg from their normals (the Kinect's
@@ -99,27 +138,17 @@ std::optional<Eigen::Vector3d> beyond_side(const sim::World& world, const Eigen:
 // miss. The flange-to-camera offset is the twin's own: this is the scenario author's check.
 std::string scan_view_miss(const LoadedScenario& scenario, const std::shared_ptr<sim::World>& world,
                            const sim::SimRobot& robot, double margin_rad) {
-  constexpr double kEvery = 40e-3, kDeg = M_PI / 180.0;
-  const double min_sight = std::cos(70.0 * kDeg);
+  constexpr double kEvery = 40e-3;
   const sim::GroundTruth truth(world);
   const sim::TaskCurve curve = truth.curve(scenario.cell.task, 1e-3);
   const Eigen::Isometry3d T_world_tracker = world->T_world_tracker();
-  const Eigen::Isometry3d T_flange_camera = truth.flange().inverse() * truth.scanner();
   const Eigen::Isometry3d T_base_world = robot.T_world_base().inverse();
-  const Eigen::Vector3d robot_at = robot.T_world_base().translation();
-  // Restart seeds spread over each joint's range (the IK is local).
-  std::vector<std::optional<Eigen::VectorXd>> seeds{std::nullopt};
-  {
-    const Eigen::VectorXd lo = robot.lower_limits_rad(), hi = robot.upper_limits_rad();
-    constexpr std::array<int, 8> primes{2, 3, 5, 7, 11, 13, 17, 19};
-    for (int r = 1; r <= 8; ++r) {
-      Eigen::VectorXd q(lo.size());
-      for (Eigen::Index j = 0; j < lo.size(); ++j)
-        q[j] = lo[j] + (0.1 + 0.8 * std::fmod(0.5 + r * std::sqrt(double(primes[j % 8])), 1.0)) *
-                           (hi[j] - lo[j]);
-      seeds.emplace_back(q);
-    }
-  }
+  // The arm's present joints, then seeds spread over each joint's range (the IK is local).
+  ViewSearch search{robot, {std::nullopt}, T_base_world, truth.flange().inverse() * truth.scanner(),
+                    robot.T_world_base().translation(), margin_rad};
+  for (const Eigen::VectorXd& q :
+       core::spread_joint_seeds(robot.lower_limits_rad(), robot.upper_limits_rad(), 8))
+    search.seeds.emplace_back(q);
   const std::size_t n = curve.points.size();
   std::vector<std::size_t> at;
   {
@@ -137,33 +166,7 @@ std::string scan_view_miss(const LoadedScenario& scenario, const std::shared_ptr
     t = (t - t.dot(normal) * normal).normalized();
     const std::optional<Eigen::Vector3d> out = beyond_side(*world, p, normal, normal.cross(t));
     if (!out) continue;
-    bool seen = false;
-    for (std::size_t s = 0; s < seeds.size() && !seen; ++s)
-      for (const double tilt : {25.0, 35.0, 45.0, 55.0, 65.0})
-        for (const double swing : {0.0, 30.0, -30.0, 50.0, -50.0, 70.0, -70.0}) {
-          const Eigen::Vector3d side = std::cos(swing * kDeg) * *out + std::sin(swing * kDeg) * t;
-          const Eigen::Vector3d axis =
-              std::cos(tilt * kDeg) * normal + std::sin(tilt * kDeg) * side;  // path to camera
-          if (axis.dot(*out) < min_sight || seen) continue;
-          for (const double standoff : {0.55, 0.50, 0.60, 0.65, 0.70}) {
-            Eigen::Vector3d y = robot_at - p;  // the image's "down" toward the robot, then turned
-            y = (y - y.dot(axis) * axis).normalized();
-            for (int spin = 0; spin < 8 && !seen; ++spin) {
-              Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
-              T_world_camera.linear().col(1) = y;  // x right, y down, z along the view
-              T_world_camera.linear().col(2) = -axis;
-              T_world_camera.linear().col(0) = y.cross(-axis);
-              T_world_camera.linear() =
-                  T_world_camera.linear() * Eigen::AngleAxisd(spin * 45.0 * kDeg, Eigen::Vector3d::UnitZ());
-              T_world_camera.translation() = p + standoff * axis;
-              const hal::IkResult ik = robot.inverse_kinematics(
-                  T_base_world * T_world_camera * T_flange_camera.inverse(), seeds[s]);
-              seen = ik.ok && within_margin(robot, ik.position_rad, margin_rad);
-            }
-            if (seen) break;
-          }
-        }
-    if (!seen) {
+    if (!search.sees(p, normal, t, *out)) {
       std::ostringstream m;
       m << "the face beyond the edge at task point " << i << " (" << 1e3 * p.x() << ", "
         << 1e3 * p.y() << ", " << 1e3 * p.z()
@@ -175,24 +178,25 @@ std::string scan_view_miss(const LoadedScenario& scenario, const std::shared_ptr
 }
 }  // namespace
 
-std::string placement_problem(const LoadedScenario& scenario, double spacing_m, double margin_rad,
-                              bool scan_views) {
+PlacementProblem placement_problem(const LoadedScenario& scenario, double spacing_m,
+                                   double margin_rad, bool scan_views) {
+  using Kind = PlacementProblem::Kind;
   auto world = sim::make_world(scenario.cell, scenario.scenario.seed);
   sim::SimRobot robot(world, sim::SimRobotSettings{});
   if (std::string miss = task_miss(scenario, world, robot, spacing_m, margin_rad); !miss.empty())
-    return miss;
+    return {Kind::task_reach, miss};
   if (scan_views)
     if (std::string miss = scan_view_miss(scenario, world, robot, margin_rad); !miss.empty())
-      return miss;
+      return {Kind::scan_view, miss};
   robot.connect();
   robot.set_servo(true);
   try {
     for (int k = 0; k < scenario.setup.tool_poses; ++k)
       twin_operator::tool_tip_in_cone(robot, *world, k, scenario.setup.tool_poses);
   } catch (const std::exception& e) {
-    return std::string("the tool calibration: ") + e.what();
+    return {Kind::tool_calibration, std::string("the tool calibration: ") + e.what()};
   }
-  return "";
+  return {};
 }
 
 }  // namespace tracetwin::tools

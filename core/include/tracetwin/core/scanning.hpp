@@ -158,6 +158,12 @@ struct ScanView {
   bool added = false;  ///< added where the first scans left a stretch unseen (plan_added_views)
 };
 
+/// `count` joint positions spread evenly over each joint's range (10-90 % of it; a fixed
+/// low-discrepancy sequence, so a search from them finds the same pose every time): seeds for
+/// a local inverse kinematics that stalls far from its seed.
+std::vector<Eigen::VectorXd> spread_joint_seeds(const Eigen::VectorXd& lower,
+                                                const Eigen::VectorXd& upper, int count);
+
 /// Makes every scanner target reachable: a target the arm cannot reach (a wrist limit) is
 /// turned about its optical axis (0°, 180°, 90°, 270°: the image's orientation is free); with
 /// `view_search`, views near it that see the face beside the path as well or nearly so are
