@@ -711,6 +711,70 @@ TEST(Fusion, TheScannedEdgeConfirmsALineOrAnArc) {
   EXPECT_EQ(loose[0].kind, core::SegmentClass::Straight);
 }
 
+// The wave slab's flank, 60 mm of z = 15 mm cos(2 pi (x + 10 mm) / 160 mm) (its front top edge
+// from 10 mm past a crest down toward the trough): 0.52 mm RMS from its best line, a bow the
+// hand's path (1-1.5 mm RMS about a line) cannot show. Its corner points (0.2 mm noise) turn
+// the hand's "line" back into a curve; a straight edge whose corner points scatter 0.3 mm RMS
+// (the most the Kinect's noise leaves on the twin's straight edges) stays a line. The bound
+// before (0.75 mm) kept the flank a line.
+TEST(Fusion, TheScanTurnsAWaveFlankTakenForALineBackIntoACurve) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 0.2e-3), wide(0.0, 0.3e-3 / std::sqrt(2.0));
+  core::Points path, edges, straight_edges;
+  for (int i = 0; i <= 40; ++i) path.emplace_back(1.5e-3 * i, 0.0, 0.0);
+  for (int i = 0; i <= 240; ++i) {
+    const double x = 0.25e-3 * i;
+    const double z = 15e-3 * std::cos(2.0 * M_PI * (x + 0.01) / 0.16);
+    // the flank with its mean slope taken out: within the band of the hand's straight path
+    const double chord = 15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16) +
+                         (15e-3 * std::cos(2.0 * M_PI * 0.07 / 0.16) -
+                          15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16)) * x / 0.06;
+    edges.emplace_back(x + n(rng), n(rng), z - chord + n(rng));
+    straight_edges.emplace_back(x, wide(rng), wide(rng));
+  }
+  std::vector<core::Segment> segs(1);
+  segs[0].kind = core::SegmentClass::Straight;
+  segs[0].first = 0, segs[0].last = path.size() - 1;
+  const core::SurfaceReconstructParams fp;
+  const auto flank =
+      core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, fp.confirm_rms_m);
+  const auto straight = core::segments_the_scan_confirms(path, segs, straight_edges,
+                                                         fp.confirm_band_m, fp.confirm_rms_m);
+  const auto before = core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, 0.75e-3);
+  std::printf("flank: corner points %.2f mm RMS from their line; straight edge: %.2f mm\n",
+              flank[0].scan_rms_m * 1e3, straight[0].scan_rms_m * 1e3);
+  EXPECT_EQ(flank[0].kind, core::SegmentClass::Curved);
+  EXPECT_EQ(straight[0].kind, core::SegmentClass::Straight);
+  EXPECT_EQ(before[0].kind, core::SegmentClass::Straight);
+}
+
+// A straight edge that ends where a second edge crosses it (the part's end face: corner
+// points running 5 mm down from the end), and a hand that ran 3 mm past the end. Judged over
+// the points the ends keep (the overrun left out), the line stands; over the whole path the
+// crossing edge's points within the band make it look bent.
+TEST(Fusion, TheScanJudgesALineOverThePointsTheEndsKeep) {
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n(0.0, 0.2e-3);
+  core::Points path, edges;
+  for (int i = 0; i <= 68; ++i) path.emplace_back(1.5e-3 * i, 0.0, 0.0);  // to 102 mm
+  for (int i = 0; i <= 400; ++i) edges.emplace_back(0.25e-3 * i + n(rng), n(rng), n(rng));
+  for (int i = 1; i <= 40; ++i)
+    for (int k = 0; k < 3; ++k) edges.emplace_back(0.1 + n(rng), n(rng), -0.125e-3 * i + n(rng));
+  std::vector<core::Segment> segs(1);
+  segs[0].kind = core::SegmentClass::Straight;
+  segs[0].first = 0, segs[0].last = path.size() - 1;
+  const core::SurfaceReconstructParams fp;
+  const std::size_t keep_to = 67;  // the points up to 99 mm
+  const auto kept = core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m,
+                                                     fp.confirm_rms_m, 0, keep_to);
+  const auto whole =
+      core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, fp.confirm_rms_m);
+  std::printf("over the kept points: %.2f mm RMS; over the whole path: %.2f mm\n",
+              kept[0].scan_rms_m * 1e3, whole[0].scan_rms_m * 1e3);
+  EXPECT_EQ(kept[0].kind, core::SegmentClass::Straight);
+  EXPECT_EQ(whole[0].kind, core::SegmentClass::Curved);
+}
+
 // An edge whose corner points stop 0.5 mm short of the part's end face (x = 100 mm): a hand
 // 1.2 mm past the face is within the allowance of the corner points' reach, but the scanned
 // end face (points with normals along the edge, 0.2 mm noise) says where the part ends: the

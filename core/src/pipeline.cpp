@@ -881,26 +881,35 @@ void Run::apply_registration(bool none) {
   std::vector<Segment> segments = r.segments;
   PathEnds ends;  // where the scanned edge ends; the segments follow the new indices
   if (r.registration_accepted && !r.edges.empty()) {
+    // The ends where the hand's were, then cut where the scanned edge ends.
+    auto trimmed = [&](const Points& registered) {
+      PathEnds hand;
+      hand.path = registered;
+      if (params_.ends.hand_ends && !r.registration.T.isApprox(Isometry3d::Identity()))
+        hand = keep_hand_ends(registered, r.path_reconstructed);
+      PathEnds e = trim_path_ends(hand.path, r.edges, params_.ends,
+                                  EndFaces{&r.cloud.points, &r.cloud.normals});
+      e.first += hand.first;
+      e.trimmed_end += hand.trimmed_end;
+      return e;
+    };
+    ends = trimmed(r.registered);
     // A line or arc the scanned edge along it is not: that stretch is reconstructed as
-    // curved from the hand's path.
-    segments =
-        segments_the_scan_confirms(r.registered, r.segments, r.edges, params_.fusion.confirm_band_m,
-                                   params_.fusion.confirm_rms_m);
+    // curved from the hand's path. Judged over the points the ends keep: a path that runs on
+    // past the edge's end meets the crossing edge there.
+    const std::size_t keep_to = r.registered.size() - std::min(ends.trimmed_end, r.registered.size());
+    segments = segments_the_scan_confirms(r.registered, r.segments, r.edges,
+                                          params_.fusion.confirm_band_m,
+                                          params_.fusion.confirm_rms_m, ends.first, keep_to);
     for (std::size_t k = 0; k < segments.size(); ++k)
       r.segments_demoted += segments[k].kind != r.segments[k].kind;
+    r.segments_confirmed = segments;
     if (r.segments_demoted > 0) {
       r.registered.clear();
       for (const auto& p : reconstruct_path(r.resampled, segments, params_.reconstruct))
         r.registered.push_back(r.registration.T * p);
+      ends = trimmed(r.registered);
     }
-    PathEnds hand;
-    hand.path = r.registered;
-    if (params_.ends.hand_ends && !r.registration.T.isApprox(Isometry3d::Identity()))
-      hand = keep_hand_ends(r.registered, r.path_reconstructed);
-    ends = trim_path_ends(hand.path, r.edges, params_.ends,
-                          EndFaces{&r.cloud.points, &r.cloud.normals});
-    ends.first += hand.first;
-    ends.trimmed_end += hand.trimmed_end;
   } else {
     ends.path = r.registered;
   }

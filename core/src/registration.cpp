@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -443,7 +444,8 @@ std::pair<double, double> nearest_distances(const Points& a, const Points& b) {
 std::vector<Segment> segments_the_scan_confirms(const Points& path,
                                                 const std::vector<Segment>& segments,
                                                 const Points& edges, double band_m,
-                                                double max_rms_m) {
+                                                double max_rms_m, std::size_t from,
+                                                std::size_t to) {
   std::vector<Segment> out = segments;
   if (edges.empty()) return out;
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
@@ -461,13 +463,15 @@ std::vector<Segment> segments_the_scan_confirms(const Points& path,
     // the segment's chord (beyond it the part may turn).
     const bool break_before = j > 0 && out[j - 1].last == seg.first;
     const bool break_after = j + 1 < out.size() && out[j + 1].first == seg.last;
-    const Vector3d a = path[seg.first], chord = path[seg.last] - a;
+    const std::size_t lo = std::max(seg.first, from), hi = std::min(seg.last, to - 1);
+    if (to == 0 || lo >= hi) continue;
+    const Vector3d a = path[lo], chord = path[hi] - a;
     const double span = chord.norm();
     if (!(span > 0.0)) continue;
     const Vector3d dir = chord / span;
     std::vector<std::uint8_t> taken(edges.size(), 0);
     Points near;
-    for (std::size_t i = seg.first; i <= seg.last; ++i) {
+    for (std::size_t i = lo; i <= hi; ++i) {
       if ((break_before && (path[i] - path[seg.first]).norm() < 2.0 * band_m) ||
           (break_after && (path[i] - path[seg.last]).norm() < 2.0 * band_m))
         continue;
@@ -480,16 +484,37 @@ std::vector<Segment> segments_the_scan_confirms(const Points& path,
         near.push_back(e);
       }
     }
+    seg.scan_points = near.size();
     if (near.size() < 10) continue;
     double rms = 0.0;
+    std::function<Vector3d(const Vector3d&)> project;
     if (seg.kind == SegmentClass::Straight) {
-      rms = fit_line(near).rms_m;
+      const LineFit f = fit_line(near);
+      rms = f.rms_m;
+      project = [f](const Vector3d& x) { return f.project(x); };
     } else {
       try {
-        rms = fit_circle(near).rms_m;
+        const CircleFit f = fit_circle(near);
+        rms = f.rms_m;
+        project = [f](const Vector3d& x) { return f.project(x); };
       } catch (const std::exception&) {
         rms = std::numeric_limits<double>::infinity();  // the edge points are collinear
       }
+    }
+    seg.scan_rms_m = rms;
+    if (project) {
+      const double bin = 10e-3;
+      const std::size_t n = static_cast<std::size_t>(span / bin) + 1;
+      std::vector<Vector3d> sum(n, Vector3d::Zero());
+      std::vector<int> count(n, 0);
+      for (const auto& e : near) {
+        const std::size_t b = std::min(n - 1, static_cast<std::size_t>(dir.dot(e - a) / bin));
+        sum[b] += e - project(e);
+        ++count[b];
+      }
+      seg.scan_offset_m = 0.0;
+      for (std::size_t b = 0; b < n; ++b)
+        if (count[b] >= 5) seg.scan_offset_m = std::max(seg.scan_offset_m, sum[b].norm() / count[b]);
     }
     if (rms > max_rms_m) seg.kind = SegmentClass::Curved;
   }

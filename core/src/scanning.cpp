@@ -507,6 +507,8 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
     }
     cal.depth.apply(scan.frame.points);  // the camera's calibrated intrinsics and distortion
     scan.T_tracker_body = s.pose;
+    scan.body_marker_error_m = s.mean_marker_error_m;
+    scan.body_markers = s.markers_used;
     scan.T_tracker_scanner = s.pose * cal.T_body_scanner;  // eq. 5.5
     scan.points.reserve(scan.frame.points.size());
     for (const auto& p : scan.frame.points) scan.points.push_back(scan.T_tracker_scanner * p);

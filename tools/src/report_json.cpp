@@ -87,12 +87,47 @@ json scan_views(const core::PipelineResult& r, const Evaluation& ev) {
            {"joint_margin_deg", figure(v.joint_margin_rad * kDeg)},
            {"candidates", v.candidates},
            {"added", v.added}};
+    if (i < r.scans.size()) {
+      o["body_marker_error_mm"] = figure(r.scans[i].body_marker_error_m * 1e3);
+      o["body_markers"] = r.scans[i].body_markers;
+    }
     if (i < ev.scan_poses.size()) {
       const Evaluation::ScanPose& e = ev.scan_poses[i];
       o["pose_error"] = {{"position_mm", figure(e.position_mm)},
                          {"angle_deg", figure(e.angle_deg)},
                          {"at_standoff_mm", figure(e.at_standoff_mm)}};
     }
+    a.push_back(o);
+  }
+  return a;
+}
+
+// The demonstration's segments (thesis §6.3) along the resampled path, with the figures that
+// classified them and the class the scanned edge left them.
+json segments(const core::PipelineResult& r) {
+  json a = json::array();
+  std::vector<double> s(r.resampled.size(), 0.0);
+  for (std::size_t i = 1; i < s.size(); ++i)
+    s[i] = s[i - 1] + (r.resampled[i] - r.resampled[i - 1]).norm();
+  for (std::size_t k = 0; k < r.segments.size(); ++k) {
+    const core::Segment& g = r.segments[k];
+    const bool in = g.last < s.size();
+    json o{{"kind", core::to_string(g.kind)},
+           {"first", g.first},
+           {"last", g.last},
+           {"from_mm", null_or(in, figure(in ? s[g.first] * 1e3 : 0.0))},
+           {"to_mm", null_or(in, figure(in ? s[g.last] * 1e3 : 0.0))},
+           {"fve2", figure(g.fve2)},
+           {"line_rms_mm", figure(g.line_rms_m * 1e3)},
+           {"circle_rms_mm", null_or(std::isfinite(g.circle_rms_m), figure(g.circle_rms_m * 1e3))},
+           {"radius_mm", null_or(std::isfinite(g.circle_rms_m), figure(g.circle.radius_m * 1e3))}};
+    const bool checked = k < r.segments_confirmed.size();
+    const core::Segment* c = checked ? &r.segments_confirmed[k] : nullptr;
+    o["after_scan"] = checked ? json(core::to_string(c->kind)) : json(nullptr);
+    o["scan_points"] = checked ? json(c->scan_points) : json(nullptr);
+    o["scan_rms_mm"] = c && c->scan_rms_m >= 0.0 ? figure(c->scan_rms_m * 1e3) : json(nullptr);
+    o["scan_offset_mm"] =
+        c && c->scan_offset_m >= 0.0 ? figure(c->scan_offset_m * 1e3) : json(nullptr);
     a.push_back(o);
   }
   return a;
@@ -214,6 +249,7 @@ json report_json(const LoadedScenario& ls, const core::PipelineResult& r, const 
   o["fusion"] = r.fusion;
   o["warnings"] = r.warnings;
   o["scan_views"] = scan_views(r, ev);
+  o["segments"] = segments(r);
   json merge = json::array();
   for (std::size_t k = 1; k < r.scans.size(); ++k) {
     const core::Scan& s = r.scans[k];

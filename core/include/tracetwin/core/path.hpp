@@ -56,6 +56,12 @@ struct Segment {
   double circle_rms_m = 0.0;  ///< RMS residual of the circle fit (inf if none fits)
   LineFit line;
   CircleFit circle;
+  /// The scanned edge's word (segments_the_scan_confirms): how many edge points lie along the
+  /// segment, their RMS about their own line (circle), and the largest offset of their mean
+  /// from that fit over any stretch of `confirm_bin_mm` along it (-1 where not checked).
+  std::size_t scan_points = 0;
+  double scan_rms_m = -1.0;
+  double scan_offset_m = -1.0;
   std::size_t size() const { return last - first + 1; }
 };
 

@@ -204,6 +204,9 @@ struct PipelineResult {
   Points registered;                   ///< the path after registration (ends trimmed)
   std::size_t trimmed_start = 0, trimmed_end = 0;  ///< points trim_path_ends dropped
   std::size_t segments_demoted = 0;  ///< lines / arcs segments_the_scan_confirms made curved
+  /// `segments` as the scanned edge left them (a line or arc it does not confirm is curved);
+  /// empty when the path was not registered against the scan.
+  std::vector<Segment> segments_confirmed;
   Points reconstructed;                ///< the final path
   std::vector<Eigen::Vector3d> normals;
   std::vector<Eigen::Isometry3d> targets;  ///< TCP target frames, tracker frame

@@ -2,6 +2,7 @@
 // Alg. 6.5.1–6.5.2; paper §III). PCL stays in registration.cpp.
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -148,11 +149,12 @@ EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radiu
 /// and their line (circle) fit. A segment whose edge points (at
 /// least 10) lie farther than max_rms_m RMS from that fit is not the line or arc the hand's
 /// path was taken for (a wave's stretch within the hand's noise of a line): it comes back
-/// Curved. Others come back as they are.
-std::vector<Segment> segments_the_scan_confirms(const Points& path,
-                                                const std::vector<Segment>& segments,
-                                                const Points& edges, double band_m,
-                                                double max_rms_m);
+/// Curved. Others come back as they are. Only the path points in [from, to) count (the
+/// points the ends keep); each segment's figures are set (Segment::scan_*).
+std::vector<Segment> segments_the_scan_confirms(
+    const Points& path, const std::vector<Segment>& segments, const Points& edges, double band_m,
+    double max_rms_m, std::size_t from = 0,
+    std::size_t to = std::numeric_limits<std::size_t>::max());
 
 /// `pipeline.reconstruct` for the surface-assisted variant.
 struct SurfaceReconstructParams {
@@ -180,11 +182,15 @@ struct SurfaceReconstructParams {
   double segment_band_m = 3e-3;  ///< `segment_band_mm`: edge points this close to the segment
   /// `confirm_band_mm` / `confirm_rms_mm` (segments_the_scan_confirms): a straight or circular
   /// segment stays one when the edge points within the band of it fit its line (circle) within
-  /// the RMS. The band takes in a wave the hand's noise hid (a few mm); the RMS is three times
-  /// the corner points' about a straight edge (0.12-0.24 mm on the twin's box: the Kinect's
-  /// noise after averaging, REFERENCE.md section 2).
+  /// the RMS. The band takes in a wave the hand's noise hid (a few mm). The RMS lies above the
+  /// corner points' scatter about a straight edge, the Kinect's depth noise after averaging
+  /// and its static part (REFERENCE.md sections 2 and 8), 0.13-0.32 mm over the straight
+  /// segments of the scenario library at seeds 1-10 and of the generated table family, and
+  /// below what a line costs on a curve the hand's path cannot tell from one: the wave slab's
+  /// flank between crest and trough, within 1.4 mm RMS of a line in the hand's path, leaves
+  /// its corner points 0.58-0.68 mm RMS from their line.
   double confirm_band_m = 5e-3;
-  double confirm_rms_m = 0.75e-3;
+  double confirm_rms_m = 0.45e-3;
   /// `edge_3d`: near edge points the path point moves toward the edge curve in both directions
   /// across the path (eq. 6.13 corrects along C_P^y only; C_P^z, out of the path's plane, kept
   /// the hand's error: freeform_edge's registered path lay up to 1.7 mm off across the front

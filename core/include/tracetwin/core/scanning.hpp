@@ -183,6 +183,8 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Eigen::Isometry3d
 struct Scan {
   hal::DepthFrame frame;                                             ///< as captured (camera frame)
   Eigen::Isometry3d T_tracker_body = Eigen::Isometry3d::Identity();  ///< measured (T_T^TF)
+  double body_marker_error_m = 0.0;  ///< the tracker's mean marker error for the body there
+  int body_markers = 0;              ///< markers its pose was fitted from
   Eigen::Isometry3d T_tracker_scanner =
       Eigen::Isometry3d::Identity();  ///< T_tracker_body · T_body_scanner (eq. 5.5)
   Eigen::Isometry3d merge = Eigen::Isometry3d::Identity();  ///< later scans: ICP to the first
