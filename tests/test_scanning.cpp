@@ -437,3 +437,31 @@ TEST(ScanMerge, AViewThatIsOffIsPulledInAFaceThatCannotFixItIsLeftAlone) {
     EXPECT_EQ(scans[1].points, before);
   }
 }
+
+// Four views whose scanner body the tracker fitted with 0.10-0.12 mm mean marker error and one
+// at 0.26 mm (a marker half hidden there, its pose 1.9 mm off at the stand-off on the twin):
+// that one is left out, says why, and its points stay out of the merged cloud; at 1.2 times
+// the median a view stays; with two views there is no median to judge by, and 0 turns it off.
+TEST(ScanMerge, AViewWhoseBodyTheTrackerFitsPoorlyIsLeftOut) {
+  std::vector<core::Scan> scans(5);
+  const double error_mm[] = {0.10, 0.26, 0.11, 0.12, 0.102};
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    scans[k].body_marker_error_m = 1e-3 * error_mm[k];
+    scans[k].points = {Vector3d(0.01 * static_cast<double>(k), 0.0, 0.0)};
+  }
+  const std::vector<std::size_t> out = core::leave_out_poorly_tracked(scans, 1.5);
+  ASSERT_EQ(out, std::vector<std::size_t>{1});
+  EXPECT_NE(scans[1].left_out.find("2.36 times"), std::string::npos) << scans[1].left_out;
+  EXPECT_TRUE(scans[3].left_out.empty());
+  const core::Points merged = core::merge_scans(scans, core::ScanParams{});
+  EXPECT_EQ(merged.size(), 4u);
+  for (const auto& p : merged) EXPECT_GT(std::abs(p.x() - 0.01), 1e-9);
+  EXPECT_TRUE(core::poorly_tracked(scans, scans[1], 1.5));
+  EXPECT_FALSE(core::poorly_tracked(scans, scans[3], 1.5));
+  std::vector<core::Scan> two(scans.begin(), scans.begin() + 2);
+  two[1].left_out.clear();
+  EXPECT_TRUE(core::leave_out_poorly_tracked(two, 1.5).empty());
+  std::vector<core::Scan> off(scans.begin(), scans.end());
+  off[1].left_out.clear();
+  EXPECT_TRUE(core::leave_out_poorly_tracked(off, 0.0).empty());
+}

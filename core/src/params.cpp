@@ -227,6 +227,9 @@ void visit_scan(PipelineParams& p, V& v) {
             "depth frames averaged per pixel at each scan pose");
   v.integer("max_added_views", p.scan.max_added_views, 0, 32,
             "side views added on stretches of the path the first scans left with no corner point");
+  v.number("max_marker_error_ratio", p.scan.max_marker_error_ratio, 0.0, 100.0, "",
+           "a view whose scanner body's marker error is over this times the views' median is "
+           "left out (0: off)");
   v.boolean("merge_icp", p.scan.merge_icp, "later scans ICP-aligned to the first (thesis 5.3)");
   v.length("merge_max_pair_mm", p.scan.merge_max_pair_m, 0.1, 1000.0, "mm",
            "merge ICP: pairs farther apart are ignored");

@@ -285,6 +285,7 @@ class Run {
   void stage_merge();
   void stage_cloud();
   void stage_added_views(const std::vector<std::pair<double, double>>& unseen);
+  void leave_out_poorly_tracked_views();
   std::vector<std::pair<double, double>> unseen_stretches() const;
   void stage_registration();
   void apply_registration(bool none);
@@ -703,6 +704,14 @@ void Run::stage_scan() {
   r.scans = acquire_scans(robot_, tracker_, camera_, flange, r.scanner, params_.scan);
   // A searched view may have taken the wrist's other solution: home as before the scans.
   return_to(robot_, home_q);
+  leave_out_poorly_tracked_views();
+}
+
+// Views whose scanner pose the tracker measured poorly stay out of the cloud, said; a stretch
+// they alone saw gets an added view.
+void Run::leave_out_poorly_tracked_views() {
+  for (std::size_t k : leave_out_poorly_tracked(r.scans, params_.scan.max_marker_error_ratio))
+    r.warnings.push_back("scan " + std::to_string(k) + ": left out: " + r.scans[k].left_out);
 }
 
 // The views in one cloud (tracked poses; ICP when merge_icp).
@@ -742,51 +751,57 @@ std::vector<std::pair<double, double>> Run::unseen_stretches() const {
 // sees the face beyond the edge; one it reaches only tilted back is left out (it would see
 // nothing new) and said.
 void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen) {
-  std::vector<Isometry3d> targets = plan_added_views(
+  const std::vector<Isometry3d> targets = plan_added_views(
       r.path_reconstructed, unseen, r.cloud.points,
       r.robot_calibration.T_tracker_base.translation(),
       r.robot_calibration.T_tracker_base.linear().col(2), params_.scan);
   const Isometry3d T_flange_scanner =
       measure_flange_scanner(robot_, tracker_, r.robot_calibration.T_tracker_base, r.scanner);
-  std::vector<Isometry3d> flange, kept;
-  std::vector<ScanView> views;
-  for (std::size_t k = 0; k < targets.size(); ++k) {
-    std::vector<Isometry3d> one{targets[k]}, f;
-    std::vector<ScanView> v;
-    try {
-      reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan, f,
-                           &v);
-    } catch (const StageError&) {
-      v.clear();
-    }
-    if (v.empty() || v.front().side_view < 0.5) {
-      r.warnings.push_back("added view " + std::to_string(k) +
-                           ": no reachable view sees the face beyond the edge of an unseen "
-                           "stretch; left out");
-      continue;
-    }
-    v.front().added = true;
-    views.push_back(v.front());
-    kept.push_back(one.front());
-    flange.push_back(f.front());
-  }
-  if (flange.empty()) return;
   const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
-  for (std::size_t k = 0; k < flange.size(); ++k) {
-    // An added view the scan cannot use (the tracker loses the scanner's body there, the frame
-    // is empty) is left out: the first scans stand as they were.
-    std::vector<Scan> one;
-    try {
-      one = acquire_scans(robot_, tracker_, camera_, {flange[k]}, r.scanner, params_.scan);
-    } catch (const StageError& e) {
-      r.warnings.push_back("added view " + std::to_string(k) + ": left out: " + e.what());
+  // A view whose scanner body the tracker fits poorly (a marker half hidden there) is taken
+  // again turned a quarter about its optical axis: the same sight of the faces, the body's
+  // markers turned toward other cameras.
+  const double spins[] = {0.0, M_PI / 2.0, -M_PI / 2.0};
+  for (std::size_t k = 0; k < targets.size(); ++k) {
+    std::optional<Scan> taken;
+    ScanView view;
+    Isometry3d target;
+    std::string why = "no reachable view sees the face beyond the edge of an unseen stretch";
+    for (const double spin : spins) {
+      std::vector<Isometry3d> one{targets[k] * Eigen::AngleAxisd(spin, Vector3d::UnitZ())}, f;
+      std::vector<ScanView> v;
+      try {
+        reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan,
+                             f, &v);
+      } catch (const StageError&) {
+        v.clear();
+      }
+      if (v.empty() || v.front().side_view < 0.5) continue;
+      // A view the scan cannot use (the tracker loses the scanner's body there, the frame is
+      // empty) is left out: the first scans stand as they were.
+      std::vector<Scan> s;
+      try {
+        s = acquire_scans(robot_, tracker_, camera_, {f.front()}, r.scanner, params_.scan);
+      } catch (const StageError& e) {
+        why = e.what();
+        continue;
+      }
+      taken = std::move(s.front());
+      view = v.front();
+      target = one.front();
+      if (!poorly_tracked(r.scans, *taken, params_.scan.max_marker_error_ratio)) break;
+    }
+    if (!taken) {
+      r.warnings.push_back("added view " + std::to_string(k) + ": left out: " + why);
       continue;
     }
-    r.scans.push_back(std::move(one.front()));
-    r.scan_views.push_back(views[k]);
-    r.scan_targets.push_back(kept[k]);
+    view.added = true;
+    r.scans.push_back(std::move(*taken));
+    r.scan_views.push_back(view);
+    r.scan_targets.push_back(target);
   }
   return_to(robot_, home_q);
+  leave_out_poorly_tracked_views();
 }
 
 // The path registered to the corner points (§6.4), or to the face when it runs over one; the
@@ -962,7 +977,7 @@ void Run::stage_target_frames() {
   const Vector3d centre = pca(r.reconstructed).mean;
   Vector3d toward = Vector3d::Zero();
   for (const Scan& sc : r.scans)
-    toward += (sc.T_tracker_scanner.translation() - centre).normalized();
+    if (sc.left_out.empty()) toward += (sc.T_tracker_scanner.translation() - centre).normalized();
   r.normals = path_normals(r.reconstructed, r.cloud, params_.frames.normal_radius_m,
                            toward.normalized(), params_.frames.normal_slab_m);
   r.normals = smooth_normals(r.reconstructed, r.normals, params_.frames.smoothing_m);

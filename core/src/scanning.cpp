@@ -530,12 +530,59 @@ pcl::PointXYZ pt(const Vector3d& x) {
 }
 }  // namespace
 
+namespace {
+// The median of the scans' body marker errors (0 for none).
+double median_marker_error(const std::vector<Scan>& scans) {
+  std::vector<double> e;
+  for (const Scan& s : scans) e.push_back(s.body_marker_error_m);
+  if (e.empty()) return 0.0;
+  std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(e.size() / 2), e.end());
+  return e[e.size() / 2];
+}
+}  // namespace
+
+bool poorly_tracked(const std::vector<Scan>& scans, const Scan& scan, double ratio) {
+  if (!(ratio > 0.0) || scans.size() + 1 < 3) return false;
+  std::vector<Scan> all;
+  for (const Scan& s : scans) {
+    all.emplace_back();
+    all.back().body_marker_error_m = s.body_marker_error_m;
+  }
+  all.emplace_back();
+  all.back().body_marker_error_m = scan.body_marker_error_m;
+  const double median = median_marker_error(all);
+  return median > 0.0 && scan.body_marker_error_m > ratio * median;
+}
+
+std::vector<std::size_t> leave_out_poorly_tracked(std::vector<Scan>& scans, double ratio) {
+  std::vector<std::size_t> out;
+  if (!(ratio > 0.0) || scans.size() < 3) return out;
+  const double median = median_marker_error(scans);
+  if (!(median > 0.0)) return out;
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    Scan& s = scans[k];
+    if (!s.left_out.empty() || s.body_marker_error_m <= ratio * median) continue;
+    std::ostringstream m;
+    m.precision(3);
+    m << "the tracker fitted the scanner's body there with " << s.body_marker_error_m * 1e3
+      << " mm mean marker error, " << s.body_marker_error_m / median
+      << " times the views' median (scan.max_marker_error_ratio " << ratio
+      << "): a marker half hidden or merged, the pose not trusted";
+    s.left_out = m.str();
+    out.push_back(k);
+  }
+  return out;
+}
+
 Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
-  if (scans.empty()) throw StageError("scan", "no scans to merge");
-  Points all = scans[0].points;
+  std::size_t first = 0;
+  while (first < scans.size() && !scans[first].left_out.empty()) ++first;
+  if (first == scans.size()) throw StageError("scan", "no scans to merge");
+  Points all = scans[first].points;
   if (params.merge_icp && scans.size() > 1) {
-    const Points reference = every_nth(scans[0].points, 20000);
-    for (std::size_t k = 1; k < scans.size(); ++k) {
+    const Points reference = every_nth(scans[first].points, 20000);
+    for (std::size_t k = first + 1; k < scans.size(); ++k) {
+      if (!scans[k].left_out.empty()) continue;
       const Points moving = every_nth(scans[k].points, 3000);
       RegistrationParams rp;
       rp.max_pair_distance_m = params.merge_max_pair_m;
@@ -567,8 +614,9 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
       for (auto& p : scans[k].points) p = r.T * p;
     }
   }
-  for (std::size_t k = 1; k < scans.size(); ++k)
-    all.insert(all.end(), scans[k].points.begin(), scans[k].points.end());
+  for (std::size_t k = first + 1; k < scans.size(); ++k)
+    if (scans[k].left_out.empty())
+      all.insert(all.end(), scans[k].points.begin(), scans[k].points.end());
   return all;
 }
 

@@ -73,4 +73,28 @@ static void BM_Fusion20cm(benchmark::State& state) {
 }
 BENCHMARK(BM_Fusion20cm)->Unit(benchmark::kMillisecond)->Iterations(3)->UseRealTime();
 
+// Corner points along a straight edge whose two faces a tilted view saw (the top and the
+// front face of a box, 1 mm noise, 1 mm spacing, 30 cm of edge): the cloud chain once, then
+// each edge point's two face planes and their intersection, per iteration. `thesis_ratio` as
+// above.
+static void BM_CornerPoints30cm(benchmark::State& state) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  core::Points cloud, path;
+  for (double x = -0.15; x <= 0.15; x += 1e-3) {
+    for (double y = -0.06; y <= 0.0; y += 1e-3) cloud.emplace_back(x, y, n(rng));
+    for (double z = -0.08; z < 0.0; z += 1e-3) cloud.emplace_back(x, n(rng), z);
+  }
+  for (double x = -0.14; x <= 0.14; x += 1.5e-3) path.emplace_back(x, 0.0, 0.0);
+  const core::CloudParams cp;
+  const auto c = core::process_cloud(cloud, Eigen::Vector3d(0, 0.4, 0.4), path, cp);
+  std::size_t corners = 0;
+  for (auto _ : state) corners = core::corner_points(c, cp.corner_radius_m).size();
+  state.counters["cloud_points"] = static_cast<double>(c.points.size());
+  state.counters["corner_points"] = static_cast<double>(corners);
+  state.counters["thesis_ratio"] = benchmark::Counter(
+      30.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CornerPoints30cm)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 BENCHMARK_MAIN();

@@ -90,6 +90,7 @@ json scan_views(const core::PipelineResult& r, const Evaluation& ev) {
     if (i < r.scans.size()) {
       o["body_marker_error_mm"] = figure(r.scans[i].body_marker_error_m * 1e3);
       o["body_markers"] = r.scans[i].body_markers;
+      o["left_out"] = text_or_null(r.scans[i].left_out);
     }
     if (i < ev.scan_poses.size()) {
       const Evaluation::ScanPose& e = ev.scan_poses[i];

@@ -75,6 +75,14 @@ struct ScanParams {
   /// being 0.3 mm at 0.55 m. A larger move is a slide along a face that constrains it poorly
   /// (flat_bump's plate: 2.0 mm RMS, and 0.13 mm down).
   double merge_max_move_m = 1e-3;
+  /// `max_marker_error_ratio`: a view whose scanner body the tracker fitted with a mean marker
+  /// error over this many times the median of the run's views (three or more) is left out:
+  /// a marker half hidden or merged with another there moves its centroid, and the body's
+  /// pose turns with it, which the stand-off multiplies (0.19° is 1.9 mm at 0.55 m). Over the
+  /// 316 views of the scenario library at seeds 1-10 and the table family the ratio stays
+  /// within 1.21 but for one view at 2.57 (its pose 1.9 mm off at the stand-off, every other
+  /// view under 0.8 mm). 0: off.
+  double max_marker_error_ratio = 1.5;
   /// `frames_per_scan`: depth frames averaged per pixel at each scan pose (a pixel counts when
   /// valid in at least half of them). Averaging N frames divides the per-frame part of the
   /// Kinect's noise by √N (its static part stays, REFERENCE.md section 8): fifteen, half a
@@ -192,6 +200,8 @@ struct Scan {
   double merge_tracked_rms_m = 0.0;  ///< RMS to the first scan as tracked (before the ICP)
   double merge_move_m = 0.0;         ///< RMS displacement of the scan's points under the ICP
   bool merge_applied = false;        ///< the ICP paid for itself (merge_gain) and was applied
+  /// Why the view is not in the cloud (leave_out_poorly_tracked); empty when it is.
+  std::string left_out;
   Points points;                     ///< in the tracker frame, merge applied
 };
 
@@ -207,9 +217,15 @@ std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::D
                                 const std::vector<Eigen::Isometry3d>& flange_targets,
                                 const ScannerCalibration& calibration, const ScanParams& params);
 
+/// Marks each scan whose body_marker_error_m exceeds ratio × the median over all `scans`
+/// (three or more; ratio > 0) as left out, saying why; returns the indices newly marked.
+std::vector<std::size_t> leave_out_poorly_tracked(std::vector<Scan>& scans, double ratio);
+/// Whether `scan` would be left out among `scans` and it (the same test).
+bool poorly_tracked(const std::vector<Scan>& scans, const Scan& scan, double ratio);
+
 /// §5.3: scans after the first are aligned to it by ICP on their overlap (point to point,
 /// pairs within merge_max_pair_m; a scan with fewer than 100 overlapping points is left as
-/// measured), then all points are concatenated.
+/// measured), then all points are concatenated. Scans left out (Scan::left_out) take no part.
 Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
 
 /// The scanner calibration as YAML (`body`, `body_scanner`: {xyz_mm, quat_wxyz}) and back;
