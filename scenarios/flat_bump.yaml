@@ -48,8 +48,15 @@ calibration:
   test_offset_mm: 10
 
 expect:
+  # Where across the plate the line runs only the hand says: a face has no edge to register
+  # to. The best line through the hand's stroke (an Ornstein-Uhlenbeck error of 0.8 mm RMS with
+  # a 0.7 s correlation time at 40 mm/s, REFERENCE.md section 4, over the 205 mm line) lies up
+  # to 1.57 mm, on average 0.80 mm, off the true line in 95 % of strokes; the robot's corrected
+  # run adds its share. What the scan decides, the height off the face, keeps the bounds of
+  # the edge tasks.
   reconstructed_max_mm: 1.5
-  executed_corrected_max_mm: 1.0
-  executed_corrected_mean_mm: 0.6  # a face says nothing about where across it the line runs:
-                                  # that is the demonstration's (0.25-0.56 mm at seeds 1-5, 42)
+  executed_corrected_max_mm: 2.0
+  executed_corrected_mean_mm: 0.9
+  executed_corrected_normal_max_mm: 1.0
+  executed_corrected_normal_mean_mm: 0.4
   orientation_mean_deg: 2.0

@@ -4,18 +4,14 @@
 # with one row per (scenario, seed, parameter set); --shard 1/2 and 2/2 merged give exactly
 # the rows of the whole.
 # Usage: sweep.sh TRACETWIN SOURCE_DIR
-set -euo pipefail
-exe=$1
-src=$2
+. "$(dirname "$0")/common.sh"
 spec=$src/tests/data/sweep_small.yaml
-tmp=$(mktemp -d)
 sweep_pid=
 cleanup() {
   if [ -n "$sweep_pid" ]; then kill -9 "$sweep_pid" 2>/dev/null || true; fi
   rm -rf "$tmp"
 }
 trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
 rows() { sqlite3 "$1" "SELECT count(*) FROM runs" 2>/dev/null || echo 0; }
 wait_rows() {  # DB N: until the database holds N rows (at most 120 s)
   for _ in $(seq 1200); do

@@ -73,3 +73,23 @@ TEST(Evaluate, ErrorsArePlacedAlongTheReference) {
     EXPECT_NEAR(e.error_mm[i], 0.5, 1e-9);
   }
 }
+
+// Along a line on a face (normal +z), a path 0.3 mm above it and 0.9 mm beside it: its error is
+// 0.95 mm, of which 0.3 mm lies along the face's normal (the part the scan decides); one point
+// 0.5 mm into the face counts by its size.
+TEST(Evaluate, TheErrorAlongTheSurfaceNormalIsItsOwnFigure) {
+  core::Points reference, path;
+  std::vector<Eigen::Vector3d> normals;
+  for (int i = 0; i <= 100; ++i) {
+    reference.emplace_back(1e-3 * i, 0.0, 0.0);
+    normals.emplace_back(0.0, 0.0, 1.0);
+  }
+  for (int i = 10; i <= 90; i += 10) path.emplace_back(1e-3 * i, 0.9e-3, 0.3e-3);
+  path.emplace_back(0.095, 0.0, -0.5e-3);
+  const tools::ErrorStats e = tools::error_stats(path, reference, normals);
+  ASSERT_TRUE(e.normal_present);
+  EXPECT_NEAR(e.max_mm, std::hypot(0.9, 0.3), 1e-9);
+  EXPECT_NEAR(e.normal_max_mm, 0.5, 1e-9);
+  EXPECT_NEAR(e.normal_mean_mm, (9 * 0.3 + 0.5) / 10.0, 1e-9);
+  EXPECT_FALSE(tools::error_stats(path, reference).normal_present);
+}

@@ -28,11 +28,36 @@ ErrorStats error_stats(const core::Points& points, const core::Points& reference
   return e;
 }
 
+ErrorStats error_stats(const core::Points& points, const core::Points& reference,
+                       const std::vector<Eigen::Vector3d>& normals) {
+  ErrorStats e = error_stats(points, reference);
+  if (!e.present || normals.size() != reference.size() || reference.size() < 2) return e;
+  double sum = 0.0;
+  for (const auto& p : points) {
+    const core::PolylinePoint c = core::closest_on_polyline(p, reference);
+    // The normal of the closer end of the segment the closest point lies on.
+    std::size_t i = 0;
+    double best = 1e18;
+    for (std::size_t k = 0; k < reference.size(); ++k) {
+      const double d = (reference[k] - c.point).squaredNorm();
+      if (d < best) best = d, i = k;
+    }
+    const double h = std::abs((p - c.point).dot(normals[i])) * 1e3;
+    e.normal_max_mm = std::max(e.normal_max_mm, h);
+    sum += h;
+  }
+  e.normal_present = true;
+  e.normal_mean_mm = sum / static_cast<double>(points.size());
+  return e;
+}
+
 std::vector<std::string> expectation_keys() {
   std::vector<std::string> k;
   for (const char* m : {"demonstrated", "reconstructed", "executed_initial", "executed_corrected",
                         "self_consistency_initial", "self_consistency_corrected"})
     for (const char* s : {"max_mm", "mean_mm", "rms_mm"}) k.push_back(std::string(m) + "_" + s);
+  for (const char* m : {"reconstructed", "executed_corrected"})
+    for (const char* s : {"normal_max_mm", "normal_mean_mm"}) k.push_back(std::string(m) + "_" + s);
   for (const char* x : {"orientation_max_deg", "orientation_mean_deg", "compute_seconds",
                         "registration_rms_mm", "calibration_rms_mm"})
     k.emplace_back(x);
@@ -89,6 +114,9 @@ void put(std::map<std::string, double>& f, const std::string& name, const ErrorS
   f[name + "_max_mm"] = e.max_mm;
   f[name + "_mean_mm"] = e.mean_mm;
   f[name + "_rms_mm"] = e.rms_mm;
+  if (!e.normal_present) return;
+  f[name + "_normal_max_mm"] = e.normal_max_mm;
+  f[name + "_normal_mean_mm"] = e.normal_mean_mm;
 }
 core::Points valid_tips(const std::vector<core::TipSample>& s) {
   core::Points p;
@@ -139,7 +167,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p
     for (std::size_t i = 0; i < truth_now.points.size(); ++i)
       offset_truth.push_back(truth_now.points[i] + test_offset_m * truth_now.normals[i]);
     ev.demonstrated = error_stats(valid_tips(r.demonstrated), truth.points);
-    ev.reconstructed = error_stats(r.reconstructed, truth.points);
+    ev.reconstructed = error_stats(r.reconstructed, truth.points, truth.normals);
     ev.filtered = error_stats(r.filtered.positions, truth.points);
     ev.path_only = error_stats(r.path_reconstructed, truth.points);
     ev.registered = error_stats(r.registered, truth.points);
@@ -156,7 +184,7 @@ Evaluation evaluate(const core::PipelineResult& r, const sim::TaskCurve* truth_p
     if (auto it = rec.tcp().find("test run"); it != rec.tcp().end())
       ev.executed_initial = error_stats(it->second, offset_truth);
     if (auto it = rec.tcp().find("final run"); it != rec.tcp().end())
-      ev.executed_corrected = error_stats(it->second, truth_now.points);
+      ev.executed_corrected = error_stats(it->second, truth_now.points, truth_now.normals);
   }
   if (!r.test_run.measured.empty())
     ev.self_initial = error_stats(r.test_run.measured, positions(r.test_run.targets));

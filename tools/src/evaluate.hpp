@@ -24,12 +24,22 @@ struct ErrorStats {
   /// shows here where max/mean/rms only show a size. Only set by evaluate() for paths.
   bool offset_present = false;
   double offset_normal_mm = 0.0, offset_binormal_mm = 0.0;
+  /// Each point's error along the true surface normal at its closest curve point (off the
+  /// working face, or into it), as a size: max and mean, mm. Set for the reconstructed and the
+  /// corrected path: on a task over a face with no edge, where across the face the path runs
+  /// only the hand says; this is the part the scan decides.
+  bool normal_present = false;
+  double normal_max_mm = 0.0, normal_mean_mm = 0.0;
   std::size_t points = 0;
   /// Per point, for the report's plots: where along the reference (its arc length at the
   /// point's closest point there) and how far from it.
   std::vector<double> arc_mm, error_mm;
 };
 ErrorStats error_stats(const core::Points& points, const core::Points& reference);
+/// error_stats and the error along the curve's normals (ErrorStats::normal_*); normals[i] is
+/// the unit surface normal at reference[i].
+ErrorStats error_stats(const core::Points& points, const core::Points& reference,
+                       const std::vector<Eigen::Vector3d>& normals);
 
 /// `expect:`: upper bounds on report figures, keys like `reconstructed_max_mm`,
 /// `orientation_mean_deg`; unknown keys are errors. `compute_seconds` is a budget: reported

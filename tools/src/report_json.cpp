@@ -24,10 +24,15 @@ json series(const std::vector<double>& v) {
 
 json stats(const ErrorStats& e) {
   if (!e.present) return nullptr;
-  return {{"max_mm", figure(e.max_mm)},
-          {"mean_mm", figure(e.mean_mm)},
-          {"rms_mm", figure(e.rms_mm)},
-          {"points", e.points}};
+  json o{{"max_mm", figure(e.max_mm)},
+         {"mean_mm", figure(e.mean_mm)},
+         {"rms_mm", figure(e.rms_mm)},
+         {"points", e.points}};
+  if (e.normal_present) {
+    o["normal_max_mm"] = figure(e.normal_max_mm);
+    o["normal_mean_mm"] = figure(e.normal_mean_mm);
+  }
+  return o;
 }
 // An intermediate stage's figures with its mean signed offset from the truth (a bias).
 json stage_stats(const ErrorStats& e) {
