@@ -384,6 +384,46 @@ TEST(Fusion, AcrossAPlanarCurvesPlaneThePathMovesToTheEdgeToo) {
   EXPECT_LT(core::distances_to_polyline(with, truth).max_m, 0.4e-3);
 }
 
+// Along the wave slab's curved edge (edge points 0.1 mm noise), a path 0.4 mm off it with a
+// slip mid-way: 3 mm off over 30 mm, more than the hand's noise explains (fusion.hand_error_mm).
+// There the path keeps α (hand_error / 3 mm)^2 of its error, a few hundredths of a millimetre,
+// not the α share (0.75 mm) it keeps with hand_error 0; away from the slip α holds.
+TEST(Fusion, APathFarOffItsScannedEdgeKeepsLessOfItsError) {
+  std::mt19937_64 rng(6);
+  std::normal_distribution<double> n(0.0, 0.1e-3);
+  const Eigen::Isometry3d T = random_pose(rng);
+  const double A = 0.015, k = 2.0 * M_PI / 0.16;
+  auto wave = [&](double x, double off) { return T * Vector3d(x, off, A * std::sin(k * x)); };
+  core::Points path, edge;
+  std::vector<double> x_of;
+  for (double x = -0.1; x <= 0.1 + 1e-9; x += 1.5e-3) {
+    const bool slip = std::abs(x) < 0.015;
+    path.push_back(wave(x, slip ? 3e-3 : 0.4e-3));
+    x_of.push_back(x);
+  }
+  for (double x = -0.11; x <= 0.11; x += 0.3e-3)
+    edge.push_back(wave(x, 0.0) + T.linear() * Vector3d(n(rng), n(rng), n(rng)));
+  auto across = [&](const core::Points& p, bool in_slip) {
+    double w = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (in_slip ? std::abs(x_of[i]) < 0.005
+                  : std::abs(x_of[i]) > 0.04 && std::abs(x_of[i]) < 0.09)  // r past the slip
+        w = std::max(w, std::abs((T.inverse() * p[i]).y()));
+    return w;
+  };
+  core::SurfaceReconstructParams fp;
+  const core::Points weighed = core::reconstruct_with_surface(path, edge, {}, fp);
+  core::SurfaceReconstructParams fixed = fp;
+  fixed.hand_error_m = 0.0;
+  const core::Points same = core::reconstruct_with_surface(path, edge, {}, fixed);
+  std::printf("slip 3 mm: keeps %.2f mm (alpha fixed: %.2f); elsewhere 0.4 mm: %.2f (%.2f)\n",
+              across(weighed, true) * 1e3, across(same, true) * 1e3, across(weighed, false) * 1e3,
+              across(same, false) * 1e3);
+  EXPECT_LT(across(weighed, true), 0.2e-3);
+  EXPECT_GT(across(same, true), 0.6e-3);
+  EXPECT_NEAR(across(weighed, false), across(same, false), 0.05e-3);
+}
+
 // A gap in the corner points along an edge: the path points in it have edge points within 2r
 // but too few within r, and their nearest surface points are the two faces' rounded band along
 // the edge, not a face. They keep the path's own polynomial (projected onto the band as onto a

@@ -268,6 +268,9 @@ void visit_fusion(PipelineParams& p, V& v) {
   v.integer("degree", p.fusion.degree, 1, 6, "the local polynomials' degree");
   v.number("alpha", p.fusion.alpha, 0.0, 1.0, "",
            "the path's weight against the scan's (1: path only, 0: scan only; paper 5, Fig. 8)");
+  v.length("hand_error_mm", p.fusion.hand_error_m, 0.0, 100.0, "mm",
+           "alpha holds where the path is this close to its scanned target; farther, it falls "
+           "with the square of the ratio (0: alpha everywhere)");
   v.number("beta", p.fusion.beta, 0.0, 1.0, "", "the amount of reconstruction");
   v.integer("surface_k", p.fusion.surface_k, 3, 10000,
             "nearest surface points used where no edge is near");

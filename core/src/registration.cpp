@@ -578,6 +578,29 @@ EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radiu
   return c;
 }
 
+namespace {
+// α at each path point with a scanned target: the RMS of the distances across to their targets
+// (`across`, negative where a point has none) over the contiguous path points within r; beyond
+// hand_error the path is that much less sure, and α falls with the square of the ratio.
+std::vector<double> local_alphas(const Points& path, const std::vector<double>& across,
+                                 const SurfaceReconstructParams& p) {
+  std::vector<double> a(path.size(), p.alpha);
+  if (!(p.hand_error_m > 0.0)) return a;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (across[i] < 0.0) continue;
+    double ss = 0.0;
+    int n = 0;
+    for (std::size_t j = i + 1; j-- > 0 && (path[j] - path[i]).norm() <= p.radius_m;)
+      if (across[j] >= 0.0) ss += across[j] * across[j], ++n;
+    for (std::size_t j = i + 1; j < path.size() && (path[j] - path[i]).norm() <= p.radius_m; ++j)
+      if (across[j] >= 0.0) ss += across[j] * across[j], ++n;
+    const double rms = std::sqrt(ss / std::max(n, 1));
+    if (rms > p.hand_error_m) a[i] = p.alpha * (p.hand_error_m / rms) * (p.hand_error_m / rms);
+  }
+  return a;
+}
+}  // namespace
+
 Points reconstruct_with_surface(const Points& path, const Points& edge, const Points& surface,
                                 const SurfaceReconstructParams& p) {
   if (path.size() < 3) throw StageError("reconstruct", "the path has fewer than 3 points");
@@ -617,6 +640,13 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     double h;          // its height above the plane
   };
   std::vector<FacePoint> faces;
+  struct EdgePoint {
+    std::size_t i;
+    Vector3d full, across;  // the smoothed path point; its way across to the edge curve
+    double share;           // the surface's share at the fixed α, faded past the edge's extent
+  };
+  std::vector<EdgePoint> edge_points;
+  std::vector<double> across_m(path.size(), -1.0);
   for (std::size_t i = 0; i < path.size(); ++i) {
     std::size_t lo = i, hi = i;
     while (lo > 0 && (path[lo - 1] - path[i]).norm() <= p.radius_m) --lo;
@@ -692,9 +722,11 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
       };
       const Vector3d t =
           (sf.axes.col(0) + sf.axes.col(1) * slope(gy) + sf.axes.col(2) * slope(gz)).normalized();
-      const double share = surface_share(lo_s, hi_s, xs);
       const Vector3d d = c - full;
-      out[i] = path[i] + p.beta * (full + share * (d - d.dot(t) * t) - path[i]);
+      const Vector3d across = d - d.dot(t) * t;
+      // The share is set once every edge point's distance across is known (below).
+      edge_points.push_back({i, full, across, surface_share(lo_s, hi_s, xs)});
+      across_m[i] = across.norm();
       continue;
     }
     if (ns.size() >= need && p.alpha < 1.0) {
@@ -720,6 +752,11 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     }
     const Vector3d full = fp.frame.mean + fp.frame.axes.col(0) * h.x() + fp.frame.axes.col(1) * y;
     out[i] = path[i] + p.beta * (full - path[i]);
+  }
+  const std::vector<double> alpha = local_alphas(path, across_m, p);
+  for (const EdgePoint& e : edge_points) {
+    const double fade = p.alpha < 1.0 ? e.share / (1.0 - p.alpha) : 0.0;
+    out[e.i] = path[e.i] + p.beta * (e.full + (1.0 - alpha[e.i]) * fade * e.across - path[e.i]);
   }
   // A contact path's height above a face is the hand's and the tracker's noise: its spread,
   // measured robustly over the path's face points (kMadToSigma × the median |h|), bounds the
@@ -866,13 +903,16 @@ Points fuse_segments_with_edges(const Points& path, const std::vector<Segment>& 
     // path (the local result there, no edge point near, is fitted to surface points and was
     // tens of millimetres off). A line extrapolates well: box_edge's and cube_corner's corner
     // points stop short of their path's ends, and blending there cost cube_corner 0.08 mm.
+    std::vector<double> across(sp.size());
+    for (std::size_t k = 0; k < sp.size(); ++k) across[k] = (target[k] - sp[k]).norm();
+    const std::vector<double> alpha = local_alphas(sp, across, p);
     double s_k = 0.0;
     for (std::size_t k = 0; k < sp.size(); ++k) {
       if (k > 0) s_k += (sp[k] - sp[k - 1]).norm();
       const double beyond = line ? 0.0 : std::max({0.0, al.from - s_k, s_k - al.to});
       const double w = std::clamp(1.0 - beyond / std::max(p.radius_m, 1e-9), 0.0, 1.0);
       const std::size_t i = seg.first + k;
-      const Vector3d fused = p.alpha * sp[k] + (1.0 - p.alpha) * target[k];
+      const Vector3d fused = alpha[k] * sp[k] + (1.0 - alpha[k]) * target[k];
       const Vector3d fitted_i = path[i] + p.beta * (fused - path[i]);
       sum[i] += w * fitted_i + (1.0 - w) * path[i];
       ++owners[i];

@@ -166,6 +166,14 @@ struct SurfaceReconstructParams {
   /// weights give α ≈ 0.25²/(0.25² + 0.5²) = 0.2; 0.25 leaves the hand a little more weight
   /// for a scan whose error is partly static (it does not average away along the edge).
   double alpha = 0.25;
+  /// `hand_error_mm`: twice the hand's error across the edge that α is weighed for (0.5 mm
+  /// above): a path farther than this from its scanned target (RMS over the path points
+  /// within r) is off by more than the hand's noise explains, a slip or a part's end reached
+  /// late, and α falls with the square of the ratio, as inverse-variance weights do: a hand
+  /// 3 mm off keeps 2.8 % of its error, not 25 %. Within it α holds: the scan's own error (its
+  /// hand-eye calibration's, along the camera's axis) is not smaller than the hand's there.
+  /// 0: α the same everywhere.
+  double hand_error_m = 1.0e-3;
   double beta = 1.0;   ///< the amount of reconstruction (as in ReconstructParams)
   int surface_k = 30;  ///< k nearest surface points when no edge is near
   /// `face_noise_sigmas`: over a face, the α share of the path's height above it is kept up to
