@@ -246,16 +246,24 @@ std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
   std::vector<int> pool;
   for (int k : nb)
     if (!cloud.edge[static_cast<std::size_t>(k)]) pool.push_back(k);
+  // The set's normals by component, side by side: the support count below reads each of them
+  // 48 times, and runs over them in whole registers.
+  std::vector<double> nx, ny, nz;
   auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
+    nx.resize(set.size()), ny.resize(set.size()), nz.resize(set.size());
+    for (std::size_t k = 0; k < set.size(); ++k) {
+      const Vector3d& n = cloud.normals[static_cast<std::size_t>(set[k])];
+      nx[k] = n.x(), ny[k] = n.y(), nz[k] = n.z();
+    }
     std::size_t best = 0;
     int bs = -1;
     // Candidate centres: at most 48 of the set (evenly spread); support over all of it.
     const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
     for (std::size_t a = 0; a < set.size(); a += stride) {
+      const double ax = nx[a], ay = ny[a], az = nz[a];
       int sup = 0;
-      for (int k : set)
-        sup += cloud.normals[static_cast<std::size_t>(set[a])].dot(
-                   cloud.normals[static_cast<std::size_t>(k)]) > tight;
+      for (std::size_t k = 0; k < set.size(); ++k)
+        sup += ax * nx[k] + ay * ny[k] + az * nz[k] > tight;
       if (sup > bs) bs = sup, best = a;
     }
     members.clear();
