@@ -759,16 +759,28 @@ void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen
       measure_flange_scanner(robot_, tracker_, r.robot_calibration.T_tracker_base, r.scanner);
   const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
   // A view whose scanner body the tracker fits poorly (a marker half hidden there) is taken
-  // again turned a quarter about its optical axis: the same sight of the faces, the body's
-  // markers turned toward other cameras.
-  const double spins[] = {0.0, M_PI / 2.0, -M_PI / 2.0};
+  // again turned a quarter about its optical axis (the same sight of the faces, the body's
+  // markers turned toward other cameras), then swung 30° about the vertical through the point
+  // it looks at (the scanner elsewhere in the tracked volume; cos 30° = 87 % of its sight of
+  // the face beyond the edge).
+  const Vector3d up = r.robot_calibration.T_tracker_base.linear().col(2);
+  const std::pair<double, double> tries[] = {{0.0, 0.0},
+                                             {0.0, M_PI / 2.0},
+                                             {0.0, -M_PI / 2.0},
+                                             {M_PI / 6.0, 0.0},
+                                             {-M_PI / 6.0, 0.0}};
   for (std::size_t k = 0; k < targets.size(); ++k) {
     std::optional<Scan> taken;
     ScanView view;
     Isometry3d target;
     std::string why = "no reachable view sees the face beyond the edge of an unseen stretch";
-    for (const double spin : spins) {
-      std::vector<Isometry3d> one{targets[k] * Eigen::AngleAxisd(spin, Vector3d::UnitZ())}, f;
+    const Vector3d seen = targets[k] * Vector3d(0.0, 0.0, params_.scan.standoff_m);
+    for (const auto& [swing, spin] : tries) {
+      Isometry3d swung = Isometry3d::Identity();
+      swung.linear() = Eigen::AngleAxisd(swing, up).toRotationMatrix();
+      swung.translation() = seen - swung.linear() * seen;
+      std::vector<Isometry3d> one{swung * targets[k] * Eigen::AngleAxisd(spin, Vector3d::UnitZ())},
+          f;
       std::vector<ScanView> v;
       try {
         reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan,
