@@ -766,9 +766,10 @@ TEST(Fusion, TheScanTurnsAWaveFlankTakenForALineBackIntoACurve) {
     const double x = 0.25e-3 * i;
     const double z = 15e-3 * std::cos(2.0 * M_PI * (x + 0.01) / 0.16);
     // the flank with its mean slope taken out: within the band of the hand's straight path
-    const double chord = 15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16) +
-                         (15e-3 * std::cos(2.0 * M_PI * 0.07 / 0.16) -
-                          15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16)) * x / 0.06;
+    const double chord =
+        15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16) +
+        (15e-3 * std::cos(2.0 * M_PI * 0.07 / 0.16) - 15e-3 * std::cos(2.0 * M_PI * 0.01 / 0.16)) *
+            x / 0.06;
     edges.emplace_back(x + n(rng), n(rng), z - chord + n(rng));
     straight_edges.emplace_back(x, wide(rng), wide(rng));
   }
@@ -780,7 +781,8 @@ TEST(Fusion, TheScanTurnsAWaveFlankTakenForALineBackIntoACurve) {
       core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, fp.confirm_rms_m);
   const auto straight = core::segments_the_scan_confirms(path, segs, straight_edges,
                                                          fp.confirm_band_m, fp.confirm_rms_m);
-  const auto before = core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, 0.75e-3);
+  const auto before =
+      core::segments_the_scan_confirms(path, segs, edges, fp.confirm_band_m, 0.75e-3);
   std::printf("flank: corner points %.2f mm RMS from their line; straight edge: %.2f mm\n",
               flank[0].scan_rms_m * 1e3, straight[0].scan_rms_m * 1e3);
   EXPECT_EQ(flank[0].kind, core::SegmentClass::Curved);

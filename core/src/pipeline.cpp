@@ -751,10 +751,10 @@ std::vector<std::pair<double, double>> Run::unseen_stretches() const {
 // sees the face beyond the edge; one it reaches only tilted back is left out (it would see
 // nothing new) and said.
 void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen) {
-  const std::vector<Isometry3d> targets = plan_added_views(
-      r.path_reconstructed, unseen, r.cloud.points,
-      r.robot_calibration.T_tracker_base.translation(),
-      r.robot_calibration.T_tracker_base.linear().col(2), params_.scan);
+  const std::vector<Isometry3d> targets =
+      plan_added_views(r.path_reconstructed, unseen, r.cloud.points,
+                       r.robot_calibration.T_tracker_base.translation(),
+                       r.robot_calibration.T_tracker_base.linear().col(2), params_.scan);
   const Isometry3d T_flange_scanner =
       measure_flange_scanner(robot_, tracker_, r.robot_calibration.T_tracker_base, r.scanner);
   const Eigen::VectorXd home_q = robot_.joint_state().position_rad;
@@ -764,11 +764,8 @@ void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen
   // it looks at (the scanner elsewhere in the tracked volume; cos 30° = 87 % of its sight of
   // the face beyond the edge).
   const Vector3d up = r.robot_calibration.T_tracker_base.linear().col(2);
-  const std::pair<double, double> tries[] = {{0.0, 0.0},
-                                             {0.0, M_PI / 2.0},
-                                             {0.0, -M_PI / 2.0},
-                                             {M_PI / 6.0, 0.0},
-                                             {-M_PI / 6.0, 0.0}};
+  const std::pair<double, double> tries[] = {
+      {0.0, 0.0}, {0.0, M_PI / 2.0}, {0.0, -M_PI / 2.0}, {M_PI / 6.0, 0.0}, {-M_PI / 6.0, 0.0}};
   for (std::size_t k = 0; k < targets.size(); ++k) {
     std::optional<Scan> taken;
     ScanView view;
@@ -783,8 +780,8 @@ void Run::stage_added_views(const std::vector<std::pair<double, double>>& unseen
           f;
       std::vector<ScanView> v;
       try {
-        reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan,
-                             f, &v);
+        reachable_scan_poses(robot_, one, frames.T_base_tracker, T_flange_scanner, params_.scan, f,
+                             &v);
       } catch (const StageError&) {
         v.clear();
       }
@@ -924,10 +921,11 @@ void Run::apply_registration(bool none) {
     // A line or arc the scanned edge along it is not: that stretch is reconstructed as
     // curved from the hand's path. Judged over the points the ends keep: a path that runs on
     // past the edge's end meets the crossing edge there.
-    const std::size_t keep_to = r.registered.size() - std::min(ends.trimmed_end, r.registered.size());
-    segments = segments_the_scan_confirms(r.registered, r.segments, r.edges,
-                                          params_.fusion.confirm_band_m,
-                                          params_.fusion.confirm_rms_m, ends.first, keep_to);
+    const std::size_t keep_to =
+        r.registered.size() - std::min(ends.trimmed_end, r.registered.size());
+    segments =
+        segments_the_scan_confirms(r.registered, r.segments, r.edges, params_.fusion.confirm_band_m,
+                                   params_.fusion.confirm_rms_m, ends.first, keep_to);
     for (std::size_t k = 0; k < segments.size(); ++k)
       r.segments_demoted += segments[k].kind != r.segments[k].kind;
     r.segments_confirmed = segments;

@@ -3,9 +3,9 @@
 #include <sstream>
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 
@@ -514,7 +514,8 @@ std::vector<Segment> segments_the_scan_confirms(const Points& path,
       }
       seg.scan_offset_m = 0.0;
       for (std::size_t b = 0; b < n; ++b)
-        if (count[b] >= 5) seg.scan_offset_m = std::max(seg.scan_offset_m, sum[b].norm() / count[b]);
+        if (count[b] >= 5)
+          seg.scan_offset_m = std::max(seg.scan_offset_m, sum[b].norm() / count[b]);
     }
     if (rms > max_rms_m) seg.kind = SegmentClass::Curved;
   }
