@@ -457,8 +457,9 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
 }
 
 hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size_t pose) {
-  hal::DepthFrame out = camera.capture();
-  if (frames <= 1) return out;
+  if (frames <= 1) return camera.capture();
+  // The frames' depths only: the points are derived once, from the mean.
+  hal::DepthFrame out = camera.capture_depth();
   // Per-pixel mean over the frames; a pixel counts when valid in at least half of them.
   const std::size_t N = out.pixel_count();
   std::vector<double> sum(N, 0.0);
@@ -470,7 +471,7 @@ hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size
       if (f.valid[i]) sum[i] += f.depth_m[i], ++count[i];
   };
   add(out);
-  for (int f = 1; f < frames; ++f) add(camera.capture());
+  for (int f = 1; f < frames; ++f) add(camera.capture_depth());
   const int need = (frames + 1) / 2;
   for (std::size_t i = 0; i < N; ++i) {
     const bool ok = count[i] >= need;

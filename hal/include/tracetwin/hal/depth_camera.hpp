@@ -30,6 +30,11 @@ class DepthCamera {
   /// Blocks until one depth frame is captured and returns it; the point cloud is in the
   /// camera (scanner) frame. Throws EndOfStream when a replayed recording has no more frames.
   virtual DepthFrame capture() = 0;
+
+  /// The same as capture() for a caller that reads only `depth_m` and `valid` (one that
+  /// combines frames and derives the points once): a device may leave `points`,
+  /// `point_pixel` and `depth_mm` empty.
+  virtual DepthFrame capture_depth() { return capture(); }
 };
 
 }  // namespace tracetwin::hal

@@ -85,6 +85,8 @@ class SimKinect final : public hal::DepthCamera {
   hal::CameraIntrinsics intrinsics() const override { return settings_.intrinsics; }
   /// Waits one frame period on the simulated clock, then renders and applies the model.
   hal::DepthFrame capture() override;
+  /// capture() without the points: depth_m and valid only.
+  hal::DepthFrame capture_depth() override;
 
   /// The camera's true pose in the world (hal convention). Ground truth, for tests.
   Eigen::Isometry3d T_world_camera() const;
@@ -107,6 +109,7 @@ class SimKinect final : public hal::DepthCamera {
   // What truth_ was rendered from: every geom's position and orientation, then the camera's.
   std::vector<double> rendered_scene_;
   bool scene_unchanged(const Eigen::Isometry3d& T_wc) const;
+  hal::DepthFrame capture_frame(bool points);
   void remember_scene(const Eigen::Isometry3d& T_wc);
   // Per-frame work buffers, kept so that each frame does not fault in fresh pages.
   std::vector<float> cos_incidence_, corr_, white_, tmp_;
