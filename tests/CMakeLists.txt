@@ -183,6 +183,13 @@ set_tests_properties(cli_calibrate_robot PROPERTIES PASS_REGULAR_EXPRESSION
 tracetwin_test(test_cloud test_cloud.cpp)
 target_link_libraries(test_cloud PRIVATE tracetwin_core)
 
+# core's internal neighbour search against PCL's (its header is private to core/src).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PCL_KDTREE REQUIRED IMPORTED_TARGET pcl_common pcl_kdtree)
+tracetwin_test(test_point_index test_point_index.cpp)
+target_include_directories(test_point_index PRIVATE ${TRACETWIN_SOURCE_DIR}/core/src)
+target_link_libraries(test_point_index PRIVATE tracetwin_core PkgConfig::PCL_KDTREE)
+
 tracetwin_test(test_fusion test_fusion.cpp)
 target_link_libraries(test_fusion PRIVATE tracetwin_core)
 

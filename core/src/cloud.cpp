@@ -16,6 +16,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "pcl_points.hpp"
+#include "point_index.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -38,18 +39,22 @@ namespace {
 // sparse), and a point goes when r_i > μ + c·σ of all r.
 Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_sigma) {
   const std::size_t n = c->size();
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(c);
+  Points pts(n);
+  for (std::size_t i = 0; i < n; ++i) pts[i] = (*c)[i].getVector3fMap().cast<double>();
+  // k + 1 nearest: the first is the point itself.
+  const int kk = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(k) + 1, n));
+  std::vector<int> nb;
+  std::vector<float> nd;
+  detail::PointIndex(pts).knn(pts, kk, nb, nd);
   std::vector<std::vector<int>> nbs(n);
   std::vector<double> d(n, 0.0);
-  std::vector<float> d2;
-  // Each point on its own (both cores; the tree is only read, each result at its index).
-#pragma omp parallel for schedule(dynamic, 512) num_threads(2) firstprivate(d2)
   for (std::size_t i = 0; i < n; ++i) {
-    tree.nearestKSearch((*c)[i], k + 1, nbs[i], d2);  // the first is the point itself
+    const std::size_t row = i * static_cast<std::size_t>(kk);
+    nbs[i].assign(nb.begin() + static_cast<std::ptrdiff_t>(row),
+                  nb.begin() + static_cast<std::ptrdiff_t>(row + static_cast<std::size_t>(kk)));
     double s = 0.0;
-    for (std::size_t j = 1; j < d2.size(); ++j) s += std::sqrt(static_cast<double>(d2[j]));
-    d[i] = d2.size() > 1 ? s / static_cast<double>(d2.size() - 1) : 0.0;
+    for (int j = 1; j < kk; ++j) s += std::sqrt(static_cast<double>(nd[row + static_cast<std::size_t>(j)]));
+    d[i] = kk > 1 ? s / static_cast<double>(kk - 1) : 0.0;
   }
   std::vector<double> r(n, 1.0), theirs;
 #pragma omp parallel for schedule(dynamic, 512) num_threads(2) firstprivate(theirs)
@@ -83,28 +88,23 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   if (cloud.empty()) throw StageError("cloud", "the scan has no points");
   if (path.empty()) throw StageError("cloud", "no path to crop the scan around");
   // Crop: points within crop_radius of the path (a kd-tree over the path).
-  Cloud::Ptr path_pc = to_pcl(path);
-  pcl::KdTreeFLANN<pcl::PointXYZ> path_tree;
-  path_tree.setInputCloud(path_pc);
   Cloud::Ptr c(new Cloud);
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
   const double r2 = p.crop_radius_m * p.crop_radius_m;
   // A box around the path first: most of a 300k-point frame is far from it.
   Eigen::AlignedBox3d box;
   for (const auto& x : path) box.extend(x);
   box.min().array() -= p.crop_radius_m;
   box.max().array() += p.crop_radius_m;
-  // Each point's test on its own (both cores; the tree is only read), kept in scan order.
+  std::vector<std::size_t> in_box;
+  Points queries;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (box.contains(cloud[i])) in_box.push_back(i), queries.push_back(cloud[i]);
+  std::vector<int> nearest;
+  std::vector<float> d2;
+  detail::PointIndex(path).knn(queries, 1, nearest, d2);
   std::vector<char> near(cloud.size(), 0);
-#pragma omp parallel for schedule(dynamic, 4096) num_threads(2) firstprivate(idx, d2)
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Vector3d& x = cloud[i];
-    if (!box.contains(x)) continue;
-    const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
-                          static_cast<float>(x.z()));
-    near[i] = path_tree.nearestKSearch(q, 1, idx, d2) == 1 && d2[0] <= r2;
-  }
+  for (std::size_t q = 0; q < in_box.size(); ++q)
+    near[in_box[q]] = nearest[q] >= 0 && d2[q] <= r2;
   for (std::size_t i = 0; i < cloud.size(); ++i)
     if (near[i])
       c->push_back(pcl::PointXYZ(static_cast<float>(cloud[i].x()), static_cast<float>(cloud[i].y()),
@@ -192,17 +192,16 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   }
   if (out.points.size() < 10) throw StageError("cloud", "moving least squares left too few points");
   // Curvature (surface variation) by PCA of the neighbours; edges: the top fraction.
-  Cloud::Ptr s = to_pcl(out.points);
-  pcl::KdTreeFLANN<pcl::PointXYZ> st(false);  // unsorted neighbours: their sums do not need an order
-  st.setInputCloud(s);
+  // Unsorted neighbours: their sums do not need an order.
+  std::vector<std::vector<int>> nbs;
+  std::vector<std::vector<float>> nds;
+  detail::PointIndex(out.points).radius(out.points, p.curvature_radius_m, false, nbs, nds);
   out.curvature.assign(out.points.size(), 0.0);
-  // Each point's curvature on its own (both cores; the tree is only read, each result at its
-  // point's index).
-  std::vector<int> nb;
-  std::vector<float> nd;
-#pragma omp parallel for schedule(dynamic, 256) num_threads(2) firstprivate(nb, nd)
+  // Each point's curvature on its own (both cores, each result at its point's index).
+#pragma omp parallel for schedule(dynamic, 256) num_threads(2)
   for (std::size_t i = 0; i < out.points.size(); ++i) {
-    if (st.radiusSearch((*s)[i], p.curvature_radius_m, nb, nd) < 5) continue;
+    const std::vector<int>& nb = nbs[i];
+    if (nb.size() < 5) continue;
     Vector3d mean = Vector3d::Zero();
     for (int k : nb) mean += out.points[static_cast<std::size_t>(k)];
     mean /= static_cast<double>(nb.size());
@@ -229,19 +228,17 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
 }
 
 namespace {
-// One edge point's corner: the two faces in its neighbourhood and their intersection line's
-// point nearest to it; `keep_unfitted`: the point itself where no corner fits.
-std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
-                                        const pcl::KdTreeFLANN<pcl::PointXYZ>& st,
-                                        const Cloud& s, std::size_t i, double radius_m,
-                                        double exclude_m, double sagitta_m, bool keep_unfitted) {
+// One edge point's corner: the two faces in its neighbourhood (`nb`: the points within radius_m,
+// nearest first) and their intersection line's point nearest to it; `keep_unfitted`: the point
+// itself where no corner fits.
+std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud, const std::vector<int>& nb,
+                                        std::size_t i, double radius_m, double exclude_m,
+                                        double sagitta_m, bool keep_unfitted) {
   const double tight = std::cos(10.0 * M_PI / 180.0);  // normals of one face: within 10°
-  std::vector<int> nb;
-  std::vector<float> nd;
   const std::optional<Vector3d> unfitted =
       keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
   const Vector3d& e = cloud.points[i];
-  if (st.radiusSearch(s[i], radius_m, nb, nd) < 10) return unfitted;
+  if (nb.size() < 10) return unfitted;
   // The two largest clusters of normals among the non-edge neighbours.
   std::vector<int> pool;
   for (int k : nb)
@@ -358,18 +355,22 @@ std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud,
 
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m, double sagitta_m,
                      bool keep_unfitted) {
-  Cloud::Ptr s = to_pcl(cloud.points);
-  pcl::KdTreeFLANN<pcl::PointXYZ> st;
-  st.setInputCloud(s);
-  // Each edge point's corner is fitted from its own neighbourhood: both cores, each result at
-  // its point's index, then collected in order.
-  const auto n_points = static_cast<std::ptrdiff_t>(cloud.points.size());
-  std::vector<std::optional<Vector3d>> fitted(cloud.points.size());
+  // The edge points' neighbourhoods (nearest first), then each edge point's corner fitted from
+  // its own: both cores, each result at its edge point's place, collected in order.
+  std::vector<std::size_t> edge;
+  Points at;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i)
+    if (cloud.edge[i]) edge.push_back(i), at.push_back(cloud.points[i]);
+  std::vector<std::vector<int>> nbs;
+  std::vector<std::vector<float>> nds;
+  detail::PointIndex(cloud.points).radius(at, radius_m, true, nbs, nds);
+  const auto n_edge = static_cast<std::ptrdiff_t>(edge.size());
+  std::vector<std::optional<Vector3d>> fitted(edge.size());
 #pragma omp parallel for schedule(dynamic, 16) num_threads(2)
-  for (std::ptrdiff_t ii = 0; ii < n_points; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    if (!cloud.edge[i]) continue;
-    fitted[i] = corner_point_at(cloud, st, *s, i, radius_m, exclude_m, sagitta_m, keep_unfitted);
+  for (std::ptrdiff_t k = 0; k < n_edge; ++k) {
+    const auto e = static_cast<std::size_t>(k);
+    fitted[e] = corner_point_at(cloud, nbs[e], edge[e], radius_m, exclude_m, sagitta_m,
+                                keep_unfitted);
   }
   Points out;
   for (const auto& f : fitted)

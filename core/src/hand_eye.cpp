@@ -7,9 +7,7 @@
 #include <unordered_map>
 
 #include <Eigen/Dense>
-#include <pcl/kdtree/kdtree_flann.h>
-
-#include "pcl_points.hpp"
+#include "point_index.hpp"
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/core/scanning.hpp"
 
@@ -53,7 +51,7 @@ struct ViewData {
   std::vector<Vector3d> n;    // unit normals toward the camera
   std::vector<char> usable;   // smooth and not at grazing incidence: may be matched into
   std::vector<double> var;    // relative depth variance, ∝ z⁴ (σ ∝ z², REFERENCE.md section 2)
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  detail::PointIndex index;
   Isometry3d T;               // T_tracker_body
 };
 
@@ -96,20 +94,23 @@ Points thin(const Points& in, double voxel, double max_range, bool angular) {
 }
 
 void prepare(ViewData& v, const HandEyeParams& prm) {
-  v.tree.setInputCloud(detail::to_pcl(v.p));
+  v.index.build(v.p);
   const int k = std::min<int>(prm.neighbours, static_cast<int>(v.p.size()));
-  std::vector<int> idx(static_cast<std::size_t>(k));
-  std::vector<float> d2(static_cast<std::size_t>(k));
+  std::vector<int> nb;
+  std::vector<float> nd;
+  v.index.knn(v.p, k, nb, nd);
   v.n.assign(v.p.size(), Vector3d::UnitZ());
   v.usable.assign(v.p.size(), 0);
   v.var.assign(v.p.size(), 1.0);
   std::vector<double> curvature(v.p.size(), 1.0);
-  // Each point's normal on its own (both cores; the tree is only read).
-#pragma omp parallel for schedule(dynamic, 64) num_threads(2) firstprivate(idx, d2)
+  // Each point's normal on its own (both cores).
+#pragma omp parallel for schedule(dynamic, 64) num_threads(2)
   for (std::size_t i = 0; i < v.p.size(); ++i) {
     const double z = v.p[i].z() / 0.55;
     v.var[i] = z * z * z * z;
-    if (v.tree.nearestKSearch(detail::to_pcl_point(v.p[i]), k, idx, d2) < 5) continue;
+    const auto first = nb.begin() + static_cast<std::ptrdiff_t>(i * static_cast<std::size_t>(k));
+    const std::vector<int> idx(first, std::find(first, first + k, -1));
+    if (idx.size() < 5) continue;
     Vector3d mean = Vector3d::Zero();
     for (const int j : idx) mean += v.p[static_cast<std::size_t>(j)];
     mean /= static_cast<double>(idx.size());
@@ -190,17 +191,24 @@ std::vector<Match> match(const std::vector<ViewData>& v, const std::vector<char>
 #pragma omp parallel for schedule(dynamic, 1) num_threads(2)
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const auto [i, j] = pairs[k];
-    std::vector<int> idx(1);
-    std::vector<float> d2(1);
     const std::size_t step = std::max<std::size_t>(1, v[i].p.size() / prm.samples_per_pair);
     const Isometry3d M = Xi * v[j].T.inverse() * v[i].T * model.X;
+    // The sampled points of view i, into view j's frame and back to where the device would have
+    // put them there, searched in view j at once.
+    std::vector<std::size_t> from;
+    Points queries;
     for (std::size_t a = (i * 7 + j) % step; a < v[i].p.size(); a += step) {
       if (!v[i].usable[a]) continue;
-      // into view j's frame, then back to where the device would have put it there
-      const Vector3d q = model.c.unapply(M * model.c.apply(v[i].p[a]));
-      if (v[j].tree.nearestKSearch(detail::to_pcl_point(q), 1, idx, d2) != 1) continue;
-      if (d2[0] > reach * reach) continue;
-      const auto b = static_cast<std::size_t>(idx[0]);
+      from.push_back(a);
+      queries.push_back(model.c.unapply(M * model.c.apply(v[i].p[a])));
+    }
+    std::vector<int> nearest;
+    std::vector<float> sqr_dist;
+    v[j].index.knn(queries, 1, nearest, sqr_dist, 1);
+    for (std::size_t q = 0; q < from.size(); ++q) {
+      const std::size_t a = from[q];
+      if (nearest[q] < 0 || sqr_dist[q] > reach * reach) continue;
+      const auto b = static_cast<std::size_t>(nearest[q]);
       if (!v[j].usable[b]) continue;
       if ((M.linear() * v[i].n[a]).dot(v[j].n[b]) < kMatchNormalCos) continue;
       per_pair[k].push_back(
