@@ -128,25 +128,18 @@ class FastNormal {
   int bits_ = 0;
 };
 
-// The stream of row v of a frame drawn from `seed`: rows draw in parallel, and the frame is the
-// same whatever the number of threads.
-FastNormal row_stream(std::uint64_t seed, int v) {
-  return FastNormal(seed ^ (0xD1B54A32D192ED03ull * static_cast<std::uint64_t>(v + 1)));
-}
-
-// Unit-variance noise correlated over a ku × kv window: white noise (row streams from `seed`)
-// box-filtered (separable running sums), scaled by √(ku·kv).
-void correlated_field(int W, int H, int ku, int kv, std::uint64_t seed, std::vector<float>& white,
+// Unit-variance noise correlated over a ku × kv window: white noise box-filtered (separable
+// running sums), scaled by √(ku·kv).
+void correlated_field(int W, int H, int ku, int kv, FastNormal& n, std::vector<float>& white,
                       std::vector<float>& tmp, std::vector<float>& out) {
   white.resize(static_cast<std::size_t>(W) * H);
   tmp.resize(white.size());
   out.resize(white.size());
+  for (auto& x : white) x = static_cast<float>(n());
   const int rh = ku / 2;
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < H; ++v) {  // horizontal, edges clamped
-    float* row = &white[static_cast<std::size_t>(v) * W];
-    FastNormal n = row_stream(seed, v);
-    for (int u = 0; u < W; ++u) row[u] = n();
+    const float* row = &white[static_cast<std::size_t>(v) * W];
     float* dst = &tmp[static_cast<std::size_t>(v) * W];
     double acc = 0.0;
     for (int i = -rh; i <= rh; ++i) acc += row[std::clamp(i, 0, W - 1)];
@@ -386,7 +379,7 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
     remember_scene(T_wc);
   }
   const std::vector<float>& z = truth_.depth_m;
-  const std::uint64_t frame_seed = rng_();
+  FastNormal normal(rng_());
 
   // cos θ of the incidence on the true surface at every pixel (kNoSurface where the normal is
   // unknown); θ itself is taken only where the model needs it.
@@ -417,8 +410,7 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
   const bool use_corr = settings_.axial_noise && rho > 0.0;
   if (use_corr) {
     if (!settings_.static_pattern) {  // fresh each frame, from the frame's stream
-      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px,
-                       frame_seed ^ 0x5851F42D4C957F2Dull,
+      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, normal,
                        white_, tmp_, corr_);
     } else if (!corr_valid_ ||
                (T_wc.translation() - corr_pose_.translation()).norm() > 0.1e-3 ||
@@ -427,7 +419,8 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
       // A static pattern is drawn again only when the camera has moved (by more than a tenth of
       // a pixel's footprint at the stand-off, or a turn of that size), from a stream of its
       // own, so that the frames between draws do not shift it.
-      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, rng_(),
+      FastNormal field(rng_());
+      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, field,
                        white_, tmp_, corr_);
       corr_pose_ = T_wc;
       corr_valid_ = true;
@@ -436,15 +429,12 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
   const std::vector<float>& corr = corr_;
   const double a_white = std::sqrt(1.0 - rho), a_corr = std::sqrt(rho);
 
-  // The random part: each pixel the camera can measure gets its depth taken a little off the
-  // pixel (lateral) and its axial error; NaN where it measures nothing. Each row draws from a
-  // stream of its own, seeded from the frame's seed and the row, so that the rows run in
-  // parallel and the frame is the same whatever the number of threads.
+  // The random part, in pixel order from the frame's one stream: each pixel the camera can
+  // measure gets its depth taken a little off the pixel (lateral) and its axial error; NaN
+  // where it measures nothing.
   std::vector<double>& noisy = noisy_;
   noisy.assign(N, std::numeric_limits<double>::quiet_NaN());
-#pragma omp parallel for schedule(static)
   for (int v = 0; v < H; ++v) {
-    FastNormal normal = row_stream(frame_seed, v);
     for (int u = 0; u < W; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * W + u;
       double zi = z[i];
