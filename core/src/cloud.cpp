@@ -34,6 +34,39 @@ Points SurfaceCloud::edge_points() const {
 }
 
 namespace {
+// MLS's search, answered from one batch search: moving least squares asks for the
+// neighbourhood of each of its input points in turn (by index, at its search radius); these are
+// found for all of them at once (point_index.hpp) and handed out. Any other search goes to the
+// kd-tree it derives from.
+class BatchedRadiusSearch : public pcl::search::KdTree<pcl::PointXYZ> {
+ public:
+  BatchedRadiusSearch(const Cloud& input, double radius)
+      : pcl::search::KdTree<pcl::PointXYZ>(false), radius_(radius) {
+    Points pts(input.size());
+    for (std::size_t i = 0; i < input.size(); ++i)
+      pts[i] = input[i].getVector3fMap().cast<double>();
+    detail::PointIndex(pts).radius(pts, radius, false, near_, near_d2_);
+  }
+  using pcl::search::KdTree<pcl::PointXYZ>::radiusSearch;
+  int radiusSearch(pcl::index_t index, double radius, pcl::Indices& k_indices,
+                   std::vector<float>& k_sqr_distances, unsigned int max_nn) const override {
+    const auto i = static_cast<std::size_t>(index);
+    const bool cached = radius == radius_ && max_nn == 0 && input_ &&
+                        input_->size() == near_.size() && (!indices_ || indices_->empty());
+    if (!cached || i >= near_.size())
+      return pcl::search::KdTree<pcl::PointXYZ>::radiusSearch(index, radius, k_indices,
+                                                              k_sqr_distances, max_nn);
+    k_indices.assign(near_[i].begin(), near_[i].end());
+    k_sqr_distances = near_d2_[i];
+    return static_cast<int>(k_indices.size());
+  }
+
+ private:
+  double radius_;
+  std::vector<std::vector<int>> near_;  // each input point's neighbours within radius_
+  std::vector<std::vector<float>> near_d2_;
+};
+
 // Statistical outlier removal against the neighbourhood: d_i is a point's mean distance to its
 // k nearest neighbours, r_i = d_i / median of their d_j (1 where the sampling is even, however
 // sparse), and a point goes when r_i > μ + c·σ of all r.
@@ -165,7 +198,7 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   // Moving least squares with normals.
   pcl::PointCloud<pcl::PointNormal> mls_out;
   pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>(false));
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new BatchedRadiusSearch(*c3, p.mls_radius_m));
   mls.setInputCloud(c3);
   mls.setSearchMethod(tree);
   mls.setComputeNormals(true);
