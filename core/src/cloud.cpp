@@ -86,7 +86,8 @@ Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_si
     nbs[i].assign(nb.begin() + static_cast<std::ptrdiff_t>(row),
                   nb.begin() + static_cast<std::ptrdiff_t>(row + static_cast<std::size_t>(kk)));
     double s = 0.0;
-    for (int j = 1; j < kk; ++j) s += std::sqrt(static_cast<double>(nd[row + static_cast<std::size_t>(j)]));
+    for (int j = 1; j < kk; ++j)
+      s += std::sqrt(static_cast<double>(nd[row + static_cast<std::size_t>(j)]));
     d[i] = kk > 1 ? s / static_cast<double>(kk - 1) : 0.0;
   }
   std::vector<double> r(n, 1.0), theirs;
@@ -136,8 +137,7 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   std::vector<float> d2;
   detail::PointIndex(path).knn(queries, 1, nearest, d2);
   std::vector<char> near(cloud.size(), 0);
-  for (std::size_t q = 0; q < in_box.size(); ++q)
-    near[in_box[q]] = nearest[q] >= 0 && d2[q] <= r2;
+  for (std::size_t q = 0; q < in_box.size(); ++q) near[in_box[q]] = nearest[q] >= 0 && d2[q] <= r2;
   for (std::size_t i = 0; i < cloud.size(); ++i)
     if (near[i])
       c->push_back(pcl::PointXYZ(static_cast<float>(cloud[i].x()), static_cast<float>(cloud[i].y()),
@@ -402,8 +402,8 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
 #pragma omp parallel for schedule(dynamic, 16) num_threads(2)
   for (std::ptrdiff_t k = 0; k < n_edge; ++k) {
     const auto e = static_cast<std::size_t>(k);
-    fitted[e] = corner_point_at(cloud, nbs[e], edge[e], radius_m, exclude_m, sagitta_m,
-                                keep_unfitted);
+    fitted[e] =
+        corner_point_at(cloud, nbs[e], edge[e], radius_m, exclude_m, sagitta_m, keep_unfitted);
   }
   Points out;
   for (const auto& f : fitted)
