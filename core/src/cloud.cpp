@@ -5,7 +5,6 @@
 #include <optional>
 #include <sstream>
 
-#include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -66,6 +65,24 @@ class BatchedRadiusSearch : public pcl::search::KdTree<pcl::PointXYZ> {
   std::vector<std::vector<int>> near_;  // each input point's neighbours within radius_
   std::vector<std::vector<float>> near_d2_;
 };
+
+// Radius outlier removal as pcl::RadiusOutlierRemoval does it on a dense cloud: a point stays
+// when its min_neighbours + 1 nearest (itself among them) lie within `radius`.
+Cloud radius_outliers_removed(const Cloud& c, double radius, int min_neighbours) {
+  Points pts(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c[i].getVector3fMap().cast<double>();
+  const int k = min_neighbours + 1;
+  std::vector<int> nb;
+  std::vector<float> nd;
+  detail::PointIndex(pts).knn(pts, k, nb, nd);
+  const double r2 = radius * radius;
+  Cloud out;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const std::size_t last = i * static_cast<std::size_t>(k) + static_cast<std::size_t>(k - 1);
+    if (nb[last] >= 0 && !(r2 < nd[last])) out.push_back(c[i]);
+  }
+  return out;
+}
 
 // Statistical outlier removal against the neighbourhood: d_i is a point's mean distance to its
 // k nearest neighbours, r_i = d_i / median of their d_j (1 where the sampling is even, however
@@ -170,12 +187,8 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     c = v;
   }
   // Radius, then statistical outlier removal.
-  Cloud::Ptr c2(new Cloud);
-  pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
-  ror.setInputCloud(c);
-  ror.setRadiusSearch(p.outlier_radius_m);
-  ror.setMinNeighborsInRadius(p.outlier_min_neighbours);
-  ror.filter(*c2);
+  Cloud::Ptr c2(new Cloud(radius_outliers_removed(*c, p.outlier_radius_m,
+                                                  p.outlier_min_neighbours)));
   out.after_radius = c2->size();
   Cloud::Ptr c3(new Cloud);
   if (c2->size() > static_cast<std::size_t>(p.sor_neighbours) && p.sor_local) {
