@@ -458,20 +458,26 @@ void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targ
 
 hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size_t pose) {
   if (frames <= 1) return camera.capture();
-  // The frames' depths only: the points are derived once, from the mean.
-  hal::DepthFrame out = camera.capture_depth();
-  // Per-pixel mean over the frames; a pixel counts when valid in at least half of them.
-  const std::size_t N = out.pixel_count();
-  std::vector<double> sum(N, 0.0);
-  std::vector<int> count(N, 0);
-  auto add = [&](const hal::DepthFrame& f) {
+  // Per-pixel mean over the frames' depths (the points are derived once, from the mean); a pixel
+  // counts when valid in at least half of them.
+  hal::DepthFrame out;
+  std::size_t N = 0;
+  std::vector<double> sum;
+  std::vector<int> count;
+  bool first = true;
+  camera.capture_depths(frames, [&](const hal::DepthFrame& f) {
+    if (first) {
+      out = f;
+      N = out.pixel_count();
+      sum.assign(N, 0.0);
+      count.assign(N, 0);
+      first = false;
+    }
     if (f.pixel_count() != N)
       throw StageError("scan", "depth frames of different sizes at scan pose " + std::to_string(pose));
     for (std::size_t i = 0; i < N; ++i)
       if (f.valid[i]) sum[i] += f.depth_m[i], ++count[i];
-  };
-  add(out);
-  for (int f = 1; f < frames; ++f) add(camera.capture_depth());
+  });
   const int need = (frames + 1) / 2;
   for (std::size_t i = 0; i < N; ++i) {
     const bool ok = count[i] >= need;

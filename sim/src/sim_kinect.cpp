@@ -352,11 +352,40 @@ void SimKinect::remember_scene(const Eigen::Isometry3d& T_wc) {
     for (int j = 0; j < 3; ++j) rendered_scene_.push_back(T_wc.linear()(k, j));
 }
 
-hal::DepthFrame SimKinect::capture() { return capture_frame(true); }
+hal::DepthFrame SimKinect::capture() {
+  hal::DepthFrame f;
+  model_frame(advance_frame({}), true, work_[0], f);
+  return f;
+}
 
-hal::DepthFrame SimKinect::capture_depth() { return capture_frame(false); }
+hal::DepthFrame SimKinect::capture_depth() {
+  hal::DepthFrame f;
+  model_frame(advance_frame({}), false, work_[0], f);
+  return f;
+}
 
-hal::DepthFrame SimKinect::capture_frame(bool points) {
+void SimKinect::capture_depths(int n, const std::function<void(const hal::DepthFrame&)>& take) {
+  // The frames' serial part (the clock, the render, the seeds) in order; their error model two at
+  // a time, one a core, each from its own seed over the same render: the frames capture_depth()
+  // would give, handed over in order. Before anything they share changes (a new render, a static
+  // pattern drawn again) the frames waiting on it are done.
+  std::vector<Pending> pending;
+  auto flush = [&] {
+    const int m = static_cast<int>(pending.size());
+#pragma omp parallel for schedule(static, 1) num_threads(2) if (m > 1)
+    for (int k = 0; k < m; ++k)
+      model_frame(pending[static_cast<std::size_t>(k)], false, work_[k], work_[k].frame);
+    for (int k = 0; k < m; ++k) take(work_[k].frame);
+    pending.clear();
+  };
+  for (int k = 0; k < n; ++k) {
+    pending.push_back(advance_frame(flush));
+    if (pending.size() == 2) flush();
+  }
+  flush();
+}
+
+SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_change) {
   // Frames on a fixed schedule, taken at the nearest physics step (see SimTracker).
   const double period = 1.0 / settings_.frame_rate_hz;
   if (next_frame_time_ <= 0.0 || next_frame_time_ < world_->time() - period) {
@@ -372,20 +401,48 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
   // A still camera over a still scene renders the same depth: the render is reused while the
   // camera and every geom stay within kStill of where they were rendered (a nanometre, far below
   // what the float depth buffer resolves at a metre), as they do between the frames of a held
-  // view.
-  const bool rendered = !scene_unchanged(T_wc);
-  if (rendered) {
+  // view. What follows from the true depth alone (the incidence on the true surface, which
+  // pixels the projector lights) is kept with the render it came from.
+  if (!scene_unchanged(T_wc)) {
+    if (before_change) before_change();
     truth_ = renderer_->render_from(world_->data(), T_wc, K.fx, K.cx, K.cy);
     remember_scene(T_wc);
+    const std::vector<float>& z = truth_.depth_m;
+    incidence_cosines(z, K, cos_incidence_);
+    lit_.assign(N, 1);
+    if (settings_.shadow)
+      projector_shadow(z, W, H, projector_side_, K.fx * settings_.baseline_m, lit_);
+    if (settings_.step_margin) step_margin(z, W, H, settings_.correlation_window_px / 2, lit_);
   }
+  const Pending p{rng_(), world_->time()};
+  const bool use_corr = settings_.axial_noise && settings_.correlated &&
+                        settings_.correlated_fraction > 0.0;
+  if (use_corr && settings_.static_pattern &&
+      (!corr_valid_ || (T_wc.translation() - corr_pose_.translation()).norm() > 0.1e-3 ||
+       Eigen::AngleAxisd(T_wc.linear().transpose() * corr_pose_.linear()).angle() > 0.2e-3)) {
+    // A static pattern is drawn again only when the camera has moved (by more than a tenth of
+    // a pixel's footprint at the stand-off, or a turn of that size), from a stream of its
+    // own, so that the frames between draws do not shift it.
+    if (before_change) before_change();
+    FastNormal field(rng_());
+    correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, field,
+                     work_[0].white, work_[0].tmp, static_corr_);
+    corr_pose_ = T_wc;
+    corr_valid_ = true;
+  }
+  return p;
+}
+
+void SimKinect::model_frame(const Pending& frame, bool points, FrameWork& w,
+                            hal::DepthFrame& f) const {
+  const hal::CameraIntrinsics K = true_intrinsics();
+  const int W = K.width, H = K.height;
+  const std::size_t N = static_cast<std::size_t>(W) * H;
   const std::vector<float>& z = truth_.depth_m;
-  FastNormal normal(rng_());
+  FastNormal normal(frame.seed);
 
   // cos θ of the incidence on the true surface at every pixel (kNoSurface where the normal is
   // unknown); θ itself is taken only where the model needs it.
-  // What follows from the true depth alone (the incidence and which pixels the projector
-  // lights) is kept with the render it came from.
-  if (rendered) incidence_cosines(z, K, cos_incidence_);
   const std::vector<float>& cos_inc = cos_incidence_;
   const auto theta_at = [&](std::size_t i) {
     const float c = cos_inc[i];
@@ -397,42 +454,21 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
       static_cast<float>(std::max(0.5, settings_.grazing ? std::cos(settings_.max_incidence_rad)
                                                          : 0.5)) +
       1e-4f;
-
-  std::vector<std::uint8_t>& lit = lit_;
-  if (rendered) {
-    lit.assign(N, 1);
-    if (settings_.shadow)
-      projector_shadow(z, W, H, projector_side_, K.fx * settings_.baseline_m, lit);
-    if (settings_.step_margin) step_margin(z, W, H, settings_.correlation_window_px / 2, lit);
-  }
+  const std::vector<std::uint8_t>& lit = lit_;
 
   const double rho = settings_.correlated ? settings_.correlated_fraction : 0.0;
   const bool use_corr = settings_.axial_noise && rho > 0.0;
-  if (use_corr) {
-    if (!settings_.static_pattern) {  // fresh each frame, from the frame's stream
-      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, normal,
-                       white_, tmp_, corr_);
-    } else if (!corr_valid_ ||
-               (T_wc.translation() - corr_pose_.translation()).norm() > 0.1e-3 ||
-               Eigen::AngleAxisd(T_wc.linear().transpose() * corr_pose_.linear()).angle() >
-                   0.2e-3) {
-      // A static pattern is drawn again only when the camera has moved (by more than a tenth of
-      // a pixel's footprint at the stand-off, or a turn of that size), from a stream of its
-      // own, so that the frames between draws do not shift it.
-      FastNormal field(rng_());
-      correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, field,
-                       white_, tmp_, corr_);
-      corr_pose_ = T_wc;
-      corr_valid_ = true;
-    }
+  if (use_corr && !settings_.static_pattern) {  // fresh each frame, from the frame's stream
+    correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, normal,
+                     w.white, w.tmp, w.corr);
   }
-  const std::vector<float>& corr = corr_;
+  const std::vector<float>& corr = settings_.static_pattern ? static_corr_ : w.corr;
   const double a_white = std::sqrt(1.0 - rho), a_corr = std::sqrt(rho);
 
   // The random part, in pixel order from the frame's one stream: each pixel the camera can
   // measure gets its depth taken a little off the pixel (lateral) and its axial error; NaN
   // where it measures nothing.
-  std::vector<double>& noisy = noisy_;
+  std::vector<double>& noisy = w.noisy;
   noisy.assign(N, std::numeric_limits<double>::quiet_NaN());
   for (int v = 0; v < H; ++v) {
     for (int u = 0; u < W; ++u) {
@@ -472,8 +508,7 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
   const DepthCameraTruth& truth = world_->depth_camera_truth();
   const bool distort = settings_.distortion && truth.distortion_m != 0.0;
   const double bf8 = 8.0 * settings_.baseline_m * K.fx;
-  hal::DepthFrame f;
-  f.time_s = world_->time();
+  f.time_s = frame.time_s;
   f.intrinsics = settings_.intrinsics;  // what the device reports
   f.depth_m.assign(N, 0.0f);
   f.valid.assign(N, 0);
@@ -499,11 +534,13 @@ hal::DepthFrame SimKinect::capture_frame(bool points) {
     }
   }
   if (settings_.erosion && settings_.erosion_px > 0) {
-    for (int pass = 0; pass < settings_.erosion_px; ++pass) erode_valid(W, H, f, valid_copy_);
+    for (int pass = 0; pass < settings_.erosion_px; ++pass) erode_valid(W, H, f, w.valid_copy);
   }
+  f.points.clear();
+  f.point_pixel.clear();
+  f.depth_mm.clear();
   if (points) f.derive_from_depth_m();
   if (!settings_.quantise) f.raw.clear();
-  return f;
 }
 
 }  // namespace tracetwin::sim

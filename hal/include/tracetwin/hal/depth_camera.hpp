@@ -1,6 +1,7 @@
 // The depth camera interface (Kinect v1 through libfreenect, or sim::SimKinect).
 #pragma once
 
+#include <functional>
 #include <stdexcept>
 
 #include "tracetwin/hal/types.hpp"
@@ -35,6 +36,12 @@ class DepthCamera {
   /// combines frames and derives the points once): a device may leave `points`,
   /// `point_pixel` and `depth_mm` empty.
   virtual DepthFrame capture_depth() { return capture(); }
+
+  /// `n` frames of capture_depth() in a row, each handed to `take` in capture order (a frame
+  /// lives only during its call); a device may compute several at once.
+  virtual void capture_depths(int n, const std::function<void(const DepthFrame&)>& take) {
+    for (int k = 0; k < n; ++k) take(capture_depth());
+  }
 };
 
 }  // namespace tracetwin::hal

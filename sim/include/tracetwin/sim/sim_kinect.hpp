@@ -7,6 +7,7 @@
 // the range gate and edge erosion. Every random draw comes from the world's "kinect" stream.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -87,6 +88,8 @@ class SimKinect final : public hal::DepthCamera {
   hal::DepthFrame capture() override;
   /// capture() without the points: depth_m and valid only.
   hal::DepthFrame capture_depth() override;
+  /// n frames of capture_depth(), the error model of two at a time on both cores.
+  void capture_depths(int n, const std::function<void(const hal::DepthFrame&)>& take) override;
 
   /// The camera's true pose in the world (hal convention). Ground truth, for tests.
   Eigen::Isometry3d T_world_camera() const;
@@ -109,13 +112,30 @@ class SimKinect final : public hal::DepthCamera {
   // What truth_ was rendered from: every geom's position and orientation, then the camera's.
   std::vector<double> rendered_scene_;
   bool scene_unchanged(const Eigen::Isometry3d& T_wc) const;
-  hal::DepthFrame capture_frame(bool points);
   void remember_scene(const Eigen::Isometry3d& T_wc);
-  // Per-frame work buffers, kept so that each frame does not fault in fresh pages.
-  std::vector<float> cos_incidence_, corr_, white_, tmp_;
-  std::vector<double> noisy_;
-  std::vector<std::uint8_t> lit_, valid_copy_;
-  Eigen::Isometry3d corr_pose_ = Eigen::Isometry3d::Identity();  ///< where corr_ was drawn
+  // A frame's serial part done: its seed and time.
+  struct Pending {
+    std::uint64_t seed;
+    double time_s;
+  };
+  // A frame's work buffers (one set a core) and the frame itself when capture_depths hands it
+  // over, kept so that each frame does not fault in fresh pages.
+  struct FrameWork {
+    std::vector<float> corr, white, tmp;
+    std::vector<double> noisy;
+    std::vector<std::uint8_t> valid_copy;
+    hal::DepthFrame frame;
+  };
+  // The clock to the next frame, the render if the scene moved, the frame's seed and a static
+  // pattern drawn again if the camera moved; `before_change` runs before either changes what
+  // the frames share.
+  Pending advance_frame(const std::function<void()>& before_change);
+  // The error model on the current render: the frame from its seed, into `f`.
+  void model_frame(const Pending& frame, bool points, FrameWork& w, hal::DepthFrame& f) const;
+  std::vector<float> cos_incidence_, static_corr_;
+  std::vector<std::uint8_t> lit_;
+  FrameWork work_[2];
+  Eigen::Isometry3d corr_pose_ = Eigen::Isometry3d::Identity();  ///< where static_corr_ was drawn
   bool corr_valid_ = false;
   int projector_side_ = 1;  ///< +1: the projector on the camera's +x side
   double next_frame_time_ = 0.0;
