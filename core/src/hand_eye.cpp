@@ -436,26 +436,25 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                  " calibration views around the work object cannot be reached "
                                  "(at least 3 must be)");
   }
-  std::vector<Scan> scans;
+  // Of each view only what the fit reads is kept: its points in the camera frame and the body's
+  // tracked pose.
+  std::vector<HandEyeView> views;
+  HandEyeRun run;
   for (std::size_t k = 0; k < flange.size(); ++k) {
     if (progress)
       progress("view " + std::to_string(k + 1) + " of " + std::to_string(flange.size()));
     ScannerCalibration raw = initial;  // the device's own points: the fit finds the correction
     raw.depth = DepthCorrection{};
     auto one = acquire_scans(robot, tracker, camera, {flange[k]}, raw, scan);
-    scans.push_back(std::move(one.front()));
+    Scan& s = one.front();
+    views.push_back({std::move(s.frame.points), s.T_tracker_body});
+    run.body_poses.push_back(s.T_tracker_body);
   }
   hal::ToolPoseWaypoint w;
   w.pose = home;
   w.motion = hal::MotionType::Joint;
   w.joint_speed_fraction = scan.joint_speed_fraction;
   robot.move_to(w);
-  std::vector<HandEyeView> views;
-  HandEyeRun run;
-  for (const Scan& s : scans) {
-    views.push_back({s.frame.points, s.T_tracker_body});
-    run.body_poses.push_back(s.T_tracker_body);
-  }
   if (progress) progress("fitting the mount to " + std::to_string(views.size()) + " views");
   run.result = calibrate_hand_eye(views, initial.T_body_scanner, params, initial.depth);
   return run;

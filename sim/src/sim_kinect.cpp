@@ -383,6 +383,9 @@ void SimKinect::capture_depths(int n, const std::function<void(const hal::DepthF
     if (pending.size() == 2) flush();
   }
   flush();
+  // The second core's buffers and the handed-over frames are not kept between views.
+  work_[1] = FrameWork{};
+  work_[0].frame = hal::DepthFrame{};
 }
 
 SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_change) {
