@@ -17,6 +17,7 @@
 #include <Eigen/SVD>
 
 #include "pcl_points.hpp"
+#include "point_index.hpp"
 #include "tracetwin/core/errors.hpp"
 
 namespace tracetwin::core {
@@ -63,20 +64,23 @@ bool tree_nearest(pcl::KdTreeFLANN<pcl::PointXYZ>& tree, const Vector3d& y, std:
 // ICP from one start; returns the final transform and RMS. Pairs beyond 3× the median pair
 // distance (another edge near a corner, an outlier) are left out of each step.
 std::pair<Isometry3d, double> icp(const Points& path, const Points& edge,
-                                  pcl::KdTreeFLANN<pcl::PointXYZ>& tree, Isometry3d T,
+                                  const detail::PointIndex& tree, Isometry3d T,
                                   const RegistrationParams& p, bool rotate) {
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
+  std::vector<int> idx;
+  std::vector<float> d2;
   double rms = std::numeric_limits<double>::infinity();
   const double max2 = p.max_pair_distance_m * p.max_pair_distance_m;
   std::vector<double> dist;
+  Points moved(path.size());
   for (int it = 0; it < p.max_iterations; ++it) {
     Points from, to;
     dist.clear();
-    for (const auto& x : path) {
-      const Vector3d y = T * x;
-      if (tree.nearestKSearch(pt(y), 1, idx, d2) != 1 || d2[0] > max2) continue;
-      const Vector3d& target = edge[static_cast<std::size_t>(idx[0])];
+    for (std::size_t i = 0; i < path.size(); ++i) moved[i] = T * path[i];
+    tree.knn(moved, 1, idx, d2, 1);
+    for (std::size_t i = 0; i < path.size(); ++i) {
+      const Vector3d& y = moved[i];
+      if (idx[i] < 0 || d2[i] > max2) continue;
+      const Vector3d& target = edge[static_cast<std::size_t>(idx[i])];
       from.push_back(y);
       to.push_back(target);
       dist.push_back((target - y).norm());
@@ -137,8 +141,7 @@ PathRegistration register_path(const Points& path, const Points& edge,
 PathRegistration register_path(const Points& path, const Points& edge, const RegistrationParams& p,
                                const Isometry3d& initial) {
   check_sets(path, edge);
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_pcl(edge));
+  const detail::PointIndex tree(edge);
   Points moved;
   for (const auto& x : path) moved.push_back(initial * x);
   PathRegistration out;

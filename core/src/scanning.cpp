@@ -621,6 +621,10 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
       for (auto& p : scans[k].points) p = r.T * p;
     }
   }
+  std::size_t total = all.size();
+  for (std::size_t k = first + 1; k < scans.size(); ++k)
+    if (scans[k].left_out.empty()) total += scans[k].points.size();
+  all.reserve(total);  // one allocation for the merged cloud
   for (std::size_t k = first + 1; k < scans.size(); ++k)
     if (scans[k].left_out.empty())
       all.insert(all.end(), scans[k].points.begin(), scans[k].points.end());
