@@ -187,8 +187,8 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     c = v;
   }
   // Radius, then statistical outlier removal.
-  Cloud::Ptr c2(new Cloud(radius_outliers_removed(*c, p.outlier_radius_m,
-                                                  p.outlier_min_neighbours)));
+  Cloud::Ptr c2(
+      new Cloud(radius_outliers_removed(*c, p.outlier_radius_m, p.outlier_min_neighbours)));
   out.after_radius = c2->size();
   Cloud::Ptr c3(new Cloud);
   if (c2->size() > static_cast<std::size_t>(p.sor_neighbours) && p.sor_local) {

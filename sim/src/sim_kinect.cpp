@@ -418,8 +418,8 @@ SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_
     if (settings_.step_margin) step_margin(z, W, H, settings_.correlation_window_px / 2, lit_);
   }
   const Pending p{rng_(), world_->time()};
-  const bool use_corr = settings_.axial_noise && settings_.correlated &&
-                        settings_.correlated_fraction > 0.0;
+  const bool use_corr =
+      settings_.axial_noise && settings_.correlated && settings_.correlated_fraction > 0.0;
   if (use_corr && settings_.static_pattern &&
       (!corr_valid_ || (T_wc.translation() - corr_pose_.translation()).norm() > 0.1e-3 ||
        Eigen::AngleAxisd(T_wc.linear().transpose() * corr_pose_.linear()).angle() > 0.2e-3)) {
