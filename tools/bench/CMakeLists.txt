@@ -21,4 +21,9 @@ target_link_libraries(bench_tracker PRIVATE tracetwin_sim benchmark::benchmark t
 target_compile_definitions(bench_tracker PRIVATE TRACETWIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(bench_cloud bench_cloud.cpp)
-target_link_libraries(bench_cloud PRIVATE tracetwin_core benchmark::benchmark tracetwin_warnings)
+find_package(PkgConfig REQUIRED)
+find_package(OpenMP REQUIRED)
+pkg_check_modules(BENCH_PCL REQUIRED IMPORTED_TARGET pcl_common pcl_kdtree)
+target_include_directories(bench_cloud PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+target_link_libraries(bench_cloud PRIVATE tracetwin_core benchmark::benchmark tracetwin_warnings
+                                          PkgConfig::BENCH_PCL OpenMP::OpenMP_CXX)

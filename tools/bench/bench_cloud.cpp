@@ -5,10 +5,16 @@
 // 0.3 s on the default scenario is a ratio of 100).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <random>
+
+#include <pcl/kdtree/kdtree_flann.h>
 
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/registration.hpp"
+// core's internal neighbour search (core/src), beside PCL's
+#include "pcl_points.hpp"
+#include "point_index.hpp"
 
 using namespace tracetwin;
 
@@ -96,5 +102,44 @@ static void BM_CornerPoints30cm(benchmark::State& state) {
       30.0 * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_CornerPoints30cm)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The neighbour search the hand-eye fit and the cloud stage make: 135 000 nearest-neighbour
+// queries into one view of 18 000 points, asked one at a time of pcl::KdTreeFLANN on both cores
+// (as the stages did) and in one batch of core's PointIndex; `batched_speedup` is the first's
+// time over the second's, measured in the same iteration (the same neighbours: test_point_index).
+static void BM_NeighbourSearch(benchmark::State& state) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::normal_distribution<double> n(0.0, 1e-3);
+  core::Points view, queries;
+  for (int i = 0; i < 18000; ++i) view.emplace_back(u(rng), u(rng), 0.55 + n(rng));
+  for (int i = 0; i < 135000; ++i) queries.emplace_back(u(rng), u(rng), 0.55 + n(rng));
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(core::detail::to_pcl(view));
+  const core::detail::PointIndex index(view);
+  double per_point_s = 0.0, batched_s = 0.0;
+  for (auto _ : state) {
+    std::vector<int> found(queries.size());
+    const auto t0 = std::chrono::steady_clock::now();
+#pragma omp parallel for schedule(dynamic, 64) num_threads(2)
+    for (std::size_t i = 0; i < queries.size(); ++i) {
+      std::vector<int> idx(1);
+      std::vector<float> d2(1);
+      tree.nearestKSearch(core::detail::to_pcl_point(queries[i]), 1, idx, d2);
+      found[i] = idx[0];
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    std::vector<int> idx;
+    std::vector<float> d2;
+    index.knn(queries, 1, idx, d2);
+    const auto t2 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(found.data());
+    benchmark::DoNotOptimize(idx.data());
+    per_point_s += std::chrono::duration<double>(t1 - t0).count();
+    batched_s += std::chrono::duration<double>(t2 - t1).count();
+  }
+  state.counters["batched_speedup"] = per_point_s / batched_s;
+}
+BENCHMARK(BM_NeighbourSearch)->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
 
 BENCHMARK_MAIN();
