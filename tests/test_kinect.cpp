@@ -299,6 +299,46 @@ TEST(SimKinect, SameSeedSameFramesOtherSeedOtherNoise) {
   EXPECT_NE(a.depth_mm, c.depth_mm);
 }
 
+TEST(SimKinect, FramesTakenInABatchAreTheFramesTakenOneByOne) {
+  // capture_depths computes two frames' error model at once: the same frames as capture_depth
+  // one after the other, with the correlated field fresh each frame or static, across a move of
+  // the camera in the middle of a batch, on the simulated clock (a new render and a new static
+  // pattern while a frame waits for its pair).
+  for (const bool static_pattern : {false, true}) {
+    sim::KinectSettings s;
+    s.static_pattern = s.step_margin = static_pattern;
+    auto frames = [&](bool batched) {
+      auto w = scene(3);
+      place(*w, Eigen::Vector3d(0.2, 0.1, 0.9), -Eigen::Vector3d::UnitZ());
+      sim::SimKinect k(w, s);
+      bool moved = false;  // between the third and the fourth frame (at 1/30 s, 2/30 s, ...)
+      w->add_hook([&moved](sim::World& world) {
+        if (moved || world.time() < 0.115) return;
+        moved = true;
+        place(world, Eigen::Vector3d(0.25, 0.1, 0.85), -Eigen::Vector3d::UnitZ());
+      });
+      std::vector<hal::DepthFrame> out;
+      auto take = [&](const hal::DepthFrame& f) { out.push_back(f); };
+      if (batched) {
+        k.capture_depths(7, take);
+      } else {
+        for (int n = 0; n < 7; ++n) take(k.capture_depth());
+      }
+      return out;
+    };
+    const auto one = frames(false), batch = frames(true);
+    ASSERT_EQ(batch.size(), one.size());
+    for (std::size_t n = 0; n < one.size(); ++n) {
+      EXPECT_EQ(batch[n].time_s, one[n].time_s) << "frame " << n;
+      EXPECT_EQ(batch[n].depth_m, one[n].depth_m) << "frame " << n << (static_pattern ? " static" : "");
+      EXPECT_EQ(batch[n].valid, one[n].valid) << "frame " << n;
+      EXPECT_EQ(batch[n].raw, one[n].raw) << "frame " << n;
+    }
+    EXPECT_NE(one[0].depth_m, one[1].depth_m);  // frames of their own
+    EXPECT_NE(one[2].depth_m, one[4].depth_m);  // the move was seen
+  }
+}
+
 TEST(SimKinect, SettingsAreValidated) {
   auto d = std::make_shared<hal::ConfigDiagnostics>();
   auto root = hal::ConfigSection::load_string(

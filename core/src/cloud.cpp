@@ -41,9 +41,7 @@ class BatchedRadiusSearch : public pcl::search::KdTree<pcl::PointXYZ> {
  public:
   BatchedRadiusSearch(const Cloud& input, double radius)
       : pcl::search::KdTree<pcl::PointXYZ>(false), radius_(radius) {
-    Points pts(input.size());
-    for (std::size_t i = 0; i < input.size(); ++i)
-      pts[i] = input[i].getVector3fMap().cast<double>();
+    const Points pts = detail::from_pcl(input);
     detail::PointIndex(pts).radius(pts, radius, false, near_, near_d2_);
   }
   using pcl::search::KdTree<pcl::PointXYZ>::radiusSearch;
@@ -69,8 +67,7 @@ class BatchedRadiusSearch : public pcl::search::KdTree<pcl::PointXYZ> {
 // Radius outlier removal as pcl::RadiusOutlierRemoval does it on a dense cloud: a point stays
 // when its min_neighbours + 1 nearest (itself among them) lie within `radius`.
 Cloud radius_outliers_removed(const Cloud& c, double radius, int min_neighbours) {
-  Points pts(c.size());
-  for (std::size_t i = 0; i < c.size(); ++i) pts[i] = c[i].getVector3fMap().cast<double>();
+  const Points pts = detail::from_pcl(c);
   const int k = min_neighbours + 1;
   std::vector<int> nb;
   std::vector<float> nd;
@@ -89,8 +86,7 @@ Cloud radius_outliers_removed(const Cloud& c, double radius, int min_neighbours)
 // sparse), and a point goes when r_i > μ + c·σ of all r.
 Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_sigma) {
   const std::size_t n = c->size();
-  Points pts(n);
-  for (std::size_t i = 0; i < n; ++i) pts[i] = (*c)[i].getVector3fMap().cast<double>();
+  const Points pts = detail::from_pcl(*c);
   // k + 1 nearest: the first is the point itself.
   const int kk = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(k) + 1, n));
   std::vector<int> nb;

@@ -19,4 +19,10 @@ inline pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Points& p) {
   return c;
 }
 
+inline Points from_pcl(const pcl::PointCloud<pcl::PointXYZ>& c) {
+  Points p(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) p[i] = c[i].getVector3fMap().cast<double>();
+  return p;
+}
+
 }  // namespace tracetwin::core::detail

@@ -388,6 +388,10 @@ void SimKinect::capture_depths(int n, const std::function<void(const hal::DepthF
   work_[0].frame = hal::DepthFrame{};
 }
 
+bool SimKinect::correlated_noise() const {
+  return settings_.axial_noise && settings_.correlated && settings_.correlated_fraction > 0.0;
+}
+
 SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_change) {
   // Frames on a fixed schedule, taken at the nearest physics step (see SimTracker).
   const double period = 1.0 / settings_.frame_rate_hz;
@@ -418,9 +422,7 @@ SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_
     if (settings_.step_margin) step_margin(z, W, H, settings_.correlation_window_px / 2, lit_);
   }
   const Pending p{rng_(), world_->time()};
-  const bool use_corr =
-      settings_.axial_noise && settings_.correlated && settings_.correlated_fraction > 0.0;
-  if (use_corr && settings_.static_pattern &&
+  if (correlated_noise() && settings_.static_pattern &&
       (!corr_valid_ || (T_wc.translation() - corr_pose_.translation()).norm() > 0.1e-3 ||
        Eigen::AngleAxisd(T_wc.linear().transpose() * corr_pose_.linear()).angle() > 0.2e-3)) {
     // A static pattern is drawn again only when the camera has moved (by more than a tenth of
@@ -460,7 +462,7 @@ void SimKinect::model_frame(const Pending& frame, bool points, FrameWork& w,
   const std::vector<std::uint8_t>& lit = lit_;
 
   const double rho = settings_.correlated ? settings_.correlated_fraction : 0.0;
-  const bool use_corr = settings_.axial_noise && rho > 0.0;
+  const bool use_corr = correlated_noise();
   if (use_corr && !settings_.static_pattern) {  // fresh each frame, from the frame's stream
     correlated_field(W, H, settings_.correlation_window_px, settings_.correlation_rows_px, normal,
                      w.white, w.tmp, w.corr);

@@ -130,6 +130,8 @@ class SimKinect final : public hal::DepthCamera {
   // pattern drawn again if the camera moved; `before_change` runs before either changes what
   // the frames share.
   Pending advance_frame(const std::function<void()>& before_change);
+  // The axial noise has a correlated share (fresh each frame, or the static pattern).
+  bool correlated_noise() const;
   // The error model on the current render: the frame from its seed, into `f`.
   void model_frame(const Pending& frame, bool points, FrameWork& w, hal::DepthFrame& f) const;
   std::vector<float> cos_incidence_, static_corr_;
