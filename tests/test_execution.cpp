@@ -389,6 +389,38 @@ TEST(Program, LinearMovesNearAWristSingularityAreSlowedNotRefused) {
   EXPECT_LT(hal::position_distance(c.robot->flange_pose(), targets.back()), 1e-4);
 }
 
+TEST(Program, AProgramPacedLikeAnotherGoesNoFasterOnAnyMove) {
+  // The final run over corrected targets is paced like the test run: the servo's path error
+  // grows with speed, so the correction measured there holds only at the test run's pace.
+  Cell c(exact());
+  Eigen::VectorXd q = c.robot->joint_state().position_rad;
+  q[5] = 0.0;
+  const Isometry3d T0 = c.robot->forward_kinematics(q);
+  std::vector<Isometry3d> near, far;  // the same moves, one set passing B = 0 closely
+  for (int i = -8; i < 8; ++i) {
+    Isometry3d T = T0;
+    T.translation() += 1e-3 * Vector3d(2.0, 0.25 * i + 0.125, 0.0);
+    near.push_back(T);
+    T.translation() += Vector3d(0.0, 0.0, 0.03);
+    far.push_back(T);
+  }
+  core::ProgramParams pp;
+  pp.approach_m = 0.0;
+  const core::RobotProgram slow = core::make_program(near, *c.robot, pp);
+  core::RobotProgram paced = core::make_program(far, *c.robot, pp);
+  ASSERT_GT(slow.slowed_points, 0u);
+  int faster = -1;
+  const int n = core::pace_like(paced, slow, &faster);
+  EXPECT_GT(n, 0);
+  EXPECT_GE(faster, 0);
+  for (std::size_t k = 1; k < paced.points.size(); ++k)
+    EXPECT_LE(paced.points[k].speed_m_s, slow.points[k].speed_m_s + 1e-12) << "move " << k;
+  EXPECT_LE(paced.min_speed_m_s, slow.min_speed_m_s + 1e-12);
+  // Programs over other targets are not paced.
+  core::RobotProgram other = core::make_program({far.begin(), far.begin() + 4}, *c.robot, pp);
+  EXPECT_EQ(core::pace_like(other, slow), 0);
+}
+
 TEST(LocalCorrection, ACornerDoesNotDiluteTheErrorAcrossTheNextLeg) {
   // An L of two 100 mm legs; the robot runs it off by one constant vector. Along each leg its
   // closest-point offsets show only the part across that leg; past the corner the other leg

@@ -206,10 +206,35 @@ TEST(SimRobot, DefaultErrorsGiveMillimetresSmoothlyVarying) {
             << " mm, max " << s.max_error_m * 1e3 << " mm, IK success " << s.ik_success_fraction
             << ", largest neighbour difference (1 cm apart) " << s.max_neighbour_difference_m * 1e3
             << " mm\n";
+  std::cout << "after the best base fit: mean " << s.mean_error_after_base_fit_m * 1e3
+            << " mm, max " << s.max_error_after_base_fit_m * 1e3 << " mm\n";
   EXPECT_GT(s.ik_success_fraction, 0.9);
   EXPECT_GT(s.mean_error_m, 1e-3);
   EXPECT_LT(s.mean_error_m, 10e-3);
   EXPECT_LT(s.max_neighbour_difference_m, 0.2e-3);
+  EXPECT_LT(s.mean_error_after_base_fit_m, s.mean_error_m);
+}
+
+TEST(SimRobot, ABaseFitTakesOutARigidErrorAndNothingElse) {
+  // The survey's base fit is the best rigid transform of the nominal TCP onto the true one: on
+  // an exact arm nothing is left before or after it; link errors are mostly a rigid shift over
+  // a small volume, and what the fit leaves is the non-rigid rest.
+  auto w = make_world("box_250x120", 42);
+  sim::SimRobot robot(w, exact());
+  const Eigen::Vector3d lo(0.5, -0.1, 0.40), hi(0.7, 0.1, 0.46);
+  const sim::RobotSurvey s = sim::survey_robot(robot, lo, hi, 0.02);
+  EXPECT_LT(s.max_error_m, 1e-9);
+  EXPECT_LT(s.max_error_after_base_fit_m, 1e-9);
+  auto w2 = make_world("box_250x120", 42);
+  sim::SimRobotSettings k = exact();
+  k.link_sigma_m = 1e-3;
+  sim::SimRobot bent(w2, k);
+  const sim::RobotSurvey b = sim::survey_robot(bent, lo, hi, 0.02);
+  std::cout << "link errors 1 mm: " << b.mean_error_m * 1e3 << " mm before, "
+            << b.mean_error_after_base_fit_m * 1e3 << " mm after the base fit\n";
+  EXPECT_GT(b.mean_error_m, 0.5e-3);
+  EXPECT_LT(b.mean_error_after_base_fit_m, 0.5 * b.mean_error_m);
+  EXPECT_GT(b.max_error_after_base_fit_m, 1e-6);
 }
 
 namespace {

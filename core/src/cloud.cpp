@@ -128,16 +128,12 @@ Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_si
 }
 }  // namespace
 
-SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Points& path,
-                           const CloudParams& p) {
-  SurfaceCloud out;
-  out.input = cloud.size();
-  if (cloud.empty()) throw StageError("cloud", "the scan has no points");
-  if (path.empty()) throw StageError("cloud", "no path to crop the scan around");
-  // Crop: points within crop_radius of the path (a kd-tree over the path).
+namespace {
+// Crop: the points within crop_radius of the path (a box around the path first: most of a
+// 300k-point frame is far from it).
+Cloud::Ptr crop_to_path(const Points& cloud, const Points& path, const CloudParams& p) {
   Cloud::Ptr c(new Cloud);
   const double r2 = p.crop_radius_m * p.crop_radius_m;
-  // A box around the path first: most of a 300k-point frame is far from it.
   Eigen::AlignedBox3d box;
   for (const auto& x : path) box.extend(x);
   box.min().array() -= p.crop_radius_m;
@@ -155,7 +151,6 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     if (near[i])
       c->push_back(pcl::PointXYZ(static_cast<float>(cloud[i].x()), static_cast<float>(cloud[i].y()),
                                  static_cast<float>(cloud[i].z())));
-  out.cropped = c->size();
   if (c->empty()) {
     std::ostringstream m;
     m << "no scan point lies within " << p.crop_radius_m * 1e3 << " mm of the path ("
@@ -163,26 +158,32 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
       << "same frame?";
     throw StageError("cloud", m.str());
   }
-  if (p.voxel_m > 0.0) {
-    auto thinned = [&](double leaf_m) {
-      Cloud::Ptr v(new Cloud);
-      pcl::VoxelGrid<pcl::PointXYZ> grid;
-      grid.setInputCloud(c);
-      const auto leaf = static_cast<float>(leaf_m);
-      grid.setLeafSize(leaf, leaf, leaf);
-      grid.filter(*v);
-      return v;
-    };
-    out.voxel_m = p.voxel_m;
-    Cloud::Ptr v = thinned(out.voxel_m);
-    if (p.max_points > 0 && v->size() > static_cast<std::size_t>(p.max_points)) {
-      // A surface's count goes with 1 / leaf²: one step to the bound.
-      out.voxel_m *= std::sqrt(static_cast<double>(v->size()) / static_cast<double>(p.max_points));
-      v = thinned(out.voxel_m);
-    }
-    c = v;
+  return c;
+}
+
+// Voxel thinning at voxel_m, coarser in one step where more than max_points remain (a
+// surface's count goes with 1 / leaf²); the leaf used goes to `leaf_used_m`.
+Cloud::Ptr thinned_to_budget(const Cloud::Ptr& c, const CloudParams& p, double& leaf_used_m) {
+  auto thinned = [&](double leaf_m) {
+    Cloud::Ptr v(new Cloud);
+    pcl::VoxelGrid<pcl::PointXYZ> grid;
+    grid.setInputCloud(c);
+    const auto leaf = static_cast<float>(leaf_m);
+    grid.setLeafSize(leaf, leaf, leaf);
+    grid.filter(*v);
+    return v;
+  };
+  leaf_used_m = p.voxel_m;
+  Cloud::Ptr v = thinned(leaf_used_m);
+  if (p.max_points > 0 && v->size() > static_cast<std::size_t>(p.max_points)) {
+    leaf_used_m *= std::sqrt(static_cast<double>(v->size()) / static_cast<double>(p.max_points));
+    v = thinned(leaf_used_m);
   }
-  // Radius, then statistical outlier removal.
+  return v;
+}
+
+// Radius, then statistical outlier removal (local or PCL's global rule).
+Cloud::Ptr outliers_removed(const Cloud::Ptr& c, const CloudParams& p, SurfaceCloud& out) {
   Cloud::Ptr c2(
       new Cloud(radius_outliers_removed(*c, p.outlier_radius_m, p.outlier_min_neighbours)));
   out.after_radius = c2->size();
@@ -204,11 +205,17 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
                                   " points survive outlier removal (of " +
                                   std::to_string(out.cropped) + " near the path)");
   }
-  // Moving least squares with normals.
+  return c3;
+}
+
+// Moving least squares with normals, the normals turned toward the scanner (`origin`), in the
+// input's order; points MLS found no fit for are left out.
+void smoothed_with_normals(const Cloud::Ptr& c, const Vector3d& origin, const CloudParams& p,
+                           SurfaceCloud& out) {
   pcl::PointCloud<pcl::PointNormal> mls_out;
   pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new BatchedRadiusSearch(*c3, p.mls_radius_m));
-  mls.setInputCloud(c3);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new BatchedRadiusSearch(*c, p.mls_radius_m));
+  mls.setInputCloud(c);
   mls.setSearchMethod(tree);
   mls.setComputeNormals(true);
   mls.setPolynomialOrder(p.mls_order);
@@ -233,7 +240,11 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
     out.normals.push_back((origin - x).dot(n) < 0 ? -n.normalized() : n.normalized());
   }
   if (out.points.size() < 10) throw StageError("cloud", "moving least squares left too few points");
-  // Curvature (surface variation) by PCA of the neighbours; edges: the top fraction.
+}
+
+// Curvature (surface variation) by PCA of the neighbours within curvature_radius; edges: the
+// top edge_fraction of it.
+void mark_edges(const CloudParams& p, SurfaceCloud& out) {
   // Unsorted neighbours: their sums do not need an order.
   std::vector<std::vector<int>> nbs;
   std::vector<std::vector<float>> nds;
@@ -266,6 +277,20 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   out.edge.assign(out.points.size(), 0);
   for (std::size_t i = 0; i < out.points.size(); ++i)
     out.edge[i] = out.curvature[i] >= threshold && threshold > 0.0;
+}
+}  // namespace
+
+SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Points& path,
+                           const CloudParams& p) {
+  SurfaceCloud out;
+  out.input = cloud.size();
+  if (cloud.empty()) throw StageError("cloud", "the scan has no points");
+  if (path.empty()) throw StageError("cloud", "no path to crop the scan around");
+  Cloud::Ptr c = crop_to_path(cloud, path, p);
+  out.cropped = c->size();
+  if (p.voxel_m > 0.0) c = thinned_to_budget(c, p, out.voxel_m);
+  smoothed_with_normals(outliers_removed(c, p, out), origin, p, out);
+  mark_edges(p, out);
   return out;
 }
 

@@ -64,14 +64,11 @@ Eigen::Matrix<double, 6, 1> pose_residual(const Isometry3d& Y, const Isometry3d&
 }
 }  // namespace
 
-RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A,
-                                                const std::vector<Isometry3d>& B) {
-  if (A.size() != B.size() || A.size() < 3) {
-    throw StageError("robot calibration",
-                     "needs at least 3 robot poses with tracker "
-                     "measurements, got " +
-                         std::to_string(A.size()));
-  }
+namespace {
+// The closed-form start: X from the relative motions' rotations (A_i⁻¹A_j) X = X (B_i⁻¹B_j)
+// and then its translation by least squares; Y from every pose, averaged.
+void closed_form_ax_yb(const std::vector<Isometry3d>& A, const std::vector<Isometry3d>& B,
+                       Isometry3d& X, Isometry3d& Y) {
   const std::size_t n = A.size();
   // Hand–eye on relative motions: (A_i⁻¹A_j) X = X (B_i⁻¹B_j).
   std::vector<Vector3d> alpha, beta;
@@ -105,7 +102,7 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A
     M.block<3, 3>(r, 0) = Ar[k].linear() - Matrix3d::Identity();
     v.segment<3>(r) = RX * Br[k].translation() - Ar[k].translation();
   }
-  Isometry3d X = Isometry3d::Identity();
+  X = Isometry3d::Identity();
   X.linear() = RX;
   X.translation() = M.colPivHouseholderQr().solve(v);
   // Y from every pose, averaged.
@@ -119,11 +116,15 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A
   Eigen::JacobiSVD<Matrix3d> ys(Rsum, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Matrix3d Dy = Matrix3d::Identity();
   Dy(2, 2) = (ys.matrixU() * ys.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  Isometry3d Y = Isometry3d::Identity();
+  Y = Isometry3d::Identity();
   Y.linear() = ys.matrixU() * Dy * ys.matrixV().transpose();
   Y.translation() = tsum / static_cast<double>(n);
+}
 
-  // Gauss–Newton (Levenberg–Marquardt damped) on all poses, 12 parameters.
+// Gauss–Newton (Levenberg–Marquardt damped) on all poses, 12 parameters: Y A_i X = B_i.
+void refine_ax_yb(const std::vector<Isometry3d>& A, const std::vector<Isometry3d>& B, Isometry3d& X,
+                  Isometry3d& Y) {
+  const std::size_t n = A.size();
   auto total = [&](const Isometry3d& y, const Isometry3d& x) {
     double s = 0.0;
     for (std::size_t i = 0; i < n; ++i) s += pose_residual(y, A[i], x, B[i]).squaredNorm();
@@ -165,6 +166,21 @@ RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A
     }
     if (!improved) break;
   }
+}
+}  // namespace
+
+RobotTrackerCalibration calibrate_robot_tracker(const std::vector<Isometry3d>& A,
+                                                const std::vector<Isometry3d>& B) {
+  if (A.size() != B.size() || A.size() < 3) {
+    throw StageError("robot calibration",
+                     "needs at least 3 robot poses with tracker "
+                     "measurements, got " +
+                         std::to_string(A.size()));
+  }
+  const std::size_t n = A.size();
+  Isometry3d X, Y;
+  closed_form_ax_yb(A, B, X, Y);
+  refine_ax_yb(A, B, X, Y);
   RobotTrackerCalibration c;
   c.T_tracker_base = Y;
   c.T_flange_markers = X;
@@ -286,6 +302,19 @@ void check_calibration_residual(const RobotTrackerCalibration& c, double max_rms
   throw StageError("robot calibration", m.str());
 }
 
+// Back to the joint configuration `q` in joint space at a fifth of top speed: the very one the
+// robot left (an IK of that pose from where it is now may pick another wrist or elbow, and the
+// program's joints are solved from where the robot stands).
+void return_to(hal::Robot& robot, const Eigen::VectorXd& q_home) {
+  const Eigen::VectorXd q = robot.joint_state().position_rad;
+  const Eigen::VectorXd vmax = robot.max_speed_rad_s();
+  double t = 0.5;
+  for (Eigen::Index j = 0; j < q.size() && j < q_home.size() && j < vmax.size(); ++j)
+    t = std::max(t, std::abs(q_home[j] - q[j]) / (0.2 * vmax[j]));
+  robot.start(hal::JointTrajectory{{t, q_home}});
+  robot.wait_motion_done();
+}
+
 RobotTrackerCalibration calibrate_robot_in_place(hal::Robot& robot, hal::Tracker& tracker,
                                                  const std::string& body, int n, double spread_m,
                                                  double tilt_rad, std::uint64_t seed,
@@ -392,6 +421,25 @@ RobotProgram make_program(const std::vector<Isometry3d>& targets, const hal::Rob
                          " poses cannot be reached; nothing was moved:" + failures.str());
   }
   return prog;
+}
+
+int pace_like(RobotProgram& program, const RobotProgram& reference, int* faster) {
+  if (faster) *faster = 0;
+  if (program.points.size() != reference.points.size()) return 0;
+  int slowed = 0;
+  for (std::size_t k = 0; k < program.points.size(); ++k) {
+    ProgramPoint& p = program.points[k];
+    const ProgramPoint& ref = reference.points[k];
+    if (p.motion != hal::MotionType::Linear || ref.motion != hal::MotionType::Linear) continue;
+    if (ref.speed_m_s < p.speed_m_s) {
+      p.speed_m_s = ref.speed_m_s;
+      program.min_speed_m_s = std::min(program.min_speed_m_s, p.speed_m_s);
+      ++slowed;
+    } else if (faster && p.speed_m_s < ref.speed_m_s) {
+      ++*faster;
+    }
+  }
+  return slowed;
 }
 
 TargetTurn largest_target_turn(const std::vector<Isometry3d>& targets) {

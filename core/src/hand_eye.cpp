@@ -221,6 +221,162 @@ std::vector<Match> match(const std::vector<ViewData>& v, const std::vector<char>
 }
 }  // namespace
 
+namespace {
+// The fit's state over its rounds: the views, which are used, the model, the last matches and
+// the last Gauss-Newton step's residuals r, weights w and normal matrix H.
+class HandEyeFit {
+ public:
+  HandEyeFit(std::vector<ViewData> views, const Model& start, const HandEyeParams& prm)
+      : v(std::move(views)), X(start), P(prm.depth ? 10 : 6), use(v.size(), 1), prm_(prm) {}
+
+  // Matching and stepping until the reach is down to end_pair and the steps are small
+  // (nearest neighbours can flip between two sets at the noise level: at most 5 rounds
+  // there), then Gauss-Newton on the last matches to the end; the figures at the result.
+  void solve(HandEyeCalibration& c) {
+    double reach = prm_.start_pair_m;
+    int final_rounds = 0;
+    for (c.iterations = 1;; ++c.iterations) {
+      if (c.iterations > prm_.max_iterations)
+        throw StageError(
+            kStage, "did not converge in " + std::to_string(prm_.max_iterations) + " iterations");
+      m = match(v, use, X, reach, prm_);
+      if (m.size() < 200) {
+        std::ostringstream e;
+        e << "only " << m.size() << " point pairs between the views within " << reach * 1e3
+          << " mm: the views do not overlap, or the mount is far from its starting guess";
+        throw StageError(kStage, e.str());
+      }
+      const Eigen::VectorXd step = gauss_newton();
+      if (c.iterations == 1) c.initial_rms_m = weighted_rms();
+      X = perturbed(X, step);
+      const double next_reach = std::max(prm_.end_pair_m, std::min(reach, 4.0 * weighted_rms()));
+      const bool at_end = next_reach >= reach;
+      reach = next_reach;
+      if (!at_end) continue;
+      if (small(step, 1e-5) || ++final_rounds >= 5) break;
+    }
+    for (int k = 0; k < 20; ++k) {
+      const Eigen::VectorXd step = gauss_newton();
+      X = perturbed(X, step);
+      if (small(step, 1e-9)) break;
+    }
+    gauss_newton();
+    c.rms_m = weighted_rms();
+    c.matches = m.size();
+    const double s2 = (w.array() * r.array().square()).sum() /
+                      std::max<double>(1.0, static_cast<double>(m.size()) - 6.0);
+    const Eigen::MatrixXd cov = s2 * H.inverse();
+    for (int d = 0; d < 6; ++d) c.sigma[d] = std::sqrt(std::max(0.0, cov(d, d)));
+    if (P > 6) {
+      c.sigma_focal = std::sqrt(std::max(0.0, cov(6, 6)));
+      c.sigma_principal = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(7, 7))),
+                                          std::sqrt(std::max(0.0, cov(8, 8))));
+      c.sigma_radial_per_m = std::sqrt(std::max(0.0, cov(9, 9)));
+    }
+  }
+
+  // The used view that disagrees most with the others (its weighted residual RMS over the
+  // last matches), and the median of all used views' RMS; v.size() when there is none.
+  std::size_t worst_view(double& worst_rms, double& median_rms) const {
+    std::vector<double> ss(v.size(), 0.0), ws(v.size(), 0.0);
+    for (std::size_t k = 0; k < m.size(); ++k)
+      for (const std::size_t view : {m[k].i, m[k].j}) {
+        const auto i = static_cast<Eigen::Index>(k);
+        ss[view] += w[i] * r[i] * r[i];
+        ws[view] += w[i];
+      }
+    std::vector<double> rms;
+    std::size_t worst = v.size();
+    worst_rms = 0.0;
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      if (!use[k] || ws[k] <= 0.0) continue;
+      const double e = std::sqrt(ss[k] / ws[k]);
+      rms.push_back(e);
+      if (e > worst_rms) worst_rms = e, worst = k;
+    }
+    median_rms = rms.empty() ? 0.0 : median(rms);
+    return worst;
+  }
+
+  std::vector<ViewData> v;
+  Model X;
+  const int P;  // unknowns
+  std::vector<char> use;
+
+ private:
+  double weighted_rms() const {
+    return std::sqrt((w.array() * r.array().square()).sum() / w.sum());
+  }
+
+  // One Gauss-Newton step on the matches m: residuals r, weights w (Huber), normal matrix H.
+  Eigen::VectorXd gauss_newton() {
+    const auto N = static_cast<Eigen::Index>(m.size());
+    r = residuals(m, v, X);
+    w.resize(N);
+    for (Eigen::Index k = 0; k < N; ++k) {
+      const double a = std::abs(r[k]);
+      w[k] = m[static_cast<std::size_t>(k)].w * (a <= prm_.huber_m ? 1.0 : prm_.huber_m / a);
+    }
+    Eigen::MatrixXd J(N, P);
+    for (int d = 0; d < P; ++d) {
+      const double h = 1e-6;
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(P);
+      e[d] = h;
+      J.col(d) = (residuals(m, v, perturbed(X, e)) - residuals(m, v, perturbed(X, -e))) / (2 * h);
+    }
+    H = J.transpose() * w.asDiagonal() * J;
+    // A direction the matches do not constrain (each unknown in units of what it moves a point
+    // by at the stand-off, so that they compare): the views or the scene leave it open.
+    Eigen::VectorXd scale(P);
+    scale.head<6>() << 1.0, 1.0, 1.0, kLever, kLever, kLever;
+    if (P > 6) scale.tail<4>() << kFocalLever, kLever, kLever, kRadialLever;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(scale.cwiseInverse().asDiagonal() * H *
+                                                            scale.cwiseInverse().asDiagonal());
+    if (!(es.eigenvalues()[0] > kMinConditioning * es.eigenvalues()[P - 1])) {
+      std::ostringstream e;
+      e.precision(2);
+      e << "the views leave the mount undetermined along (" << es.eigenvectors().col(0).transpose()
+        << ") [x y z, turn x y z" << (P > 6 ? ", focal, principal x y, distortion" : "")
+        << "]: turn the scanner about more axes, or scan a scene with faces three ways";
+      throw StageError(kStage, e.str());
+    }
+    const Eigen::VectorXd g = J.transpose() * (w.array() * r.array()).matrix();
+    return -H.ldlt().solve(g);
+  }
+
+  const HandEyeParams& prm_;
+  std::vector<Match> m;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd r, w;
+};
+
+// The result refused when the views still disagree or leave the mount (or the focal length,
+// when fitted) undetermined beyond the parameters' bounds.
+void check_hand_eye(const HandEyeCalibration& c, const HandEyeParams& prm, int unknowns) {
+  std::ostringstream e;
+  e.precision(3);
+  if (!(c.rms_m <= prm.max_rms_m)) {
+    e << "the views disagree by " << c.rms_m * 1e3 << " mm RMS after calibration (more than "
+      << prm.max_rms_m * 1e3 << " mm): the scene moved or a tracked pose is wrong";
+    throw StageError(kStage, e.str());
+  }
+  if (!(c.sigma.head<3>().maxCoeff() <= prm.max_sigma_m) ||
+      !(c.sigma.tail<3>().maxCoeff() <= prm.max_sigma_rad)) {
+    e << "the views leave the mount undetermined (standard deviation "
+      << c.sigma.head<3>().maxCoeff() * 1e3 << " mm, "
+      << c.sigma.tail<3>().maxCoeff() * 180.0 / M_PI
+      << "°): turn the scanner about more axes, or scan a scene with faces three ways";
+    throw StageError(kStage, e.str());
+  }
+  if (unknowns > 6 && !(c.sigma_focal <= prm.max_sigma_focal)) {
+    e << "the views leave the camera's focal length undetermined (standard deviation "
+      << c.sigma_focal * 100.0 << " %, more than " << prm.max_sigma_focal * 100.0
+      << " %): tilt the views further, or scan a scene with more depth";
+    throw StageError(kStage, e.str());
+  }
+}
+}  // namespace
+
 HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
                                       const Isometry3d& initial, const HandEyeParams& prm,
                                       const DepthCorrection& initial_depth) {
@@ -238,144 +394,24 @@ HandEyeCalibration calibrate_hand_eye(const std::vector<HandEyeView>& views,
     prepare(v[k], prm);
   }
   HandEyeCalibration c;
-  Model X{initial, prm.depth ? initial_depth : DepthCorrection{}};
-  const int P = prm.depth ? 10 : 6;  // unknowns
-  using VectorP = Eigen::VectorXd;
-  std::vector<char> use(v.size(), 1);
-  std::vector<Match> m;
-  Eigen::MatrixXd H;
-  Eigen::VectorXd r, w;
-  auto solve = [&] {
-    double reach = prm.start_pair_m;
-    auto weighted_rms = [&] {
-      return std::sqrt((w.array() * r.array().square()).sum() / w.sum());
-    };
-    // One Gauss-Newton step on the matches m: residuals r, weights w (Huber), normal matrix H.
-    auto gauss_newton = [&]() -> VectorP {
-      const auto N = static_cast<Eigen::Index>(m.size());
-      r = residuals(m, v, X);
-      w.resize(N);
-      for (Eigen::Index k = 0; k < N; ++k) {
-        const double a = std::abs(r[k]);
-        w[k] = m[static_cast<std::size_t>(k)].w * (a <= prm.huber_m ? 1.0 : prm.huber_m / a);
-      }
-      Eigen::MatrixXd J(N, P);
-      for (int d = 0; d < P; ++d) {
-        const double h = 1e-6;
-        VectorP e = VectorP::Zero(P);
-        e[d] = h;
-        J.col(d) = (residuals(m, v, perturbed(X, e)) - residuals(m, v, perturbed(X, -e))) / (2 * h);
-      }
-      H = J.transpose() * w.asDiagonal() * J;
-      // A direction the matches do not constrain (each unknown in units of what it moves a point
-      // by at the stand-off, so that they compare): the views or the scene leave it open.
-      VectorP scale(P);
-      scale.head<6>() << 1.0, 1.0, 1.0, kLever, kLever, kLever;
-      if (P > 6) scale.tail<4>() << kFocalLever, kLever, kLever, kRadialLever;
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
-          scale.cwiseInverse().asDiagonal() * H * scale.cwiseInverse().asDiagonal());
-      if (!(es.eigenvalues()[0] > kMinConditioning * es.eigenvalues()[P - 1])) {
-        std::ostringstream e;
-        e.precision(2);
-        e << "the views leave the mount undetermined along (" << es.eigenvectors().col(0).transpose()
-          << ") [x y z, turn x y z" << (P > 6 ? ", focal, principal x y, distortion" : "")
-          << "]: turn the scanner about more axes, or scan a scene with faces three ways";
-        throw StageError(kStage, e.str());
-      }
-      const VectorP g = J.transpose() * (w.array() * r.array()).matrix();
-      return -H.ldlt().solve(g);
-    };
-    // Matching and stepping until the reach is down to end_pair and the steps are small (nearest
-    // neighbours can flip between two sets at the noise level: at most 5 rounds there), then
-    // Gauss-Newton on the last matches to the end.
-    int final_rounds = 0;
-    for (c.iterations = 1;; ++c.iterations) {
-      if (c.iterations > prm.max_iterations)
-        throw StageError(kStage, "did not converge in " + std::to_string(prm.max_iterations) +
-                                     " iterations");
-      m = match(v, use, X, reach, prm);
-      if (m.size() < 200) {
-        std::ostringstream e;
-        e << "only " << m.size() << " point pairs between the views within " << reach * 1e3
-          << " mm: the views do not overlap, or the mount is far from its starting guess";
-        throw StageError(kStage, e.str());
-      }
-      const VectorP step = gauss_newton();
-      if (c.iterations == 1) c.initial_rms_m = weighted_rms();
-      X = perturbed(X, step);
-      const double next_reach = std::max(prm.end_pair_m, std::min(reach, 4.0 * weighted_rms()));
-      const bool at_end = next_reach >= reach;
-      reach = next_reach;
-      if (!at_end) continue;
-      if (small(step, 1e-5) || ++final_rounds >= 5) break;
-    }
-    for (int k = 0; k < 20; ++k) {
-      const VectorP step = gauss_newton();
-      X = perturbed(X, step);
-      if (small(step, 1e-9)) break;
-    }
-    gauss_newton();  // the figures at the result
-    c.rms_m = weighted_rms();
-    c.matches = m.size();
-    const double s2 = (w.array() * r.array().square()).sum() / std::max<double>(1.0, static_cast<double>(m.size()) - 6.0);
-    const Eigen::MatrixXd cov = s2 * H.inverse();
-    for (int d = 0; d < 6; ++d) c.sigma[d] = std::sqrt(std::max(0.0, cov(d, d)));
-    if (P > 6) {
-      c.sigma_focal = std::sqrt(std::max(0.0, cov(6, 6)));
-      c.sigma_principal = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(7, 7))),
-                                          std::sqrt(std::max(0.0, cov(8, 8))));
-      c.sigma_radial_per_m = std::sqrt(std::max(0.0, cov(9, 9)));
-    }
-  };
+  HandEyeFit fit(std::move(v), Model{initial, prm.depth ? initial_depth : DepthCorrection{}}, prm);
   // A view whose tracked pose is off (markers partly hidden, a ghost taken for one) disagrees
   // with all the others: the worst is left out while it disagrees kViewOutlier times as much as
   // the median view, keeping at least two thirds of them.
-  const std::size_t keep_min = std::max<std::size_t>(3, (2 * v.size() + 2) / 3);
+  const std::size_t n = fit.v.size();
+  const std::size_t keep_min = std::max<std::size_t>(3, (2 * n + 2) / 3);
   for (;;) {
-    solve();
-    std::vector<double> ss(v.size(), 0.0), ws(v.size(), 0.0);
-    for (std::size_t k = 0; k < m.size(); ++k)
-      for (const std::size_t view : {m[k].i, m[k].j}) {
-        ss[view] += w[static_cast<Eigen::Index>(k)] * r[static_cast<Eigen::Index>(k)] * r[static_cast<Eigen::Index>(k)];
-        ws[view] += w[static_cast<Eigen::Index>(k)];
-      }
-    std::vector<double> rms;
-    std::size_t worst = v.size();
-    double worst_rms = 0.0;
-    for (std::size_t k = 0; k < v.size(); ++k) {
-      if (!use[k] || ws[k] <= 0.0) continue;
-      const double e = std::sqrt(ss[k] / ws[k]);
-      rms.push_back(e);
-      if (e > worst_rms) worst_rms = e, worst = k;
-    }
-    const std::size_t used = static_cast<std::size_t>(std::count(use.begin(), use.end(), 1));
-    if (worst == v.size() || used <= keep_min || !(worst_rms > kViewOutlier * median(rms))) break;
-    use[worst] = 0;
+    fit.solve(c);
+    double worst_rms = 0.0, median_rms = 0.0;
+    const std::size_t worst = fit.worst_view(worst_rms, median_rms);
+    const auto used = static_cast<std::size_t>(std::count(fit.use.begin(), fit.use.end(), 1));
+    if (worst == n || used <= keep_min || !(worst_rms > kViewOutlier * median_rms)) break;
+    fit.use[worst] = 0;
     c.views_left_out.push_back(worst);
   }
-  c.T_body_scanner = X.X;
-  c.depth = X.c;
-  std::ostringstream e;
-  e.precision(3);
-  if (!(c.rms_m <= prm.max_rms_m)) {
-    e << "the views disagree by " << c.rms_m * 1e3 << " mm RMS after calibration (more than "
-      << prm.max_rms_m * 1e3 << " mm): the scene moved or a tracked pose is wrong";
-    throw StageError(kStage, e.str());
-  }
-  if (!(c.sigma.head<3>().maxCoeff() <= prm.max_sigma_m) ||
-      !(c.sigma.tail<3>().maxCoeff() <= prm.max_sigma_rad)) {
-    e << "the views leave the mount undetermined (standard deviation "
-      << c.sigma.head<3>().maxCoeff() * 1e3 << " mm, "
-      << c.sigma.tail<3>().maxCoeff() * 180.0 / M_PI
-      << "°): turn the scanner about more axes, or scan a scene with faces three ways";
-    throw StageError(kStage, e.str());
-  }
-  if (P > 6 && !(c.sigma_focal <= prm.max_sigma_focal)) {
-    e << "the views leave the camera's focal length undetermined (standard deviation "
-      << c.sigma_focal * 100.0 << " %, more than " << prm.max_sigma_focal * 100.0
-      << " %): tilt the views further, or scan a scene with more depth";
-    throw StageError(kStage, e.str());
-  }
+  c.T_body_scanner = fit.X.X;
+  c.depth = fit.X.c;
+  check_hand_eye(c, prm, fit.P);
   return c;
 }
 

@@ -62,19 +62,6 @@ const hal::RigidBodySample& plausible(const hal::RigidBodySample& s, const std::
   return s;
 }
 
-// Back to the joint configuration `q` in joint space at a fifth of top speed: the very one the
-// robot left (an IK of that pose from where it is now may pick another wrist or elbow, and the
-// program's joints are solved from where the robot stands).
-void return_to(hal::Robot& robot, const Eigen::VectorXd& q_home) {
-  const Eigen::VectorXd q = robot.joint_state().position_rad;
-  const Eigen::VectorXd vmax = robot.max_speed_rad_s();
-  double t = 0.5;
-  for (Eigen::Index j = 0; j < q.size() && j < q_home.size() && j < vmax.size(); ++j)
-    t = std::max(t, std::abs(q_home[j] - q[j]) / (0.2 * vmax[j]));
-  robot.start(hal::JointTrajectory{{t, q_home}});
-  robot.wait_motion_done();
-}
-
 Points positions(const std::vector<Isometry3d>& T) {
   Points p;
   p.reserve(T.size());
@@ -112,15 +99,17 @@ std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
   return out;
 }
 
-PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
-  PipelineSetup s;
-  s.seed = seed;
-  auto pen = c.section("pen");
+namespace {
+// `calibration.pen`: the pen's body, its tip when given, the pivot's residual bound.
+void read_pen(hal::ConfigSection pen, PipelineSetup& s) {
   s.pen_body = pen.text("body", s.pen_body);
   if (pen.has("tip_mm")) s.pen_tip_offset = 1e-3 * pen.vector3("tip_mm", Vector3d::Zero());
   s.pen_max_rms_m = 1e-3 * pen.number("max_rms_mm", 1e3 * s.pen_max_rms_m, 0.01, 20.0);
   pen.finish();
-  auto tool = c.section("tool");
+}
+
+// `calibration.tool`: the tool's body, its TCP when given, the program's tool.
+void read_tool(hal::ConfigSection tool, PipelineSetup& s) {
   s.tool_body = tool.text("body", s.tool_body);
   s.tool_tcp_given = tool.has("body_tcp_xyz_mm");
   s.tool_poses = static_cast<int>(tool.integer("poses", s.tool_poses, 3, 50));
@@ -130,7 +119,10 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.T_flange_tcp = pose_xyz_rpy(tool, "flange_tcp_xyz_mm", "flange_tcp_rpy_deg",
                                 Vector3d(0, 0, 200), Vector3d::Zero());
   tool.finish();
-  auto robot = c.section("robot");
+}
+
+// `calibration.robot`: a calibration file, or the calibration run's poses.
+void read_robot(hal::ConfigSection robot, PipelineSetup& s) {
   const std::string file = robot.has("file") ? robot.existing_file("file", "") : "";
   if (!file.empty()) s.robot_calibration = read_robot_calibration(file);
   s.calibration_poses = static_cast<int>(robot.integer("poses", s.calibration_poses, 3, 1000));
@@ -141,7 +133,10 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   s.calibration_max_rms_m =
       1e-3 * robot.number("max_rms_mm", 1e3 * s.calibration_max_rms_m, 0.01, 100.0);
   robot.finish();
-  auto sc = c.section("scanner");
+}
+
+// `calibration.scanner`: a calibration file, or the drawing's mount as the hand-eye's start.
+void read_scanner(hal::ConfigSection sc, PipelineSetup& s) {
   const std::string sfile = sc.has("file") ? sc.existing_file("file", "") : "";
   if (!sfile.empty()) {
     s.scanner = read_scanner_calibration(sfile);
@@ -169,62 +164,75 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
       1e-2 * he.number("max_sigma_focal_pct", 1e2 * s.hand_eye.max_sigma_focal, 0.001, 10.0);
   he.finish();
   sc.finish();
-  if (c.has("file")) {
-    // The cell calibration file (tracetwin calibrate all): what the scenario does not give.
-    const std::string cfile = c.existing_file("file", "");
-    if (!cfile.empty()) {
-      PipelineSetup f;  // what the file has
-      read_cell_calibration(cfile, f);
-      auto clash = [&](bool scenario_has, const char* what) {
-        if (scenario_has)
-          c.error("file", cfile + " has the " + what +
-                              " calibration and the scenario gives it too: keep one");
-      };
-      if (f.pen_tip_offset) {
-        clash(s.pen_tip_offset.has_value(), "pen");
-        s.pen_tip_offset = f.pen_tip_offset;
-        s.pen_body = f.pen_body;
-      }
-      if (f.tool_tcp_given) {
-        clash(s.tool_tcp_given, "tool");
-        s.T_toolbody_tcp.translation() = f.T_toolbody_tcp.translation();
-        s.tool_tcp_given = true;
-        s.tool_body = f.tool_body;
-      }
-      if (f.robot_calibration) {
-        clash(s.robot_calibration.has_value(), "robot");
-        s.robot_calibration = f.robot_calibration;
-      }
-      if (f.scanner_from_file) {
-        clash(s.scanner_from_file, "scanner");
-        s.scanner = f.scanner;
-        s.scanner_from_file = true;
-      }
-    }
+}
+
+// `calibration.file`: the cell calibration file (tracetwin calibrate all) gives what the
+// scenario does not; a calibration in both is refused.
+void merge_calibration_file(hal::ConfigSection& c, PipelineSetup& s) {
+  if (!c.has("file")) return;
+  const std::string cfile = c.existing_file("file", "");
+  if (cfile.empty()) return;
+  PipelineSetup f;  // what the file has
+  read_cell_calibration(cfile, f);
+  auto clash = [&](bool scenario_has, const char* what) {
+    if (scenario_has)
+      c.error("file",
+              cfile + " has the " + what + " calibration and the scenario gives it too: keep one");
+  };
+  if (f.pen_tip_offset) {
+    clash(s.pen_tip_offset.has_value(), "pen");
+    s.pen_tip_offset = f.pen_tip_offset;
+    s.pen_body = f.pen_body;
   }
+  if (f.tool_tcp_given) {
+    clash(s.tool_tcp_given, "tool");
+    s.T_toolbody_tcp.translation() = f.T_toolbody_tcp.translation();
+    s.tool_tcp_given = true;
+    s.tool_body = f.tool_body;
+  }
+  if (f.robot_calibration) {
+    clash(s.robot_calibration.has_value(), "robot");
+    s.robot_calibration = f.robot_calibration;
+  }
+  if (f.scanner_from_file) {
+    clash(s.scanner_from_file, "scanner");
+    s.scanner = f.scanner;
+    s.scanner_from_file = true;
+  }
+}
+
+// `calibration.given_path`: waypoints instead of a demonstration, sampled every spacing_mm.
+void read_given_path(hal::ConfigSection g, PipelineSetup& s) {
+  s.given_path_spacing_m = 1e-3 * g.number("spacing_mm", 1e3 * s.given_path_spacing_m, 0.1, 100.0);
+  for (auto w : g.sections("waypoints")) {
+    s.given_path.push_back(
+        pose_xyz_rpy(w, "xyz_mm", "rpy_deg", Vector3d::Zero(), Vector3d::Zero()));
+    w.finish();
+  }
+  if (s.given_path.size() < 2) g.error("waypoints", "expected at least two waypoints");
+  // Sampled every spacing_mm, the path becomes one target per sample: a bound keeps a wrong
+  // unit or a stray waypoint from exhausting memory (1e5 targets: 100 m at 1 mm).
+  double length = 0.0;
+  for (std::size_t k = 1; k < s.given_path.size(); ++k)
+    length += (s.given_path[k].translation() - s.given_path[k - 1].translation()).norm();
+  if (!(length / s.given_path_spacing_m <= kMaxGivenPathTargets))
+    g.error("waypoints", "the path is " + std::to_string(length) + " m long: at spacing_mm " +
+                             std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
+                             std::to_string(static_cast<long>(kMaxGivenPathTargets)) + " targets");
+  g.finish();
+}
+}  // namespace
+
+PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
+  PipelineSetup s;
+  s.seed = seed;
+  read_pen(c.section("pen"), s);
+  read_tool(c.section("tool"), s);
+  read_robot(c.section("robot"), s);
+  read_scanner(c.section("scanner"), s);
+  merge_calibration_file(c, s);
   s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
-  if (c.has("given_path")) {
-    auto g = c.section("given_path");
-    s.given_path_spacing_m =
-        1e-3 * g.number("spacing_mm", 1e3 * s.given_path_spacing_m, 0.1, 100.0);
-    for (auto w : g.sections("waypoints")) {
-      s.given_path.push_back(
-          pose_xyz_rpy(w, "xyz_mm", "rpy_deg", Vector3d::Zero(), Vector3d::Zero()));
-      w.finish();
-    }
-    if (s.given_path.size() < 2) g.error("waypoints", "expected at least two waypoints");
-    // Sampled every spacing_mm, the path becomes one target per sample: a bound keeps a wrong
-    // unit or a stray waypoint from exhausting memory (1e5 targets: 100 m at 1 mm).
-    double length = 0.0;
-    for (std::size_t k = 1; k < s.given_path.size(); ++k)
-      length += (s.given_path[k].translation() - s.given_path[k - 1].translation()).norm();
-    if (!(length / s.given_path_spacing_m <= kMaxGivenPathTargets))
-      g.error("waypoints",
-              "the path is " + std::to_string(length) + " m long: at spacing_mm " +
-                  std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
-                  std::to_string(static_cast<long>(kMaxGivenPathTargets)) + " targets");
-    g.finish();
-  }
+  if (c.has("given_path")) read_given_path(c.section("given_path"), s);
   s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);
   s.correction_window_m =
       1e-3 * c.number("correction_window_mm", 1e3 * s.correction_window_m, 1.0, 5000.0);
@@ -268,8 +276,8 @@ class Run {
   void note_time(double t);
   Isometry3d measure_work(const std::string& stage_name);
   std::vector<hal::RigidBodySample> operator_take(const std::string& stage_name);
-  void execute(const std::string& run, const std::vector<Isometry3d>& targets,
-               ExecutionRecord& rec);
+  void execute(const std::string& run, const std::vector<Isometry3d>& targets, ExecutionRecord& rec,
+               const RobotProgram* pace = nullptr);
   void stage_connect_robot();
   void stage_calibrate_robot();
   void stage_calibrate_tool();
@@ -480,7 +488,7 @@ std::vector<hal::RigidBodySample> Run::operator_take(const std::string& stage_na
 // Executes targets (TCP frames, tracker frame): approach, the path recorded by the tracker
 // while the robot is on it, rest measurements at both ends, retreat.
 void Run::execute(const std::string& run, const std::vector<Isometry3d>& targets,
-                  ExecutionRecord& rec) {
+                  ExecutionRecord& rec, const RobotProgram* pace) {
   rec.targets = targets;
   rec.program = make_program(flange_targets(frames, targets), robot_, params_.program);
   if (rec.program.slowed_points > 0) {
@@ -490,6 +498,23 @@ void Run::execute(const std::string& run, const std::vector<Isometry3d>& targets
       << " mm/s) to keep the joints within " << 100.0 * params_.program.joint_speed_margin
       << " % of their top speed";
     r.warnings.push_back(m.str());
+  }
+  if (pace) {
+    int faster = 0;
+    const int paced = pace_like(rec.program, *pace, &faster);
+    if (paced > 0) {
+      std::ostringstream m;
+      m << run << ": " << paced
+        << " linear moves slowed to the test run's speed (the correction was measured at it)";
+      r.warnings.push_back(m.str());
+    }
+    if (faster > 0) {
+      std::ostringstream m;
+      m << run << ": " << faster
+        << " linear moves slower than in the test run (joint speed): the correction there was "
+           "measured at another speed";
+      r.warnings.push_back(m.str());
+    }
   }
   hal::ToolPoseTrajectory t = rec.program.trajectory();
   const bool approach = params_.program.approach_m > 0.0;
@@ -1100,7 +1125,7 @@ void Run::stage_local_correction() {
 
 // The corrected program, run and measured.
 void Run::stage_final_run() {
-  execute("final run", final_targets, r.final_run);
+  execute("final run", final_targets, r.final_run, &r.test_run.program);
 }
 }  // namespace
 

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 namespace tracetwin::sim {
 
 Eigen::Isometry3d tool_down_flange_target(const SimRobot& robot, const Eigen::Vector3d& tcp_world,
@@ -56,7 +58,9 @@ RobotSurvey survey_robot(const SimRobot& robot, const Eigen::Vector3d& lo,
           row_seed = p.q;
           const Eigen::Isometry3d nominal_tcp =
               robot.forward_kinematics(p.q) * robot.flange_to_tcp();
-          p.error_m = (robot.actual_tcp_pose(p.q).translation() - nominal_tcp.translation()).norm();
+          p.actual_tcp = robot.actual_tcp_pose(p.q).translation();
+          p.nominal_tcp = nominal_tcp.translation();
+          p.error_m = (p.actual_tcp - p.nominal_tcp).norm();
           s.max_error_m = std::max(s.max_error_m, p.error_m);
           sum += p.error_m;
           ++ok;
@@ -67,6 +71,18 @@ RobotSurvey survey_robot(const SimRobot& robot, const Eigen::Vector3d& lo,
   }
   s.ik_success_fraction = static_cast<double>(ok) / static_cast<double>(s.poses.size());
   s.mean_error_m = ok > 0 ? sum / ok : 0.0;
+  if (ok >= 3) {
+    Eigen::Matrix3Xd nominal(3, ok), actual(3, ok);
+    int c = 0;
+    for (const SurveyPose& p : s.poses)
+      if (p.reachable) nominal.col(c) = p.nominal_tcp, actual.col(c++) = p.actual_tcp;
+    const Eigen::Matrix4d T = Eigen::umeyama(nominal, actual, false);
+    const Eigen::Matrix3Xd fitted =
+        (T.topLeftCorner<3, 3>() * nominal).colwise() + T.topRightCorner<3, 1>();
+    const Eigen::VectorXd e = (fitted - actual).colwise().norm();
+    s.max_error_after_base_fit_m = e.maxCoeff();
+    s.mean_error_after_base_fit_m = e.mean();
+  }
   auto at = [&](int i, int j, int k) -> const SurveyPose& {
     return s.poses[static_cast<std::size_t>((k * s.ny + j) * s.nx + i)];
   };

@@ -516,9 +516,9 @@ hal::TrackerFrame SimTracker::next_frame() {
   return measure_now();
 }
 
-hal::TrackerFrame SimTracker::measure_now() {
-  const double t = world_->time();
-  // Camera poses, with the frame's vibration if any (thesis Fig. 4.1b).
+// The cameras where they are at time t, with the frame's vibration if any (thesis Fig. 4.1b),
+// and where the wand calibration believes them.
+void SimTracker::place_cameras(double t) {
   Eigen::Isometry3d vib = Eigen::Isometry3d::Identity();
   if (settings_.vibration_m > 0.0) {
     const double w = 2.0 * M_PI * settings_.vibration_hz * t;
@@ -532,24 +532,12 @@ hal::TrackerFrame SimTracker::measure_now() {
     c.T_cam_world = c.T_world_cam.inverse();
     c.T_world_cam_calibrated = T * c.E_calibration;
   }
-  const double cx = 0.5 * settings_.image_width - 0.5, cy = 0.5 * settings_.image_height - 0.5;
-  std::normal_distribution<double> noise(0.0, settings_.pixel_noise_px);
+}
 
-  // Triangulate every marker seen by two or more cameras. The real system matches blobs
-  // across cameras by epipolar geometry; here that step is exact. Like the vendor's
-  // reconstruction, a ray that disagrees with the others (reprojection residual above
-  // max_ray_residual_px: a partly hidden blob, whose centroid is biased) is dropped while
-  // three or more remain; a point whose remaining rays still disagree is not reconstructed.
-  std::vector<Eigen::Vector3d> points;
-  std::vector<int> point_marker;
-  std::vector<int> all_markers;
-  for (const auto& b : bodies_)
-    all_markers.insert(all_markers.end(), b.marker_geoms.begin(), b.marker_geoms.end());
-  Eigen::Matrix3d K;
-  K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
-  // Per camera and body, the occluders near any line of sight to the body's markers: within
-  // the geom's hit radius + the body's marker sphere (all its markers, radii included) of the
-  // line to that sphere's centre. Each marker view then looks only among these.
+// Per camera and body, the occluders near any line of sight to the body's markers: within
+// the geom's hit radius + the body's marker sphere (all its markers, radii included) of the
+// line to that sphere's centre. Each marker view then looks only among these.
+void SimTracker::find_body_occluders() {
   const mjData* d = world_->data();
   const mjModel* m = world_->model();
   body_occluders_.resize(cameras_.size() * bodies_.size());
@@ -576,148 +564,182 @@ hal::TrackerFrame SimTracker::measure_now() {
       }
     }
   }
+}
+
+// Triangulates every marker seen by two or more cameras. The real system matches blobs across
+// cameras by epipolar geometry; here that step is exact. Like the vendor's reconstruction, a
+// ray that disagrees with the others (reprojection residual above max_ray_residual_px: a
+// partly hidden blob, whose centroid is biased) is dropped while three or more remain; a point
+// whose remaining rays still disagree is not reconstructed.
+void SimTracker::triangulate_markers(std::vector<Eigen::Vector3d>& points) {
+  const double cx = 0.5 * settings_.image_width - 0.5, cy = 0.5 * settings_.image_height - 0.5;
+  std::normal_distribution<double> noise(0.0, settings_.pixel_noise_px);
+  Eigen::Matrix3d K;
+  K << focal_px_, 0, cx, 0, focal_px_, cy, 0, 0, 1;
   std::vector<Ray> rays;
-  for (int g : all_markers) {
-    rays.clear();
-    const int b = geom_body_[static_cast<std::size_t>(g)];
-    for (int ci = 0; ci < camera_count(); ++ci) {
-      const MarkerView v =
-          view(ci, g, body_occluders_[static_cast<std::size_t>(ci) * bodies_.size() +
-                                      static_cast<std::size_t>(b)]);
-      if (!v.visible) continue;
-      if (b >= 0) {
-        ++stats_[static_cast<std::size_t>(b)].views;
-        if (v.hidden_fraction > 0.0) ++stats_[static_cast<std::size_t>(b)].partly_hidden;
-      }
-      Ray r;
-      r.P = projection(K, cameras_[static_cast<std::size_t>(ci)].T_world_cam_calibrated);
-      r.uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
-      rays.push_back(r);
-    }
-    std::optional<Eigen::Vector3d> X;
-    while (rays.size() >= 2) {
-      X = triangulate_dlt(rays);
-      if (!X) break;
-      std::size_t worst = 0;
-      double worst_px = -1.0;
-      for (std::size_t k = 0; k < rays.size(); ++k) {
-        const Eigen::Vector3d h = rays[k].P * X->homogeneous();
-        const double e = (h.head<2>() / h.z() - rays[k].uv).norm();
-        if (e > worst_px) {
-          worst_px = e;
-          worst = k;
+  for (const auto& body : bodies_)
+    for (int g : body.marker_geoms) {
+      rays.clear();
+      const int b = geom_body_[static_cast<std::size_t>(g)];
+      for (int ci = 0; ci < camera_count(); ++ci) {
+        const MarkerView v = view(ci, g,
+                                  body_occluders_[static_cast<std::size_t>(ci) * bodies_.size() +
+                                                  static_cast<std::size_t>(b)]);
+        if (!v.visible) continue;
+        if (b >= 0) {
+          ++stats_[static_cast<std::size_t>(b)].views;
+          if (v.hidden_fraction > 0.0) ++stats_[static_cast<std::size_t>(b)].partly_hidden;
         }
+        Ray r;
+        r.P = projection(K, cameras_[static_cast<std::size_t>(ci)].T_world_cam_calibrated);
+        r.uv = v.pixel + Eigen::Vector2d(noise(rng_), noise(rng_));
+        rays.push_back(r);
       }
-      if (worst_px <= settings_.max_ray_residual_px) break;
-      X.reset();
-      if (b >= 0) ++stats_[static_cast<std::size_t>(b)].rays_dropped;
-      if (rays.size() == 2) break;  // two rays that disagree: which one is wrong is unknown
-      rays.erase(rays.begin() + static_cast<std::ptrdiff_t>(worst));
-    }
-    if (!X) continue;
-    points.push_back(*X);
-    point_marker.push_back(g);
-  }
-  // Ghost markers: a reflection's blob matched with a real marker's blobs in other cameras
-  // triangulates near that marker. Half of the events add such a point beside the real one;
-  // the other half take the real blob's place (the reflection won the match), so the body is
-  // fitted to a point a few millimetres off and its pose jumps.
-  if (settings_.ghost_rate > 0.0 && !points.empty()) {
-    std::poisson_distribution<int> ghosts(settings_.ghost_rate);
-    std::uniform_int_distribution<std::size_t> pick(0, points.size() - 1);
-    std::normal_distribution<double> n(0.0, 1.0);
-    std::uniform_real_distribution<double> u(0.15, 1.0);
-    const int k = ghosts(rng_);
-    const std::size_t real = points.size();
-    for (int i = 0; i < k; ++i) {
-      const Eigen::Vector3d dir = Eigen::Vector3d(n(rng_), n(rng_), n(rng_)).normalized();
-      const std::size_t j = pick(rng_) % real;
-      const Eigen::Vector3d ghost = points[j] + settings_.ghost_offset_max_m * u(rng_) * dir;
-      if (u(rng_) < 0.575) {  // u is in [0.15, 1): an even split
-        points.push_back(ghost);
-        point_marker.push_back(-1);
-      } else {
-        points[j] = ghost;
+      std::optional<Eigen::Vector3d> X;
+      while (rays.size() >= 2) {
+        X = triangulate_dlt(rays);
+        if (!X) break;
+        std::size_t worst = 0;
+        double worst_px = -1.0;
+        for (std::size_t k = 0; k < rays.size(); ++k) {
+          const Eigen::Vector3d h = rays[k].P * X->homogeneous();
+          const double e = (h.head<2>() / h.z() - rays[k].uv).norm();
+          if (e > worst_px) {
+            worst_px = e;
+            worst = k;
+          }
+        }
+        if (worst_px <= settings_.max_ray_residual_px) break;
+        X.reset();
+        if (b >= 0) ++stats_[static_cast<std::size_t>(b)].rays_dropped;
+        if (rays.size() == 2) break;  // two rays that disagree: which one is wrong is unknown
+        rays.erase(rays.begin() + static_cast<std::ptrdiff_t>(worst));
       }
+      if (X) points.push_back(*X);
+    }
+}
+
+// Ghost markers: a reflection's blob matched with a real marker's blobs in other cameras
+// triangulates near that marker. Half of the events add such a point beside the real one; the
+// other half take the real blob's place (the reflection won the match), so the body is fitted
+// to a point a few millimetres off and its pose jumps.
+void SimTracker::add_ghosts(std::vector<Eigen::Vector3d>& points) {
+  if (settings_.ghost_rate <= 0.0 || points.empty()) return;
+  std::poisson_distribution<int> ghosts(settings_.ghost_rate);
+  std::uniform_int_distribution<std::size_t> pick(0, points.size() - 1);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.15, 1.0);
+  const int k = ghosts(rng_);
+  const std::size_t real = points.size();
+  for (int i = 0; i < k; ++i) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(n(rng_), n(rng_), n(rng_)).normalized();
+    const std::size_t j = pick(rng_) % real;
+    const Eigen::Vector3d ghost = points[j] + settings_.ghost_offset_max_m * u(rng_) * dir;
+    if (u(rng_) < 0.575) {  // u is in [0.15, 1): an even split
+      points.push_back(ghost);
+    } else {
+      points[j] = ghost;
     }
   }
+}
+
+namespace {
+// Correspondence from distances alone: model markers assigned to distinct cloud points (or left
+// unassigned) so that every assigned pair's distance matches the model's within `tol`; the
+// largest assignment wins, then the smallest distance mismatch. Returns the assigned count
+// (`best[i]`: marker i's point, -1 for none).
+int assign_markers(const std::vector<double>& model_dist, std::size_t n,
+                   const std::vector<Eigen::Vector3d>& cloud, double tol, std::vector<int>& best) {
+  const std::size_t np = cloud.size();
+  std::vector<int> cur(n, -1);
+  best.assign(n, -1);
+  int best_count = 0;
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<char> used(np, 0);
+  auto search = [&](auto& self, std::size_t i, int count, double cost) -> void {
+    if (count + static_cast<int>(n - i) < std::max(3, best_count)) return;  // cannot win
+    if (i == n) {
+      if (count > best_count || (count == best_count && cost < best_cost)) {
+        best = cur;
+        best_count = count;
+        best_cost = cost;
+      }
+      return;
+    }
+    for (std::size_t p = 0; p < np; ++p) {
+      if (used[p]) continue;
+      double add = 0.0;
+      bool ok = true;
+      for (std::size_t j = 0; j < i && ok; ++j) {
+        if (cur[j] < 0) continue;
+        const double e =
+            (cloud[p] - cloud[static_cast<std::size_t>(cur[j])]).norm() - model_dist[i * n + j];
+        ok = std::abs(e) < tol;
+        add += e * e;
+      }
+      if (!ok) continue;
+      cur[i] = static_cast<int>(p);
+      used[p] = 1;
+      self(self, i + 1, count + 1, cost + add);
+      used[p] = 0;
+      cur[i] = -1;
+    }
+    self(self, i + 1, count, cost);  // marker i not seen
+  };
+  search(search, 0, 0, 0.0);
+  return best_count;
+}
+}  // namespace
+
+// One rigid body from the unlabelled cloud: its markers found by their distances, the pose
+// fitted to them, kept while the mean marker error is within max_marker_error_m.
+hal::RigidBodySample SimTracker::fit_body(std::size_t bi, const std::vector<Eigen::Vector3d>& cloud,
+                                          double t) const {
+  const Body& b = bodies_[bi];
+  hal::RigidBodySample s;
+  s.id = static_cast<int>(bi) + 1;
+  s.name = b.config.name;
+  s.time_s = t;
+  std::vector<int> best;
+  const int count =
+      assign_markers(b.model_dist, b.model.size(), cloud, settings_.distance_tolerance_m, best);
+  if (count < 3) return s;
+  std::vector<Eigen::Vector3d> from, to;
+  for (std::size_t i = 0; i < b.model.size(); ++i) {
+    if (best[i] < 0) continue;
+    from.push_back(b.model[i]);
+    to.push_back(cloud[static_cast<std::size_t>(best[i])]);
+  }
+  const Eigen::Isometry3d T_world_body = hal::rigid_fit(from, to);
+  double err = 0.0;
+  for (std::size_t i = 0; i < from.size(); ++i) err += (T_world_body * from[i] - to[i]).norm();
+  const double mean_err = err / static_cast<double>(from.size());
+  if (mean_err <= settings_.max_marker_error_m) {
+    s.pose = world_->T_world_tracker().inverse() * T_world_body;
+    s.valid = true;
+    s.markers_used = count;
+    s.mean_marker_error_m = mean_err;
+  }
+  return s;
+}
+
+hal::TrackerFrame SimTracker::measure_now() {
+  const double t = world_->time();
+  place_cameras(t);
+  find_body_occluders();
+  std::vector<Eigen::Vector3d> points;
+  triangulate_markers(points);
+  add_ghosts(points);
   // The solver sees an unlabelled cloud.
   std::vector<std::size_t> order(points.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::shuffle(order.begin(), order.end(), rng_);
   std::vector<Eigen::Vector3d> cloud;
   for (auto i : order) cloud.push_back(points[i]);
-
   hal::TrackerFrame f;
   f.frame_number = frame_++;
   f.time_s = t;
-  const Eigen::Isometry3d T_tracker_world = world_->T_world_tracker().inverse();
-  const double tol = settings_.distance_tolerance_m;
-  for (std::size_t bi = 0; bi < bodies_.size(); ++bi) {
-    const Body& b = bodies_[bi];
-    hal::RigidBodySample s;
-    s.id = static_cast<int>(bi) + 1;
-    s.name = b.config.name;
-    s.time_s = t;
-    // Correspondence from distances alone: assign model markers to distinct points (or leave
-    // them unassigned) so that every assigned pair's distance matches the model's; keep the
-    // largest assignment, then the smallest distance mismatch.
-    const std::size_t n = b.model.size(), np = cloud.size();
-    std::vector<int> cur(n, -1), best(n, -1);
-    int best_count = 0;
-    double best_cost = std::numeric_limits<double>::infinity();
-    std::vector<char> used(np, 0);
-    auto search = [&](auto& self, std::size_t i, int count, double cost) -> void {
-      if (count + static_cast<int>(n - i) < std::max(3, best_count)) return;  // cannot win
-      if (i == n) {
-        if (count > best_count || (count == best_count && cost < best_cost)) {
-          best = cur;
-          best_count = count;
-          best_cost = cost;
-        }
-        return;
-      }
-      for (std::size_t p = 0; p < np; ++p) {
-        if (used[p]) continue;
-        double add = 0.0;
-        bool ok = true;
-        for (std::size_t j = 0; j < i && ok; ++j) {
-          if (cur[j] < 0) continue;
-          const double e =
-              (cloud[p] - cloud[static_cast<std::size_t>(cur[j])]).norm() - b.model_dist[i * n + j];
-          ok = std::abs(e) < tol;
-          add += e * e;
-        }
-        if (!ok) continue;
-        cur[i] = static_cast<int>(p);
-        used[p] = 1;
-        self(self, i + 1, count + 1, cost + add);
-        used[p] = 0;
-        cur[i] = -1;
-      }
-      self(self, i + 1, count, cost);  // marker i not seen
-    };
-    search(search, 0, 0, 0.0);
-    if (best_count >= 3) {
-      std::vector<Eigen::Vector3d> from, to;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (best[i] < 0) continue;
-        from.push_back(b.model[i]);
-        to.push_back(cloud[static_cast<std::size_t>(best[i])]);
-      }
-      const Eigen::Isometry3d T_world_body = hal::rigid_fit(from, to);
-      double err = 0.0;
-      for (std::size_t i = 0; i < from.size(); ++i) err += (T_world_body * from[i] - to[i]).norm();
-      const double mean_err = err / static_cast<double>(from.size());
-      if (mean_err <= settings_.max_marker_error_m) {
-        s.pose = T_tracker_world * T_world_body;
-        s.valid = true;
-        s.markers_used = best_count;
-        s.mean_marker_error_m = mean_err;
-      }
-    }
-    f.bodies.push_back(s);
-  }
+  for (std::size_t bi = 0; bi < bodies_.size(); ++bi) f.bodies.push_back(fit_body(bi, cloud, t));
   return f;
 }
 

@@ -76,17 +76,21 @@ int probe_robot(const LoadedScenario& ls, std::ostream& out) {
   const double move_wall = seconds_since(t_move), move_sim = world->time() - sim_t0;
 
   using json = nlohmann::ordered_json;
-  out << json_text(json{{"joints", robot.joint_names().size()},
-                        {"joint_names", robot.joint_names()},
-                        {"poses", s.poses.size()},
-                        {"grid_spacing_mm", figure(s.spacing_m * 1e3)},
-                        {"absolute_error_mm",
-                         {{"max", figure(s.max_error_m * 1e3)}, {"mean", figure(s.mean_error_m * 1e3)}}},
-                        {"max_neighbour_difference_mm", figure(s.max_neighbour_difference_m * 1e3)},
-                        {"ik_success_fraction", figure(s.ik_success_fraction)},
-                        {"ik_solves_per_second", figure(solves / solve_seconds)},
-                        {"simulated_motion_seconds", figure(move_sim)},
-                        {"realtime_factor", figure(move_sim / move_wall)}});
+  out << json_text(
+      json{{"joints", robot.joint_names().size()},
+           {"joint_names", robot.joint_names()},
+           {"poses", s.poses.size()},
+           {"grid_spacing_mm", figure(s.spacing_m * 1e3)},
+           {"absolute_error_mm",
+            {{"max", figure(s.max_error_m * 1e3)}, {"mean", figure(s.mean_error_m * 1e3)}}},
+           {"after_base_calibration_mm",
+            {{"max", figure(s.max_error_after_base_fit_m * 1e3)},
+             {"mean", figure(s.mean_error_after_base_fit_m * 1e3)}}},
+           {"max_neighbour_difference_mm", figure(s.max_neighbour_difference_m * 1e3)},
+           {"ik_success_fraction", figure(s.ik_success_fraction)},
+           {"ik_solves_per_second", figure(solves / solve_seconds)},
+           {"simulated_motion_seconds", figure(move_sim)},
+           {"realtime_factor", figure(move_sim / move_wall)}});
   return 0;
 }
 

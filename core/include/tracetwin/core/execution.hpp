@@ -87,6 +87,10 @@ CalibrationRecording record_calibration(hal::Robot& robot, hal::Tracker& tracker
                                         const std::vector<Eigen::Isometry3d>& poses,
                                         const std::string& body, double measure_s);
 
+/// Back to the joint configuration `q_home` in joint space at a fifth of top speed: the very one
+/// the robot left (an IK of that pose from where it is now may pick another wrist or elbow).
+void return_to(hal::Robot& robot, const Eigen::VectorXd& q_home);
+
 /// The whole calibration run from where the robot stands: `n` poses planned around its current
 /// flange pose (plan_calibration_poses), recorded (record_calibration, 0.25 s per pose),
 /// solved (calibrate_robot_tracker), and a MOVJ back to the start.
@@ -131,6 +135,14 @@ struct RobotProgram {
 /// listing them all, before anything moves.
 RobotProgram make_program(const std::vector<Eigen::Isometry3d>& flange_targets,
                           const hal::Robot& robot, const ProgramParams& params);
+
+/// Paces `program` like `reference` (a program over the same targets, offset or corrected):
+/// each linear move goes no faster than the reference's same move. A servo's path error grows
+/// with speed (lag, and where the joints move fast, off the path), so a correction measured on
+/// the reference's run holds on this one only at the reference's pace. Returns the moves slowed;
+/// `faster` gets the moves where this program is already the slower one (its own joint limit).
+/// Programs of different lengths are left as they are (returns 0).
+int pace_like(RobotProgram& program, const RobotProgram& reference, int* faster = nullptr);
 
 /// The largest turn of the tool between two consecutive target frames, and the first of the
 /// two (0 and 0 for fewer than two frames).

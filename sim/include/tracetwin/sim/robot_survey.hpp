@@ -16,6 +16,7 @@ struct SurveyPose {
   bool reachable = false;
   Eigen::VectorXd q;
   double error_m = 0.0;  ///< |actual TCP − nominal TCP|
+  Eigen::Vector3d actual_tcp = Eigen::Vector3d::Zero(), nominal_tcp = Eigen::Vector3d::Zero();
 };
 
 struct RobotSurvey {
@@ -24,6 +25,9 @@ struct RobotSurvey {
   double spacing_m = 0.0;
   double ik_success_fraction = 0.0;
   double max_error_m = 0.0, mean_error_m = 0.0;
+  /// What is left after the best rigid fit of nominal onto actual TCP positions over the grid:
+  /// the error a robot–tracker (base) calibration over this volume cannot take out (§3.4).
+  double max_error_after_base_fit_m = 0.0, mean_error_after_base_fit_m = 0.0;
   /// Largest error difference between reachable grid neighbours.
   double max_neighbour_difference_m = 0.0;
 };

@@ -106,6 +106,14 @@ class SimTracker final : public hal::Tracker {
   struct Camera;
   struct Body;
   void draw_calibration_errors();
+  // One frame's steps (measure_now): the cameras placed, the occluders near each body's lines
+  // of sight, the markers triangulated, ghosts added, each body fitted to the unlabelled cloud.
+  void place_cameras(double t);
+  void find_body_occluders();
+  void triangulate_markers(std::vector<Eigen::Vector3d>& points);
+  void add_ghosts(std::vector<Eigen::Vector3d>& points);
+  hal::RigidBodySample fit_body(std::size_t body, const std::vector<Eigen::Vector3d>& cloud,
+                                double t) const;
   std::shared_ptr<World> world_;
   TrackerSettings settings_;
   std::vector<Camera> cameras_;
