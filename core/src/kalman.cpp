@@ -8,9 +8,12 @@
 
 namespace tracetwin::core {
 
-FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterParams& p) {
-  if (samples.empty()) throw StageError("filter", "no samples: the demonstration is empty");
-  std::size_t first = samples.size(), last = 0;
+namespace {
+using Axis = SqrtCvAxis<double>;
+
+// The valid samples' span [first, last] with increasing times; throws StageError otherwise.
+void valid_span(const std::vector<TipSample>& samples, std::size_t& first, std::size_t& last) {
+  first = samples.size(), last = 0;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     if (samples[i].valid) {
       first = std::min(first, i);
@@ -29,35 +32,71 @@ FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterPara
       throw StageError("filter", s.str());
     }
   }
-  // The filter starts at its first measurement with the measurement's small σ: started on an
-  // outlier (a ghost marker, a flipped body) it gates the good samples that follow and the
-  // path begins with a spike. Start instead at the first valid sample near the median of the
-  // first 15 valid ones (within 3× their median spread, at least 1 mm); those before it are
-  // outliers, not output, as leading invalid samples are.
-  std::size_t leading_outliers = 0;
-  {
-    std::vector<std::size_t> head;
-    for (std::size_t i = first; i <= last && head.size() < 15; ++i)
-      if (samples[i].valid) head.push_back(i);
-    Eigen::Vector3d med;
-    for (int a = 0; a < 3; ++a) {
-      std::vector<double> v;
-      for (auto i : head) v.push_back(samples[i].position[a]);
-      med[a] = median(v);
+}
+
+// The filter starts at its first measurement with the measurement's small σ: started on an
+// outlier (a ghost marker, a flipped body) it gates the good samples that follow and the path
+// begins with a spike. It starts instead at the first valid sample near the median of the
+// first 15 valid ones (within 3× their median spread, at least 1 mm); those before it are
+// outliers, not output, as leading invalid samples are. Moves `first` there; returns how many
+// valid samples it passed.
+std::size_t skip_leading_outliers(const std::vector<TipSample>& samples, std::size_t& first,
+                                  std::size_t last) {
+  std::vector<std::size_t> head;
+  for (std::size_t i = first; i <= last && head.size() < 15; ++i)
+    if (samples[i].valid) head.push_back(i);
+  Eigen::Vector3d med;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> v;
+    for (auto i : head) v.push_back(samples[i].position[a]);
+    med[a] = median(v);
+  }
+  std::vector<double> d;
+  for (auto i : head) d.push_back((samples[i].position - med).norm());
+  const double tol = std::max(1e-3, 3.0 * median(d));
+  std::size_t skipped = 0;
+  for (std::size_t k = 0; k < head.size(); ++k) {
+    if (d[k] <= tol) {
+      first = head[k];
+      break;
     }
-    std::vector<double> d;
-    for (auto i : head) d.push_back((samples[i].position - med).norm());
-    const double tol = std::max(1e-3, 3.0 * median(d));
-    for (std::size_t k = 0; k < head.size(); ++k) {
-      if (d[k] <= tol) {
-        first = head[k];
-        break;
-      }
-      ++leading_outliers;
+    ++skipped;
+  }
+  return skipped;
+}
+
+// Rauch–Tung–Striebel: x_s(k) = x_f(k) + C (x_s(k+1) − x_p(k+1)), C = P_f Fᵀ P_p(k+1)⁻¹, over
+// the filtered and predicted states of samples[first ...].
+std::vector<std::array<Eigen::Vector2d, 3>> rts_smoothed(
+    const std::vector<TipSample>& samples, std::size_t first,
+    const std::vector<std::array<Axis, 3>>& filt, const std::vector<std::array<Axis, 3>>& pred) {
+  const std::size_t n = filt.size();
+  std::vector<std::array<Eigen::Vector2d, 3>> xs(n);
+  for (int a = 0; a < 3; ++a) xs[n - 1][a] = filt[n - 1][a].x;
+  for (std::size_t k = n - 1; k-- > 0;) {
+    const double dt = samples[first + k + 1].time_s - samples[first + k].time_s;
+    Eigen::Matrix2d F;
+    F << 1.0, dt, 0.0, 1.0;
+    for (int a = 0; a < 3; ++a) {
+      const Eigen::Matrix2d Pf = filt[k][a].covariance();
+      const Eigen::Matrix2d& Sp = pred[k + 1][a].S;
+      // C = X (Sp Spᵀ)⁻¹ with X = Pf Fᵀ: solve with the triangular factor, never inverting P.
+      const Eigen::Matrix2d X = Pf * F.transpose();
+      const Eigen::Matrix2d Y = Sp.triangularView<Eigen::Lower>().solve(X.transpose());
+      const Eigen::Matrix2d Ct = Sp.transpose().triangularView<Eigen::Upper>().solve(Y);
+      xs[k][a] = filt[k][a].x + Ct.transpose() * (xs[k + 1][a] - pred[k + 1][a].x);
     }
   }
+  return xs;
+}
+}  // namespace
+
+FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterParams& p) {
+  if (samples.empty()) throw StageError("filter", "no samples: the demonstration is empty");
+  std::size_t first = 0, last = 0;
+  valid_span(samples, first, last);
+  const std::size_t leading_outliers = skip_leading_outliers(samples, first, last);
   const std::size_t n = last - first + 1;
-  using Axis = SqrtCvAxis<double>;
   std::array<Axis, 3> axis;
   const double sm = p.measurement_sigma_m, sa = p.accel_sigma_m_s2;
   for (int a = 0; a < 3; ++a) {
@@ -100,23 +139,7 @@ FilteredPath smooth_path(const std::vector<TipSample>& samples, const FilterPara
     }
     filt[k] = axis;
   }
-  // Rauch–Tung–Striebel: x_s(k) = x_f(k) + C (x_s(k+1) − x_p(k+1)), C = P_f Fᵀ P_p(k+1)⁻¹.
-  std::vector<std::array<Eigen::Vector2d, 3>> xs(n);
-  for (int a = 0; a < 3; ++a) xs[n - 1][a] = filt[n - 1][a].x;
-  for (std::size_t k = n - 1; k-- > 0;) {
-    const double dt = samples[first + k + 1].time_s - samples[first + k].time_s;
-    Eigen::Matrix2d F;
-    F << 1.0, dt, 0.0, 1.0;
-    for (int a = 0; a < 3; ++a) {
-      const Eigen::Matrix2d Pf = filt[k][a].covariance();
-      const Eigen::Matrix2d& Sp = pred[k + 1][a].S;
-      // C = X (Sp Spᵀ)⁻¹ with X = Pf Fᵀ: solve with the triangular factor, never inverting P.
-      const Eigen::Matrix2d X = Pf * F.transpose();
-      const Eigen::Matrix2d Y = Sp.triangularView<Eigen::Lower>().solve(X.transpose());
-      const Eigen::Matrix2d Ct = Sp.transpose().triangularView<Eigen::Upper>().solve(Y);
-      xs[k][a] = filt[k][a].x + Ct.transpose() * (xs[k + 1][a] - pred[k + 1][a].x);
-    }
-  }
+  const auto xs = rts_smoothed(samples, first, filt, pred);
   out.times_s.resize(n);
   out.positions.resize(n);
   out.velocities.resize(n);

@@ -42,88 +42,98 @@ Isometry3d scanner_target(const Vector3d& p, const Vector3d& N_in, const Vector3
   return T;
 }
 
-std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, const Vector3d& up,
-                                   const ScanParams& params,
-                                   const std::optional<Vector3d>& normal) {
-  if (path.size() < 2) throw StageError("scan planning", "the path has fewer than 2 points");
+namespace {
+// The direction the views look from: the given normal, else the path's plane normal, else
+// (a nearly straight path, or a curve in a steep plane) up made perpendicular to the path.
+Vector3d view_normal(const Points& path, const Vector3d& up, const ScanParams& params,
+                     const std::optional<Vector3d>& normal) {
+  if (normal) return normal->normalized();
   const Pca pc = pca(path);
   Vector3d N;
-  if (normal) {
-    N = normal->normalized();
+  const Vector3d a = pc.axes.col(0);
+  const double l2 = pc.variances(1), l3 = pc.variances(2);
+  if (l2 < 1e-4 * pc.variances(0) ||
+      l3 > 0.25 * l2) {  // no distinct third component: a (nearly) straight path
+    N = up - up.dot(a) * a;
   } else {
-    const Vector3d a = pc.axes.col(0);
-    const double l2 = pc.variances(1), l3 = pc.variances(2);
-    if (l2 < 1e-4 * pc.variances(0) ||
-        l3 > 0.25 * l2) {  // no distinct third component: a (nearly) straight path
+    N = pc.axes.col(2);
+    // A curve in a steep plane (a wavy edge along the top of a front face lies in that face)
+    // has that plane's normal as its third component: a view along it looks at the face below
+    // the edge from the side, the top beyond it at grazing. The scanner looks down on the
+    // work: such a path is viewed like a straight one, from up made perpendicular to it.
+    if (params.max_plane_tilt_rad < M_PI / 2 &&
+        std::abs(N.dot(up)) < std::cos(params.max_plane_tilt_rad))
       N = up - up.dot(a) * a;
-    } else {
-      N = pc.axes.col(2);
-      // A curve in a steep plane (freeform_edge's wavy front top edge lies in the front face)
-      // has that plane's normal as its third component: a view along it looks at the face
-      // below the edge from the side, the top beyond it at grazing. The scanner looks down on
-      // the work: such a path is viewed like a straight one, from up made perpendicular to it.
-      if (params.max_plane_tilt_rad < M_PI / 2 &&
-          std::abs(N.dot(up)) < std::cos(params.max_plane_tilt_rad))
-        N = up - up.dot(a) * a;
-    }
-    if (N.norm() < 1e-9) {
-      throw StageError("scan planning", "the path runs along the robot's up axis: no normal");
-    }
-    N.normalize();
-    if (N.dot(up) < 0) N = -N;
   }
-  // Stretches of at most max_span of arc length, each cut again while its direction turns by
-  // more than max_turn (a side view tilted about the stretch's direction sees the face beyond
-  // the edge at its ends turned by half the turn: sight sin tilt · cos(turn / 2)): at a corner
-  // where the path turns sharply, else at its middle (an arc).
-  const double length = polyline_length(path);
-  const std::vector<double> arc = arc_lengths(path);
-  // The direction at each point: the chord over ± 7.5 mm of arc (the hand's noise averaged).
-  std::vector<Vector3d> dir(path.size(), Vector3d::Zero());
-  for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {
-    while (arc[j] - arc[a] > 7.5e-3) ++a;
-    while (b + 1 < path.size() && arc[b + 1] - arc[j] <= 7.5e-3) ++b;
-    const std::size_t lo = a == j && j > 0 ? j - 1 : a;  // sparse points: the neighbours
-    const std::size_t hi = b == j && j + 1 < path.size() ? j + 1 : b;
-    if ((path[hi] - path[lo]).norm() > 1e-9) dir[j] = (path[hi] - path[lo]).normalized();
+  if (N.norm() < 1e-9) {
+    throw StageError("scan planning", "the path runs along the robot's up axis: no normal");
   }
-  auto index_at = [&](double s_m) {  // the first point at or beyond arc length s
+  N.normalize();
+  if (N.dot(up) < 0) N = -N;
+  return N;
+}
+
+// The path's arc length and its direction at each point: the chord over ± 7.5 mm of arc (the
+// hand's noise averaged).
+struct PathDirections {
+  explicit PathDirections(const Points& path) : arc(arc_lengths(path)), dir(path.size()) {
+    for (std::size_t j = 0, a = 0, b = 0; j < path.size(); ++j) {
+      dir[j].setZero();
+      while (arc[j] - arc[a] > 7.5e-3) ++a;
+      while (b + 1 < path.size() && arc[b + 1] - arc[j] <= 7.5e-3) ++b;
+      const std::size_t lo = a == j && j > 0 ? j - 1 : a;  // sparse points: the neighbours
+      const std::size_t hi = b == j && j + 1 < path.size() ? j + 1 : b;
+      if ((path[hi] - path[lo]).norm() > 1e-9) dir[j] = (path[hi] - path[lo]).normalized();
+    }
+  }
+  std::size_t index_at(double s_m) const {  // the first point at or beyond arc length s
     return static_cast<std::size_t>(std::lower_bound(arc.begin(), arc.end(), s_m) - arc.begin());
-  };
-  auto mean_dir = [&](std::size_t from, std::size_t to) {  // over [from, to]
+  }
+  Vector3d mean_dir(std::size_t from, std::size_t to) const {  // over [from, to]
     Vector3d m = Vector3d::Zero();
-    for (std::size_t j = from; j <= to && j < path.size(); ++j) m += dir[j];
+    for (std::size_t j = from; j <= to && j < dir.size(); ++j) m += dir[j];
     return m.norm() > 1e-9 ? Vector3d(m.normalized()) : m;
-  };
-  auto angle = [](const Vector3d& u, const Vector3d& v) {
+  }
+  static double angle(const Vector3d& u, const Vector3d& v) {
     return std::acos(std::clamp(u.dot(v), -1.0, 1.0));
-  };
+  }
   // How far a stretch turns: its first quarter's mean direction against its last quarter's.
-  auto turn_of = [&](std::size_t first, std::size_t last) {
+  double turn_of(std::size_t first, std::size_t last) const {
     const double q = 0.25 * (arc[last] - arc[first]);
     const Vector3d u = mean_dir(first, std::max(first, index_at(arc[first] + q)));
     const Vector3d v = mean_dir(std::min(last, index_at(arc[last] - q)), last);
     return u.norm() > 0.5 && v.norm() > 0.5 ? angle(u, v) : 0.0;
-  };
+  }
+  std::vector<double> arc;
+  std::vector<Vector3d> dir;
+};
+
+// Stretches of at most max_span of arc length, each cut again while its direction turns by
+// more than max_turn (a side view tilted about the stretch's direction sees the face beyond
+// the edge at its ends turned by half the turn: sight sin tilt · cos(turn / 2)): at a corner
+// where the path turns sharply, else at its middle (an arc). First and last point, inclusive.
+std::vector<std::pair<std::size_t, std::size_t>> view_stretches(const Points& path,
+                                                                const ScanParams& params) {
+  const PathDirections pd(path);
+  const std::vector<double>& arc = pd.arc;
+  const double length = polyline_length(path);
   constexpr double kCornerWindow = 10e-3;  // the turn at a point: directions ± this apart
   constexpr double kMinStretch = 2.0 * kCornerWindow;
   constexpr std::size_t kMaxStretches = 16;
-  std::vector<std::pair<std::size_t, std::size_t>> stretches;  // first, last point (inclusive)
-  {
-    const int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
-    std::size_t first = 0;
-    for (int k = 1; k <= n; ++k) {
-      std::size_t last = k == n ? path.size() - 1 : index_at(length * k / n);
-      last = std::clamp(last, first, path.size() - 1);
-      stretches.emplace_back(first, last);
-      first = std::min(last + 1, path.size() - 1);
-      if (last + 1 >= path.size()) break;
-    }
+  std::vector<std::pair<std::size_t, std::size_t>> stretches;
+  const int n = std::max(1, static_cast<int>(std::ceil(length / params.max_span_m - 1e-9)));
+  std::size_t begin = 0;
+  for (int k = 1; k <= n; ++k) {
+    std::size_t end = k == n ? path.size() - 1 : pd.index_at(length * k / n);
+    end = std::clamp(end, begin, path.size() - 1);
+    stretches.emplace_back(begin, end);
+    begin = std::min(end + 1, path.size() - 1);
+    if (end + 1 >= path.size()) break;
   }
   for (std::size_t k = 0; params.max_turn_rad < M_PI && k < stretches.size();) {
     const auto [first, last] = stretches[k];
     if (stretches.size() >= kMaxStretches || arc[last] - arc[first] < 2.0 * kMinStretch ||
-        turn_of(first, last) <= params.max_turn_rad) {
+        pd.turn_of(first, last) <= params.max_turn_rad) {
       ++k;
       continue;
     }
@@ -131,23 +141,31 @@ std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, co
     // than half of max_turn within ± kCornerWindow, else (an arc) the stretch's middle.
     std::size_t sharpest_at = 0;
     double sharpest = 0.0;
-    for (std::size_t j = index_at(arc[first] + kMinStretch); j < path.size() && j <= last &&
-                                                             arc[j] <= arc[last] - kMinStretch;
-         ++j) {
-      const Vector3d u = dir[std::max(first, index_at(arc[j] - kCornerWindow))];
-      const Vector3d v = dir[std::min(last, index_at(arc[j] + kCornerWindow))];
+    for (std::size_t j = pd.index_at(arc[first] + kMinStretch);
+         j < path.size() && j <= last && arc[j] <= arc[last] - kMinStretch; ++j) {
+      const Vector3d u = pd.dir[std::max(first, pd.index_at(arc[j] - kCornerWindow))];
+      const Vector3d v = pd.dir[std::min(last, pd.index_at(arc[j] + kCornerWindow))];
       if (u.norm() < 0.5 || v.norm() < 0.5) continue;
-      if (const double t = angle(u, v); t > sharpest) sharpest = t, sharpest_at = j;
+      if (const double t = PathDirections::angle(u, v); t > sharpest) sharpest = t, sharpest_at = j;
     }
-    const std::size_t cut =
-        std::clamp(sharpest > 0.5 * params.max_turn_rad ? sharpest_at
-                                                        : index_at(0.5 * (arc[first] + arc[last])),
-                   first + 1, last - 1);
+    const std::size_t cut = std::clamp(sharpest > 0.5 * params.max_turn_rad
+                                           ? sharpest_at
+                                           : pd.index_at(0.5 * (arc[first] + arc[last])),
+                                       first + 1, last - 1);
     stretches[k] = {first, cut};
     stretches.insert(stretches.begin() + static_cast<std::ptrdiff_t>(k) + 1, {cut + 1, last});
   }
+  return stretches;
+}
+}  // namespace
+
+std::vector<Isometry3d> plan_scans(const Points& path, const Vector3d& robot, const Vector3d& up,
+                                   const ScanParams& params,
+                                   const std::optional<Vector3d>& normal) {
+  if (path.size() < 2) throw StageError("scan planning", "the path has fewer than 2 points");
+  const Vector3d N = view_normal(path, up, params, normal);
   std::vector<Isometry3d> out;
-  for (const auto& [first, last] : stretches) {
+  for (const auto& [first, last] : view_stretches(path, params)) {
     Vector3d sum = Vector3d::Zero();
     for (std::size_t j = first; j <= last; ++j) sum += path[j];
     const Vector3d centre = sum / static_cast<double>(last - first + 1);
@@ -343,116 +361,173 @@ std::vector<Eigen::VectorXd> spread_joint_seeds(const Eigen::VectorXd& lower,
   return out;
 }
 
+namespace {
+// The search for one reachable scanner pose per planned view, from the last reached pose's
+// joints: the planned view turned about its axis, then views near it that see the face beside
+// the path as well or nearly so, then the planned view tilted back toward up.
+class ViewSearch {
+ public:
+  ViewSearch(const hal::Robot& robot, const Isometry3d& T_base_tracker,
+             const Isometry3d& T_flange_scanner, const ScanParams& params)
+      : robot_(robot),
+        T_base_tracker_(T_base_tracker),
+        T_flange_scanner_(T_flange_scanner),
+        params_(params),
+        up_(T_base_tracker.linear().transpose().col(2)) {  // base z in the tracker
+    for (const Eigen::VectorXd& q :
+         spread_joint_seeds(robot.lower_limits_rad(), robot.upper_limits_rad(), kRestartSeeds))
+      restart_seeds_.emplace_back(q);
+  }
+
+  // The view for `planned`; throws StageError naming view k when none is reached.
+  void reach(std::size_t k, const Isometry3d& planned, ScanView& view, Isometry3d& T,
+             Isometry3d& F) {
+    planned_ = planned;
+    p_ = planned * Vector3d(0, 0, params_.standoff_m);  // the path point on the axis
+    a0_ = -planned.linear().col(2);                     // from the path toward the scanner
+    planned_tilt_ = tilt_of(planned);
+    tried_ = 0;
+    planned_error_.clear();
+    if (!turned() && !(params_.view_search && searched()) && !tilted_back()) {
+      throw StageError("scan planning", "scan pose " + std::to_string(k) +
+                                            " cannot be reached, turned, moved or tilted back");
+    }
+    chosen_.planned_error = planned_error_;
+    chosen_.candidates = tried_;
+    seed_ = chosen_q_;
+    view = chosen_;
+    T = chosen_T_;
+    F = chosen_F_;
+  }
+
+ private:
+  enum class Seeds { last, with_flip, restarts };
+  static constexpr std::array<double, 4> kTurns{0.0, 180.0, 90.0, 270.0};
+  static constexpr std::array<double, 8> kAllTurns{0.0,  180.0, 90.0,  270.0,
+                                                   45.0, 225.0, 135.0, 315.0};
+
+  double tilt_of(const Isometry3d& X) const {
+    return std::acos(std::clamp(-X.linear().col(2).dot(up_), -1.0, 1.0));
+  }
+
+  // One view: the planned orientation turned to `a` (the shortest turn), spun about the optical
+  // axis, at stand-off `standoff`, its IK from the last pose's joints (and the wrist's other
+  // solution of the first try, or the restart seeds). True when reached.
+  bool try_view(const Vector3d& a, double spin_deg, double standoff, double side_view, double swing,
+                Seeds from) {
+    Isometry3d T = planned_;
+    T.linear() = Eigen::Quaterniond::FromTwoVectors(a0_, a).toRotationMatrix() * planned_.linear();
+    T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
+    T.translation() = p_ - standoff * T.linear().col(2);
+    const Isometry3d F = scan_flange_target(T_base_tracker_, T, T_flange_scanner_);
+    std::vector<std::optional<Eigen::VectorXd>> seeds{seed_};
+    if (from == Seeds::restarts)
+      seeds.insert(seeds.end(), restart_seeds_.begin(), restart_seeds_.end());
+    for (std::size_t s = 0; s < seeds.size(); ++s) {
+      ++tried_;
+      const hal::IkResult ik = robot_.inverse_kinematics(F, seeds[s]);
+      if (!ik.ok && planned_error_.empty() && tried_ == 1) planned_error_ = ik.error;
+      if (from == Seeds::with_flip && s == 0)
+        if (auto f = flipped_wrist(robot_, ik.position_rad)) seeds.push_back(f);
+      if (!ik.ok) continue;
+      chosen_ = {planned_tilt_,
+                 tilt_of(T),
+                 spin_deg * M_PI / 180.0,
+                 planned_error_,
+                 standoff,
+                 side_view,
+                 swing,
+                 joint_margin(robot_, ik.position_rad)};
+      chosen_T_ = T;
+      chosen_F_ = F;
+      chosen_q_ = ik.position_rad;
+      return true;
+    }
+    return false;
+  }
+
+  // The planned view, turned about its axis.
+  bool turned() {
+    for (const double spin : kTurns)
+      if (try_view(a0_, spin, params_.standoff_m, 1.0, 0.0, Seeds::last)) return true;
+    return false;
+  }
+
+  // Views near it that see the face beside the path as well or nearly so; when none is
+  // reached from the last pose's joints (or the wrist's other solution), the best of them
+  // again from joints spread over the arm's range (the solver is local: it stalls on the way
+  // to an arm configuration far from its seed).
+  bool searched() {
+    const Vector3d side = (a0_ - a0_.dot(up_) * up_).norm() > 1e-9
+                              ? Vector3d((a0_ - a0_.dot(up_) * up_).normalized())
+                              : Vector3d(up_.unitOrthogonal());
+    const std::vector<ViewCandidate> candidates = search_candidates(planned_tilt_, params_);
+    for (const bool again : {false, true}) {
+      for (std::size_t i = 0; i < candidates.size(); ++i) {
+        if (again && i >= kRestartCandidates) break;
+        const ViewCandidate& c = candidates[i];
+        const Vector3d dir = Eigen::AngleAxisd(c.swing, up_) * side;
+        const Vector3d a = std::cos(c.tilt) * up_ + std::sin(c.tilt) * dir;
+        const std::vector<double> spins =
+            again ? std::vector<double>(kTurns.begin(), kTurns.end())
+                  : std::vector<double>(kAllTurns.begin(), kAllTurns.end());
+        for (const double spin : spins)
+          if (try_view(a, spin, c.standoff, c.side_view, c.swing,
+                       again ? Seeds::restarts : Seeds::with_flip))
+            return true;
+      }
+    }
+    return false;
+  }
+
+  // Tilted halfway, then fully back toward up: less (or none) of the face beside the path.
+  bool tilted_back() {
+    const Vector3d axis = a0_.cross(up_);
+    for (const double tilt_scale : {0.5, 0.0}) {
+      const Vector3d a =
+          axis.norm() > 1e-9
+              ? Vector3d(Eigen::AngleAxisd((1.0 - tilt_scale) * planned_tilt_, axis.normalized()) *
+                         a0_)
+              : a0_;
+      const double side_view = planned_tilt_ > 1e-3 ? tilt_scale : 1.0;
+      for (const double spin : kTurns)
+        if (try_view(a, spin, params_.standoff_m, side_view, 0.0, Seeds::last)) return true;
+    }
+    return false;
+  }
+
+  const hal::Robot& robot_;
+  const Isometry3d T_base_tracker_, T_flange_scanner_;
+  const ScanParams& params_;
+  const Vector3d up_;
+  std::vector<std::optional<Eigen::VectorXd>> restart_seeds_;
+  std::optional<Eigen::VectorXd> seed_;  // the last reached pose's joints
+  // The view being searched, and the one reached.
+  Isometry3d planned_;
+  Vector3d p_, a0_;
+  double planned_tilt_ = 0.0;
+  int tried_ = 0;
+  std::string planned_error_;
+  ScanView chosen_;
+  Isometry3d chosen_T_, chosen_F_;
+  Eigen::VectorXd chosen_q_;
+};
+}  // namespace
+
 void reachable_scan_poses(const hal::Robot& robot, std::vector<Isometry3d>& targets,
                           const Isometry3d& T_base_tracker, const Isometry3d& T_flange_scanner,
                           const ScanParams& params, std::vector<Isometry3d>& flange,
                           std::vector<ScanView>* views) {
   flange.clear();
   if (views) views->clear();
-  std::optional<Eigen::VectorXd> seed;
-  const Vector3d up = T_base_tracker.linear().transpose().col(2);  // base z in the tracker
-  auto tilt_of = [&](const Isometry3d& X) {
-    return std::acos(std::clamp(-X.linear().col(2).dot(up), -1.0, 1.0));
-  };
-  std::vector<std::optional<Eigen::VectorXd>> restart_seeds;
-  for (const Eigen::VectorXd& q :
-       spread_joint_seeds(robot.lower_limits_rad(), robot.upper_limits_rad(), kRestartSeeds))
-    restart_seeds.emplace_back(q);
+  ViewSearch search(robot, T_base_tracker, T_flange_scanner, params);
   for (std::size_t k = 0; k < targets.size(); ++k) {
-    const Isometry3d planned = targets[k];
-    const Vector3d p = planned * Vector3d(0, 0, params.standoff_m);  // the path point on the axis
-    const Vector3d a0 = -planned.linear().col(2);  // from the path toward the scanner
-    const double planned_tilt = tilt_of(planned);
-    ScanView chosen;
-    Isometry3d chosen_T, chosen_F;
-    Eigen::VectorXd chosen_q;
-    bool found = false;
-    int tried = 0;
-    std::string planned_error;
-    enum class Seeds { last, with_flip, restarts };
-    // One view: the planned orientation turned to `a` (the shortest turn), spun about the
-    // optical axis, at stand-off `standoff`, its IK from the last pose's joints (and the
-    // wrist's other solution of the first try, or the restart seeds). True when reached.
-    auto try_view = [&](const Vector3d& a, double spin_deg, double standoff, double side_view,
-                        double swing, Seeds from) {
-      Isometry3d T = planned;
-      T.linear() = Eigen::Quaterniond::FromTwoVectors(a0, a).toRotationMatrix() * planned.linear();
-      T.linear() = T.linear() * Eigen::AngleAxisd(spin_deg * M_PI / 180.0, Vector3d::UnitZ());
-      T.translation() = p - standoff * T.linear().col(2);
-      const Isometry3d F = scan_flange_target(T_base_tracker, T, T_flange_scanner);
-      std::vector<std::optional<Eigen::VectorXd>> seeds{seed};
-      if (from == Seeds::restarts)
-        seeds.insert(seeds.end(), restart_seeds.begin(), restart_seeds.end());
-      for (std::size_t s = 0; s < seeds.size(); ++s) {
-        ++tried;
-        const hal::IkResult ik = robot.inverse_kinematics(F, seeds[s]);
-        if (!ik.ok && planned_error.empty() && tried == 1) planned_error = ik.error;
-        if (from == Seeds::with_flip && s == 0)
-          if (auto f = flipped_wrist(robot, ik.position_rad)) seeds.push_back(f);
-        if (!ik.ok) continue;
-        chosen = {planned_tilt, tilt_of(T), spin_deg * M_PI / 180.0, planned_error, standoff,
-                  side_view,    swing,      joint_margin(robot, ik.position_rad)};
-        chosen_T = T;
-        chosen_F = F;
-        chosen_q = ik.position_rad;
-        return true;
-      }
-      return false;
-    };
-    const std::array<double, 4> turns{0.0, 180.0, 90.0, 270.0};
-    const std::array<double, 8> all_turns{0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0};
-    // The planned view, turned about its axis.
-    for (const double spin : turns)
-      if ((found = try_view(a0, spin, params.standoff_m, 1.0, 0.0, Seeds::last))) break;
-    // Views near it that see the face beside the path as well or nearly so; when none is
-    // reached from the last pose's joints (or the wrist's other solution), the best of them
-    // again from joints spread over the arm's range (the solver is local: it stalls on the
-    // way to an arm configuration far from its seed).
-    if (!found && params.view_search) {
-      const Vector3d side = (a0 - a0.dot(up) * up).norm() > 1e-9
-                                ? Vector3d((a0 - a0.dot(up) * up).normalized())
-                                : Vector3d(up.unitOrthogonal());
-      const std::vector<ViewCandidate> candidates = search_candidates(planned_tilt, params);
-      for (const bool again : {false, true}) {
-        for (std::size_t i = 0; i < candidates.size() && !found; ++i) {
-          if (again && i >= kRestartCandidates) break;
-          const ViewCandidate& c = candidates[i];
-          const Vector3d dir = Eigen::AngleAxisd(c.swing, up) * side;
-          const Vector3d a = std::cos(c.tilt) * up + std::sin(c.tilt) * dir;
-          for (const double spin : again ? std::vector<double>(turns.begin(), turns.end())
-                                         : std::vector<double>(all_turns.begin(), all_turns.end()))
-            if ((found = try_view(a, spin, c.standoff, c.side_view, c.swing,
-                                   again ? Seeds::restarts : Seeds::with_flip)))
-              break;
-        }
-        if (found) break;
-      }
-    }
-    // Tilted halfway, then fully back toward up: less (or none) of the face beside the path.
-    if (!found) {
-      const Vector3d axis = a0.cross(up);
-      for (const double tilt_scale : {0.5, 0.0}) {
-        const Vector3d a = axis.norm() > 1e-9
-                               ? Vector3d(Eigen::AngleAxisd((1.0 - tilt_scale) * planned_tilt,
-                                                            axis.normalized()) *
-                                          a0)
-                               : a0;
-        const double side_view = planned_tilt > 1e-3 ? tilt_scale : 1.0;
-        for (const double spin : turns)
-          if ((found = try_view(a, spin, params.standoff_m, side_view, 0.0, Seeds::last))) break;
-        if (found) break;
-      }
-    }
-    if (!found) {
-      throw StageError("scan planning", "scan pose " + std::to_string(k) +
-                                            " cannot be reached, turned, moved or tilted back");
-    }
-    chosen.planned_error = planned_error;
-    chosen.candidates = tried;
-    seed = chosen_q;
-    if (views) views->push_back(chosen);
-    targets[k] = chosen_T;
-    flange.push_back(chosen_F);
+    ScanView view;
+    Isometry3d T, F;
+    search.reach(k, targets[k], view, T, F);
+    if (views) views->push_back(view);
+    targets[k] = T;
+    flange.push_back(F);
   }
 }
 
