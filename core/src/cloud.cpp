@@ -295,128 +295,140 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
 }
 
 namespace {
-// One edge point's corner: the two faces in its neighbourhood (`nb`: the points within radius_m,
-// nearest first) and their intersection line's point nearest to it; `keep_unfitted`: the point
-// itself where no corner fits.
-std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud, const std::vector<int>& nb,
-                                        std::size_t i, double radius_m, double exclude_m,
-                                        double sagitta_m, bool keep_unfitted) {
-  const double tight = std::cos(10.0 * M_PI / 180.0);  // normals of one face: within 10°
-  const std::optional<Vector3d> unfitted =
-      keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
-  const Vector3d& e = cloud.points[i];
-  if (nb.size() < 10) return unfitted;
-  // The two largest clusters of normals among the non-edge neighbours.
-  std::vector<int> pool;
+const double kFaceNormalCos = std::cos(10.0 * M_PI / 180.0);  // the normals of one face
+const double kFacesApartSin = std::sin(30.0 * M_PI / 180.0);  // a corner's faces: ≥ 30° apart
+
+// The largest cluster of normals (within 10° of one of at most 48 evenly spread candidates,
+// counted over the whole set) among `set`; `nx`, `ny`, `nz`: scratch for the set's normals by
+// component, side by side (the count reads each of them 48 times, in whole registers).
+void biggest_normal_cluster(const SurfaceCloud& cloud, const std::vector<int>& set,
+                            std::vector<int>& members, std::vector<double>& nx,
+                            std::vector<double>& ny, std::vector<double>& nz) {
+  nx.resize(set.size()), ny.resize(set.size()), nz.resize(set.size());
+  for (std::size_t k = 0; k < set.size(); ++k) {
+    const Vector3d& n = cloud.normals[static_cast<std::size_t>(set[k])];
+    nx[k] = n.x(), ny[k] = n.y(), nz[k] = n.z();
+  }
+  std::size_t best = 0;
+  int bs = -1;
+  const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
+  for (std::size_t a = 0; a < set.size(); a += stride) {
+    const double ax = nx[a], ay = ny[a], az = nz[a];
+    int sup = 0;
+    for (std::size_t k = 0; k < set.size(); ++k)
+      sup += ax * nx[k] + ay * ny[k] + az * nz[k] > kFaceNormalCos;
+    if (sup > bs) bs = sup, best = a;
+  }
+  members.clear();
+  if (set.empty()) return;
+  for (int k : set)
+    if (cloud.normals[static_cast<std::size_t>(set[best])].dot(
+            cloud.normals[static_cast<std::size_t>(k)]) > kFaceNormalCos)
+      members.push_back(k);
+}
+
+// The two faces among the non-edge neighbours `nb`: the largest cluster of normals, and the
+// largest among the normals more than 30° from its mean (the corner needs faces at least that
+// far apart: a face curved across the neighbourhood splits into several 10° clusters, and the
+// two largest are often both of it).
+void two_faces(const SurfaceCloud& cloud, const std::vector<int>& nb, std::vector<int>& f1,
+               std::vector<int>& f2) {
+  std::vector<int> pool, rest;
   for (int k : nb)
     if (!cloud.edge[static_cast<std::size_t>(k)]) pool.push_back(k);
-  // The set's normals by component, side by side: the support count below reads each of them
-  // 48 times, and runs over them in whole registers.
   std::vector<double> nx, ny, nz;
-  auto biggest = [&](const std::vector<int>& set, std::vector<int>& members) {
-    nx.resize(set.size()), ny.resize(set.size()), nz.resize(set.size());
-    for (std::size_t k = 0; k < set.size(); ++k) {
-      const Vector3d& n = cloud.normals[static_cast<std::size_t>(set[k])];
-      nx[k] = n.x(), ny[k] = n.y(), nz[k] = n.z();
-    }
-    std::size_t best = 0;
-    int bs = -1;
-    // Candidate centres: at most 48 of the set (evenly spread); support over all of it.
-    const std::size_t stride = std::max<std::size_t>(1, set.size() / 48);
-    for (std::size_t a = 0; a < set.size(); a += stride) {
-      const double ax = nx[a], ay = ny[a], az = nz[a];
-      int sup = 0;
-      for (std::size_t k = 0; k < set.size(); ++k)
-        sup += ax * nx[k] + ay * ny[k] + az * nz[k] > tight;
-      if (sup > bs) bs = sup, best = a;
-    }
-    members.clear();
-    if (set.empty()) return;
-    for (int k : set)
-      if (cloud.normals[static_cast<std::size_t>(set[best])].dot(
-              cloud.normals[static_cast<std::size_t>(k)]) > tight)
-        members.push_back(k);
-  };
-  std::vector<int> f1, f2, rest;
-  biggest(pool, f1);
-  // The second face is sought among the normals more than 30° from the first's (the corner
-  // needs faces at least that far apart, below): a face curved across the neighbourhood
-  // (the wave slab's top, its normal turning 27° over 40 mm) splits into several 10° clusters,
-  // and the two largest were often both of it (freeform_edge: 45 mm stretches without a
-  // corner point).
+  biggest_normal_cluster(cloud, pool, f1, nx, ny, nz);
   Vector3d m1 = Vector3d::Zero();
   for (int k : f1) m1 += cloud.normals[static_cast<std::size_t>(k)];
   const Vector3d c1 = m1.norm() > 1e-12 ? Vector3d(m1.normalized()) : Vector3d::UnitZ();
   const double apart = std::cos(30.0 * M_PI / 180.0);
   for (int k : pool)
     if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= apart) rest.push_back(k);
-  biggest(rest, f2);
-  if (f1.size() < 5 || f2.size() < 5) {
-    return unfitted;
+  biggest_normal_cluster(cloud, rest, f2, nx, ny, nz);
+}
+
+// The plane n·x = d through a face's points (PCA).
+void face_plane(const SurfaceCloud& cloud, const std::vector<int>& m, Vector3d& n, double& d) {
+  Points pts;
+  for (int k : m) pts.push_back(cloud.points[static_cast<std::size_t>(k)]);
+  const Pca c = pca(pts);
+  n = c.axes.col(2);
+  d = n.dot(c.mean);
+}
+
+// A face's points at least exclude_m from the edge line (through `on` along `u`): outside
+// MLS's rounding. A face curved along the edge turns its normals along it at 1/R (least-squares
+// slope of n·u over the position a along the line); a plane fitted over |a| <= w lies about
+// w²/(6R) inside the face, so only the points with |a| <= sqrt(6 R sagitta) are kept.
+std::vector<int> away_from_edge(const SurfaceCloud& cloud, const std::vector<int>& m,
+                                const Vector3d& on, const Vector3d& u, double exclude_m,
+                                double sagitta_m, double radius_m) {
+  std::vector<int> keep;
+  std::vector<double> along;
+  for (int k : m) {
+    const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
+    const double a = q.dot(u);
+    if ((q - a * u).norm() >= exclude_m) keep.push_back(k), along.push_back(a);
   }
-  auto plane = [&](const std::vector<int>& m, Vector3d& n, double& d) {
-    Points pts;
-    for (int k : m) pts.push_back(cloud.points[static_cast<std::size_t>(k)]);
-    const Pca c = pca(pts);
-    n = c.axes.col(2);
-    d = n.dot(c.mean);
-  };
-  Vector3d n1, n2;
-  double d1, d2;
-  plane(f1, n1, d1);
-  plane(f2, n2, d2);
-  Vector3d dir = n1.cross(n2);
-  if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {  // faces nearly parallel: no corner
-    return unfitted;
+  if (sagitta_m <= 0.0 || keep.size() < 10) return keep;
+  double sa = 0, sn = 0, saa = 0, san = 0;
+  for (std::size_t j = 0; j < keep.size(); ++j) {
+    const double nu = cloud.normals[static_cast<std::size_t>(keep[j])].dot(u);
+    sa += along[j], sn += nu, saa += along[j] * along[j], san += along[j] * nu;
   }
-  if (exclude_m > 0.0) {
-    // Refit each face on its points away from the (first) edge line: outside MLS's rounding.
-    Eigen::Matrix3d A0;
-    A0 << n1.transpose(), n2.transpose(), dir.transpose();
-    const Vector3d on = A0.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e)));
-    const Vector3d u = dir.normalized();
-    auto far = [&](const std::vector<int>& m) {
-      std::vector<int> keep;
-      std::vector<double> along;
-      for (int k : m) {
-        const Vector3d q = cloud.points[static_cast<std::size_t>(k)] - on;
-        const double a = q.dot(u);
-        if ((q - a * u).norm() >= exclude_m) keep.push_back(k), along.push_back(a);
-      }
-      if (sagitta_m <= 0.0 || keep.size() < 10) return keep;
-      // A face curved along the edge: its normals turn along it at 1/R (least-squares slope
-      // of n·u over a). A plane fitted over |a| <= w lies about w²/(6R) inside the face, so
-      // only the points with |a| <= sqrt(6 R sagitta) are kept.
-      double sa = 0, sn = 0, saa = 0, san = 0;
-      for (std::size_t j = 0; j < keep.size(); ++j) {
-        const double nu = cloud.normals[static_cast<std::size_t>(keep[j])].dot(u);
-        sa += along[j], sn += nu, saa += along[j] * along[j], san += along[j] * nu;
-      }
-      const double n = static_cast<double>(keep.size());
-      const double var = saa - sa * sa / n;
-      if (!(var > 0.0)) return keep;
-      const double curv = std::abs((san - sa * sn / n) / var);  // 1/R
-      const double w = std::sqrt(6.0 * sagitta_m / std::max(curv, 1e-9));
-      if (w >= radius_m) return keep;
-      std::vector<int> near;
-      for (std::size_t j = 0; j < keep.size(); ++j)
-        if (std::abs(along[j]) <= w) near.push_back(keep[j]);
-      return near;
-    };
-    const std::vector<int> g1 = far(f1), g2 = far(f2);
-    if (g1.size() >= 5 && g2.size() >= 5) {
-      plane(g1, n1, d1);
-      plane(g2, n2, d2);
-      dir = n1.cross(n2);
-      if (dir.norm() < std::sin(30.0 * M_PI / 180.0)) {
-        return unfitted;
-      }
-    }
-  }
-  // The point of the intersection line nearest to e: solve n1·x = d1, n2·x = d2, dir·x = dir·e.
+  const double n = static_cast<double>(keep.size());
+  const double var = saa - sa * sa / n;
+  if (!(var > 0.0)) return keep;
+  const double curv = std::abs((san - sa * sn / n) / var);  // 1/R
+  const double w = std::sqrt(6.0 * sagitta_m / std::max(curv, 1e-9));
+  if (w >= radius_m) return keep;
+  std::vector<int> near;
+  for (std::size_t j = 0; j < keep.size(); ++j)
+    if (std::abs(along[j]) <= w) near.push_back(keep[j]);
+  return near;
+}
+
+// The point of the planes' intersection line nearest to e: n1·x = d1, n2·x = d2, dir·x = dir·e.
+Vector3d nearest_on_line(const Vector3d& n1, double d1, const Vector3d& n2, double d2,
+                         const Vector3d& dir, const Vector3d& e) {
   Eigen::Matrix3d A;
   A << n1.transpose(), n2.transpose(), dir.transpose();
-  return Vector3d(A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e))));
+  return A.colPivHouseholderQr().solve(Vector3d(d1, d2, dir.dot(e)));
+}
+
+// One edge point's corner: the two faces in its neighbourhood (`nb`: the points within radius_m,
+// nearest first) and their intersection line's point nearest to it; `keep_unfitted`: the point
+// itself where no corner fits.
+std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud, const std::vector<int>& nb,
+                                        std::size_t i, double radius_m, double exclude_m,
+                                        double sagitta_m, bool keep_unfitted) {
+  const std::optional<Vector3d> unfitted =
+      keep_unfitted ? std::optional<Vector3d>(cloud.points[i]) : std::nullopt;
+  const Vector3d& e = cloud.points[i];
+  if (nb.size() < 10) return unfitted;
+  std::vector<int> f1, f2;
+  two_faces(cloud, nb, f1, f2);
+  if (f1.size() < 5 || f2.size() < 5) return unfitted;
+  Vector3d n1, n2;
+  double d1, d2;
+  face_plane(cloud, f1, n1, d1);
+  face_plane(cloud, f2, n2, d2);
+  Vector3d dir = n1.cross(n2);
+  if (dir.norm() < kFacesApartSin) return unfitted;  // faces nearly parallel: no corner
+  if (exclude_m > 0.0) {
+    // Each face refitted on its points away from the (first) edge line.
+    const Vector3d on = nearest_on_line(n1, d1, n2, d2, dir, e);
+    const Vector3d u = dir.normalized();
+    const std::vector<int> g1 = away_from_edge(cloud, f1, on, u, exclude_m, sagitta_m, radius_m);
+    const std::vector<int> g2 = away_from_edge(cloud, f2, on, u, exclude_m, sagitta_m, radius_m);
+    if (g1.size() >= 5 && g2.size() >= 5) {
+      face_plane(cloud, g1, n1, d1);
+      face_plane(cloud, g2, n2, d2);
+      dir = n1.cross(n2);
+      if (dir.norm() < kFacesApartSin) return unfitted;
+    }
+  }
+  return nearest_on_line(n1, d1, n2, d2, dir, e);
 }
 }  // namespace
 
@@ -445,6 +457,90 @@ Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_
   return out;
 }
 
+namespace {
+// Of the neighbours `nb` of path point i, the face points whose normal is the tool's there:
+// not edge points; the surface the tool follows contains the path's direction, so faces whose
+// normals are not nearly perpendicular to it (the end face of a box at the end of an edge) are
+// left out when enough others remain; with slab_m, a slab across the path (on a face curved
+// along the path the normal turns within the sphere: the slab holds the points whose normal is
+// the path point's). The direction over ± 4 points (± 6 mm at the 1.5 mm spacing): a
+// neighbour's chord turns with the hand's noise.
+std::vector<int> face_under(const Points& path, std::size_t i, const SurfaceCloud& cloud,
+                            const std::vector<int>& nb, double slab_m) {
+  const Vector3d& x = path[i];
+  const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(path.size() - 1, i + 1);
+  const Vector3d t = (path[b] - path[a]).norm() > 1e-12 ? Vector3d((path[b] - path[a]).normalized())
+                                                        : Vector3d::Zero();
+  const double across = std::sin(25.0 * M_PI / 180.0);
+  std::vector<int> face, along;
+  for (int k : nb) {
+    if (cloud.edge[static_cast<std::size_t>(k)]) continue;
+    face.push_back(k);
+    if (std::abs(cloud.normals[static_cast<std::size_t>(k)].dot(t)) < across) along.push_back(k);
+  }
+  if (along.size() >= 5) face = along;
+  if (slab_m > 0.0) {
+    const std::size_t a4 = i >= 4 ? i - 4 : 0, b4 = std::min(path.size() - 1, i + 4);
+    const Vector3d chord = path[b4] - path[a4];
+    if (chord.norm() > 1e-9) {
+      const Vector3d dir = chord.normalized();
+      std::vector<int> slab;
+      for (int k : face)
+        if (std::abs(dir.dot(cloud.points[static_cast<std::size_t>(k)] - x)) <= slab_m)
+          slab.push_back(k);
+      if (slab.size() >= 20) face = slab;
+    }
+  }
+  if (face.empty()) face = nb;
+  return face;
+}
+
+// A flat face gives a large tight cluster of normals (within 8°). The largest cluster, then the
+// largest among the normals left; if the second is at least half as big (two faces meet here),
+// the one more aligned with the reference. The narrow band of blended normals MLS leaves along
+// an edge is a small cluster and loses. Then the cluster averaged, and once more around its
+// mean with a narrower cone (4°).
+Vector3d face_normal(const SurfaceCloud& cloud, const std::vector<int>& face,
+                     const Vector3d& reference) {
+  const double tight = std::cos(8.0 * M_PI / 180.0);
+  auto largest = [&](const std::vector<int>& pool, int& size) {
+    std::size_t best = 0;
+    size = -1;
+    for (std::size_t a = 0; a < pool.size(); ++a) {
+      const Vector3d& na = cloud.normals[static_cast<std::size_t>(pool[a])];
+      int sup = 0;
+      for (int k : pool) sup += na.dot(cloud.normals[static_cast<std::size_t>(k)]) > tight;
+      if (sup > size) size = sup, best = a;
+    }
+    return cloud.normals[static_cast<std::size_t>(pool[best])];
+  };
+  int s1 = 0, s2 = 0;
+  const Vector3d c1 = largest(face, s1);
+  std::vector<int> rest;
+  for (int k : face)
+    if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= tight) rest.push_back(k);
+  Vector3d ns = c1;
+  if (!rest.empty()) {
+    const Vector3d c2 = largest(rest, s2);
+    if (2 * s2 >= s1 && c2.dot(reference) > c1.dot(reference)) ns = c2;
+  }
+  Vector3d n = Vector3d::Zero();
+  for (int pass = 0; pass < 2; ++pass) {
+    const double cone = pass == 0 ? tight : std::cos(4.0 * M_PI / 180.0);
+    Vector3d m = Vector3d::Zero();
+    for (int k : face)
+      if (cloud.normals[static_cast<std::size_t>(k)].dot(ns) > cone)
+        m += cloud.normals[static_cast<std::size_t>(k)];
+    if (m.norm() < 1e-9) break;
+    n = m;
+    ns = m.normalized();
+  }
+  if (n.norm() < 1e-9)
+    throw StageError("target frames", "the normals near a path point cancel out");
+  return n.normalized();
+}
+}  // namespace
+
 std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud, double radius_m,
                                    const Vector3d& reference, double slab_m) {
   if (cloud.points.empty()) throw StageError("target frames", "the processed cloud is empty");
@@ -459,79 +555,7 @@ std::vector<Vector3d> path_normals(const Points& path, const SurfaceCloud& cloud
     const pcl::PointXYZ q(static_cast<float>(x.x()), static_cast<float>(x.y()),
                           static_cast<float>(x.z()));
     if (st.radiusSearch(q, radius_m, nb, nd) == 0) st.nearestKSearch(q, 5, nb, nd);
-    // The surface the tool follows contains the path's direction: faces whose normals are
-    // not nearly perpendicular to it (the end face of a box at the end of an edge) are left
-    // out when enough others remain.
-    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(path.size() - 1, i + 1);
-    const Vector3d t = (path[b] - path[a]).norm() > 1e-12
-                           ? Vector3d((path[b] - path[a]).normalized())
-                           : Vector3d::Zero();
-    const double across = std::sin(25.0 * M_PI / 180.0);
-    std::vector<int> face, along;
-    for (int k : nb) {
-      if (cloud.edge[static_cast<std::size_t>(k)]) continue;
-      face.push_back(k);
-      if (std::abs(cloud.normals[static_cast<std::size_t>(k)].dot(t)) < across) along.push_back(k);
-    }
-    if (along.size() >= 5) face = along;
-    if (slab_m > 0.0) {
-      // On a face curved along the path the normal turns within the sphere; a slab across the
-      // path holds the points whose normal is the path point's (with a surface curved along
-      // the path only, as the wave slab's top). The direction over ± 4 points (± 6 mm at the
-      // 1.5 mm spacing): a neighbour's chord turns with the hand's noise.
-      const std::size_t a4 = i >= 4 ? i - 4 : 0, b4 = std::min(path.size() - 1, i + 4);
-      const Vector3d chord = path[b4] - path[a4];
-      if (chord.norm() > 1e-9) {
-        const Vector3d dir = chord.normalized();
-        std::vector<int> slab;
-        for (int k : face)
-          if (std::abs(dir.dot(cloud.points[static_cast<std::size_t>(k)] - x)) <= slab_m)
-            slab.push_back(k);
-        if (slab.size() >= 20) face = slab;
-      }
-    }
-    if (face.empty()) face = nb;
-    // A flat face gives a large tight cluster of normals (within 8°). Take the largest
-    // cluster, then the largest among the normals left; if the second is at least half as big
-    // (two faces meet here), keep the one more aligned with the reference. The narrow band of
-    // blended normals MLS leaves along an edge is a small cluster and loses.
-    const double tight = std::cos(8.0 * M_PI / 180.0);
-    auto largest = [&](const std::vector<int>& pool, int& size) {
-      std::size_t best = 0;
-      size = -1;
-      for (std::size_t a = 0; a < pool.size(); ++a) {
-        const Vector3d& na = cloud.normals[static_cast<std::size_t>(pool[a])];
-        int sup = 0;
-        for (int k : pool) sup += na.dot(cloud.normals[static_cast<std::size_t>(k)]) > tight;
-        if (sup > size) size = sup, best = a;
-      }
-      return cloud.normals[static_cast<std::size_t>(pool[best])];
-    };
-    int s1 = 0, s2 = 0;
-    const Vector3d c1 = largest(face, s1);
-    std::vector<int> rest;
-    for (int k : face)
-      if (cloud.normals[static_cast<std::size_t>(k)].dot(c1) <= tight) rest.push_back(k);
-    Vector3d ns = c1;
-    if (!rest.empty()) {
-      const Vector3d c2 = largest(rest, s2);
-      if (2 * s2 >= s1 && c2.dot(reference) > c1.dot(reference)) ns = c2;
-    }
-    // Average the cluster, then once more around its mean with a narrower cone (4°).
-    Vector3d n = Vector3d::Zero();
-    for (int pass = 0; pass < 2; ++pass) {
-      const double cone = pass == 0 ? tight : std::cos(4.0 * M_PI / 180.0);
-      Vector3d m = Vector3d::Zero();
-      for (int k : face)
-        if (cloud.normals[static_cast<std::size_t>(k)].dot(ns) > cone)
-          m += cloud.normals[static_cast<std::size_t>(k)];
-      if (m.norm() < 1e-9) break;
-      n = m;
-      ns = m.normalized();
-    }
-    if (n.norm() < 1e-9)
-      throw StageError("target frames", "the normals near a path point cancel out");
-    out.push_back(n.normalized());
+    out.push_back(face_normal(cloud, face_under(path, i, cloud, nb, slab_m), reference));
   }
   return out;
 }

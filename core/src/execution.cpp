@@ -640,6 +640,80 @@ std::vector<double> correction_windows(const Points& desired,
   return out;
 }
 
+namespace {
+// A recorded point against the desired path: its closest point's arc length, its offset from
+// it (executed − closest desired), its distance, and the direction of the desired piece it lies
+// on (the offset is perpendicular to it). A closest point on an inner vertex (outside a bend)
+// says nothing about which way is across: such a hit counts toward the window but not the fit.
+struct Hit {
+  double s = 0.0;
+  Vector3d offset = Vector3d::Zero();
+  double distance = 0.0;
+  Vector3d t = Vector3d::Zero();
+  bool on_vertex = false;
+};
+
+// The desired path's direction at i: over about ±2 mm of arc (clamped at the ends), not
+// between neighbours, which may lie a fraction of a millimetre apart.
+Vector3d tangent_at(const Points& desired, const std::vector<double>& s, std::size_t i) {
+  constexpr double h = 2e-3;
+  std::size_t a = i, b = i;
+  while (a > 0 && s[i] - s[a] < h) --a;
+  while (b + 1 < desired.size() && s[b] - s[i] < h) ++b;
+  return (desired[b] - desired[a]).normalized();
+}
+
+std::vector<Hit> hits_on(const Points& executed, const Points& desired,
+                         const std::vector<double>& s) {
+  std::vector<Hit> hits;
+  for (const auto& p : executed) {
+    const PolylinePoint c = closest_on_polyline(p, desired);
+    Hit h;
+    h.s = c.arc_length_m;
+    h.offset = p - c.point;
+    h.distance = c.distance_m;
+    const auto it = std::upper_bound(s.begin(), s.end(), h.s);
+    std::size_t j = it == s.begin() ? 0 : static_cast<std::size_t>(it - s.begin()) - 1;
+    j = std::min(j, desired.size() - 2);
+    const double into = h.s - s[j], len = s[j + 1] - s[j];
+    h.on_vertex = (into < 1e-9 && j > 0) || (len - into < 1e-9 && j + 2 < desired.size());
+    h.t = len > 1e-12 ? Vector3d((desired[j + 1] - desired[j]) / len) : tangent_at(desired, s, j);
+    hits.push_back(h);
+  }
+  return hits;
+}
+
+// The error measured at the anchors, interpolated by arc length (constant beyond them). The
+// whole vector, not its part along the path there: across a corner the path turns, and what
+// was along the first leg is across the second.
+class AnchorError {
+ public:
+  AnchorError(const std::vector<RestAnchor>& anchors, const Points& desired,
+              const std::vector<double>& s) {
+    for (const auto& a : anchors) {
+      if (a.index >= desired.size())
+        throw StageError("local calibration", "anchor beyond the path");
+      e_.emplace_back(s[a.index], a.measured - desired[a.index]);
+    }
+    std::sort(e_.begin(), e_.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  }
+  Vector3d at(double si) const {
+    if (e_.empty()) return Vector3d::Zero();
+    if (si <= e_.front().first) return e_.front().second;
+    for (std::size_t k = 0; k + 1 < e_.size(); ++k) {
+      if (si <= e_[k + 1].first) {
+        const double w = (si - e_[k].first) / std::max(1e-12, e_[k + 1].first - e_[k].first);
+        return (1 - w) * e_[k].second + w * e_[k + 1].second;
+      }
+    }
+    return e_.back().second;
+  }
+
+ private:
+  std::vector<std::pair<double, Vector3d>> e_;  // (s, measured − desired)
+};
+}  // namespace
+
 std::vector<Isometry3d> local_corrections(const Points& executed, const Points& desired,
                                           double window_m, const std::vector<RestAnchor>& anchors,
                                           const std::vector<double>& windows_m) {
@@ -649,98 +723,45 @@ std::vector<Isometry3d> local_corrections(const Points& executed, const Points& 
     throw StageError("local calibration", "needs a recorded run and a desired path");
   }
   if (!(window_m > 0.0)) throw StageError("local calibration", "the window must be > 0");
-  // Arc length of the desired polyline at its points.
   const std::vector<double> s = arc_lengths(desired);
-  // Each recorded point: its closest point on the desired path, and that point's arc length.
-  struct Hit {
-    double s;
-    Vector3d offset;  // executed − closest desired
-  };
-  std::vector<Hit> hits;
-  std::vector<double> dist;
-  for (const auto& p : executed) {
-    const PolylinePoint c = closest_on_polyline(p, desired);
-    hits.push_back({c.arc_length_m, p - c.point});
-    dist.push_back(c.distance_m);
-  }
+  const std::vector<Hit> hits = hits_on(executed, desired, s);
   // Tracker outliers (beyond 3× the median distance) are left out.
+  std::vector<double> dist;
+  for (const Hit& h : hits) dist.push_back(h.distance);
   const double lim = std::max(3.0 * median(dist), 1e-6);
-  // The path's direction at i: over about ±2 mm of arc (clamped at the ends), not between
-  // neighbours, which may lie a fraction of a millimetre apart.
-  auto tangent = [&](std::size_t i) {
-    constexpr double h = 2e-3;
-    std::size_t a = i, b = i;
-    while (a > 0 && s[i] - s[a] < h) --a;
-    while (b + 1 < desired.size() && s[b] - s[i] < h) ++b;
-    return (desired[b] - desired[a]).normalized();
-  };
-  // The error measured at the anchors, interpolated by arc length (constant beyond them). The
-  // whole vector, not its part along the path there: across a corner the path turns, and what
-  // was along the first leg is across the second.
-  std::vector<std::pair<double, Vector3d>> anchor_error;  // (s, measured − desired)
-  for (const auto& a : anchors) {
-    if (a.index >= desired.size()) throw StageError("local calibration", "anchor beyond the path");
-    anchor_error.emplace_back(s[a.index], a.measured - desired[a.index]);
-  }
-  std::sort(anchor_error.begin(), anchor_error.end(),
-            [](const auto& x, const auto& y) { return x.first < y.first; });
-  auto anchor_error_at = [&](double si) -> Vector3d {
-    const auto& e = anchor_error;
-    if (e.empty()) return Vector3d::Zero();
-    if (si <= e.front().first) return e.front().second;
-    for (std::size_t k = 0; k + 1 < e.size(); ++k) {
-      if (si <= e[k + 1].first) {
-        const double w = (si - e[k].first) / std::max(1e-12, e[k + 1].first - e[k].first);
-        return (1 - w) * e[k].second + w * e[k + 1].second;
-      }
-    }
-    return e.back().second;
-  };
+  const AnchorError anchor_error(anchors, desired, s);
   // A recorded point's offset to its closest desired point is perpendicular to the path there:
   // it measures the error across the path at that place and nothing along it. The offset at i
   // is the least-squares vector o whose components across each hit's path direction t_k match
   // its offset: Σ_k P_k o = Σ_k P_k offset_k, P_k = I − t_k t_kᵀ. Where the window spans a
-  // corner, the other leg's hits see what is along the path at i (a plain mean took them as
-  // zero there: cube_corner's second leg kept 0.5 mm of the robot's error beside its corner).
-  // The along-path error from the anchors enters as a weak prior (weight kAlongPrior per hit),
-  // which alone decides it on a straight stretch.
+  // corner, the other leg's hits see what is along the path at i (a plain mean would take
+  // them as zero there and leave the robot's error beside the corner). The along-path error
+  // from the anchors enters as a weak prior (weight kAlongPrior per hit), which alone decides
+  // it on a straight stretch.
   constexpr double kAlongPrior = 0.1;
-  // t_k: the direction of the desired polyline's piece the closest point lies on (the offset is
-  // perpendicular to it). A closest point on an inner vertex (outside a bend) says nothing
-  // about which way is across: such a hit counts toward the window but not the fit.
-  std::vector<Vector3d> hit_t(hits.size());
-  std::vector<std::uint8_t> on_vertex(hits.size(), 0);
-  for (std::size_t k = 0; k < hits.size(); ++k) {
-    const auto it = std::upper_bound(s.begin(), s.end(), hits[k].s);
-    std::size_t j = it == s.begin() ? 0 : static_cast<std::size_t>(it - s.begin()) - 1;
-    j = std::min(j, desired.size() - 2);
-    const double into = hits[k].s - s[j], len = s[j + 1] - s[j];
-    on_vertex[k] = (into < 1e-9 && j > 0) || (len - into < 1e-9 && j + 2 < desired.size());
-    hit_t[k] = len > 1e-12 ? Vector3d((desired[j + 1] - desired[j]) / len) : tangent(j);
-  }
   std::vector<Isometry3d> out(desired.size(), Isometry3d::Identity());
   for (std::size_t i = 0; i < desired.size(); ++i) {
     const double window = windows_m.empty() ? window_m : windows_m[i];
     Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
     Vector3d b = Vector3d::Zero();
     int n = 0;
-    for (std::size_t k = 0; k < hits.size(); ++k) {
-      if (dist[k] > lim || std::abs(hits[k].s - s[i]) > window) continue;
+    for (const Hit& h : hits) {
+      if (h.distance > lim || std::abs(h.s - s[i]) > window) continue;
       ++n;
-      if (on_vertex[k]) continue;
-      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - hit_t[k] * hit_t[k].transpose();
+      if (h.on_vertex) continue;
+      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - h.t * h.t.transpose();
       A += P;
-      b += P * hits[k].offset;
+      b += P * h.offset;
     }
     if (n == 0) {
       throw StageError("local calibration", "no recorded point within " +
                                                 std::to_string(window * 1e3) +
                                                 " mm of desired point " + std::to_string(i));
     }
-    const Vector3d t = tangent(i);
+    const Vector3d t = tangent_at(desired, s, i);
     const double w = kAlongPrior * n;
     A += w * t * t.transpose();
-    b += w * t * t.dot(anchor_error_at(s[i]));  // 0 without anchors
+    b += w * t * t.dot(anchor_error.at(s[i]));  // 0 without anchors
     const Vector3d offset = A.ldlt().solve(b);
     out[i] = Isometry3d(Eigen::Translation3d(-offset));
   }

@@ -292,16 +292,11 @@ std::vector<std::uint8_t> sphere_inliers(const Points& d, int n, double c) {
 }
 }  // namespace
 
-PathRegistration register_path_directions(const Points& path, const Points& edge,
-                                          const std::vector<Vector3d>& edge_dirs,
-                                          const RegistrationParams& p) {
-  check_sets(path, edge);
-  if (edge_dirs.size() != edge.size()) {
-    throw StageError("registration", "got " + std::to_string(edge_dirs.size()) +
-                                         " edge directions for " + std::to_string(edge.size()) +
-                                         " edge points");
-  }
-  // Outliers among the directions (both signs of each, as points on the sphere).
+namespace {
+// The edge points whose directions are not outliers (both signs of each, as points on the
+// sphere), with their indices into `edge`.
+void usable_directions(const Points& edge, const std::vector<Vector3d>& edge_dirs, Points& usable,
+                       std::vector<int>& usable_index) {
   Points both;
   std::vector<int> owner;
   for (std::size_t j = 0; j < edge_dirs.size(); ++j)
@@ -313,13 +308,61 @@ PathRegistration register_path_directions(const Points& path, const Points& edge
   std::vector<std::uint8_t> keep(edge.size(), 0);
   for (std::size_t k = 0; k < both.size(); ++k)
     if (inlier[k]) keep[static_cast<std::size_t>(owner[k])] = 1;
-  Points usable;
-  std::vector<int> usable_index;
   for (std::size_t j = 0; j < edge.size(); ++j)
     if (keep[j]) usable.push_back(edge[j]), usable_index.push_back(static_cast<int>(j));
   if (usable.size() < 3) {
     throw StageError("registration", "fewer than 3 usable edge directions in the scan");
   }
+}
+
+// Translation-only ICP in location space with R fixed in T; the first steps take every pair
+// (a shift larger than the pair limit must still be seen). Returns the RMS.
+double shift_onto_edge(const Points& path, const Points& edge, const RegistrationParams& p,
+                       Isometry3d& T) {
+  pcl::KdTreeFLANN<pcl::PointXYZ> et;
+  et.setInputCloud(to_pcl(edge));
+  std::vector<int> idx(1);
+  std::vector<float> d2(1);
+  const double max2 = p.max_pair_distance_m * p.max_pair_distance_m;
+  double rms = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < p.max_iterations; ++it) {
+    Vector3d shift = Vector3d::Zero();
+    double ss = 0.0;
+    int n = 0;
+    for (const auto& x : path) {
+      const Vector3d y = T * x;
+      if (tree_nearest(et, y, idx, d2) && (it < 3 || d2[0] <= max2)) {
+        shift += edge[static_cast<std::size_t>(idx[0])] - y;
+        ss += d2[0];
+        ++n;
+      }
+    }
+    if (n < 3) {
+      throw StageError("registration", "fewer than 3 path points within " +
+                                           std::to_string(p.max_pair_distance_m * 1e3) +
+                                           " mm of the edge points after the rotation");
+    }
+    T.translation() += shift / n;
+    const double now = std::sqrt(ss / n);
+    if (std::abs(rms - now) < 1e-10) break;
+    rms = now;
+  }
+  return rms;
+}
+}  // namespace
+
+PathRegistration register_path_directions(const Points& path, const Points& edge,
+                                          const std::vector<Vector3d>& edge_dirs,
+                                          const RegistrationParams& p) {
+  check_sets(path, edge);
+  if (edge_dirs.size() != edge.size()) {
+    throw StageError("registration", "got " + std::to_string(edge_dirs.size()) +
+                                         " edge directions for " + std::to_string(edge.size()) +
+                                         " edge points");
+  }
+  Points usable;
+  std::vector<int> usable_index;
+  usable_directions(edge, edge_dirs, usable, usable_index);
   const std::vector<Vector3d> t = path_directions(path, p.direction_window_m);
   const Points tangents(t.begin(), t.end());
   const Pca pc = pca(path);
@@ -359,39 +402,11 @@ PathRegistration register_path_directions(const Points& path, const Points& edge
       if (rms < best) best = rms, R = Rk, out.best_start = static_cast<int>(k);
     }
   }
-  // Translation-only ICP in location space with R fixed (about the path's centroid).
-  pcl::KdTreeFLANN<pcl::PointXYZ> et;
-  et.setInputCloud(to_pcl(edge));
+  // The rotation about the path's centroid, then the shift onto the edge points.
   Isometry3d T = Isometry3d::Identity();
   T.linear() = R;
   T.translation() = pc.mean - R * pc.mean;
-  std::vector<int> idx(1);
-  std::vector<float> d2(1);
-  const double max2 = p.max_pair_distance_m * p.max_pair_distance_m;
-  double rms = std::numeric_limits<double>::infinity();
-  // The first steps take every pair: a shift larger than the pair limit must still be seen.
-  for (int it = 0; it < p.max_iterations; ++it) {
-    Vector3d shift = Vector3d::Zero();
-    double ss = 0.0;
-    int n = 0;
-    for (const auto& x : path) {
-      const Vector3d y = T * x;
-      if (tree_nearest(et, y, idx, d2) && (it < 3 || d2[0] <= max2)) {
-        shift += edge[static_cast<std::size_t>(idx[0])] - y;
-        ss += d2[0];
-        ++n;
-      }
-    }
-    if (n < 3) {
-      throw StageError("registration", "fewer than 3 path points within " +
-                                           std::to_string(p.max_pair_distance_m * 1e3) +
-                                           " mm of the edge points after the rotation");
-    }
-    T.translation() += shift / n;
-    const double now = std::sqrt(ss / n);
-    if (std::abs(rms - now) < 1e-10) break;
-    rms = now;
-  }
+  double rms = shift_onto_edge(path, edge, p, T);
   // Polish: location-space ICP (rotation and translation) from there; the direction-space
   // rotation leaves what the directions cannot see (a turn about a circle's axis) to it.
   if (p.direction_polish) {
