@@ -67,20 +67,21 @@ Eigen::Isometry3d pen_pose(const Eigen::Vector3d& tip, const Eigen::Vector3d& ax
 }
 }  // namespace
 
-void Operator::start(const TaskCurve& curve_tracker) {
-  if (curve_tracker.points.size() < 2)
-    throw std::invalid_argument("operator: the task curve is empty");
-  const Eigen::Isometry3d T_wt = world_->T_world_tracker();
-  std::vector<Eigen::Vector3d> P, N;
-  for (std::size_t i = 0; i < curve_tracker.points.size(); ++i) {
-    P.push_back(T_wt * curve_tracker.points[i]);
-    N.push_back((T_wt.linear() * curve_tracker.normals[i]).normalized());
+namespace {
+// The task curve in the world frame, walked by arc length.
+struct CurveWalk {
+  CurveWalk(const TaskCurve& curve_tracker, const Eigen::Isometry3d& T_wt) {
+    for (std::size_t i = 0; i < curve_tracker.points.size(); ++i) {
+      P.push_back(T_wt * curve_tracker.points[i]);
+      N.push_back((T_wt.linear() * curve_tracker.normals[i]).normalized());
+    }
+    s.assign(P.size(), 0.0);
+    for (std::size_t i = 1; i < P.size(); ++i) s[i] = s[i - 1] + (P[i] - P[i - 1]).norm();
+    L = s.back();
   }
-  const std::size_t n = P.size();
-  std::vector<double> s(n, 0.0);
-  for (std::size_t i = 1; i < n; ++i) s[i] = s[i - 1] + (P[i] - P[i - 1]).norm();
-  const double L = s.back();
-  auto at = [&](double si, Eigen::Vector3d& p, Eigen::Vector3d& t, Eigen::Vector3d& nn) {
+  // The point, direction and normal at arc length si (clamped to the curve).
+  void at(double si, Eigen::Vector3d& p, Eigen::Vector3d& t, Eigen::Vector3d& nn) const {
+    const std::size_t n = P.size();
     si = std::clamp(si, 0.0, L);
     const std::size_t k = std::min<std::size_t>(
         n - 2, static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), si) - s.begin()) - 1);
@@ -88,15 +89,21 @@ void Operator::start(const TaskCurve& curve_tracker) {
     p = P[k] + a * (P[k + 1] - P[k]);
     t = (P[k + 1] - P[k]).normalized();
     nn = ((1 - a) * N[k] + a * N[k + 1]).normalized();
-  };
-  // Sharp corners: where the direction turns by more than 30° within ±5 mm.
-  std::vector<double> corners;
-  std::vector<Eigen::Vector3d> corner_in;
-  for (double si = 5e-3; si < L - 5e-3; si += 1e-3) {
+  }
+  std::vector<Eigen::Vector3d> P, N;
+  std::vector<double> s;
+  double L = 0.0;
+};
+
+// Sharp corners: where the direction turns by more than 30° within ±5 mm; at each, the
+// direction the hand comes in from.
+void sharp_corners(const CurveWalk& w, std::vector<double>& corners,
+                   std::vector<Eigen::Vector3d>& corner_in) {
+  for (double si = 5e-3; si < w.L - 5e-3; si += 1e-3) {
     Eigen::Vector3d p0, p1, p2, t, nn;
-    at(si - 5e-3, p0, t, nn);
-    at(si, p1, t, nn);
-    at(si + 5e-3, p2, t, nn);
+    w.at(si - 5e-3, p0, t, nn);
+    w.at(si, p1, t, nn);
+    w.at(si + 5e-3, p2, t, nn);
     const double turn =
         std::acos(std::clamp((p1 - p0).normalized().dot((p2 - p1).normalized()), -1.0, 1.0));
     if (turn > M_PI / 6 && (corners.empty() || si - corners.back() > 10e-3)) {
@@ -104,75 +111,124 @@ void Operator::start(const TaskCurve& curve_tracker) {
       corner_in.push_back((p1 - p0).normalized());
     }
   }
-  const double dt = world_->timestep();
-  std::normal_distribution<double> g(0.0, 1.0);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const OperatorSettings& o = settings_;
-  // Tremor: three sinusoids in 8–12 Hz per direction (REFERENCE.md §4).
-  double tf[2][3], tp[2][3];
-  for (auto& r : tf)
-    for (double& f : r) f = 8.0 + 4.0 * u(rng_);
-  for (auto& r : tp)
-    for (double& p : r) p = 2 * M_PI * u(rng_);
-  const double drift_sign = u(rng_) < 0.5 ? -1.0 : 1.0;
-  time_.clear();
-  pose_.clear();
-  tip_.clear();
-  t0_ = world_->time();
-  double si = 0.0, t = 0.0, ou_b = o.lateral_rms_m * g(rng_), ou_n = g(rng_);
-  double pause_left = 0.0, slip_t = -1.0, slip_len = 0.0, slip_mag = 0.0;
-  const double rho = std::exp(-dt / o.lateral_tau_s), q = std::sqrt(1 - rho * rho);
-  bool moving = false;
-  while (true) {
-    // Speed: slower near sharp corners; held still at both ends.
-    double v = 0.0;
-    if (t >= o.settle_s && si < L) {
-      moving = true;
-      double dmin = 1e9;
-      for (double c : corners) dmin = std::min(dmin, std::abs(si - c));
-      const double x = std::clamp(dmin / 20e-3, 0.0, 1.0), smooth = x * x * (3 - 2 * x);
-      v = o.speed_m_s * (o.corner_speed_fraction + (1 - o.corner_speed_fraction) * smooth);
-      if (pause_left > 0.0) {
-        v = 0.0;
-        pause_left -= dt;
-      } else if (u(rng_) < o.pause_rate_hz * dt) {
-        pause_left = 0.3 + 0.7 * u(rng_);
-      }
-      if (slip_t < 0.0 && u(rng_) < o.slip_rate_hz * dt) {
-        slip_t = 0.0;
-        slip_len = 0.2 + 0.4 * u(rng_);
-        slip_mag = (u(rng_) < 0.5 ? -1 : 1) * (2e-3 + (o.slip_max_m - 2e-3) * u(rng_));
-      }
+}
+
+// The demonstrating hand along the curve (REFERENCE.md §4): its pace (slower near sharp
+// corners, pauses), its lateral error (an Ornstein–Uhlenbeck wander, tremor, a slow drift,
+// slips), its lift off the surface and its overshoot past corners. Every draw comes from the
+// operator's stream in the order the steps ask for them.
+class Hand {
+ public:
+  Hand(const OperatorSettings& o, double dt, std::mt19937_64& rng)
+      : o_(o),
+        dt_(dt),
+        rng_(rng),
+        rho_(std::exp(-dt / o.lateral_tau_s)),
+        q_(std::sqrt(1 - rho_ * rho_)) {
+    // Tremor: three sinusoids in 8–12 Hz per direction.
+    for (auto& r : tf_)
+      for (double& f : r) f = 8.0 + 4.0 * u_(rng_);
+    for (auto& r : tp_)
+      for (double& p : r) p = 2 * M_PI * u_(rng_);
+    drift_sign_ = u_(rng_) < 0.5 ? -1.0 : 1.0;
+    ou_b_ = o.lateral_rms_m * g_(rng_);
+    ou_n_ = g_(rng_);
+  }
+
+  // The pace at arc length si and time t: held still at the start, slower near sharp corners,
+  // zero while a pause lasts; pause and slip events drawn per step.
+  double speed(double si, double t, double L, const std::vector<double>& corners) {
+    if (!(t >= o_.settle_s && si < L)) return 0.0;
+    moving = true;
+    double dmin = 1e9;
+    for (double c : corners) dmin = std::min(dmin, std::abs(si - c));
+    const double x = std::clamp(dmin / 20e-3, 0.0, 1.0), smooth = x * x * (3 - 2 * x);
+    double v = o_.speed_m_s * (o_.corner_speed_fraction + (1 - o_.corner_speed_fraction) * smooth);
+    if (pause_left_ > 0.0) {
+      v = 0.0;
+      pause_left_ -= dt_;
+    } else if (u_(rng_) < o_.pause_rate_hz * dt_) {
+      pause_left_ = 0.3 + 0.7 * u_(rng_);
     }
-    Eigen::Vector3d p, tan, nn;
-    at(si, p, tan, nn);
+    if (slip_t_ < 0.0 && u_(rng_) < o_.slip_rate_hz * dt_) {
+      slip_t_ = 0.0;
+      slip_len_ = 0.2 + 0.4 * u_(rng_);
+      slip_mag_ = (u_(rng_) < 0.5 ? -1 : 1) * (2e-3 + (o_.slip_max_m - 2e-3) * u_(rng_));
+    }
+    return v;
+  }
+
+  // The pen tip at the curve point p (direction tan, normal nn), arc length si, time t.
+  Eigen::Vector3d tip(const Eigen::Vector3d& p, const Eigen::Vector3d& tan,
+                      const Eigen::Vector3d& nn, double si, double t, double L,
+                      const std::vector<double>& corners,
+                      const std::vector<Eigen::Vector3d>& corner_in) {
     const Eigen::Vector3d b = nn.cross(tan).normalized();
-    ou_b = rho * ou_b + q * o.lateral_rms_m * g(rng_);
-    ou_n = rho * ou_n + q * g(rng_);
+    ou_b_ = rho_ * ou_b_ + q_ * o_.lateral_rms_m * g_(rng_);
+    ou_n_ = rho_ * ou_n_ + q_ * g_(rng_);
     double tremor_b = 0.0, tremor_n = 0.0;
     for (int k = 0; k < 3; ++k) {
-      tremor_b += std::sin(2 * M_PI * tf[0][k] * t + tp[0][k]);
-      tremor_n += std::sin(2 * M_PI * tf[1][k] * t + tp[1][k]);
+      tremor_b += std::sin(2 * M_PI * tf_[0][k] * t + tp_[0][k]);
+      tremor_n += std::sin(2 * M_PI * tf_[1][k] * t + tp_[1][k]);
     }
-    const double tr = o.tremor_rms_m / std::sqrt(1.5);
-    double lateral = ou_b + tr * tremor_b + drift_sign * o.drift_m * std::min(1.0, t / 30.0);
-    if (slip_t >= 0.0) {
-      lateral += slip_mag * std::pow(std::sin(M_PI * slip_t / slip_len), 2);
-      slip_t += dt;
-      if (slip_t > slip_len) slip_t = -1.0;
+    const double tr = o_.tremor_rms_m / std::sqrt(1.5);
+    double lateral = ou_b_ + tr * tremor_b + drift_sign_ * o_.drift_m * std::min(1.0, t / 30.0);
+    if (slip_t_ >= 0.0) {
+      lateral += slip_mag_ * std::pow(std::sin(M_PI * slip_t_ / slip_len_), 2);
+      slip_t_ += dt_;
+      if (slip_t_ > slip_len_) slip_t_ = -1.0;
     }
     // Pressed on the surface: the normal error only lifts the tip.
-    double lift = std::max(0.0, o.lift_rms_m * std::abs(ou_n) + tr * tremor_n);
-    if (o.mistake_m > 0.0) {  // the user's mistake: a bump off the surface
-      const double x = (si - o.mistake_at * L) / o.mistake_length_m;
-      if (std::abs(x) < 0.5) lift += o.mistake_m * std::pow(std::cos(M_PI * x), 2);
+    double lift = std::max(0.0, o_.lift_rms_m * std::abs(ou_n_) + tr * tremor_n);
+    if (o_.mistake_m > 0.0) {  // the user's mistake: a bump off the surface
+      const double x = (si - o_.mistake_at * L) / o_.mistake_length_m;
+      if (std::abs(x) < 0.5) lift += o_.mistake_m * std::pow(std::cos(M_PI * x), 2);
     }
     Eigen::Vector3d tip = p + lateral * b + lift * nn;
     // Overshoot past a sharp corner, decaying over 5 mm.
     for (std::size_t c = 0; c < corners.size(); ++c) {
       const double d = si - corners[c];
-      if (d > 0 && d < 20e-3) tip += o.overshoot_m * std::exp(-d / 5e-3) * corner_in[c];
+      if (d > 0 && d < 20e-3) tip += o_.overshoot_m * std::exp(-d / 5e-3) * corner_in[c];
     }
+    return tip;
+  }
+
+  bool moving = false;  // the hand has left the start
+
+ private:
+  const OperatorSettings& o_;
+  const double dt_;
+  std::mt19937_64& rng_;
+  std::normal_distribution<double> g_{0.0, 1.0};
+  std::uniform_real_distribution<double> u_{0.0, 1.0};
+  const double rho_, q_;
+  double tf_[2][3], tp_[2][3];
+  double drift_sign_ = 1.0, ou_b_ = 0.0, ou_n_ = 0.0;
+  double pause_left_ = 0.0, slip_t_ = -1.0, slip_len_ = 0.0, slip_mag_ = 0.0;
+};
+}  // namespace
+
+void Operator::start(const TaskCurve& curve_tracker) {
+  if (curve_tracker.points.size() < 2)
+    throw std::invalid_argument("operator: the task curve is empty");
+  const CurveWalk walk(curve_tracker, world_->T_world_tracker());
+  const double L = walk.L;
+  std::vector<double> corners;
+  std::vector<Eigen::Vector3d> corner_in;
+  sharp_corners(walk, corners, corner_in);
+  const double dt = world_->timestep();
+  const OperatorSettings& o = settings_;
+  Hand hand(o, dt, rng_);
+  time_.clear();
+  pose_.clear();
+  tip_.clear();
+  t0_ = world_->time();
+  double si = 0.0, t = 0.0;
+  while (true) {
+    const double v = hand.speed(si, t, L, corners);
+    Eigen::Vector3d p, tan, nn;
+    walk.at(si, p, tan, nn);
+    const Eigen::Vector3d tip = hand.tip(p, tan, nn, si, t, L, corners, corner_in);
     // The pen trails the motion by the tilt, drifting slowly about the path direction.
     const double drift_tilt = o.tilt_drift_rad * std::min(1.0, t / 30.0);
     const Eigen::Vector3d axis = Eigen::AngleAxisd(drift_tilt, tan) *
@@ -182,7 +238,7 @@ void Operator::start(const TaskCurve& curve_tracker) {
     time_.push_back(t0_ + t);
     si += v * dt;
     t += dt;
-    if (moving && si >= L) {  // the end reached: hold still for settle_s
+    if (hand.moving && si >= L) {  // the end reached: hold still for settle_s
       const double t_stop = t;
       while (t < t_stop + o.settle_s) {
         pose_.push_back(pose_.back());

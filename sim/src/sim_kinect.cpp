@@ -441,10 +441,22 @@ SimKinect::Pending SimKinect::advance_frame(const std::function<void()>& before_
 void SimKinect::model_frame(const Pending& frame, bool points, FrameWork& w,
                             hal::DepthFrame& f) const {
   const hal::CameraIntrinsics K = true_intrinsics();
+  random_part(frame.seed, K, w);
+  f.time_s = frame.time_s;
+  device_part(K, w, f);
+  f.points.clear();
+  f.point_pixel.clear();
+  f.depth_mm.clear();
+  if (points) f.derive_from_depth_m();
+  if (!settings_.quantise) f.raw.clear();
+}
+
+void SimKinect::random_part(std::uint64_t seed, const hal::CameraIntrinsics& K,
+                            FrameWork& w) const {
   const int W = K.width, H = K.height;
   const std::size_t N = static_cast<std::size_t>(W) * H;
   const std::vector<float>& z = truth_.depth_m;
-  FastNormal normal(frame.seed);
+  FastNormal normal(seed);
 
   // cos θ of the incidence on the true surface at every pixel (kNoSurface where the normal is
   // unknown); θ itself is taken only where the model needs it.
@@ -507,13 +519,18 @@ void SimKinect::model_frame(const Pending& frame, bool points, FrameWork& w,
       noisy[i] = zi;
     }
   }
+}
 
+void SimKinect::device_part(const hal::CameraIntrinsics& K, FrameWork& w,
+                            hal::DepthFrame& f) const {
+  const int W = K.width, H = K.height;
+  const std::size_t N = static_cast<std::size_t>(W) * H;
+  const std::vector<double>& noisy = w.noisy;
   // The device's own part, pixel by pixel (no randomness: rows in parallel): the static
   // distortion, the disparity quantisation and the range gate.
   const DepthCameraTruth& truth = world_->depth_camera_truth();
   const bool distort = settings_.distortion && truth.distortion_m != 0.0;
   const double bf8 = 8.0 * settings_.baseline_m * K.fx;
-  f.time_s = frame.time_s;
   f.intrinsics = settings_.intrinsics;  // what the device reports
   f.depth_m.assign(N, 0.0f);
   f.valid.assign(N, 0);
@@ -541,11 +558,6 @@ void SimKinect::model_frame(const Pending& frame, bool points, FrameWork& w,
   if (settings_.erosion && settings_.erosion_px > 0) {
     for (int pass = 0; pass < settings_.erosion_px; ++pass) erode_valid(W, H, f, w.valid_copy);
   }
-  f.points.clear();
-  f.point_pixel.clear();
-  f.depth_mm.clear();
-  if (points) f.derive_from_depth_m();
-  if (!settings_.quantise) f.raw.clear();
 }
 
 }  // namespace tracetwin::sim

@@ -403,6 +403,51 @@ MarkerView SimTracker::view(int ci, int g) const {
   return view(ci, g, cameras_[static_cast<std::size_t>(ci)].occluders);
 }
 
+// A ray is blocked when it meets another geom before reaching the marker's sphere. Every ray
+// runs from the camera c to a point within r of the marker's centre x, and blocks only with a
+// hit nearer than the centre: so only geoms whose hit radius comes within r of the line of
+// sight, and whose near side is nearer than the marker, can block one. The marker itself stays
+// in the list (near_geoms_), in id order (a ray's nearest hit is then mj_ray's over all
+// geoms). True when any other geom is in it.
+bool SimTracker::gather_blockers(int g, const std::vector<int>& occluders, const Eigen::Vector3d& c,
+                                 const Eigen::Vector3d& x, double r) const {
+  const mjModel* m = world_->model();
+  const mjData* d = world_->data();
+  std::vector<int>& near = near_geoms_;
+  near.clear();
+  const Eigen::Vector3d seg = x - c;
+  const double seg2 = seg.squaredNorm(), dist = seg.norm();
+  bool others = false;
+  for (int i : occluders) {
+    if (i == g) {
+      near.push_back(i);
+      continue;
+    }
+    const Eigen::Vector3d p(d->geom_xpos[3 * i], d->geom_xpos[3 * i + 1], d->geom_xpos[3 * i + 2]);
+    const double hr = geom_hit_radius_[static_cast<std::size_t>(i)];
+    if ((p - c).norm() - hr >= dist) continue;  // wholly behind the marker
+    const double t = std::clamp((p - c).dot(seg) / seg2, 0.0, 1.0);
+    if ((c + t * seg - p).norm() > hr + r) continue;
+    if (!may_block(m, d, i, c, x, r)) continue;
+    near.push_back(i);
+    others = true;
+  }
+  return others;
+}
+
+// The ray from c to `target` meets a geom other than the marker g before the marker's sphere
+// (radius r), among the blockers gathered.
+bool SimTracker::ray_blocked(int g, const Eigen::Vector3d& c, const Eigen::Vector3d& target,
+                             double r) const {
+  Eigen::Vector3d dir = target - c;
+  const double len = dir.norm();
+  dir /= len;
+  int hit = -1;
+  const mjtNum dh =
+      nearest_hit(world_->model(), world_->data(), near_geoms_, c.data(), dir.data(), &hit);
+  return hit >= 0 && hit != g && dh >= 0.0 && dh < len - r;
+}
+
 MarkerView SimTracker::view(int ci, int g, const std::vector<int>& occluders) const {
   MarkerView out;
   const mjModel* m = world_->model();
@@ -421,44 +466,13 @@ MarkerView SimTracker::view(int ci, int g, const std::vector<int>& occluders) co
   if (px.x() < 0 || px.y() < 0 || px.x() > settings_.image_width - 1 ||
       px.y() > settings_.image_height - 1)
     return out;
-  // A ray is blocked when it meets another geom before reaching the marker's sphere. Every ray
-  // below runs from the camera to a point within r of the marker's centre, and blocks only with
-  // a hit nearer than the centre: so only geoms whose hit radius comes within r of the line of
-  // sight, and whose near side is nearer than the marker, can block one. The marker itself
-  // stays in the list, in id order (a ray's nearest hit is then mj_ray's over all geoms).
-  std::vector<int>& near = near_geoms_;
-  near.clear();
-  const Eigen::Vector3d seg = x - c;
-  const double seg2 = seg.squaredNorm();
-  bool others = false;
-  for (int i : occluders) {
-    if (i == g) {
-      near.push_back(i);
-      continue;
-    }
-    const Eigen::Vector3d p(d->geom_xpos[3 * i], d->geom_xpos[3 * i + 1], d->geom_xpos[3 * i + 2]);
-    const double hr = geom_hit_radius_[static_cast<std::size_t>(i)];
-    if ((p - c).norm() - hr >= dist) continue;  // wholly behind the marker
-    const double t = std::clamp((p - c).dot(seg) / seg2, 0.0, 1.0);
-    if ((c + t * seg - p).norm() > hr + r) continue;
-    if (!may_block(m, d, i, c, x, r)) continue;
-    near.push_back(i);
-    others = true;
-  }
-  if (!others) {  // nothing can come between: every ray's nearest hit is the marker
+  // Nothing can come between: every ray's nearest hit is the marker.
+  if (!gather_blockers(g, occluders, c, x, r)) {
     out.pixel = px;
     out.visible = true;
     return out;
   }
-  auto blocked = [&](const Eigen::Vector3d& target) {
-    Eigen::Vector3d dir = target - c;
-    const double len = dir.norm();
-    dir /= len;
-    int hit = -1;
-    const mjtNum dh = nearest_hit(m, d, near, c.data(), dir.data(), &hit);
-    return hit >= 0 && hit != g && dh >= 0.0 && dh < len - r;
-  };
-  if (blocked(x)) return out;  // the centre hidden: more than about half is gone
+  if (ray_blocked(g, c, x, r)) return out;  // the centre hidden: more than about half is gone
   // The visible disk, facing the camera: rays to points on a ring just inside its rim.
   const Eigen::Vector3d view_dir = (x - c).normalized();
   Eigen::Vector3d e1 = view_dir.cross(Eigen::Vector3d::UnitZ());
@@ -468,7 +482,7 @@ MarkerView SimTracker::view(int ci, int g, const std::vector<int>& occluders) co
   bool any = false;
   for (int k = 0; k < kRimRays && !any; ++k) {
     const Eigen::Vector2d& cs = rim_circle()[static_cast<std::size_t>(k)];
-    any = blocked(x + 0.9 * r * (cs.x() * e1 + cs.y() * e2));
+    any = ray_blocked(g, c, x + 0.9 * r * (cs.x() * e1 + cs.y() * e2), r);
   }
   if (any) {
     // Part of the disk is hidden: the blob the camera sees is the visible part, and its
@@ -484,7 +498,7 @@ MarkerView SimTracker::view(int ci, int g, const std::vector<int>& occluders) co
         const Eigen::Vector2d& cs =
             disk_circle()[static_cast<std::size_t>((ring % 2) * kRingSamples + k)];
         const Eigen::Vector3d q = x + rr * (cs.x() * e1 + cs.y() * e2);
-        if (blocked(q))
+        if (ray_blocked(g, c, q, r))
           ++hidden;
         else
           sum += q;

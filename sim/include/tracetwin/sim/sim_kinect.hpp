@@ -134,6 +134,10 @@ class SimKinect final : public hal::DepthCamera {
   bool correlated_noise() const;
   // The error model on the current render: the frame from its seed, into `f`.
   void model_frame(const Pending& frame, bool points, FrameWork& w, hal::DepthFrame& f) const;
+  // Its two parts: the random one from the seed (w.noisy: each measured pixel's depth, NaN where
+  // nothing is measured), then the device's own (distortion, quantisation, range gate, erosion).
+  void random_part(std::uint64_t seed, const hal::CameraIntrinsics& K, FrameWork& w) const;
+  void device_part(const hal::CameraIntrinsics& K, FrameWork& w, hal::DepthFrame& f) const;
   std::vector<float> cos_incidence_, static_corr_;
   std::vector<std::uint8_t> lit_;
   FrameWork work_[2];

@@ -124,6 +124,11 @@ class SimTracker final : public hal::Tracker {
   mutable std::vector<int> near_geoms_;  // view()'s work list: the geoms near a line of sight
   std::vector<std::vector<int>> body_occluders_;  // per camera × body, this frame's near geoms
   MarkerView view(int camera, int marker_geom, const std::vector<int>& occluders) const;
+  bool gather_blockers(int marker_geom, const std::vector<int>& occluders,
+                       const Eigen::Vector3d& camera, const Eigen::Vector3d& marker,
+                       double radius) const;
+  bool ray_blocked(int marker_geom, const Eigen::Vector3d& camera, const Eigen::Vector3d& target,
+                   double radius) const;
   std::mt19937_64 rng_;
   std::uint64_t frame_ = 0;
   double next_time_ = -1.0;
