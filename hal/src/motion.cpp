@@ -62,9 +62,9 @@ std::vector<Eigen::VectorXd> plan_tool_motion(const SerialChain& chain, const Ik
       double T = std::max({TL, TR, dt});
       double tau = TL >= TR ? std::min(0.5 * T, v / a) : std::min(0.5 * T, w_rot / a_rot);
       // A move timed by its turn has the turn's profile, triangular for a small turn: the line
-      // then peaks at L / (T − tau), up to 2L/T, above the programmed speed (freeform_edge: 21
-      // mm/s on a 15.6 mm/s move, its wrist 1.3× faster than planned). Stretched in time until
-      // neither the line nor the turn peaks above its speed.
+      // then peaks at L / (T − tau), up to 2L/T, above the programmed speed (a third above it,
+      // and the wrist as much faster than planned, on a short turning move). Stretched in time
+      // until neither the line nor the turn peaks above its speed.
       const double over = std::max(L / v, th / w_rot) / (T - tau);
       if (over > 1.0) T *= over, tau *= over;
       const int n = std::max(1, static_cast<int>(std::ceil(T / dt)));

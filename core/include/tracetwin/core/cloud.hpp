@@ -51,8 +51,9 @@ struct CloudParams {
   /// radius the corner sat 4.5 mm inside a face seen at 63°; at 20 mm, 0.2 mm: test_scanning).
   double corner_radius_m = 20e-3;
   /// `corner_exclude_mm`: corner_points refits the face planes without the points this close
-  /// to the edge line (0: off). About 1.2 MLS radii: on box_edge the corner points' 0.43 mm
-  /// offset across the edge drops to 0.09 mm (metrics.stages.scan_edges_within_5mm).
+  /// to the edge line (0: off). About 1.2 MLS radii: MLS rounds an edge over its radius, and
+  /// planes fitted to the rounded points put the corner a few tenths of a millimetre inside
+  /// the part (metrics.stages.scan_edges_within_5mm shows the offset across the edge).
   double corner_exclude_m = 12e-3;
   /// `corner_sagitta_mm`: a face curved along the edge (a cylinder's wall, radius R) fitted by
   /// a plane over a chord of half-width w lies about w²/(6R) inside it (0.9 mm for w = 20 mm
@@ -61,8 +62,8 @@ struct CloudParams {
   double corner_sagitta_m = 0.1e-3;
   /// `corner_keep_unfitted`: corner_points keeps an edge point with only one face around it
   /// (a face beyond the edge not scanned) as it is; false (default) leaves it out: such points
-  /// lie on the seen face inside the corner and pulled cube_corner's registered path 1 mm off
-  /// (turned toward the robot, one side view out of reach: corrected 2.05 -> 1.39 mm max).
+  /// lie on the seen face inside the corner, up to the MLS radius from the true edge, and
+  /// pull the registered path toward the seen face by as much.
   bool corner_keep_unfitted = false;
 };
 
@@ -111,8 +112,8 @@ struct FrameParams {
   double smoothing_m = 15e-3;         ///< `smoothing_mm`: normals averaged over ± this arc length
   /// `normal_slab_mm`: path_normals takes the face points within ± this of the path point along
   /// the path (0: the whole sphere of normal_radius). On a face curved along the path the
-  /// normal turns within the sphere: freeform_edge's orientation mean 3.62° (whole sphere) ->
-  /// 1.77° (3 mm) / 1.82° (6 mm); box_edge 0.89° -> 0.65° (seed 42).
+  /// normal turns within the sphere (by tens of degrees over a 20 mm radius on a wave of
+  /// 160 mm period); a slab a few millimetres thick holds the normal of the path point itself.
   double normal_slab_m = 3e-3;
   double direction_window_m = 10e-3;  ///< `direction_window_mm`: D as the chord over ± this
   /// `symmetric_tool`: the tool is symmetric about its axis, so x is kept along the path's

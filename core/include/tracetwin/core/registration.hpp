@@ -46,15 +46,16 @@ struct RegistrationParams {
   /// rigid (all starts); the rigid result is kept only when its RMS is below this times the
   /// translation-only one (1: the lower wins; 0: never turn). A straight edge cannot fix a turn
   /// about itself and noisy corner points let a free turn fit them, while the calibrations put
-  /// path and scan in one frame to about 0.1°: on box_edge the turn took the RMS from 0.69 to
-  /// 0.40 mm and moved_workpiece's corrected max from 0.90 to 1.43 mm; a real misalignment of
-  /// a few degrees brings the RMS down by far more than half.
+  /// path and scan in one frame to about 0.1°: a free turn fitted to the corner points' noise
+  /// lowers the RMS by a third and moves the path's ends by as much as it gains; a real
+  /// misalignment of a few degrees brings the RMS down by far more than half.
   double rotation_gain = 0.5;
   /// `max_turn_deg`: the rigid ICP's result is kept only when it turns the path by at most
   /// this. After calibration the scanner's mount is good to ~0.1-0.3° and the tracker and pen
   /// to far less (REFERENCE.md section 8): three times the larger figure is 1°. A larger turn
   /// is the path sliding along an edge that looks the same when turned (a circle about its
-  /// axis; cylinder_arc seed 1: 3.4°, its end 5 mm off) or a wrong match, not a correction.
+  /// axis: 3° about a 75 mm rim's axis slides the path 4 mm along it) or a wrong match, not a
+  /// correction.
   double max_turn_rad = 1.0 * M_PI / 180.0;
   /// The rigid ICP's starts: the identity and ± initial_angle about the path's three axes
   /// (true), or the identity alone (false: scan merging, whose start is the tracked pose).
@@ -184,8 +185,8 @@ struct SurfaceReconstructParams {
   /// `segment_fit`: a segment classified as a line or a circular arc (§6.3) takes its surface
   /// structure from one line or circle fitted to all the edge points along it rather than from
   /// local polynomials (r), which follow the scan's spatially correlated depth error (Kinect v1,
-  /// REFERENCE.md §2) along the edge: on occluded_teaching the corner points wander ±1 mm
-  /// across a straight edge over 20–50 mm stretches.
+  /// REFERENCE.md §2) along the edge: corner points wander up to ±1 mm across a straight edge
+  /// over stretches of a few centimetres, the correlation length of that error.
   bool segment_fit = true;
   double segment_band_m = 3e-3;  ///< `segment_band_mm`: edge points this close to the segment
   /// `confirm_band_mm` / `confirm_rms_mm` (segments_the_scan_confirms): a straight or circular
@@ -200,9 +201,9 @@ struct SurfaceReconstructParams {
   double confirm_band_m = 5e-3;
   double confirm_rms_m = 0.45e-3;
   /// `edge_3d`: near edge points the path point moves toward the edge curve in both directions
-  /// across the path (eq. 6.13 corrects along C_P^y only; C_P^z, out of the path's plane, kept
-  /// the hand's error: freeform_edge's registered path lay up to 1.7 mm off across the front
-  /// face, its corner points 0.14 mm RMS).
+  /// across the path (eq. 6.13 corrects along C_P^y only; C_P^z, out of the path's plane,
+  /// keeps the hand's error: on an edge that is not a plane curve the hand's millimetre stays
+  /// across the face below it, whatever the corner points say).
   bool edge_3d = true;
 };
 

@@ -66,14 +66,14 @@ struct ScanParams {
   double merge_max_pair_m = 10e-3;  ///< `merge_max_pair_mm`: pairs farther apart are ignored
   /// `merge_gain`: the merge ICP is applied only when its RMS is below this share of the RMS
   /// as tracked. The tracked scanner poses are already good to about 0.1 mm; a point-to-point
-  /// ICP between two noisy scans of a face gains a few per cent of RMS and slid flat_bump's
-  /// plate 0.13 mm down (0.03 mm without it, every noise off).
+  /// ICP between two noisy scans of a face gains a few per cent of RMS, and on a bare plate
+  /// slides the views along it and a tenth of a millimetre off it.
   double merge_gain = 0.8;
   /// `merge_max_move_mm`: nor when it moves the scan's points farther (RMS) than this. The
   /// views' relative error is well under it: tracked bodies scatter < 0.06 mm (`tracetwin
   /// probe tracker`), the refined scanner mount is good to 0.03° / 0.4 mm (test_scanning), 0.03°
   /// being 0.3 mm at 0.55 m. A larger move is a slide along a face that constrains it poorly
-  /// (flat_bump's plate: 2.0 mm RMS, and 0.13 mm down).
+  /// (a bare plate leaves two shifts and a turn free).
   double merge_max_move_m = 1e-3;
   /// `max_marker_error_ratio`: a view whose scanner body the tracker fitted with a mean marker
   /// error over this many times the median of the run's views (three or more) is left out:
