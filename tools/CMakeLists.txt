@@ -38,6 +38,7 @@ add_library(tracetwin_cli STATIC
   src/json_text.cpp
   src/parameters.cpp
   src/report_json.cpp
+  src/report_html.cpp
   src/run.cpp
   src/output_folder.cpp
   src/recording.cpp
@@ -60,6 +61,7 @@ add_library(tracetwin_cli STATIC
 )
 target_include_directories(tracetwin_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(tracetwin_cli PRIVATE TRACETWIN_PLOTLY_JS="${TRACETWIN_PLOTLY_MIN_JS}"
+                           TRACETWIN_VERSION="${PROJECT_VERSION}"
                            TRACETWIN_UI_DIR="${TRACETWIN_UI_DIR}")
 target_link_libraries(tracetwin_cli
   PUBLIC tracetwin_core tracetwin_sim tracetwin_drivers tracetwin_hal nlohmann_json::nlohmann_json

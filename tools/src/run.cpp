@@ -2,6 +2,7 @@
 // against the ground truth and writes the report, the programs and the depth images.
 #include "run.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -16,42 +17,26 @@
 
 #include "evaluate.hpp"
 #include "images.hpp"
-#include "output_folder.hpp"
 #include "json_text.hpp"
+#include "output_folder.hpp"
 #include "parameters.hpp"
-#include "report_json.hpp"
 #include "recording.hpp"
-#include "training_score.hpp"
+#include "report_html.hpp"
+#include "report_json.hpp"
 #include "tracetwin/core/cell_calibration.hpp"
 #include "tracetwin/core/pipeline.hpp"
 #include "tracetwin/drivers/replay.hpp"
+#include "tracetwin/sim/ground_truth.hpp"
 #include "tracetwin/sim/operator.hpp"
+#include "tracetwin/sim/scene_geometry.hpp"
 #include "tracetwin/sim/sim_kinect.hpp"
 #include "tracetwin/sim/sim_tracker.hpp"
+#include "training_score.hpp"
 #include "twin_operator.hpp"
-
-#ifndef TRACETWIN_PLOTLY_JS
-#define TRACETWIN_PLOTLY_JS ""
-#endif
 
 namespace tracetwin::tools {
 
 namespace {
-
-std::string num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
-std::string series(const std::vector<double>& v) {
-  std::string s;
-  for (double d : v) {
-    if (!s.empty()) s.push_back(',');
-    s.append(num(d));
-  }
-  return "[" + s + "]";
-}
 
 // Where a calibrated scanner (mount T, the camera's correction c) puts the points of a surface
 // at depth z facing it, against where they are (true mount, true intrinsics, the device's
@@ -76,280 +61,6 @@ std::pair<double, double> scanner_points_error(const Eigen::Isometry3d& T,
       ++n;
     }
   return {std::sqrt(ss / n), max};
-}
-
-
-
-
-std::string xyz_arrays(const core::Points& p, std::size_t max_points = 1u << 30) {
-  const std::size_t step =
-      std::max<std::size_t>(1, p.size() / max_points + (p.size() % max_points != 0));
-  std::string x, y, z;
-  for (std::size_t i = 0; i < p.size(); i += step) {
-    char b[24];
-    for (int a = 0; a < 3; ++a) {
-      std::string& out = a == 0 ? x : a == 1 ? y : z;
-      if (!out.empty()) out.push_back(',');
-      std::snprintf(b, sizeof b, "%.2f", p[i][a] * 1e3);
-      out.append(b);
-    }
-  }
-  return "x:[" + x + "],y:[" + y + "],z:[" + z + "]";
-}
-std::string base64(const std::string& in) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  std::size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
-                       (static_cast<unsigned char>(in[i + 1]) << 8) |
-                       static_cast<unsigned char>(in[i + 2]);
-    out += t[v >> 18], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += t[v & 63];
-  }
-  if (i < in.size()) {
-    unsigned v = static_cast<unsigned char>(in[i]) << 16;
-    if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
-    out += t[v >> 18], out += t[(v >> 12) & 63];
-    out += i + 1 < in.size() ? t[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-// Text for an HTML page: the markup characters escaped.
-std::string html_text(const std::string& t) {
-  std::string o;
-  for (char c : t) {
-    if (c == '<')
-      o += "&lt;";
-    else if (c == '>')
-      o += "&gt;";
-    else if (c == '&')
-      o += "&amp;";
-    else if (c == '"')
-      o += "&quot;";
-    else if (c == '\'')
-      o += "&#39;";
-    else
-      o += c;
-  }
-  return o;
-}
-
-std::string slurp(const std::string& file) {
-  std::ifstream f(file, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot read " + file);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
-                        const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
-                        const std::vector<std::string>& pngs,
-                        const std::optional<TrainingScore>& training) {
-  std::ostringstream h;
-  h << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>tracetwin: "
-    << html_text(ls.scenario.name) << "</title><style>body{font-family:sans-serif;margin:1em}"
-    << "table{border-collapse:collapse}td,th{border:1px solid #aaa;padding:2px 8px;"
-    << "text-align:right}.plot{width:100%;height:600px}.params td{text-align:left}"
-    << ".params tr.set{background:#ffd}"
-    << "#verdict{font-size:1.4em;font-weight:bold;padding:.5em 1em;border-radius:4px;color:#fff}"
-    << ".pass{background:#2a7d2a}.fail{background:#b22222}.stopped{background:#8a5a00}"
-    << "td.ok{background:#dff3df}td.miss{background:#f8d4d4}</style><script>"
-    << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>" << html_text(ls.scenario.name)
-    << "</h1><p>" << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed
-    << "</p>";
-  // The verdict first, then each bound beside its figure.
-  auto sig3 = [](double v) {
-    std::ostringstream o;
-    o.precision(3);
-    o << v;
-    return o.str();
-  };
-  const bool stopped = !r.failed_stage.empty();
-  h << "<div id=\"verdict\" class=\"" << (stopped ? "stopped" : ev.pass ? "pass" : "fail")
-    << "\">"
-    << (stopped ? "STOPPED in stage '" + html_text(r.failed_stage) + "': " + html_text(r.error)
-                : ev.pass ? std::string("WITHIN BOUNDS")
-                          : "A BOUND MISSED (" + std::to_string(ev.misses.size()) + ")")
-    << "</div>";
-  h << "<h2>Bounds (expect:)</h2><table id=\"bounds\"><tr><th>figure</th><th>value</th>"
-       "<th>bound</th></tr>";
-  for (const auto& [key, bound] : ls.expect.max) {
-    const auto it = ev.figures.find(key);
-    const bool budget = key == "compute_seconds";  // reported, never a verdict
-    const bool have = it != ev.figures.end();
-    const bool ok = have && it->second <= bound;
-    h << "<tr><td>" << html_text(key) << (budget ? " (a budget, not a verdict)" : "")
-      << "</td><td class=\"" << (budget || !have ? "" : ok ? "ok" : "miss") << "\">"
-      << (have ? sig3(it->second) : std::string("—")) << "</td><td>&le; " << sig3(bound)
-      << "</td></tr>";
-  }
-  h << "</table>";
-  // What the run was asked for: the command line's overrides and every parameter it used.
-  h << "<details><summary>parameters" << (ls.overrides.empty() ? "" : " (with --set)")
-    << "</summary>";
-  if (!ls.overrides.empty()) {
-    h << "<p>overrides:";
-    for (const auto& o : ls.overrides) h << " <code>" << html_text(o) << "</code>";
-    h << "</p>";
-  }
-  h << params_html_table(ls.pipeline) << "<p>calibration settings:</p><pre>"
-    << html_text(json_text(parameters_json(ls.pipeline, ls.setup)["calibration"], 1))
-    << "</pre></details>";
-  if (training) {
-    h << "<h2>The demonstration, as a trainer scores it</h2><p id=\"training\"><b>"
-      << sig3(training->score) << " / 100</b></p><ul>";
-    for (const auto& hint : training->hints) h << "<li>" << html_text(hint) << "</li>";
-    h << "</ul><pre>" << html_text(training_text(*training)) << "</pre>";
-  }
-  if (!r.warnings.empty()) {
-    h << "<h2>Warnings</h2><ul>";
-    for (const auto& w : r.warnings) h << "<li>" << html_text(w) << "</li>";
-    h << "</ul>";
-  }
-  h << "<h2>Metrics (mm, distances to the true curve)</h2><table><tr><th>path</th><th>max</th>"
-       "<th>mean</th><th>rms</th><th>points</th></tr>";
-  auto row = [&](const char* n, const ErrorStats& e) {
-    if (!e.present) return;
-    h << "<tr><td>" << n << "</td><td>" << num(e.max_mm) << "</td><td>" << num(e.mean_mm)
-      << "</td><td>" << num(e.rms_mm) << "</td><td>" << e.points << "</td></tr>";
-  };
-  row("demonstrated", ev.demonstrated);
-  row("filtered (Kalman RTS)", ev.filtered);
-  row("path-only reconstruction", ev.path_only);
-  row("registered to the scan", ev.registered);
-  row("scan corner points (within 5 mm)", ev.scan_edges);
-  row("reconstructed", ev.reconstructed);
-  row("executed initial (test run, vs the offset curve)", ev.executed_initial);
-  row("executed corrected", ev.executed_corrected);
-  row("self-consistency initial (tracker vs targets)", ev.self_initial);
-  row("self-consistency corrected (tracker vs targets)", ev.self_corrected);
-  h << "</table><p>orientation: max " << num(ev.orientation_max_deg) << "°, mean "
-    << num(ev.orientation_mean_deg) << "°; compute " << num(r.compute_seconds) << " s; simulated "
-    << num(r.simulated_seconds) << " s</p>";
-  for (const auto& m : ev.misses) h << "<p>missed: " << html_text(m) << "</p>";
-  for (const auto& t : ev.timing) h << "<p>timing: " << html_text(t) << "</p>";
-  // The cell's calibrations: where each came from, its residual, and on the twin its error.
-  h << "<h2>Calibrations</h2><table><tr><th>calibration</th><th>source</th><th>residual (mm "
-       "RMS)</th><th>error against the truth (mm)</th></tr>";
-  auto cal = [&](const char* name, bool in_run, std::optional<double> rms,
-                 std::optional<double> error) {
-    h << "<tr><td>" << name << "</td><td>" << (in_run ? "calibrated in the run" : "given")
-      << "</td><td>" << (rms ? num(*rms) : "") << "</td><td>" << (error ? num(*error) : "")
-      << "</td></tr>";
-  };
-  auto rms_of = [](const auto& c) -> std::optional<double> {
-    if (!c) return std::nullopt;
-    return c->rms_residual_m * 1e3;
-  };
-  cal("robot–tracker", !ls.setup.robot_calibration, r.robot_calibration.rms_position_m * 1e3,
-      std::nullopt);
-  cal("tool TCP", r.tool_calibration.has_value(), rms_of(r.tool_calibration), ev.tool_tcp_error_mm);
-  cal("scanner mount (at the stand-off)", r.scanner_calibration.has_value(),
-      r.scanner_calibration ? std::optional<double>(r.scanner_calibration->rms_m * 1e3)
-                            : std::nullopt,
-      ev.scanner_mount_error ? std::optional<double>(ev.scanner_mount_error->at_standoff_mm)
-                             : std::nullopt);
-  cal("pen tip", r.pen_calibration.has_value(), rms_of(r.pen_calibration), ev.pen_tip_error_mm);
-  h << "</table>";
-  h << "<h2>Stages</h2><table><tr><th>stage</th><th>seconds</th><th>kind</th></tr>";
-  for (const auto& s : r.stages)
-    h << "<tr><td>" << html_text(s.name) << "</td><td>" << num(s.seconds) << "</td><td>"
-      << (s.compute ? "compute" : "motion / operator") << "</td></tr>";
-  h << "</table>";
-  if (!r.scan_views.empty()) {
-    h << "<h2>Scan views</h2><table><tr><th>scan</th><th>planned tilt (deg)</th>"
-         "<th>used tilt (deg)</th><th>turn about the axis (deg)</th><th>tilt swung (deg)</th>"
-         "<th>stand-off (mm)</th><th>sight of the face beside the path (planned 1)</th>"
-         "<th>merge ICP: RMS as "
-         "tracked / after (mm), move (mm)</th><th>scanner pose error (truth): mm, deg, mm at "
-         "the standoff</th></tr>";
-    for (std::size_t k = 0; k < r.scan_views.size(); ++k) {
-      const core::ScanView& v = r.scan_views[k];
-      h << "<tr><td>" << k << "</td><td>" << num(v.planned_tilt_rad * 180.0 / M_PI) << "</td><td>"
-        << num(v.tilt_rad * 180.0 / M_PI) << "</td><td>" << num(v.spin_rad * 180.0 / M_PI)
-        << "</td><td>" << num(v.swing_rad * 180.0 / M_PI) << "</td><td>"
-        << num(v.standoff_m * 1e3) << "</td><td>" << num(v.side_view) << "</td><td>";
-      if (k > 0 && k < r.scans.size() && r.scans[k].merge_tracked_rms_m > 0.0) {
-        const core::Scan& sc = r.scans[k];
-        h << num(sc.merge_tracked_rms_m * 1e3) << " / " << num(sc.merge_rms_m * 1e3) << ", "
-          << num(sc.merge_move_m * 1e3) << (sc.merge_applied ? " (applied)" : " (not applied)");
-      } else {
-        h << (k == 0 ? "reference" : "off");
-      }
-      h << "</td><td>";
-      if (k < ev.scan_poses.size())
-        h << num(ev.scan_poses[k].position_mm) << ", " << num(ev.scan_poses[k].angle_deg) << ", "
-          << num(ev.scan_poses[k].at_standoff_mm);
-      h << "</td></tr>";
-    }
-    h << "</table>";
-  }
-  if (!ev.tracker_views.empty()) {
-    h << "<h2>Tracker (twin): partly hidden marker views</h2><table><tr><th>body</th>"
-         "<th>partly hidden (share of its marker views)</th><th>rays dropped by the "
-         "reconstruction</th></tr>";
-    for (const auto& v : ev.tracker_views)
-      h << "<tr><td>" << html_text(v.body) << "</td><td>" << num(100.0 * v.partly_hidden)
-        << " %</td><td>" << num(100.0 * v.rays_dropped) << " %</td></tr>";
-    h << "</table>";
-  }
-  h << "<h2>3D view (mm, tracker frame)</h2><div id=\"v3d\" class=\"plot\"></div>"
-    << "<h2>Error along the path</h2><div id=\"err\" class=\"plot\"></div>";
-  if (!ev.orientation_deg.empty())
-    h << "<h2>Orientation error along the path</h2><div id=\"ori\" class=\"plot\"></div>";
-  h << "<h2>Depth images</h2>";
-  for (const auto& p : pngs)
-    h << "<img alt=\"depth\" src=\"data:image/png;base64," << base64(slurp(p)) << "\"> ";
-  // Target frame normals as short segments (every 5th).
-  std::string fx, fy, fz;
-  for (std::size_t i = 0; i < r.targets.size(); i += 5) {
-    const Eigen::Vector3d a = r.targets[i].translation() * 1e3;
-    const Eigen::Vector3d b = a - 15.0 * r.targets[i].linear().col(2);
-    for (const auto& [s, v] : {std::pair{&fx, Eigen::Vector2d(a.x(), b.x())},
-                               std::pair{&fy, Eigen::Vector2d(a.y(), b.y())},
-                               std::pair{&fz, Eigen::Vector2d(a.z(), b.z())}})
-      *s += num(v[0]) + "," + num(v[1]) + ",null,";
-  }
-  core::Points demo;
-  for (const auto& t : r.demonstrated)
-    if (t.valid) demo.push_back(t.position);
-  auto tcp = [&](const char* run) {
-    const auto it = rec.tcp().find(run);
-    return it == rec.tcp().end() ? core::Points{} : it->second;
-  };
-  h << "<script>\nconst L=(n,p,c,m)=>Object.assign({type:'scatter3d',mode:m||'lines',name:n,"
-       "line:{color:c,width:4},marker:{size:1.5,color:c}},p);\nPlotly.newPlot('v3d',[L('cloud',{"
-    << xyz_arrays(r.cloud.points, 20000) << "},'#bbb','markers'),L('true curve',{"
-    << xyz_arrays(truth.points) << "},'black'),L('demonstrated',{" << xyz_arrays(demo, 4000)
-    << "},'orange'),L('reconstructed',{" << xyz_arrays(r.reconstructed) << "},'blue'),"
-    << "L('executed initial (test run)',{" << xyz_arrays(tcp("test run"), 4000)
-    << "},'red'),L('executed corrected',{" << xyz_arrays(tcp("final run"), 4000)
-    << "},'green'),L('target normals',{x:[" << fx << "],y:[" << fy << "],z:[" << fz
-    << "]},'purple')],{scene:{aspectmode:'data'},margin:{l:0,r:0,t:0,b:0}});\n";
-  h << "const E=(n,e)=>({type:'scatter',mode:'lines',name:n,x:e[0],y:e[1]});\n"
-       "Plotly.newPlot('err',[";
-  auto err = [&](const char* n, const ErrorStats& e) {
-    if (e.present)
-      h << "E('" << n << "',[" << series(e.arc_mm) << "," << series(e.error_mm) << "]),";
-  };
-  err("demonstrated", ev.demonstrated);
-  err("reconstructed", ev.reconstructed);
-  err("executed initial", ev.executed_initial);
-  err("executed corrected", ev.executed_corrected);
-  h << "],{xaxis:{title:'along the true curve (mm)'},yaxis:{title:'distance to the true curve (mm)'}});\n";
-  if (!ev.orientation_deg.empty()) {
-    // Each target's assigned normal against the true one, where the target is along the true
-    // curve (the error plot's axis).
-    std::vector<double> arc(ev.orientation_deg.size(), 0.0);
-    for (std::size_t i = 0; i < arc.size() && i < r.targets.size() && !truth.points.empty(); ++i)
-      arc[i] = 1e3 * core::closest_on_polyline(r.targets[i].translation(), truth.points).arc_length_m;
-    h << "Plotly.newPlot('ori',[E('targets',[" << series(arc) << "," << series(ev.orientation_deg)
-      << "])],{xaxis:{title:'along the true curve (mm)'},yaxis:{title:'normal error (deg)'}});\n";
-  }
-  h << "</script></body></html>\n";
-  return h.str();
 }
 
 void write_file(const std::string& file, const std::string& text) {
@@ -393,6 +104,69 @@ sim::TaskCurve given_path_truth(const sim::World& world, const sim::GroundTruth&
     c.normals.push_back(-P.linear().col(2));
   }
   return c;
+}
+}  // namespace
+
+namespace {
+// The run as a command that gives it again (the scenario, its seed, the overrides).
+std::string run_command(const LoadedScenario& ls, const RunOptions& opt) {
+  std::string c = "tracetwin run ";
+  if (!opt.replay_dir.empty()) {
+    c += "--replay " + opt.replay_dir;
+    for (const auto& o : opt.replay_overrides) c += " --set " + o;
+    return c;
+  }
+  c += ls.scenario.file + " --seed " + std::to_string(ls.scenario.seed);
+  for (const auto& o : ls.overrides) c += " --set " + o;
+  return c;
+}
+
+// The workpiece and its platform as triangles in the tracker frame (the twin's own geometry,
+// where it is now): boxes and meshes as they are, cylinders as 32-sided prisms.
+std::vector<ReportMesh> workpiece_meshes(const std::shared_ptr<sim::World>& world_ptr) {
+  const sim::World& world = *world_ptr;
+  std::vector<ReportMesh> out;
+  const sim::GroundTruth truth(world_ptr);
+  const Eigen::Isometry3d T_tw = truth.T_tracker_world();
+  for (const sim::SceneGeom& g : sim::scene_geometry(world)) {
+    if (g.body_name != "workpiece" && g.body_name != "work") continue;
+    ReportMesh m;
+    m.name = g.body_name == "workpiece" ? "workpiece" : "work platform";
+    m.colour = g.body_name == "workpiece" ? "#c9a26b" : "#999";
+    const Eigen::Isometry3d T = T_tw * world.body_pose(world.body_id(g.body_name)) * g.T_body_geom;
+    if (g.type == "mesh") {
+      for (std::size_t v = 0; v + 2 < g.vertices.size(); v += 3)
+        m.vertices.push_back(T *
+                             Eigen::Vector3d(g.vertices[v], g.vertices[v + 1], g.vertices[v + 2]));
+      m.faces = g.faces;
+    } else if (g.type == "box") {
+      for (int c = 0; c < 8; ++c)
+        m.vertices.push_back(T * Eigen::Vector3d((c & 1 ? 1 : -1) * g.size.x(),
+                                                 (c & 2 ? 1 : -1) * g.size.y(),
+                                                 (c & 4 ? 1 : -1) * g.size.z()));
+      m.faces = {0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+                 2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3};
+    } else if (g.type == "cylinder") {
+      constexpr int kSides = 32;
+      for (int k = 0; k < kSides; ++k) {
+        const double a = 2.0 * M_PI * k / kSides;
+        for (double z : {-g.size.y(), g.size.y()})
+          m.vertices.push_back(
+              T * Eigen::Vector3d(g.size.x() * std::cos(a), g.size.x() * std::sin(a), z));
+      }
+      m.vertices.push_back(T * Eigen::Vector3d(0, 0, -g.size.y()));
+      m.vertices.push_back(T * Eigen::Vector3d(0, 0, g.size.y()));
+      const int bottom = 2 * kSides, top = bottom + 1;
+      for (int k = 0; k < kSides; ++k) {
+        const int a0 = 2 * k, a1 = 2 * k + 1, b0 = 2 * ((k + 1) % kSides), b1 = b0 + 1;
+        m.faces.insert(m.faces.end(), {a0, b0, b1, a0, b1, a1, bottom, b0, a0, top, a1, b1});
+      }
+    } else {
+      continue;
+    }
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 }  // namespace
 
@@ -694,7 +468,26 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     write_ply(out.file("true_curve_final.ply"), curve_now.points, &curve_now.normals);
   write_file(out.file("report.json"),
              report_text(report_json(ls, r, ev, ls.expect, replay_report, training, wall_seconds)));
-  write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, pngs, training));
+  ReportContext context;
+  context.depth_previews = pngs;
+  context.date = date;
+  context.command = run_command(ls, opt);
+  for (const auto* run : {&r.final_run, &r.test_run})
+    if (context.program.empty() && !run->program.points.empty() && r.failed_stage.empty()) {
+      core::RobotProgram p = run->program;
+      p.name = run == &r.final_run ? "TT_FINAL" : "TT_TEST";
+      context.program = core::to_jbi(p, date);
+    }
+  if (world) context.meshes = workpiece_meshes(world);
+  {
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::path(out.file("report.json")).parent_path();
+    for (const auto& e : fs::directory_iterator(folder))
+      if (e.is_regular_file()) context.outputs.push_back(e.path().filename().string());
+    context.outputs.push_back("report.html");
+    std::sort(context.outputs.begin(), context.outputs.end());
+  }
+  write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, context, training));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";
   for (const auto& t : ev.timing) std::cerr << "tracetwin: timing: " << t << "\n";
@@ -708,8 +501,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
               << stages << "\ntracetwin: " << r.error << "\n";
     for (const auto& m : ev.misses) std::cerr << "tracetwin: expectation missed: " << m << "\n";
     std::cerr << "tracetwin: FAIL (a partial replay: reconstructed max "
-              << num(ev.reconstructed.max_mm) << " mm, compute " << num(r.compute_seconds)
-              << " s)\n";
+              << short_number(ev.reconstructed.max_mm) << " mm, compute "
+              << short_number(r.compute_seconds) << " s)\n";
     return 1;
   }
   if (!r.failed_stage.empty()) return 2;
@@ -717,16 +510,17 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   if (!have_truth) {
     std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL")
               << " (no ground truth on real devices; self-consistency corrected max "
-              << num(ev.self_corrected.max_mm) << " mm / mean " << num(ev.self_corrected.mean_mm)
-              << " mm, compute " << num(r.compute_seconds) << " s)\n";
+              << short_number(ev.self_corrected.max_mm) << " mm / mean "
+              << short_number(ev.self_corrected.mean_mm) << " mm, compute "
+              << short_number(r.compute_seconds) << " s)\n";
     return ev.pass ? 0 : 1;
   }
   std::cerr << "tracetwin: " << (ev.pass ? "pass" : "FAIL") << " (reconstructed max "
-            << num(ev.reconstructed.max_mm) << " mm, executed corrected max "
-            << num(ev.executed_corrected.max_mm) << " mm / mean "
-            << num(ev.executed_corrected.mean_mm) << " mm, orientation mean "
-            << num(ev.orientation_mean_deg) << " deg, compute " << num(r.compute_seconds)
-            << " s)\n";
+            << short_number(ev.reconstructed.max_mm) << " mm, executed corrected max "
+            << short_number(ev.executed_corrected.max_mm) << " mm / mean "
+            << short_number(ev.executed_corrected.mean_mm) << " mm, orientation mean "
+            << short_number(ev.orientation_mean_deg) << " deg, compute "
+            << short_number(r.compute_seconds) << " s)\n";
   return ev.pass ? 0 : 1;
 }
 }  // namespace

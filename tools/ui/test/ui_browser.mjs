@@ -220,13 +220,27 @@ async function main() {
     await rp.goto('file://' + path.resolve(out, 'cli/report.html'), { waitUntil: 'load', timeout: 120000 });
     const v = await rp.evaluate(() => {
       const b = document.getElementById('verdict');
+      const names = (id) => ((document.getElementById(id) || {}).data || []).map((d) => d.name || d.type);
       return { text: b ? b.textContent : null, cls: b ? b.className : null,
-               rows: document.querySelectorAll('#bounds tr').length - 1 };
+               rows: document.querySelectorAll('#bounds tr').length - 1,
+               v3d: names('v3d'), stages: (document.getElementById('stages') || {}).data,
+               program: (document.getElementById('program') || {}).textContent || '',
+               outputs: [...document.querySelectorAll('#outputs a')].map((a) => a.getAttribute('href')),
+               run: (document.getElementById('run') || {}).textContent || '' };
     });
     await shot(rp, 'report_html.png');
     if (errs.length) fail('report.html console: ' + errs.join('; '));
     if (v.cls !== (cliReport.pass ? 'pass' : 'fail')) fail('report.html verdict: ' + JSON.stringify(v));
     if (v.rows !== Object.keys(cliReport.expect).length) fail(`report.html shows ${v.rows} bounds`);
+    // The 3D view holds the workpiece, the scanner's views and the robot base beside the paths;
+    // the stage-time chart one bar a stage; the program listing; a link to every output file.
+    for (const n of ['workpiece', 'scanner views (optical axis)', 'robot base (x, y, z)', 'executed corrected'])
+      if (!v.v3d.includes(n)) fail(`report.html 3D view lacks '${n}': ${v.v3d}`);
+    if (!v.stages || v.stages[0].y.length !== cliReport.stages.length) fail('report.html: no stage-time chart');
+    if (!v.program.startsWith('/JOB')) fail('report.html: no program listing');
+    for (const f of ['report.json', 'TT_FINAL.JBI', 'cloud.ply'])
+      if (!v.outputs.includes(f)) fail(`report.html: no link to ${f}`);
+    if (!/tracetwin \d+\.\d+\.\d+, .* UTC: tracetwin run /.test(v.run)) fail(`report.html: no version, date or command: ${v.run}`);
     await rp.close();
   }
 
