@@ -64,4 +64,11 @@ std::string json_text(const json& j, int line_depth) {
   return out + "\n";
 }
 
+std::string short_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
 }  // namespace tracetwin::tools

@@ -11,6 +11,8 @@ namespace tracetwin::tools {
 
 /// A figure as every output gives it: six significant digits; not finite: null.
 nlohmann::ordered_json figure(double v);
+/// The same as text (for pages, messages and scripts): "%.6g", "null" when not finite.
+std::string short_number(double v);
 
 /// `j` as text; strings that are not UTF-8 (a device's name, an error message) are written
 /// with U+FFFD for the bytes they cannot be, rather than failing.

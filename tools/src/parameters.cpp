@@ -14,12 +14,6 @@ namespace {
 using core::ParamEntry;
 using json = nlohmann::ordered_json;
 
-std::string short_number(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
-
 json value_of(const ParamEntry& e) {
   switch (e.type) {
     case ParamEntry::Type::Boolean:

@@ -20,12 +20,6 @@
 
 namespace tracetwin::tools {
 
-std::string short_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 namespace {
 std::string series(const std::vector<double>& v) {
   std::string s;

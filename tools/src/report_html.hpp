@@ -36,7 +36,4 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
                         const Evaluation& ev, const sim::TaskCurve& truth, const TruthRecorder& rec,
                         const ReportContext& context, const std::optional<TrainingScore>& training);
 
-/// A number for text: six significant digits, "null" when not finite.
-std::string short_number(double v);
-
 }  // namespace tracetwin::tools
