@@ -302,9 +302,7 @@ void check_calibration_residual(const RobotTrackerCalibration& c, double max_rms
   throw StageError("robot calibration", m.str());
 }
 
-// Back to the joint configuration `q` in joint space at a fifth of top speed: the very one the
-// robot left (an IK of that pose from where it is now may pick another wrist or elbow, and the
-// program's joints are solved from where the robot stands).
+// The program's joints are solved from where the robot stands: it must stand where it was.
 void return_to(hal::Robot& robot, const Eigen::VectorXd& q_home) {
   const Eigen::VectorXd q = robot.joint_state().position_rad;
   const Eigen::VectorXd vmax = robot.max_speed_rad_s();

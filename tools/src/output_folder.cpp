@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -62,6 +63,14 @@ OutputFolder::OutputFolder(std::string dir) : dir_(std::move(dir)) {
 OutputFolder::~OutputFolder() {
   std::error_code ec;
   fs::remove_all(staging_, ec);
+}
+
+std::string file_bytes(const std::string& file) {
+  std::ifstream f(file, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + file);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
 }
 
 std::string OutputFolder::file(const std::string& name) {

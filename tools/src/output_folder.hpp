@@ -14,6 +14,9 @@ namespace tracetwin::tools {
 /// user's is touched.
 void remove_previous_outputs(const std::string& dir);
 
+/// A file's bytes; throws std::runtime_error naming the file when it cannot be read.
+std::string file_bytes(const std::string& file);
+
 class OutputFolder {
  public:
   /// Creates dir, removes the previous outputs, opens a fresh staging folder.
@@ -29,6 +32,8 @@ class OutputFolder {
   /// Moves every staged file into the folder and records them in its manifest.
   void commit();
   const std::string& dir() const { return dir_; }
+  /// The names given out by file() so far.
+  const std::set<std::string>& names() const { return names_; }
 
  private:
   std::string dir_, staging_;

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "json_text.hpp"
+#include "output_folder.hpp"
 #include "parameters.hpp"
 #include "tracetwin/core/geometry.hpp"
 
@@ -84,14 +85,6 @@ std::string html_text(const std::string& t) {
   return o;
 }
 
-std::string slurp(const std::string& file) {
-  std::ifstream f(file, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot read " + file);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
 }  // namespace
 
 std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
@@ -109,10 +102,11 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     << "td.ok{background:#dff3df}td.miss{background:#f8d4d4}.chart{width:100%;height:"
     << 40 + 22 * r.stages.size() << "px}figure{display:inline-block;margin:.5em}"
     << ".scale{height:10px;background:linear-gradient(to right,#800000,#f00,#ff0,#0ff,#00f,"
-    << "#000080)}</style><script>" << slurp(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>"
-    << html_text(ls.scenario.name) << "</h1><p>" << html_text(ls.scenario.description) << " — seed "
-    << ls.scenario.seed << "</p><p id=\"run\">tracetwin " << TRACETWIN_VERSION << ", "
-    << html_text(context.date) << " UTC: <code>" << html_text(context.command) << "</code></p>";
+    << "#000080)}</style><script>" << file_bytes(TRACETWIN_PLOTLY_JS)
+    << "</script></head><body><h1>" << html_text(ls.scenario.name) << "</h1><p>"
+    << html_text(ls.scenario.description) << " — seed " << ls.scenario.seed
+    << "</p><p id=\"run\">tracetwin " << TRACETWIN_VERSION << ", " << html_text(context.date)
+    << " UTC: <code>" << html_text(context.command) << "</code></p>";
   // The verdict first, then each bound beside its figure.
   auto sig3 = [](double v) {
     std::ostringstream o;
@@ -269,7 +263,7 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
       for (auto d : r.scans[k].frame.depth_mm)
         if (d > 0) lo = std::min<int>(lo, d), hi = std::max<int>(hi, d);
     h << "<figure><img alt=\"depth of scan " << k << "\" src=\"data:image/png;base64,"
-      << base64(slurp(context.depth_previews[k])) << "\"><figcaption>scan " << k
+      << base64(file_bytes(context.depth_previews[k])) << "\"><figcaption>scan " << k
       << "<div class=\"scale\"></div><span>" << (hi > 0 ? std::to_string(lo) : "")
       << " mm</span><span style=\"float:right\">" << (hi > 0 ? std::to_string(hi) : "")
       << " mm</span></figcaption></figure>";

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -479,14 +480,9 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       context.program = core::to_jbi(p, date);
     }
   if (world) context.meshes = workpiece_meshes(world);
-  {
-    namespace fs = std::filesystem;
-    const fs::path folder = fs::path(out.file("report.json")).parent_path();
-    for (const auto& e : fs::directory_iterator(folder))
-      if (e.is_regular_file()) context.outputs.push_back(e.path().filename().string());
-    context.outputs.push_back("report.html");
-    std::sort(context.outputs.begin(), context.outputs.end());
-  }
+  std::set<std::string> outputs = out.names();  // what the run wrote, and the page itself
+  outputs.insert("report.html");
+  context.outputs.assign(outputs.begin(), outputs.end());
   write_file(out.file("report.html"), report_html(ls, r, ev, curve, rec, context, training));
   out.commit();
   for (const auto& w : r.warnings) std::cerr << "tracetwin: warning: " << w << "\n";

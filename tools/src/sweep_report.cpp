@@ -1,4 +1,5 @@
 #include "sweep_report.hpp"
+#include "output_folder.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -21,14 +22,6 @@ namespace tracetwin::tools {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string read_file(const std::string& file) {
-  std::ifstream f(file, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot read " + file);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 // JSON inside a <script>: no "</" can close it.
 std::string script_safe(std::string s) {
@@ -197,7 +190,7 @@ int write_sweep_report(const std::string& db_path, std::string out_file, std::os
     << fs::path(db_path).stem().string() << "</title><style>body{font-family:sans-serif;margin:2em}"
     << "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;font-size:90%}"
     << ".plot{width:100%;max-width:900px;height:380px}</style><script>"
-    << read_file(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>sweep "
+    << file_bytes(TRACETWIN_PLOTLY_JS) << "</script></head><body><h1>sweep "
     << fs::path(db_path).stem().string()
     << "</h1><div id=\"content\"></div><script>const DATA = " << script_safe(data.dump()) << ";"
     << kPageScript << "</script></body></html>\n";
