@@ -20,12 +20,24 @@ target_link_libraries(test_render PRIVATE tracetwin_sim mujoco::mujoco)
 
 # The command line, as a user runs it.
 add_test(NAME cli_help COMMAND tracetwin --help)
-set_tests_properties(cli_help PROPERTIES PASS_REGULAR_EXPRESSION "tracetwin check")
-# COMMAND --help: that command's usage, exit 0 (it was "unknown option").
-add_test(NAME cli_run_help
-         COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> -DARGS=run\;--help
-                 -DEXPECT_RC=0 "-DEXPECT_OUT=tracetwin run --replay DIR"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties(cli_help PROPERTIES PASS_REGULAR_EXPRESSION "check +validate a scenario")
+# COMMAND --help: that command's options and what it does, exit 0.
+function(cli_test name rc expect)
+  string(REPLACE ";" "|" args "${ARGN}")
+  add_test(NAME cli_${name}
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:tracetwin> "-DARGS_PIPE=${args}"
+                   -DEXPECT_RC=${rc} "-DEXPECT_OUT=${expect}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endfunction()
+cli_test(run_help 0 "tracetwin run --replay DIR" run --help)
+cli_test(sweep_help 0 "tracetwin sweep merge --db OUT" sweep --help)
+cli_test(calibrate_robot_help 0 "--poses" calibrate robot --help)
+# An option a command does not use is refused, naming it; so is a command it does not know.
+cli_test(refuses_unused_out 2 "not expected: --out" calibrate pen --out x.yaml)
+cli_test(refuses_unused_seconds 2 "not expected: --seconds" probe robot --seconds 3)
+cli_test(refuses_two_formats 2 "--json excludes --markdown" params --json --markdown)
+cli_test(needs_a_device 2 "probe needs one of: robot, camera, tracker" probe)
+cli_test(unknown_command 2 "unknown command 'frob'" frob)
 add_test(NAME cli_version COMMAND tracetwin --version)
 set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^tracetwin [0-9]+\\.[0-9]+")
 add_test(NAME cli_check_default COMMAND tracetwin check scenarios/default.yaml

@@ -22,7 +22,8 @@ for _ in $(seq 100); do [ -f "$work/ready" ] && break; sleep 0.1; done
 [ -f "$work/ready" ] || { echo "the emulators did not start"; cat "$work/serve.log"; exit 1; }
 # 3. The probes a cell's bring-up starts with, on the real drivers.
 for device in tracker robot; do
-  "$exe" probe $device scenarios/hardware/loopback.yaml --seconds 0.5 \
+  seconds=(); [ "$device" = tracker ] && seconds=(--seconds 0.5)
+  "$exe" probe $device scenarios/hardware/loopback.yaml --json "${seconds[@]}" \
     --set devices.tracker.command_port=41510 --set devices.robot.motion_port=40240 \
     --set devices.robot.state_port=40241 > "$work/probe_$device.json" ||
     { echo "probe $device failed"; cat "$work/serve.log"; exit 1; }

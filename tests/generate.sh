@@ -117,7 +117,7 @@ expect_error() {
 }
 expect_error "--dx-mm: expected LOW,HIGH" "$base" --out "$tmp/d" --dx-mm 5
 expect_error "--yaw-deg: expected LOW,HIGH with LOW <= HIGH" "$base" --out "$tmp/d" --yaw-deg 10,-10
-expect_error "--out DIR is required" "$base"
+expect_error "--out is required" "$base"
 expect_error "is not a twin scenario" "$src/scenarios/hardware/real_cell.yaml" --out "$tmp/d"
 expect_error "--count: 0 is outside" "$base" --out "$tmp/d" --count 0
 expect_error "is a mesh: only a box or a cylinder" "$src/scenarios/freeform_edge.yaml" --out "$tmp/d" --size-pct 80,120

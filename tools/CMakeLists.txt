@@ -3,6 +3,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(ZLIB REQUIRED)
 find_package(SQLite3 REQUIRED)         # sweep results (tools/bootstrap: libsqlite3-dev)
 find_package(nlohmann_json REQUIRED)   # reading report.json in sweeps (nlohmann-json3-dev)
+find_package(CLI11 CONFIG REQUIRED)    # the command line (libcli11-dev)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(NLOPT_CXX REQUIRED IMPORTED_TARGET nlopt_cxx)  # tune (libnlopt-cxx-dev)
 
@@ -76,7 +77,7 @@ add_custom_command(TARGET tracetwin POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/docs
   COMMAND tracetwin params --markdown --out ${CMAKE_BINARY_DIR}/docs/parameters.md
   VERBATIM)
-target_link_libraries(tracetwin PRIVATE tracetwin_cli tracetwin_warnings)
+target_link_libraries(tracetwin PRIVATE tracetwin_cli CLI11::CLI11 tracetwin_warnings)
 target_compile_definitions(tracetwin PRIVATE
   TRACETWIN_VERSION="${PROJECT_VERSION}"
   TRACETWIN_DEFAULT_SCENARIO="scenarios/default.yaml")

@@ -1,20 +1,24 @@
-// The tracetwin command line. Only tools/ prints; libraries return values or throw.
+// The tracetwin command line: one CLI11 subcommand per command, over the tools library. Only
+// tools/ prints; libraries return values or throw.
 #include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
-#include <optional>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "dump.hpp"
@@ -26,9 +30,9 @@
 #include "probe.hpp"
 #include "recording.hpp"
 #include "run.hpp"
-#include "training_score.hpp"
 #include "sweep.hpp"
 #include "sweep_report.hpp"
+#include "training_score.hpp"
 #include "tune.hpp"
 #include "ui.hpp"
 #include "wiring.hpp"
@@ -42,14 +46,13 @@
 
 namespace {
 
+namespace tt = tracetwin::tools;
+
 constexpr int kExitOk = 0;
 constexpr int kExitError = 2;
 
-const char* kUsage = R"(tracetwin — a digital twin for robot programming by demonstration
-
-Usage:
-  tracetwin --help | --version
-  tracetwin check [SCENARIO] [--set KEY=VALUE ...] [--seed N]
+// What each command does, shown under its options by `tracetwin COMMAND --help`.
+const char* kDetails = R"(  tracetwin check [SCENARIO] [--set KEY=VALUE ...] [--seed N]
       Validate a scenario or hardware config: prints "ok" (exit 0) or every problem with
       file, line, field and what was expected (exit 2).
   tracetwin run [SCENARIO] [--out DIR] [--seed N] [--set KEY=VALUE ...]
@@ -168,676 +171,711 @@ Usage:
       Every pipeline.* key with its value (the defaults, or as SCENARIO and --set resolve
       it), its range, unit and meaning; --json as an array, --markdown as docs/parameters.md.
 
-SCENARIO defaults to )" TRACETWIN_DEFAULT_SCENARIO R"(.
---set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
---overlay FILE gives every value of a YAML file of such keys (nested) as --set.
 )";
 
-// The usage entries of `command` (its "  tracetwin COMMAND" lines and the indented lines under
-// them), or the whole usage for a command it does not list.
-std::string command_usage(const std::string& command) {
-  std::istringstream in(kUsage);
+const char* kNotes = "SCENARIO defaults to " TRACETWIN_DEFAULT_SCENARIO R"(.
+--set takes dotted keys, e.g. --set pipeline.resample_mm=1.0; they are validated like the file.
+--overlay FILE gives every value of a YAML file of such keys (nested) as --set.
+tracetwin COMMAND --help: the command's options and what it does.)";
+
+// The entries of kDetails for `command` ("probe", "serve", "sweep merge"): its "  tracetwin
+// COMMAND" lines and the indented lines under them.
+std::string command_details(const std::string& command) {
+  std::istringstream in(kDetails);
   std::string line, out;
   bool in_entry = false;
   const std::string head = "  tracetwin " + command;
   while (std::getline(in, line)) {
-    if (line.rfind("  tracetwin ", 0) == 0)
-      in_entry = line.rfind(head + " ", 0) == 0 || line == head;
-    else if (line.rfind("      ", 0) != 0 && line.rfind("                ", 0) != 0)
+    if (line.rfind("  tracetwin ", 0) == 0) {
+      const char next = line.size() > head.size() ? line[head.size()] : ' ';
+      in_entry = line.rfind(head, 0) == 0 && (next == ' ' || next == '|');
+    } else if (line.rfind("      ", 0) != 0 && line.rfind("                ", 0) != 0) {
       in_entry = false;
-    if (in_entry) out += line + "\n";
-  }
-  return out.empty() ? std::string(kUsage) : out;
-}
-
-// A numeric option parsed strictly: the whole text a finite number in [lo, hi], or an error
-// naming the option.
-double number_option(const std::string& option, const std::string& text, double lo, double hi) {
-  double v = 0.0;
-  const char* end = text.data() + text.size();
-  const auto [p, ec] = std::from_chars(text.data(), end, v);
-  if (text.empty() || ec != std::errc() || p != end || !std::isfinite(v))
-    throw std::invalid_argument(option + ": expected a number, got '" + text + "'");
-  if (v < lo || v > hi) {
-    std::ostringstream m;
-    m << option << ": " << text << " is outside [" << lo << ", " << hi << "]";
-    throw std::invalid_argument(m.str());
-  }
-  return v;
-}
-std::uint64_t integer_option(const std::string& option, const std::string& text, std::uint64_t lo,
-                             std::uint64_t hi) {
-  std::uint64_t v = 0;
-  const char* end = text.data() + text.size();
-  const auto [p, ec] = std::from_chars(text.data(), end, v);
-  if (text.empty() || ec != std::errc() || p != end)
-    throw std::invalid_argument(option + ": expected a whole number, got '" + text + "'");
-  if (v < lo || v > hi)
-    throw std::invalid_argument(option + ": " + text + " is outside [" + std::to_string(lo) + ", " +
-                                std::to_string(hi) + "]");
-  return v;
-}
-
-struct Args {
-  std::string scenario = TRACETWIN_DEFAULT_SCENARIO;
-  std::vector<std::string> overrides;
-};
-
-// Parses the options shared by scenario commands; throws std::invalid_argument.
-Args parse_scenario_args(const std::vector<std::string>& a, std::size_t from) {
-  Args out;
-  bool have_scenario = false;
-  for (std::size_t i = from; i < a.size(); ++i) {
-    const std::string& s = a[i];
-    auto value = [&](const std::string& opt) {
-      if (i + 1 >= a.size()) throw std::invalid_argument(opt + " needs a value");
-      return a[++i];
-    };
-    if (s == "--overlay") {
-      for (auto& o : tracetwin::hal::overlay_assignments(value(s))) out.overrides.push_back(o);
-    } else if (s == "--set") {
-      out.overrides.push_back(value(s));
-    } else if (s.rfind("--set=", 0) == 0) {
-      out.overrides.push_back(s.substr(6));
-    } else if (s == "--seed") {
-      const std::string seed = value(s);
-      integer_option("--seed", seed, 0, std::numeric_limits<std::uint64_t>::max());
-      out.overrides.push_back("seed=" + seed);
-    } else if (!s.empty() && s[0] == '-') {
-      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin --help)");
-    } else if (!have_scenario) {
-      out.scenario = s;
-      have_scenario = true;
-    } else {
-      throw std::invalid_argument("unexpected argument '" + s + "' (one scenario per command)");
     }
+    if (in_entry) out += line + "\n";
   }
   return out;
 }
 
-int cmd_check(const std::vector<std::string>& a) {
-  const Args args = parse_scenario_args(a, 2);
-  const auto registry = tracetwin::tools::make_registry();
-  try {
-    tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  } catch (const tracetwin::hal::ConfigError& e) {
-    for (const auto& i : e.issues()) std::cout << i.str() << '\n';
-    std::cout << e.issues().size() << " problem(s) in " << args.scenario << '\n';
-    return kExitError;
-  }
-  std::cout << "ok\n";
-  return kExitOk;
+// Typed values, checked whole before CLI11 converts them; CLI11 puts the option's name before
+// the message ("--seed: expected a whole number, got '12abc'").
+CLI::Validator number_in(double lo, double hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        double v = 0.0;
+        const char* end = text.data() + text.size();
+        const auto [p, ec] = std::from_chars(text.data(), end, v);
+        if (text.empty() || ec != std::errc() || p != end || !std::isfinite(v))
+          return "expected a number, got '" + text + "'";
+        if (v < lo || v > hi) {
+          std::ostringstream m;
+          m << text << " is outside [" << lo << ", " << hi << "]";
+          return m.str();
+        }
+        return {};
+      },
+      "", "number_in");
+}
+CLI::Validator whole_in(std::uint64_t lo, std::uint64_t hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        std::uint64_t v = 0;
+        const char* end = text.data() + text.size();
+        const auto [p, ec] = std::from_chars(text.data(), end, v);
+        if (text.empty() || ec != std::errc() || p != end)
+          return "expected a whole number, got '" + text + "'";
+        if (v < lo || v > hi)
+          return text + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+        return {};
+      },
+      "", "whole_in");
+}
+// "LOW,HIGH": two numbers within [lo, hi].
+CLI::Validator pair_in(double lo, double hi) {
+  return CLI::Validator(
+      [one = number_in(lo, hi)](std::string& text) -> std::string {
+        const auto comma = text.find(',');
+        if (comma == std::string::npos) return "expected LOW,HIGH, got '" + text + "'";
+        for (std::string part : {text.substr(0, comma), text.substr(comma + 1)}) {
+          const std::string problem = one(part);
+          if (!problem.empty()) return problem;
+        }
+        return {};
+      },
+      "", "pair_in");
+}
+std::array<double, 2> pair_of(const std::string& checked) {
+  const auto comma = checked.find(',');
+  return {std::stod(checked.substr(0, comma)), std::stod(checked.substr(comma + 1))};
 }
 
-int cmd_run(const std::vector<std::string>& a) {
-  std::vector<std::string> rest{a[0], a[1]};
+// The options every scenario command shares, in the order given (a later --set wins).
+struct ScenarioArgs {
+  std::string scenario = TRACETWIN_DEFAULT_SCENARIO;
+  std::vector<std::string> overrides;  ///< --set, --overlay's keys and seed=N, in order
+  std::vector<std::string> sets;       ///< the --set ones alone (a replay takes only these)
+  CLI::Option* positional = nullptr;
+  bool overlay_or_seed = false;
+  bool given() const { return (positional && positional->count() > 0) || !overrides.empty(); }
+};
+std::shared_ptr<ScenarioArgs> scenario_options(CLI::App& c, bool with_positional = true) {
+  auto s = std::make_shared<ScenarioArgs>();
+  if (with_positional)
+    s->positional =
+        c.add_option("SCENARIO", s->scenario,
+                     "scenario or hardware config (default " TRACETWIN_DEFAULT_SCENARIO ")");
+  c.add_option_function<std::string>(
+       "--set",
+       [s](const std::string& v) {
+         s->overrides.push_back(v);
+         s->sets.push_back(v);
+       },
+       "a dotted key and its value, validated like the file")
+      ->type_name("KEY=VALUE")
+      ->trigger_on_parse();
+  c.add_option_function<std::string>(
+       "--overlay",
+       [s](const std::string& file) {
+         for (auto& o : tracetwin::hal::overlay_assignments(file)) s->overrides.push_back(o);
+         s->overlay_or_seed = true;
+       },
+       "every key of a YAML file (nested) as --set")
+      ->type_name("FILE")
+      ->trigger_on_parse();
+  c.add_option_function<std::uint64_t>(
+       "--seed",
+       [s](std::uint64_t seed) {
+         s->overrides.push_back("seed=" + std::to_string(seed));
+         s->overlay_or_seed = true;
+       },
+       "the twin's random seed (the scenario's seed: otherwise)")
+      ->type_name("N")
+      ->check(whole_in(0, std::numeric_limits<std::uint64_t>::max()))
+      ->trigger_on_parse();
+  return s;
+}
+
+// A command's subcommand, with its details as the help's footer.
+CLI::App* command(CLI::App& parent, const std::string& name, const std::string& summary,
+                  const std::string& details_of) {
+  CLI::App* c = parent.add_subcommand(name, summary);
+  const std::string details = command_details(details_of);
+  if (!details.empty()) c->footer("\n" + details);
+  return c;
+}
+
+// Each command: its subcommand and options, and what runs once they are parsed.
+using Action = std::function<int()>;
+struct Command {
+  CLI::App* app;
+  Action action;
+};
+
+Command add_check(CLI::App& top) {
+  auto* c = command(top, "check", "validate a scenario or hardware config", "check");
+  auto s = scenario_options(*c);
+  return {c, [s] {
+            const auto registry = tt::make_registry();
+            try {
+              tt::load_and_validate(s->scenario, s->overrides, registry);
+            } catch (const tracetwin::hal::ConfigError& e) {
+              for (const auto& i : e.issues()) std::cout << i.str() << '\n';
+              std::cout << e.issues().size() << " problem(s) in " << s->scenario << '\n';
+              return kExitError;
+            }
+            std::cout << "ok\n";
+            return kExitOk;
+          }};
+}
+
+struct RunArgs {
   std::string out_dir;
-  tracetwin::tools::RunOptions opt;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    auto value = [&](const char* what) -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs " + what);
-      return a[++i];
-    };
-    if (a[i] == "--out") {
-      out_dir = value("a folder");
-    } else if (a[i] == "--record") {
-      opt.record_dir = value("a folder");
-    } else if (a[i] == "--replay") {
-      opt.replay_dir = value("a recording folder");
-    } else {
-      rest.push_back(a[i]);
-    }
+  tt::RunOptions opt;
+};
+
+// `run --replay DIR`: the recorded run's scenario and overrides, and the replay's own --set of
+// the computing stages' parameters (pipeline.*), the calibrations' (calibration.*) or the
+// bounds (expect.*); what describes the recorded cell, its devices or the seed cannot change.
+int replay(const ScenarioArgs& s, RunArgs& r, const tracetwin::hal::DeviceRegistry& registry) {
+  if ((s.positional && s.positional->count() > 0) || s.overlay_or_seed)
+    throw std::invalid_argument(
+        "run --replay takes the recording's scenario and only --set: no SCENARIO, --overlay or "
+        "--seed");
+  for (const auto& assignment : s.sets) {
+    const std::string key = assignment.substr(0, assignment.find('='));
+    if (!tt::replay_can_set(key))
+      throw std::invalid_argument("run --replay --set " + key + ": " + tt::kReplayKeys);
+    r.opt.replay_overrides.push_back(assignment);
   }
-  // An earlier run's report and programs go before anything can fail (a bad config, a
-  // damaged recording): the folder never shows a verdict this run did not reach.
-  if (!out_dir.empty()) tracetwin::tools::remove_previous_outputs(out_dir);
-  const auto registry = tracetwin::tools::make_registry();
-  if (!opt.replay_dir.empty()) {
-    // The recorded run's scenario and overrides, and the replay's own --set of the computing
-    // stages' parameters (pipeline.*), the calibrations' (calibration.*) or the bounds
-    // (expect.*); what describes the recorded cell, its devices or the seed cannot change.
-    for (std::size_t i = 2; i < rest.size(); ++i) {
-      std::string assignment;
-      if (rest[i] == "--set" && i + 1 < rest.size()) {
-        assignment = rest[++i];
-      } else if (rest[i].rfind("--set=", 0) == 0) {
-        assignment = rest[i].substr(6);
-      } else {
-        throw std::invalid_argument(
-            "run --replay takes the recording's scenario and only --set: no '" + rest[i] + "'");
-      }
-      const std::string key = assignment.substr(0, assignment.find('='));
-      if (!tracetwin::tools::replay_can_set(key))
-        throw std::invalid_argument("run --replay --set " + key + ": " +
-                                    tracetwin::tools::kReplayKeys);
-      opt.replay_overrides.push_back(assignment);
-    }
-    const auto recorded = tracetwin::tools::read_recorded_run(opt.replay_dir);
-    auto overrides = recorded.overrides;
-    overrides.insert(overrides.end(), opt.replay_overrides.begin(), opt.replay_overrides.end());
-    const auto loaded = tracetwin::tools::load_and_validate(recorded.scenario, overrides, registry);
-    if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name + "_replay";
-    return tracetwin::tools::run_scenario(loaded, out_dir, opt);
-  }
-  const Args args = parse_scenario_args(rest, 2);
-  tracetwin::tools::LoadedScenario loaded;
-  try {
-    loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  } catch (const tracetwin::hal::ConfigError&) {
-    // The scenario's own output folder must not go on showing an earlier run's verdict.
-    const std::string name = tracetwin::hal::scenario_name_of(args.scenario, args.overrides);
-    if (out_dir.empty() && !name.empty()) tracetwin::tools::remove_previous_outputs("out/" + name);
-    throw;
-  }
-  if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name;
-  return tracetwin::tools::run_scenario(loaded, out_dir, opt);
+  const auto recorded = tt::read_recorded_run(r.opt.replay_dir);
+  auto overrides = recorded.overrides;
+  overrides.insert(overrides.end(), s.sets.begin(), s.sets.end());
+  const auto loaded = tt::load_and_validate(recorded.scenario, overrides, registry);
+  if (r.out_dir.empty()) r.out_dir = "out/" + loaded.scenario.name + "_replay";
+  return tt::run_scenario(loaded, r.out_dir, r.opt);
 }
 
-int cmd_ui(const std::vector<std::string>& a) {
-  std::vector<std::string> rest{a[0], a[1]};
-  tracetwin::tools::UiOptions o;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    auto value = [&](const char* what) -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs " + what);
-      return a[++i];
-    };
-    if (a[i] == "--port") {
-      o.port = static_cast<int>(integer_option("--port", value("a port"), 0, 65535));
-    } else if (a[i] == "--bind") {
-      o.bind = value("an address");
-    } else if (a[i] == "--train") {
-      o.train = true;
-    } else if (a[i] == "--trainee") {
-      o.trainee = value("a name");
-    } else if (a[i] == "--db") {
-      o.db = value("a file");
-    } else if (a[i] == "--out") {
-      o.out_dir = value("a folder");
-    } else if (a[i] == "--assets") {
-      o.assets_dir = value("a folder");
-    } else if (a[i] == "--speed") {
-      o.speed = number_option("--speed", value("a number"), 0.0, 1e6);
-    } else if (a[i] == "--ready-file") {
-      o.ready_file = value("a file");
-    } else {
-      rest.push_back(a[i]);
-    }
-  }
-  const Args args = parse_scenario_args(rest, 2);
-  o.scenario = args.scenario;
-  o.overrides = args.overrides;
-  return tracetwin::tools::run_ui(o);
+Command add_run(CLI::App& top) {
+  auto* c = command(top, "run", "run the pipeline headless and write its report", "run");
+  auto s = scenario_options(*c);
+  auto r = std::make_shared<RunArgs>();
+  c->add_option("--out", r->out_dir, "the output folder (default out/<scenario>)")
+      ->type_name("DIR");
+  c->add_option("--record", r->opt.record_dir, "store every device stream in DIR")
+      ->type_name("DIR");
+  c->add_option("--replay", r->opt.replay_dir, "rerun the pipeline on a recording")
+      ->type_name("DIR")
+      ->excludes("--record");
+  return {c, [s, r] {
+            // An earlier run's report and programs go before anything can fail (a bad config,
+            // a damaged recording): the folder never shows a verdict this run did not reach.
+            if (!r->out_dir.empty()) tt::remove_previous_outputs(r->out_dir);
+            const auto registry = tt::make_registry();
+            if (!r->opt.replay_dir.empty()) return replay(*s, *r, registry);
+            tt::LoadedScenario loaded;
+            try {
+              loaded = tt::load_and_validate(s->scenario, s->overrides, registry);
+            } catch (const tracetwin::hal::ConfigError&) {
+              // The scenario's own output folder must not go on showing an earlier verdict.
+              const std::string name = tracetwin::hal::scenario_name_of(s->scenario, s->overrides);
+              if (r->out_dir.empty() && !name.empty()) tt::remove_previous_outputs("out/" + name);
+              throw;
+            }
+            if (r->out_dir.empty()) r->out_dir = "out/" + loaded.scenario.name;
+            return tt::run_scenario(loaded, r->out_dir, r->opt);
+          }};
 }
 
-int cmd_score(const std::vector<std::string>& a) {
-  std::vector<std::string> rest{a[0], a[1]};
+Command add_ui(CLI::App& top) {
+  auto* c = command(top, "ui", "the cell in a browser: live view, guided run, training", "ui");
+  auto s = scenario_options(*c);
+  auto o = std::make_shared<tt::UiOptions>();
+  c->add_option("--port", o->port, "the page's port (default 8080)")->check(whole_in(0, 65535));
+  c->add_option("--bind", o->bind, "the address to listen on (default 127.0.0.1)")
+      ->type_name("ADDR");
+  c->add_flag("--train", o->train, "operator training: scored attempts");
+  c->add_option("--trainee", o->trainee, "whose attempts (letters, digits, _ and -)")
+      ->type_name("NAME")
+      ->needs("--train");
+  c->add_option("--db", o->db, "the attempts' SQLite file")->type_name("FILE")->needs("--train");
+  c->add_option("--out", o->out_dir, "the output folder")->type_name("DIR");
+  c->add_option("--assets", o->assets_dir, "the front end's folder (default the build's)")
+      ->type_name("DIR");
+  c->add_option("--speed", o->speed, "simulated seconds per wall second while demonstrating")
+      ->check(number_in(0.0, 1e6));
+  c->add_option("--ready-file", o->ready_file, "written with the address once it listens")
+      ->type_name("FILE");
+  return {c, [s, o] {
+            o->scenario = s->scenario;
+            o->overrides = s->overrides;
+            return tt::run_ui(*o);
+          }};
+}
+
+struct ScoreArgs {
   std::string out_dir;
   bool json = false, series = false;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    if (a[i] == "--json") {
-      json = true;
-    } else if (a[i] == "--series") {
-      series = true;
-    } else if (a[i] == "--out") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
-      out_dir = a[++i];
-    } else {
-      rest.push_back(a[i]);
-    }
-  }
-  const Args args = parse_scenario_args(rest, 2);
-  const auto registry = tracetwin::tools::make_registry();
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
+};
+
+int score(const ScenarioArgs& s, const ScoreArgs& a) {
+  const auto registry = tt::make_registry();
+  const auto loaded = tt::load_and_validate(s.scenario, s.overrides, registry);
   if (!loaded.twin)
-    throw std::invalid_argument("score: " + args.scenario +
+    throw std::invalid_argument("score: " + s.scenario +
                                 " is not a twin scenario: a score needs the task's ground truth");
   if (!loaded.setup.given_path.empty())
-    throw std::invalid_argument("score: " + args.scenario +
+    throw std::invalid_argument("score: " + s.scenario +
                                 " executes a given path: there is no demonstration to score");
-  if (out_dir.empty()) out_dir = "out/" + loaded.scenario.name + "_score";
-  tracetwin::tools::remove_previous_outputs(out_dir);
-  std::optional<tracetwin::tools::TrainingScore> score;
-  tracetwin::tools::RunOptions opt;
+  const std::string out_dir =
+      a.out_dir.empty() ? "out/" + loaded.scenario.name + "_score" : a.out_dir;
+  tt::remove_previous_outputs(out_dir);
+  std::optional<tt::TrainingScore> result;
+  tt::RunOptions opt;
   opt.progress = false;
-  opt.training = &score;
-  tracetwin::tools::run_scenario(loaded, out_dir, opt);
-  if (!score) {
+  opt.training = &result;
+  tt::run_scenario(loaded, out_dir, opt);
+  if (!result) {
     std::cerr << "tracetwin: score: nothing to score (see " << out_dir << "/report.json)\n";
     return kExitError;
   }
-  if (json)
-    std::cout << tracetwin::tools::json_text(tracetwin::tools::training_json(*score, series), 1);
+  if (a.json)
+    std::cout << tt::json_text(tt::training_json(*result, a.series), 1);
   else
-    std::cout << tracetwin::tools::training_text(*score);
+    std::cout << tt::training_text(*result);
   return kExitOk;
 }
 
-// "LO,HI" as two numbers within [lo, hi].
-std::array<double, 2> range_option(const std::string& option, const std::string& text, double lo,
-                                   double hi) {
-  const auto comma = text.find(',');
-  if (comma == std::string::npos)
-    throw std::invalid_argument(option + ": expected LOW,HIGH, got '" + text + "'");
-  return {number_option(option, text.substr(0, comma), lo, hi),
-          number_option(option, text.substr(comma + 1), lo, hi)};
+Command add_score(CLI::App& top) {
+  auto* c = command(top, "score", "operator training, headless: a demonstration's score", "score");
+  auto s = scenario_options(*c);
+  auto a = std::make_shared<ScoreArgs>();
+  c->add_flag("--json", a->json, "the score as one JSON object");
+  c->add_flag("--series", a->series, "with the per-sample deviation")->needs("--json");
+  c->add_option("--out", a->out_dir, "the run's output folder")->type_name("DIR");
+  return {c, [s, a] { return score(*s, *a); }};
 }
 
-int cmd_generate(const std::vector<std::string>& a) {
-  // Every option takes a value: the one argument that is not an option or a value is the base
-  // scenario or the family file, read first so that the options override its fields.
-  std::size_t positional = 0;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    if (!a[i].empty() && a[i][0] == '-') {
-      ++i;
-    } else if (positional == 0) {
-      positional = i;
-    } else {
-      throw std::invalid_argument("unexpected argument '" + a[i] +
-                                  "' (one base scenario or family file)");
+void print_generated(const tt::FamilySpec& spec, const tt::GeneratedScenario& g) {
+  std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
+            << g.yaw_deg << " deg";
+  if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
+  if (!g.rejected.empty()) {
+    using Kind = tt::PlacementProblem::Kind;
+    std::cout << " (drawn again " << g.rejected.size() << "x:";
+    const char* sep = " ";
+    for (const auto& [kind, what] : {std::pair{Kind::task_reach, "task out of reach"},
+                                     {Kind::tool_calibration, "in the tool calibration's way"},
+                                     {Kind::scan_view, "the face beyond its edge unseen"}}) {
+      const auto n = std::count_if(g.rejected.begin(), g.rejected.end(),
+                                   [kind = kind](const auto& r) { return r.kind == kind; });
+      if (n > 0) std::cout << sep << what << " " << n, sep = ", ";
     }
+    std::cout << ")";
   }
-  tracetwin::tools::FamilySpec spec;
-  spec.base = TRACETWIN_DEFAULT_SCENARIO;
-  if (positional && tracetwin::tools::is_family_file(a[positional])) {
-    spec = tracetwin::tools::load_family_file(a[positional]);
-  } else if (positional) {
-    spec.base = a[positional];
-  }
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    const std::string& s = a[i];
-    auto value = [&]() {
-      if (i + 1 >= a.size()) throw std::invalid_argument(s + " needs a value");
-      return a[++i];
-    };
-    if (i == positional) {
-      continue;
-    } else if (s == "--out") {
-      spec.out_dir = value();
-    } else if (s == "--count") {
-      spec.count = static_cast<int>(integer_option(s, value(), 1, 100000));
-    } else if (s == "--seed") {
-      spec.seed = integer_option(s, value(), 0, std::numeric_limits<std::uint64_t>::max());
-    } else if (s == "--dx-mm") {
-      spec.dx_mm = range_option(s, value(), -5000, 5000);
-    } else if (s == "--dy-mm") {
-      spec.dy_mm = range_option(s, value(), -5000, 5000);
-    } else if (s == "--yaw-deg") {
-      spec.yaw_deg = range_option(s, value(), -360, 360);
-    } else if (s == "--size-pct") {
-      spec.size_pct = range_option(s, value(), 1, 1000);
-    } else {
-      throw std::invalid_argument("unknown option '" + s + "' (see tracetwin generate --help)");
-    }
-  }
-  if (spec.out_dir.empty()) throw std::invalid_argument("generate: --out DIR is required");
-  const auto registry = tracetwin::tools::make_registry();
-  for (const auto& g : tracetwin::tools::generate_family(spec, registry)) {
-    std::cout << g.file << ": work pose x " << g.x_mm << " mm, y " << g.y_mm << " mm, turned "
-              << g.yaw_deg << " deg";
-    if (!spec.workpieces.empty()) std::cout << ", " << g.workpiece << " " << g.task;
-    if (!g.rejected.empty()) {
-      using Kind = tracetwin::tools::PlacementProblem::Kind;
-      std::cout << " (drawn again " << g.rejected.size() << "x:";
-      const char* sep = " ";
-      for (const auto& [kind, what] : {std::pair{Kind::task_reach, "task out of reach"},
-                                       {Kind::tool_calibration, "in the tool calibration's way"},
-                                       {Kind::scan_view, "the face beyond its edge unseen"}}) {
-        const auto n = std::count_if(g.rejected.begin(), g.rejected.end(),
-                                     [kind = kind](const auto& r) { return r.kind == kind; });
-        if (n > 0) std::cout << sep << what << " " << n, sep = ", ";
-      }
-      std::cout << ")";
-    }
-    if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})
-      std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / "
-                << g.size_pct[2] << " %";
-    std::cout << '\n';
-  }
-  return kExitOk;
+  if (g.size_pct != std::array<double, 3>{100.0, 100.0, 100.0})
+    std::cout << ", workpiece " << g.size_pct[0] << " / " << g.size_pct[1] << " / " << g.size_pct[2]
+              << " %";
+  std::cout << '\n';
 }
 
-int cmd_probe(const std::vector<std::string>& a) {
-  if (a.size() < 3) throw std::invalid_argument("probe needs a device: robot, camera or tracker");
-  const std::string device = a[2];
-  std::vector<std::string> rest;
-  std::string out_dir;
-  bool still = false;
-  double seconds = 5.0;
-  for (std::size_t i = 3; i < a.size(); ++i) {
-    if (a[i] == "--json") continue;  // JSON is the only output format
-    if (a[i] == "--static") {
-      still = true;
-      continue;
-    }
-    if (a[i] == "--seconds") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("--seconds needs a number");
-      seconds = number_option("--seconds", a[++i], 1e-3, 1e6);
-      continue;
-    }
-    if (a[i] == "--out") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("--out needs a folder");
-      out_dir = a[++i];
-      continue;
-    }
-    rest.push_back(a[i]);
-  }
-  rest.insert(rest.begin(), {a[0], a[1]});
-  const Args args = parse_scenario_args(rest, 2);
-  if (device != "robot" && device != "camera" && device != "tracker") {
-    throw std::invalid_argument("unknown device '" + device +
-                                "': expected robot, camera or tracker");
-  }
-  const auto registry = tracetwin::tools::make_registry();
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  if (device == "camera") return tracetwin::tools::probe_camera(loaded, out_dir, std::cout);
-  if (device == "tracker") {
-    return tracetwin::tools::probe_tracker(loaded, seconds, still, std::cout);
-  }
-  return tracetwin::tools::probe_robot(loaded, std::cout);
+struct GenerateArgs {
+  std::string base = TRACETWIN_DEFAULT_SCENARIO, out_dir, dx, dy, yaw, size;
+  int count = 20;
+  std::uint64_t seed = 1;
+  CLI::Option *count_opt, *seed_opt, *dx_opt, *dy_opt, *yaw_opt, *size_opt, *base_opt;
+};
+
+Command add_generate(CLI::App& top) {
+  auto* c = command(top, "generate", "a family of scenarios from one", "generate");
+  auto g = std::make_shared<GenerateArgs>();
+  g->base_opt = c->add_option("BASE", g->base, "the base scenario or a family file");
+  c->add_option("--out", g->out_dir, "the folder the scenarios are written to")
+      ->type_name("DIR")
+      ->required();
+  g->count_opt = c->add_option("--count", g->count, "scenarios drawn (default 20)")
+                     ->check(whole_in(1, 100000));
+  g->seed_opt = c->add_option("--seed", g->seed, "of the draws (default 1)")
+                    ->check(whole_in(0, std::numeric_limits<std::uint64_t>::max()));
+  g->dx_opt = c->add_option("--dx-mm", g->dx, "offsets along x")->check(pair_in(-5000, 5000));
+  g->dy_opt = c->add_option("--dy-mm", g->dy, "offsets along y")->check(pair_in(-5000, 5000));
+  g->yaw_opt =
+      c->add_option("--yaw-deg", g->yaw, "turns about the vertical")->check(pair_in(-360, 360));
+  g->size_opt = c->add_option("--size-pct", g->size, "a box's or cylinder's size, per cent")
+                    ->check(pair_in(1, 1000));
+  return {c, [g] {
+            // The options override the family file's fields.
+            tt::FamilySpec spec;
+            spec.base = TRACETWIN_DEFAULT_SCENARIO;
+            if (g->base_opt->count() && tt::is_family_file(g->base))
+              spec = tt::load_family_file(g->base);
+            else if (g->base_opt->count())
+              spec.base = g->base;
+            spec.out_dir = g->out_dir;
+            if (g->count_opt->count()) spec.count = g->count;
+            if (g->seed_opt->count()) spec.seed = g->seed;
+            if (g->dx_opt->count()) spec.dx_mm = pair_of(g->dx);
+            if (g->dy_opt->count()) spec.dy_mm = pair_of(g->dy);
+            if (g->yaw_opt->count()) spec.yaw_deg = pair_of(g->yaw);
+            if (g->size_opt->count()) spec.size_pct = pair_of(g->size);
+            const auto registry = tt::make_registry();
+            for (const auto& generated : tt::generate_family(spec, registry))
+              print_generated(spec, generated);
+            return kExitOk;
+          }};
 }
 
-int cmd_calibrate(const std::vector<std::string>& a) {
-  if (a.size() < 3) throw std::invalid_argument("calibrate needs what: pen");
-  const std::string what = a[2];
-  std::vector<std::string> rest(a.begin(), a.begin() + 2);
-  int poses = 20;
-  std::string out_file;
-  for (std::size_t i = 3; i < a.size(); ++i) {
-    auto value = [&]() -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
-      return a[++i];
-    };
-    if (a[i] == "--poses") {
-      poses = static_cast<int>(integer_option("--poses", value(), 3, 1000));
-    } else if (a[i] == "--out") {
-      out_file = value();
-    } else {
-      rest.push_back(a[i]);
-    }
+// A probe's JSON as it is (--json), or one "key.path: value" line per figure.
+int print_probe(bool json, const std::function<int(std::ostream&)>& probe) {
+  std::ostringstream text;
+  const int rc = probe(text);
+  if (json) {
+    std::cout << text.str();
+    return rc;
   }
-  const Args args = parse_scenario_args(rest, 2);
-  if (what != "robot" && poses != 20)
-    throw std::invalid_argument("--poses is for calibrate robot only");
-  if (what == "pen" && !out_file.empty())
-    throw std::invalid_argument("calibrate pen prints its result and writes no file: no --out");
-  if (what == "robot") {
-    const auto registry = tracetwin::tools::make_registry();
-    const auto loaded =
-        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/robot_calibration.yaml";
-    return tracetwin::tools::calibrate_robot(loaded, poses, out_file, std::cout);
+  const auto flat = nlohmann::json::parse(text.str()).flatten();
+  for (const auto& [path, value] : flat.items()) {
+    std::string key = path.substr(1);
+    std::replace(key.begin(), key.end(), '/', '.');
+    std::cout << key << ": " << (value.is_string() ? value.get<std::string>() : value.dump())
+              << '\n';
   }
-  if (what == "scanner") {
-    const auto registry = tracetwin::tools::make_registry();
-    const auto loaded =
-        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/scanner_calibration.yaml";
-    return tracetwin::tools::calibrate_scanner(loaded, out_file, std::cout, std::cerr);
-  }
-  if (what == "all") {
-    const auto registry = tracetwin::tools::make_registry();
-    const auto loaded =
-        tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-    if (out_file.empty()) out_file = "out/" + loaded.scenario.name + "/cell_calibration.yaml";
-    tracetwin::tools::RunOptions opt;
-    opt.calibration_file = out_file;
-    return tracetwin::tools::run_scenario(
-        loaded, (std::filesystem::path("out") / loaded.scenario.name / "calibration").string(),
-        opt);
-  }
-  if (what != "pen")
-    throw std::invalid_argument("unknown calibration '" + what +
-                                "': expected all, pen, robot or scanner");
-  const auto registry = tracetwin::tools::make_registry();
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  return tracetwin::tools::calibrate_pen(loaded, std::cout);
+  return rc;
 }
 
-int cmd_serve(const std::vector<std::string>& a) {
-  if (a.size() < 3) throw std::invalid_argument("serve needs what: natnet, motoros or cell");
-  const std::string what = a[2];
-  tracetwin::tools::ServeOptions o;
-  o.natnet = what == "natnet" || what == "cell";
-  o.motoros = what == "motoros" || what == "cell";
-  if (!o.natnet && !o.motoros)
-    throw std::invalid_argument("unknown emulator '" + what +
-                                "': expected natnet, motoros or cell");
-  std::vector<std::string> rest(a.begin(), a.begin() + 2);
-  for (std::size_t i = 3; i < a.size(); ++i) {
-    auto value = [&]() -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
-      return a[++i];
-    };
-    if (a[i] == "--port") {
-      // The data port (frames) is the next one, as Motive's 1510 and 1511.
-      o.natnet_port = static_cast<int>(integer_option("--port", value(), 0, 65534));
-    } else if (a[i] == "--motion-port") {
-      o.motion_port = static_cast<int>(integer_option("--motion-port", value(), 0, 65535));
-    } else if (a[i] == "--state-port") {
-      o.state_port = static_cast<int>(integer_option("--state-port", value(), 0, 65535));
-    } else if (a[i] == "--speed") {
-      o.speed = number_option("--speed", value(), 0.0, 1e4);
-    } else if (a[i] == "--seconds") {
-      o.seconds = number_option("--seconds", value(), 0.0, 1e7);
-    } else if (a[i] == "--natnet-version") {
-      o.natnet_version = value();
-      if (o.natnet_version != "3.0" && o.natnet_version != "3.1" && o.natnet_version != "4.0" &&
-          o.natnet_version != "4.1")
-        throw std::invalid_argument("--natnet-version: expected 3.0, 3.1, 4.0 or 4.1");
-    } else if (a[i] == "--multicast") {
-      o.multicast = true;
-    } else if (a[i] == "--left-handed") {
-      o.left_handed = true;
-    } else if (a[i] == "--ready-file") {
-      o.ready_file = value();
-    } else {
-      rest.push_back(a[i]);
-    }
-  }
-  const Args args = parse_scenario_args(rest, 2);
-  const auto registry = tracetwin::tools::make_registry();
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  if (!loaded.twin)
-    throw std::invalid_argument(
-        "serve: the scenario must describe the twin (sim drivers and a cell)");
-  return tracetwin::tools::serve(loaded, o);
+Command add_probe(CLI::App& top) {
+  auto* p = command(top, "probe", "measure a device: robot, camera or tracker", "probe");
+  p->require_subcommand(1);
+  struct ProbeArgs {
+    std::shared_ptr<ScenarioArgs> robot, camera, tracker;
+    bool json = false, still = false;
+    double seconds = 5.0;
+    std::string out_dir;
+  };
+  auto a = std::make_shared<ProbeArgs>();
+  auto* robot =
+      command(*p, "robot", "accuracy over the table, IK rate, real-time factor", "probe robot");
+  auto* camera =
+      command(*p, "camera", "30 frames: captures per second, valid fraction", "probe camera");
+  auto* tracker =
+      command(*p, "tracker", "S seconds of tracking: per body figures", "probe tracker");
+  a->robot = scenario_options(*robot);
+  a->camera = scenario_options(*camera);
+  a->tracker = scenario_options(*tracker);
+  for (auto* d : {robot, camera, tracker})
+    d->add_flag("--json", a->json, "one JSON object (otherwise one line per figure)");
+  camera->add_option("--out", a->out_dir, "write the frames' PNGs here")->type_name("DIR");
+  tracker->add_option("--seconds", a->seconds, "how long (default 5)")->check(number_in(1e-3, 1e6));
+  tracker->add_flag("--static", a->still, "the pen held still instead of demonstrating");
+  return {p, [a, robot, camera] {
+            const ScenarioArgs& s = robot->parsed()    ? *a->robot
+                                    : camera->parsed() ? *a->camera
+                                                       : *a->tracker;
+            const auto registry = tt::make_registry();
+            const auto loaded = tt::load_and_validate(s.scenario, s.overrides, registry);
+            return print_probe(a->json, [&](std::ostream& out) {
+              if (robot->parsed()) return tt::probe_robot(loaded, out);
+              if (camera->parsed()) return tt::probe_camera(loaded, a->out_dir, out);
+              return tt::probe_tracker(loaded, a->seconds, a->still, out);
+            });
+          }};
 }
 
-// --db, --out and --jobs, shared by sweep and tune: true when a[i] is one of them (its value
-// read, i moved onto it).
-bool sweep_storage_option(const std::vector<std::string>& a, std::size_t& i,
-                          tracetwin::tools::SweepOptions& o) {
-  const std::string& opt = a[i];
-  if (opt != "--db" && opt != "--out" && opt != "--jobs") return false;
-  if (i + 1 >= a.size()) throw std::invalid_argument(opt + " needs a value");
-  const std::string& v = a[++i];
-  if (opt == "--db")
-    o.db = v;
-  else if (opt == "--out")
-    o.out_dir = v;
-  else
-    o.jobs = integer_option("--jobs", v, 1, 1024);
-  return true;
+Command add_calibrate(CLI::App& top) {
+  auto* c = command(top, "calibrate", "a calibration on its own: pen, robot, all or scanner",
+                    "calibrate");
+  c->require_subcommand(1);
+  struct CalibrateArgs {
+    std::shared_ptr<ScenarioArgs> pen, robot, all, scanner;
+    int poses = 20;
+    std::string out_file;
+  };
+  auto a = std::make_shared<CalibrateArgs>();
+  auto* pen = command(*c, "pen", "the pen's tip by pivoting", "calibrate pen");
+  auto* robot = command(*c, "robot", "robot against tracker: T_tracker_base", "calibrate robot");
+  auto* all = command(*c, "all", "every calibration a run makes, into one file", "calibrate all");
+  auto* scanner = command(*c, "scanner", "the Kinect's mount (hand-eye)", "calibrate scanner");
+  a->pen = scenario_options(*pen);
+  a->robot = scenario_options(*robot);
+  a->all = scenario_options(*all);
+  a->scanner = scenario_options(*scanner);
+  robot->add_option("--poses", a->poses, "robot poses measured (default 20)")
+      ->check(whole_in(3, 1000));
+  for (auto* w : {robot, all, scanner})
+    w->add_option("--out", a->out_file, "the YAML written (default out/<scenario>/...)")
+        ->type_name("FILE");
+  return {c, [a, pen, robot, all] {
+            const ScenarioArgs& s = pen->parsed()     ? *a->pen
+                                    : robot->parsed() ? *a->robot
+                                    : all->parsed()   ? *a->all
+                                                      : *a->scanner;
+            const auto registry = tt::make_registry();
+            const auto loaded = tt::load_and_validate(s.scenario, s.overrides, registry);
+            const std::string folder = "out/" + loaded.scenario.name;
+            std::string file = a->out_file;
+            if (pen->parsed()) return tt::calibrate_pen(loaded, std::cout);
+            if (robot->parsed()) {
+              if (file.empty()) file = folder + "/robot_calibration.yaml";
+              return tt::calibrate_robot(loaded, a->poses, file, std::cout);
+            }
+            if (all->parsed()) {
+              tt::RunOptions opt;
+              opt.calibration_file = file.empty() ? folder + "/cell_calibration.yaml" : file;
+              return tt::run_scenario(loaded, folder + "/calibration", opt);
+            }
+            if (file.empty()) file = folder + "/scanner_calibration.yaml";
+            return tt::calibrate_scanner(loaded, file, std::cout, std::cerr);
+          }};
 }
 
-int cmd_sweep(const std::vector<std::string>& a) {
-  if (a.size() < 3) throw std::invalid_argument("sweep needs a spec file (or merge)");
-  tracetwin::tools::SweepOptions o;
-  tracetwin::tools::SlurmOptions slurm;
-  bool use_slurm = false, array_size_given = false, wait = false;
-  std::vector<std::string> positional;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    auto value = [&]() -> std::string {
-      if (i + 1 >= a.size()) throw std::invalid_argument(a[i] + " needs a value");
-      return a[++i];
-    };
-    if (sweep_storage_option(a, i, o)) {
-      continue;
-    } else if (a[i] == "--shard") {
-      o.shard = tracetwin::tools::parse_shard(value());
-    } else if (a[i] == "--slurm") {
-      use_slurm = true;
-    } else if (a[i] == "--array-size") {
-      slurm.array_size = integer_option("--array-size", value(), 1, 100000);
-      array_size_given = true;
-    } else if (a[i] == "--wait") {
-      wait = true;
-    } else if (!a[i].empty() && a[i][0] == '-') {
-      throw std::invalid_argument("sweep: unknown option '" + a[i] + "' (see tracetwin --help)");
-    } else {
-      positional.push_back(a[i]);
-    }
+// The emulators' options, each on the emulators it applies to.
+void serve_options(CLI::App& c, tt::ServeOptions& o) {
+  if (o.natnet) {
+    // The data port (frames) is the next one, as Motive's 1510 and 1511.
+    c.add_option("--port", o.natnet_port, "NatNet's command port (default 1510)")
+        ->check(whole_in(0, 65534));
+    c.add_option("--natnet-version", o.natnet_version, "the NatNet version spoken")
+        ->check(CLI::IsMember({"3.0", "3.1", "4.0", "4.1"}));
+    c.add_flag("--multicast", o.multicast, "frames by multicast, not unicast");
+    c.add_flag("--left-handed", o.left_handed, "Motive's left-handed coordinates");
   }
-  if (positional.empty()) throw std::invalid_argument("sweep needs a spec file (or merge)");
-  if (positional[0] == "report") {
-    if (positional.size() != 2) throw std::invalid_argument("sweep report needs one database");
-    if (use_slurm || array_size_given || wait || o.shard.count != 1 || !o.db.empty())
-      throw std::invalid_argument("sweep report takes the database and --out FILE only");
-    return tracetwin::tools::write_sweep_report(positional[1], o.out_dir, std::cout);
+  if (o.motoros) {
+    c.add_option("--motion-port", o.motion_port, "MotoROS motion port (default 50240)")
+        ->check(whole_in(0, 65535));
+    c.add_option("--state-port", o.state_port, "MotoROS state port (default 50241)")
+        ->check(whole_in(0, 65535));
   }
-  if (positional[0] == "merge") {
-    if (o.db.empty()) throw std::invalid_argument("sweep merge needs --db OUT");
-    if (use_slurm || array_size_given || wait || o.shard.count != 1 || !o.out_dir.empty())
-      throw std::invalid_argument("sweep merge takes only --db OUT and the databases");
-    return tracetwin::tools::merge_sweeps(
-        o.db, std::vector<std::string>(positional.begin() + 1, positional.end()), std::cout);
-  }
-  if (positional.size() > 1)
-    throw std::invalid_argument("sweep: unexpected argument '" + positional[1] +
-                                "' (one spec per command)");
-  if ((array_size_given || wait) && !use_slurm)
-    throw std::invalid_argument("--array-size and --wait are for sweep --slurm");
-  if (use_slurm && o.shard.count != 1)
-    throw std::invalid_argument("sweep --slurm makes its own shards: no --shard");
-  o.executable = std::filesystem::canonical("/proc/self/exe").string();
-  o.version = TRACETWIN_VERSION;
-  const auto spec = tracetwin::tools::load_sweep_spec(positional[0]);
-  if (spec.tune)
-    throw std::invalid_argument(positional[0] + ": a tune spec: run it with tracetwin tune");
-  if (use_slurm) {
-    slurm.wait = wait;
-    return tracetwin::tools::submit_slurm(spec, o, slurm, std::cout);
-  }
-  return tracetwin::tools::run_sweep(spec, o, std::cerr);
+  c.add_option("--speed", o.speed, "simulated seconds per wall second (0: as fast as possible)")
+      ->check(number_in(0.0, 1e4));
+  c.add_option("--seconds", o.seconds, "stop after this much simulated time (0: never)")
+      ->check(number_in(0.0, 1e7));
+  c.add_option("--ready-file", o.ready_file, "written once the sockets listen")->type_name("FILE");
 }
 
-int cmd_tune(const std::vector<std::string>& a) {
-  tracetwin::tools::SweepOptions o;
-  std::vector<std::string> positional;
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    if (sweep_storage_option(a, i, o)) {
-      continue;
-    } else if (!a[i].empty() && a[i][0] == '-') {
-      throw std::invalid_argument("tune: unknown option '" + a[i] + "' (see tracetwin --help)");
-    } else {
-      positional.push_back(a[i]);
-    }
+Command add_serve(CLI::App& top) {
+  auto* c = command(top, "serve", "emulate the real devices over loopback", "serve");
+  c->require_subcommand(1);
+  std::vector<std::pair<CLI::App*, std::shared_ptr<tt::ServeOptions>>> kinds;
+  std::vector<std::shared_ptr<ScenarioArgs>> args;
+  for (const auto& [name, summary] : {std::pair{"natnet", "Motive's NatNet server"},
+                                      {"motoros", "the MotoROS controller"},
+                                      {"cell", "both on one world"}}) {
+    auto o = std::make_shared<tt::ServeOptions>();
+    o->natnet = std::string(name) != "motoros";
+    o->motoros = std::string(name) != "natnet";
+    auto* k = command(*c, name, summary, "serve");
+    args.push_back(scenario_options(*k));
+    serve_options(*k, *o);
+    kinds.emplace_back(k, o);
   }
-  if (positional.size() != 1) throw std::invalid_argument("tune needs one spec file");
-  o.executable = std::filesystem::canonical("/proc/self/exe").string();
-  o.version = TRACETWIN_VERSION;
-  return tracetwin::tools::run_tune(tracetwin::tools::load_sweep_spec(positional[0]), o, std::cout);
+  return {c, [kinds, args] {
+            for (std::size_t i = 0; i < kinds.size(); ++i) {
+              if (!kinds[i].first->parsed()) continue;
+              const auto registry = tt::make_registry();
+              const auto loaded =
+                  tt::load_and_validate(args[i]->scenario, args[i]->overrides, registry);
+              if (!loaded.twin)
+                throw std::invalid_argument(
+                    "serve: the scenario must describe the twin (sim drivers and a cell)");
+              return tt::serve(loaded, *kinds[i].second);
+            }
+            return kExitError;
+          }};
 }
 
-int cmd_compare(const std::vector<std::string>& a) {
-  if (a.size() != 4)
-    throw std::invalid_argument("compare needs two runs: A B (report.json or its folder)");
-  return tracetwin::tools::compare_reports(a[2], a[3], std::cout);
+Command add_dump(CLI::App& top) {
+  auto* c = command(top, "dump", "write the twin's Kinect as a fakenect recording", "dump");
+  c->require_subcommand(1);
+  auto* f =
+      command(*c, "fakenect", "the frames the pipeline captures, or N frames", "dump fakenect");
+  auto s = scenario_options(*f, false);
+  struct DumpArgs {
+    std::vector<std::string> positional;
+    int frames = 0;
+  };
+  auto a = std::make_shared<DumpArgs>();
+  f->add_option("SCENARIO DIR", a->positional, "[SCENARIO] and the folder written")
+      ->expected(1, 2)
+      ->required();
+  f->add_option("--frames", a->frames, "N frames at the robot's start")->check(whole_in(1, 100000));
+  return {c, [s, a] {
+            const std::string dir = a->positional.back();
+            if (a->positional.size() == 2) s->scenario = a->positional.front();
+            const auto registry = tt::make_registry();
+            const auto loaded = tt::load_and_validate(s->scenario, s->overrides, registry);
+            return tt::dump_fakenect(loaded, dir, a->frames, std::cout);
+          }};
 }
 
-int cmd_params(const std::vector<std::string>& a) {
-  std::string format = "text", out_file;
-  std::vector<std::string> rest(a.begin(), a.begin() + 2);
-  for (std::size_t i = 2; i < a.size(); ++i) {
-    if (a[i] == "--json" || a[i] == "--markdown") {
-      format = a[i].substr(2);
-    } else if (a[i] == "--out") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("params --out needs a file");
-      out_file = a[++i];
-    } else {
-      rest.push_back(a[i]);
-    }
-  }
-  tracetwin::core::PipelineParams p;
-  if (rest.size() > 2) {  // a scenario or --set: the values it resolves
-    const Args args = parse_scenario_args(rest, 2);
-    const auto registry = tracetwin::tools::make_registry();
-    p = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry).pipeline;
-  }
-  const std::string text = format == "json"       ? tracetwin::tools::params_json_text(p)
-                           : format == "markdown" ? tracetwin::tools::params_markdown(p)
-                                                  : tracetwin::tools::params_text(p);
-  if (out_file.empty()) {
-    std::cout << text;
-    return kExitOk;
-  }
-  std::ofstream f(out_file, std::ios::binary);
-  if (!(f << text) || !f.flush())
-    throw std::runtime_error("params --out: cannot write " + out_file);
-  return kExitOk;
+void storage_options(CLI::App& c, tt::SweepOptions& o) {
+  c.add_option("--jobs", o.jobs, "runs at a time (default 1)")->check(whole_in(1, 1024));
+  c.add_option("--db", o.db, "the SQLite file (default out/sweeps/<name>.sqlite)")
+      ->type_name("FILE");
+  c.add_option("--out", o.out_dir, "the runs' folders (default out/sweeps/<name>)")
+      ->type_name("DIR");
 }
 
-int cmd_dump(const std::vector<std::string>& a) {
-  if (a.size() < 3 || a[2] != "fakenect") throw std::invalid_argument("dump needs what: fakenect");
-  std::vector<std::string> rest(a.begin(), a.begin() + 2), positional;
-  int frames = 0;
-  for (std::size_t i = 3; i < a.size(); ++i) {
-    if (a[i] == "--frames") {
-      if (i + 1 >= a.size()) throw std::invalid_argument("--frames needs a number");
-      frames = static_cast<int>(integer_option("--frames", a[++i], 1, 100000));
-    } else if (a[i] == "--set" || a[i] == "--seed") {
-      rest.push_back(a[i]);
-      if (i + 1 < a.size()) rest.push_back(a[++i]);
-    } else if (!a[i].empty() && a[i][0] != '-') {
-      positional.push_back(a[i]);
-    } else {
-      rest.push_back(a[i]);
-    }
+Command add_sweep(CLI::App& top) {
+  auto* c = command(top, "sweep", "run a sweep spec; merge or report sweeps", "sweep");
+  struct SweepArgs {
+    std::string spec, shard, report_db, report_out, merge_db;
+    std::vector<std::string> merge_inputs;
+    tt::SweepOptions o;
+    tt::SlurmOptions slurm;
+    bool use_slurm = false;
+  };
+  auto a = std::make_shared<SweepArgs>();
+  c->require_subcommand(0, 1);
+  c->add_option("SPEC", a->spec, "the sweep spec (YAML)");
+  storage_options(*c, a->o);
+  c->add_option("--shard", a->shard, "only the K-th of N disjoint slices")->type_name("K/N");
+  auto* slurm = c->add_flag("--slurm", a->use_slurm, "submit to Slurm as an array job");
+  c->add_option("--array-size", a->slurm.array_size, "the array's tasks (default 4)")
+      ->check(whole_in(1, 100000))
+      ->needs(slurm);
+  c->add_flag("--wait", a->slurm.wait, "return when the merge has ended")->needs(slurm);
+  c->get_option("--shard")->excludes(slurm);
+  auto* merge = command(*c, "merge", "every row of sweep databases into one", "sweep merge");
+  merge->add_option("--db", a->merge_db, "the database written")->type_name("OUT")->required();
+  merge->add_option("DB", a->merge_inputs, "the databases merged")->required();
+  auto* report = command(*c, "report", "one HTML page over a sweep", "sweep report");
+  report->add_option("DB", a->report_db, "the sweep's database")->required();
+  report->add_option("--out", a->report_out, "the page (default DB with .html)")->type_name("FILE");
+  return {c, [a, merge, report] {
+            if (merge->parsed()) return tt::merge_sweeps(a->merge_db, a->merge_inputs, std::cout);
+            if (report->parsed())
+              return tt::write_sweep_report(a->report_db, a->report_out, std::cout);
+            if (a->spec.empty()) throw CLI::RequiredError("SPEC");
+            if (!a->shard.empty()) a->o.shard = tt::parse_shard(a->shard);
+            a->o.executable = std::filesystem::canonical("/proc/self/exe").string();
+            a->o.version = TRACETWIN_VERSION;
+            const auto spec = tt::load_sweep_spec(a->spec);
+            if (spec.tune)
+              throw std::invalid_argument(a->spec + ": a tune spec: run it with tracetwin tune");
+            if (a->use_slurm) return tt::submit_slurm(spec, a->o, a->slurm, std::cout);
+            return tt::run_sweep(spec, a->o, std::cerr);
+          }};
+}
+
+Command add_tune(CLI::App& top) {
+  auto* c = command(top, "tune", "minimise a spec's objective over its parameters", "tune");
+  struct TuneArgs {
+    std::string spec;
+    tt::SweepOptions o;
+  };
+  auto a = std::make_shared<TuneArgs>();
+  c->add_option("SPEC", a->spec, "the tune spec (YAML)")->required();
+  storage_options(*c, a->o);
+  return {c, [a] {
+            a->o.executable = std::filesystem::canonical("/proc/self/exe").string();
+            a->o.version = TRACETWIN_VERSION;
+            return tt::run_tune(tt::load_sweep_spec(a->spec), a->o, std::cout);
+          }};
+}
+
+Command add_compare(CLI::App& top) {
+  auto* c = command(top, "compare", "where two runs' parameters and metrics differ", "compare");
+  auto runs = std::make_shared<std::vector<std::string>>();
+  c->add_option("A B", *runs, "two report.json files or their folders")->expected(2)->required();
+  return {c, [runs] { return tt::compare_reports((*runs)[0], (*runs)[1], std::cout); }};
+}
+
+Command add_params(CLI::App& top) {
+  auto* c = command(top, "params", "every pipeline.* key: value, range, unit, meaning", "params");
+  auto s = scenario_options(*c);
+  struct ParamsArgs {
+    bool json = false, markdown = false;
+    std::string out_file;
+  };
+  auto a = std::make_shared<ParamsArgs>();
+  auto* json = c->add_flag("--json", a->json, "as a JSON array");
+  c->add_flag("--markdown", a->markdown, "as docs/parameters.md")->excludes(json);
+  c->add_option("--out", a->out_file, "write to FILE instead of stdout")->type_name("FILE");
+  return {c, [s, a] {
+            tracetwin::core::PipelineParams p;
+            if (s->given()) {  // the values the scenario and --set resolve
+              const auto registry = tt::make_registry();
+              p = tt::load_and_validate(s->scenario, s->overrides, registry).pipeline;
+            }
+            const std::string text = a->json       ? tt::params_json_text(p)
+                                     : a->markdown ? tt::params_markdown(p)
+                                                   : tt::params_text(p);
+            if (a->out_file.empty()) {
+              std::cout << text;
+              return kExitOk;
+            }
+            std::ofstream f(a->out_file, std::ios::binary);
+            if (!(f << text) || !f.flush())
+              throw std::runtime_error("params --out: cannot write " + a->out_file);
+            return kExitOk;
+          }};
+}
+
+// Every subcommand of `app`.
+std::vector<const CLI::App*> subcommands_of(const CLI::App& app) {
+  return app.get_subcommands([](const CLI::App*) { return true; });
+}
+bool has_command(const CLI::App& app, const std::string& name) {
+  for (const CLI::App* c : subcommands_of(app))
+    if (c->get_name() == name) return true;
+  return false;
+}
+
+// "tracetwin calibrate pen": the commands given, as far as they were parsed.
+std::string selected(const CLI::App& app) {
+  std::string chain = app.get_name();
+  for (const CLI::App* a = &app; !a->get_subcommands().empty();) {
+    a = a->get_subcommands().front();
+    chain += " " + a->get_name();
   }
-  if (positional.empty()) throw std::invalid_argument("dump fakenect needs a folder DIR");
-  const std::string dir = positional.back();
-  positional.pop_back();
-  rest.insert(rest.end(), positional.begin(), positional.end());
-  const Args args = parse_scenario_args(rest, 2);
-  const auto registry = tracetwin::tools::make_registry();
-  const auto loaded = tracetwin::tools::load_and_validate(args.scenario, args.overrides, registry);
-  return tracetwin::tools::dump_fakenect(loaded, dir, frames, std::cout);
+  return chain;
+}
+
+// CLI11's message, or for a command given without the one it needs, which ones it takes.
+std::string parse_problem(const CLI::App& app, const CLI::ParseError& e) {
+  const CLI::App* last = &app;
+  while (!last->get_subcommands().empty()) last = last->get_subcommands().front();
+  if (dynamic_cast<const CLI::RequiredError*>(&e) && last->get_require_subcommand_min() > 0 &&
+      last->get_subcommands().empty()) {
+    std::string names;
+    for (const CLI::App* sub : subcommands_of(*last))
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    return selected(app).substr(app.get_name().size() + 1) + " needs one of: " + names;
+  }
+  return e.what();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> a(argv, argv + argc);
-  if (a.size() < 2 || a[1] == "--help" || a[1] == "-h" || a[1] == "help") {
-    std::cout << kUsage;
-    return a.size() < 2 ? kExitError : kExitOk;
+  CLI::App app("tracetwin — a digital twin for robot programming by demonstration", "tracetwin");
+  app.footer(std::string("\n") + kNotes);
+  app.set_version_flag("--version", std::string("tracetwin ") + TRACETWIN_VERSION);
+  app.require_subcommand(1);
+  std::vector<Command> commands;
+  for (const auto& add :
+       {add_check, add_run, add_probe, add_calibrate, add_serve, add_dump, add_sweep, add_tune,
+        add_score, add_ui, add_generate, add_compare, add_params})
+    commands.push_back(add(app));
+  if (argc < 2) {
+    std::cout << app.help();
+    return kExitError;
   }
-  // `tracetwin COMMAND ... --help`: that command's part of the usage.
-  if (std::find(a.begin() + 2, a.end(), "--help") != a.end() ||
-      std::find(a.begin() + 2, a.end(), "-h") != a.end()) {
-    std::cout << command_usage(a[1]);
-    return kExitOk;
+  if (argv[1][0] != '-' && !has_command(app, argv[1])) {
+    std::cerr << "tracetwin: unknown command '" << argv[1] << "' (see tracetwin --help)\n";
+    return kExitError;
   }
   try {
-    const std::string& cmd = a[1];
-    if (cmd == "--version") {
-      std::cout << "tracetwin " << TRACETWIN_VERSION << '\n';
-      return kExitOk;
-    }
-    if (cmd == "check") return cmd_check(a);
-    if (cmd == "run") return cmd_run(a);
-    if (cmd == "probe") return cmd_probe(a);
-    if (cmd == "calibrate") return cmd_calibrate(a);
-    if (cmd == "serve") return cmd_serve(a);
-    if (cmd == "dump") return cmd_dump(a);
-    if (cmd == "sweep") return cmd_sweep(a);
-    if (cmd == "compare") return cmd_compare(a);
-    if (cmd == "tune") return cmd_tune(a);
-    if (cmd == "score") return cmd_score(a);
-    if (cmd == "ui") return cmd_ui(a);
-    if (cmd == "generate") return cmd_generate(a);
-    if (cmd == "params") return cmd_params(a);
-    std::cerr << "tracetwin: unknown command '" << cmd << "' (see tracetwin --help)\n";
+    app.parse(argc, argv);
+    for (const auto& c : commands)
+      if (c.app->parsed()) return c.action();
+    return kExitError;
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "tracetwin: " << parse_problem(app, e) << " (see " << selected(app)
+              << " --help)\n";
     return kExitError;
   } catch (const tracetwin::hal::ConfigError& e) {
     std::cerr << e.what() << '\n';
