@@ -12,6 +12,7 @@ add_library(tracetwin_core
   src/path.cpp
   src/path_ends.cpp
   src/pipeline.cpp
+  src/pipeline_setup.cpp
   src/reconstruction.cpp
   src/registration.cpp
   src/scanning.cpp

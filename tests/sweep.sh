@@ -83,7 +83,7 @@ grep -q "<summary>parameters (with --set)</summary><p>overrides:.*<code>pipeline
   "$a_dir/report.html" || fail "report.html does not show the run's parameters"
 # (outputs are read whole before grep: grep -q leaving early would fail the writer, pipefail)
 compared=$("$exe" compare "$a_dir" "$b_dir")
-grep -Eq "^parameters/fusion/alpha +0.3 +0.7 +\+0.4" <<<"$compared" || fail "compare: $compared"
+grep -Eq "^parameters/pipeline/fusion/alpha +0.3 +0.7 +\+0.4" <<<"$compared" || fail "compare: $compared"
 
 # 3. Two shards, merged: exactly the whole sweep's runs.
 for k in 1 2; do

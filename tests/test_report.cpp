@@ -24,25 +24,27 @@ void flatten(const nlohmann::ordered_json& j, const std::string& prefix, std::se
 }
 }  // namespace
 
-// Every key `tracetwin params` lists is in the report, with the value the run used, and the
-// report's pipeline part holds no other key.
+// Every key `tracetwin params` lists is in the report, with the value the run used, nested as
+// in the scenario file (pipeline:, calibration:), and the report holds no other key.
 TEST(ReportParameters, TheReportListsEveryParameterWithItsValue) {
   core::PipelineParams p;
   p.fusion.alpha = 0.6;
   p.scan.merge_max_pair_m = 7e-3;
-  const auto j = tools::parameters_json(p, core::PipelineSetup{});
+  core::PipelineSetup s;
+  s.hand_eye.azimuths = 4;
+  const auto j = tools::parameters_json(p, s);
   std::set<std::string> reported, listed;
-  nlohmann::ordered_json pipeline = j;
-  pipeline.erase("calibration");
-  flatten(pipeline, "pipeline.", reported);
-  for (const auto& e : nlohmann::json::parse(tools::params_json_text(p)))
+  flatten(j, "", reported);
+  for (const auto& e : nlohmann::json::parse(tools::params_json_text(p, s)))
     listed.insert(e["key"].get<std::string>());
   EXPECT_EQ(reported, listed);
-  EXPECT_DOUBLE_EQ(j["fusion"]["alpha"].get<double>(), 0.6);
-  EXPECT_DOUBLE_EQ(j["scan"]["merge_max_pair_mm"].get<double>(), 7.0);
-  EXPECT_EQ(j["cloud"]["voxel_mm"], "auto");
-  EXPECT_EQ(j["registration"]["method"], "location");
-  EXPECT_TRUE(j.contains("calibration"));
+  EXPECT_GT(listed.count("calibration.scanner.hand_eye.azimuths"), 0u);
+  EXPECT_DOUBLE_EQ(j["pipeline"]["fusion"]["alpha"].get<double>(), 0.6);
+  EXPECT_DOUBLE_EQ(j["pipeline"]["scan"]["merge_max_pair_mm"].get<double>(), 7.0);
+  EXPECT_EQ(j["pipeline"]["cloud"]["voxel_mm"], "auto");
+  EXPECT_EQ(j["pipeline"]["registration"]["method"], "location");
+  EXPECT_EQ(j["calibration"]["scanner"]["hand_eye"]["azimuths"], 4);
+  EXPECT_EQ(j["calibration"]["pen"]["tip_mm"], "calibrated in the run");
 }
 
 // The CLI's and the report's JSON: entries down to the line depth one per line, deeper ones

@@ -1,12 +1,14 @@
 #include "tracetwin/core/params.hpp"
 
+#include "param_visitors.hpp"
+
 #include <cmath>
 #include <vector>
 
 namespace tracetwin::core {
 
 namespace {
-constexpr double kDeg = 180.0 / M_PI;
+using detail::kDeg;
 
 // One section of `pipeline:` each, in the file's order (visit, below, walks them all).
 template <class V>
@@ -310,100 +312,11 @@ void visit(PipelineParams& p, V& v) {
   visit_fusion(p, v);
 }
 
-// Reads each parameter from the scenario's `pipeline:` section.
-class Loader {
- public:
-  explicit Loader(hal::ConfigSection root) : root_(std::move(root)), at_(root_) {}
-  void section(const char* name) { at_ = root_.section(name); }
-  void end() {
-    at_.finish();
-    at_ = root_;
-  }
-  void length(const char* key, double& si, double lo, double hi, const char*, const char*) {
-    si = 1e-3 * at_.number(key, 1e3 * si, lo, hi);
-  }
-  void length_or_auto(const char* key, double& si, double lo, double hi, const char*) {
-    si = 1e-3 * at_.number(key, 1e3 * si, lo, hi);
-  }
-  void angle(const char* key, double& rad, double lo, double hi, const char*) {
-    rad = at_.number(key, kDeg * rad, lo, hi) / kDeg;
-  }
-  void number(const char* key, double& x, double lo, double hi, const char*, const char*) {
-    x = at_.number(key, x, lo, hi);
-  }
-  void integer(const char* key, int& x, int lo, int hi, const char*) {
-    x = static_cast<int>(at_.integer(key, x, lo, hi));
-  }
-  void boolean(const char* key, bool& x, const char*) { x = at_.boolean(key, x); }
-  void choice(const char* key, std::string& x, const std::vector<std::string>& allowed,
-              const char*) {
-    x = at_.choice(key, x, allowed);
-  }
-  void require(bool ok, const char* key, const char* message) {
-    if (!ok) at_.error(key, message);
-  }
-  void finish() { root_.finish(); }
-
- private:
-  hal::ConfigSection root_, at_;
-};
-
-// Lists each parameter with its value in the file's units.
-class Lister {
- public:
-  std::vector<ParamEntry> entries;
-  void section(const char* name) { prefix_ = std::string(name) + "."; }
-  void end() { prefix_.clear(); }
-  void length(const char* key, double& si, double lo, double hi, const char* unit,
-              const char* meaning) {
-    add(key, ParamEntry::Type::Number, unit, lo, hi, meaning).number = 1e3 * si;
-  }
-  void length_or_auto(const char* key, double& si, double lo, double hi, const char* meaning) {
-    ParamEntry& e = add(key, ParamEntry::Type::Number, "mm", lo, hi, meaning);
-    e.automatic = si < 0.0;
-    e.number = e.automatic ? 0.0 : 1e3 * si;
-  }
-  void angle(const char* key, double& rad, double lo, double hi, const char* meaning) {
-    add(key, ParamEntry::Type::Number, "deg", lo, hi, meaning).number = kDeg * rad;
-  }
-  void number(const char* key, double& x, double lo, double hi, const char* unit,
-              const char* meaning) {
-    add(key, ParamEntry::Type::Number, unit, lo, hi, meaning).number = x;
-  }
-  void integer(const char* key, int& x, int lo, int hi, const char* meaning) {
-    add(key, ParamEntry::Type::Integer, "", lo, hi, meaning).number = x;
-  }
-  void boolean(const char* key, bool& x, const char* meaning) {
-    add(key, ParamEntry::Type::Boolean, "", 0, 1, meaning).flag = x;
-  }
-  void choice(const char* key, std::string& x, const std::vector<std::string>& allowed,
-              const char* meaning) {
-    ParamEntry& e = add(key, ParamEntry::Type::Choice, "", 0, 0, meaning);
-    e.text = x;
-    e.choices = allowed;
-  }
-  void require(bool, const char*, const char*) {}
-
- private:
-  ParamEntry& add(const char* key, ParamEntry::Type type, const char* unit, double lo, double hi,
-                  const char* meaning) {
-    ParamEntry e;
-    e.key = prefix_ + key;
-    e.type = type;
-    e.unit = unit;
-    e.min = lo;
-    e.max = hi;
-    e.meaning = meaning;
-    entries.push_back(std::move(e));
-    return entries.back();
-  }
-  std::string prefix_;
-};
 }  // namespace
 
 PipelineParams load_pipeline_params(hal::ConfigSection s) {
   PipelineParams p;
-  Loader loader(std::move(s));
+  detail::Loader loader(std::move(s));
   visit(p, loader);
   loader.finish();
   return p;
@@ -411,7 +324,7 @@ PipelineParams load_pipeline_params(hal::ConfigSection s) {
 
 std::vector<ParamEntry> pipeline_param_entries(const PipelineParams& params) {
   PipelineParams p = params;  // the visit writes back what it read: nothing, for a lister
-  Lister lister;
+  detail::Lister lister;
   visit(p, lister);
   return std::move(lister.entries);
 }

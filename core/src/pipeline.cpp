@@ -35,8 +35,6 @@ constexpr double kSpinPreference = 5.0 * M_PI / 180.0;
 // right-angle corner turns the tool by about 9.5° a target (test_execution); three times that
 // is a path that doubles back or a normal taken from the wrong face.
 constexpr double kSuspectTargetTurn = 30.0 * M_PI / 180.0;
-// The most targets a given path may be sampled into.
-constexpr double kMaxGivenPathTargets = 1e5;
 // How long the work body is measured (s).
 constexpr double kWorkMeasureSeconds = 0.3;
 // A stretch of the path this long with no scanned edge near it is reported (shorter ones are
@@ -68,15 +66,6 @@ Points positions(const std::vector<Isometry3d>& T) {
   for (const auto& t : T) p.push_back(t.translation());
   return p;
 }
-Isometry3d pose_xyz_rpy(hal::ConfigSection& s, const std::string& xyz_key,
-                        const std::string& rpy_key, const Vector3d& xyz_mm,
-                        const Vector3d& rpy_deg) {
-  const Vector3d t = 1e-3 * s.vector3(xyz_key, xyz_mm);
-  Isometry3d T = Isometry3d::Identity();
-  T.translation() = t;
-  T.linear() = hal::rpy_rotation(M_PI / 180.0 * s.vector3(rpy_key, rpy_deg));
-  return T;
-}
 }  // namespace
 
 std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
@@ -97,155 +86,6 @@ std::vector<Isometry3d> sample_waypoints(const Isometry3d& T_tracker_work,
   }
   out.push_back(T_tracker_work * waypoints.back());
   return out;
-}
-
-namespace {
-// `calibration.pen`: the pen's body, its tip when given, the pivot's residual bound.
-void read_pen(hal::ConfigSection pen, PipelineSetup& s) {
-  s.pen_body = pen.text("body", s.pen_body);
-  if (pen.has("tip_mm")) s.pen_tip_offset = 1e-3 * pen.vector3("tip_mm", Vector3d::Zero());
-  s.pen_max_rms_m = 1e-3 * pen.number("max_rms_mm", 1e3 * s.pen_max_rms_m, 0.01, 20.0);
-  pen.finish();
-}
-
-// `calibration.tool`: the tool's body, its TCP when given, the program's tool.
-void read_tool(hal::ConfigSection tool, PipelineSetup& s) {
-  s.tool_body = tool.text("body", s.tool_body);
-  s.tool_tcp_given = tool.has("body_tcp_xyz_mm");
-  s.tool_poses = static_cast<int>(tool.integer("poses", s.tool_poses, 3, 50));
-  s.tool_max_rms_m = 1e-3 * tool.number("max_rms_mm", 1e3 * s.tool_max_rms_m, 0.01, 20.0);
-  s.T_toolbody_tcp = pose_xyz_rpy(tool, "body_tcp_xyz_mm", "body_tcp_rpy_deg", Vector3d(0, 0, 200),
-                                  Vector3d::Zero());
-  s.T_flange_tcp = pose_xyz_rpy(tool, "flange_tcp_xyz_mm", "flange_tcp_rpy_deg",
-                                Vector3d(0, 0, 200), Vector3d::Zero());
-  tool.finish();
-}
-
-// `calibration.robot`: a calibration file, or the calibration run's poses.
-void read_robot(hal::ConfigSection robot, PipelineSetup& s) {
-  const std::string file = robot.has("file") ? robot.existing_file("file", "") : "";
-  if (!file.empty()) s.robot_calibration = read_robot_calibration(file);
-  s.calibration_poses = static_cast<int>(robot.integer("poses", s.calibration_poses, 3, 1000));
-  s.calibration_spread_m =
-      1e-3 * robot.number("spread_mm", 1e3 * s.calibration_spread_m, 1.0, 2000.0);
-  s.calibration_tilt_rad =
-      M_PI / 180.0 * robot.number("tilt_deg", 180.0 / M_PI * s.calibration_tilt_rad, 0.0, 90.0);
-  s.calibration_max_rms_m =
-      1e-3 * robot.number("max_rms_mm", 1e3 * s.calibration_max_rms_m, 0.01, 100.0);
-  robot.finish();
-}
-
-// `calibration.scanner`: a calibration file, or the drawing's mount as the hand-eye's start.
-void read_scanner(hal::ConfigSection sc, PipelineSetup& s) {
-  const std::string sfile = sc.has("file") ? sc.existing_file("file", "") : "";
-  if (!sfile.empty()) {
-    s.scanner = read_scanner_calibration(sfile);
-    s.scanner_from_file = true;
-  } else {
-    s.scanner.body = sc.text("body", s.scanner.body);
-    // The default is the CAD value of the model's Kinect mount (models/ia20/ia20.xml).
-    s.scanner.T_body_scanner = pose_xyz_rpy(sc, "body_scanner_xyz_mm", "body_scanner_rpy_deg",
-                                            Vector3d(37.5, 0, 21), Vector3d::Zero());
-  }
-  auto he = sc.section("hand_eye");
-  s.hand_eye_tilt_rad =
-      M_PI / 180.0 * he.number("tilt_deg", 180.0 / M_PI * s.hand_eye_tilt_rad, 5.0, 60.0);
-  s.hand_eye.max_rms_m = 1e-3 * he.number("max_rms_mm", 1e3 * s.hand_eye.max_rms_m, 0.1, 50.0);
-  s.hand_eye.max_sigma_m =
-      1e-3 * he.number("max_sigma_mm", 1e3 * s.hand_eye.max_sigma_m, 0.01, 50.0);
-  s.hand_eye.max_sigma_rad =
-      M_PI / 180.0 *
-      he.number("max_sigma_deg", 180.0 / M_PI * s.hand_eye.max_sigma_rad, 0.001, 10.0);
-  s.hand_eye.azimuths = static_cast<int>(he.integer("azimuths", s.hand_eye.azimuths, 2, 36));
-  s.hand_eye.depth = he.boolean("depth", s.hand_eye.depth);
-  s.hand_eye.voxel_m = 1e-3 * he.number("voxel_mm", 1e3 * s.hand_eye.voxel_m, 0.5, 50.0);
-  s.hand_eye.angular_thinning = he.boolean("angular_thinning", s.hand_eye.angular_thinning);
-  s.hand_eye.max_sigma_focal =
-      1e-2 * he.number("max_sigma_focal_pct", 1e2 * s.hand_eye.max_sigma_focal, 0.001, 10.0);
-  he.finish();
-  sc.finish();
-}
-
-// `calibration.file`: the cell calibration file (tracetwin calibrate all) gives what the
-// scenario does not; a calibration in both is refused.
-void merge_calibration_file(hal::ConfigSection& c, PipelineSetup& s) {
-  if (!c.has("file")) return;
-  const std::string cfile = c.existing_file("file", "");
-  if (cfile.empty()) return;
-  PipelineSetup f;  // what the file has
-  read_cell_calibration(cfile, f);
-  auto clash = [&](bool scenario_has, const char* what) {
-    if (scenario_has)
-      c.error("file",
-              cfile + " has the " + what + " calibration and the scenario gives it too: keep one");
-  };
-  if (f.pen_tip_offset) {
-    clash(s.pen_tip_offset.has_value(), "pen");
-    s.pen_tip_offset = f.pen_tip_offset;
-    s.pen_body = f.pen_body;
-  }
-  if (f.tool_tcp_given) {
-    clash(s.tool_tcp_given, "tool");
-    s.T_toolbody_tcp.translation() = f.T_toolbody_tcp.translation();
-    s.tool_tcp_given = true;
-    s.tool_body = f.tool_body;
-  }
-  if (f.robot_calibration) {
-    clash(s.robot_calibration.has_value(), "robot");
-    s.robot_calibration = f.robot_calibration;
-  }
-  if (f.scanner_from_file) {
-    clash(s.scanner_from_file, "scanner");
-    s.scanner = f.scanner;
-    s.scanner_from_file = true;
-  }
-}
-
-// `calibration.given_path`: waypoints instead of a demonstration, sampled every spacing_mm.
-void read_given_path(hal::ConfigSection g, PipelineSetup& s) {
-  s.given_path_spacing_m = 1e-3 * g.number("spacing_mm", 1e3 * s.given_path_spacing_m, 0.1, 100.0);
-  for (auto w : g.sections("waypoints")) {
-    s.given_path.push_back(
-        pose_xyz_rpy(w, "xyz_mm", "rpy_deg", Vector3d::Zero(), Vector3d::Zero()));
-    w.finish();
-  }
-  if (s.given_path.size() < 2) g.error("waypoints", "expected at least two waypoints");
-  // Sampled every spacing_mm, the path becomes one target per sample: a bound keeps a wrong
-  // unit or a stray waypoint from exhausting memory (1e5 targets: 100 m at 1 mm).
-  double length = 0.0;
-  for (std::size_t k = 1; k < s.given_path.size(); ++k)
-    length += (s.given_path[k].translation() - s.given_path[k - 1].translation()).norm();
-  if (!(length / s.given_path_spacing_m <= kMaxGivenPathTargets))
-    g.error("waypoints", "the path is " + std::to_string(length) + " m long: at spacing_mm " +
-                             std::to_string(s.given_path_spacing_m * 1e3) + " that is more than " +
-                             std::to_string(static_cast<long>(kMaxGivenPathTargets)) + " targets");
-  g.finish();
-}
-}  // namespace
-
-PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
-  PipelineSetup s;
-  s.seed = seed;
-  read_pen(c.section("pen"), s);
-  read_tool(c.section("tool"), s);
-  read_robot(c.section("robot"), s);
-  read_scanner(c.section("scanner"), s);
-  merge_calibration_file(c, s);
-  s.contact_task = c.choice("task", "contact", {"contact", "non_contact"}) == "contact";
-  if (c.has("given_path")) read_given_path(c.section("given_path"), s);
-  s.test_offset_m = 1e-3 * c.number("test_offset_mm", 1e3 * s.test_offset_m, 0.0, 500.0);
-  s.correction_window_m =
-      1e-3 * c.number("correction_window_mm", 1e3 * s.correction_window_m, 1.0, 5000.0);
-  s.correction_max_turn_rad =
-      M_PI / 180.0 *
-      c.number("correction_max_turn_deg", 180.0 / M_PI * s.correction_max_turn_rad, 0.1, 360.0);
-  s.correction_min_window_m =
-      1e-3 * c.number("correction_min_window_mm", 1e3 * s.correction_min_window_m, 0.1,
-                      1e3 * s.correction_window_m);
-  s.surface_fusion = c.boolean("surface_fusion", s.surface_fusion);
-  s.work_body = c.text("work_body", s.work_body);
-  c.finish();
-  return s;
 }
 
 namespace {

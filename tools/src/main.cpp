@@ -168,8 +168,9 @@ const char* kDetails = R"(  tracetwin check [SCENARIO] [--set KEY=VALUE ...] [--
   tracetwin compare A B
       The parameters and metrics in which two runs' report.json (or folders) differ.
   tracetwin params [SCENARIO] [--set ...] [--json | --markdown] [--out FILE]
-      Every pipeline.* key with its value (the defaults, or as SCENARIO and --set resolve
-      it), its range, unit and meaning; --json as an array, --markdown as docs/parameters.md.
+      Every pipeline.* and calibration.* key with its value (the defaults, or as SCENARIO and
+      --set resolve it), its range, unit and meaning; --json as an array, --markdown as
+      docs/parameters.md.
 
 )";
 
@@ -780,7 +781,8 @@ Command add_compare(CLI::App& top) {
 }
 
 Command add_params(CLI::App& top) {
-  auto* c = command(top, "params", "every pipeline.* key: value, range, unit, meaning", "params");
+  auto* c = command(top, "params", "every pipeline.* and calibration.* key: value, range, meaning",
+                    "params");
   auto s = scenario_options(*c);
   struct ParamsArgs {
     bool json = false, markdown = false;
@@ -792,13 +794,16 @@ Command add_params(CLI::App& top) {
   c->add_option("--out", a->out_file, "write to FILE instead of stdout")->type_name("FILE");
   return {c, [s, a] {
             tracetwin::core::PipelineParams p;
+            tracetwin::core::PipelineSetup setup;
             if (s->given()) {  // the values the scenario and --set resolve
               const auto registry = tt::make_registry();
-              p = tt::load_and_validate(s->scenario, s->overrides, registry).pipeline;
+              const auto loaded = tt::load_and_validate(s->scenario, s->overrides, registry);
+              p = loaded.pipeline;
+              setup = loaded.setup;
             }
-            const std::string text = a->json       ? tt::params_json_text(p)
-                                     : a->markdown ? tt::params_markdown(p)
-                                                   : tt::params_text(p);
+            const std::string text = a->json       ? tt::params_json_text(p, setup)
+                                     : a->markdown ? tt::params_markdown(p, setup)
+                                                   : tt::params_text(p, setup);
             if (a->out_file.empty()) {
               std::cout << text;
               return kExitOk;

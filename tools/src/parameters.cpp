@@ -19,9 +19,20 @@ json value_of(const ParamEntry& e) {
     case ParamEntry::Type::Boolean:
       return e.flag;
     case ParamEntry::Type::Choice:
+    case ParamEntry::Type::Text:
       return e.text;
+    case ParamEntry::Type::File:
+      return e.text.empty() ? json("none") : json(e.text);
     case ParamEntry::Type::Integer:
       return static_cast<long long>(std::llround(e.number));
+    case ParamEntry::Type::Poses:
+      return e.number == 0 ? json("none") : json(short_number(e.number) + " poses");
+    case ParamEntry::Type::Vector: {
+      if (e.automatic) return "calibrated in the run";
+      json a = json::array();
+      for (double x : e.values) a.push_back(figure(x));
+      return a;
+    }
     case ParamEntry::Type::Number:
       break;
   }
@@ -41,70 +52,79 @@ std::string range_text(const ParamEntry& e) {
       for (const auto& c : e.choices) s += (s.empty() ? "" : " | ") + c;
       return s;
     }
+    case ParamEntry::Type::Text:
+      return "a name";
+    case ParamEntry::Type::File:
+      return "a file, relative to the scenario";
+    case ParamEntry::Type::Vector:
+      return std::string(e.unit == "deg" ? "roll, pitch, yaw" : "x, y, z") + " in " + e.unit;
+    case ParamEntry::Type::Poses:
+      return "a list of {xyz_mm, rpy_deg}";
     default:
       return short_number(e.min) + " .. " + short_number(e.max) +
              (e.unit.empty() ? "" : " " + e.unit) + (e.automatic ? ", or auto" : "");
   }
 }
-json mm3(const Eigen::Vector3d& v) {
-  return json::array({figure(v.x() * 1e3), figure(v.y() * 1e3), figure(v.z() * 1e3)});
+// A value's unit where it is written after the value (not for a vector, whose range says it).
+std::string unit_after(const ParamEntry& e) {
+  if (e.unit.empty() || e.automatic || e.type == ParamEntry::Type::Vector) return "";
+  return " " + e.unit;
+}
+// Every key `tracetwin params` lists, with its section's prefix: pipeline.*, then calibration.*.
+std::vector<std::pair<std::string, ParamEntry>> all_entries(const core::PipelineParams& p,
+                                                            const core::PipelineSetup& s) {
+  std::vector<std::pair<std::string, ParamEntry>> out;
+  for (auto& e : core::pipeline_param_entries(p)) out.emplace_back("pipeline." + e.key, e);
+  for (auto& e : core::calibration_param_entries(s)) out.emplace_back("calibration." + e.key, e);
+  return out;
+}
+// `section.key.sub` into nested objects.
+void put(json& out, const std::string& key, json value) {
+  json* at = &out;
+  std::size_t from = 0;
+  for (std::size_t dot; (dot = key.find('.', from)) != std::string::npos; from = dot + 1)
+    at = &(*at)[key.substr(from, dot - from)];
+  (*at)[key.substr(from)] = std::move(value);
 }
 }  // namespace
 
 nlohmann::ordered_json parameters_json(const core::PipelineParams& p, const core::PipelineSetup& s) {
   json out = json::object();
-  for (const ParamEntry& e : core::pipeline_param_entries(p)) {
-    const auto dot = e.key.find('.');
-    if (dot == std::string::npos)
-      out[e.key] = value_of(e);
-    else
-      out[e.key.substr(0, dot)][e.key.substr(dot + 1)] = value_of(e);
+  for (const auto& [key, e] : all_entries(p, s)) {
+    const auto dot = key.find('.');
+    put(out[key.substr(0, dot)], key.substr(dot + 1), value_of(e));
   }
-  json c;
-  c["pen_tip_mm"] = s.pen_tip_offset ? mm3(*s.pen_tip_offset) : json("calibrated in the run");
-  c["tool_body_tcp_mm"] = mm3(s.T_toolbody_tcp.translation());
-  c["flange_tcp_mm"] = mm3(s.T_flange_tcp.translation());
-  c["robot"] = s.robot_calibration ? "file" : "calibrated in the run";
-  c["scanner_body_scanner_mm"] = mm3(s.scanner.T_body_scanner.translation());
-  c["task"] = s.contact_task ? "contact" : "non_contact";
-  c["test_offset_mm"] = figure(s.test_offset_m * 1e3);
-  c["correction_window_mm"] = figure(s.correction_window_m * 1e3);
-  c["correction_max_turn_deg"] = figure(s.correction_max_turn_rad * 180.0 / M_PI);
-  c["correction_min_window_mm"] = figure(s.correction_min_window_m * 1e3);
-  c["surface_fusion"] = s.surface_fusion;
-  out["calibration"] = c;
   return out;
 }
 
-std::string params_text(const core::PipelineParams& p) {
+std::string params_text(const core::PipelineParams& p, const core::PipelineSetup& s) {
   std::ostringstream o;
-  for (const ParamEntry& e : core::pipeline_param_entries(p)) {
-    o << "pipeline." << e.key << " = " << value_text(e) << (e.unit.empty() ? "" : " " + e.unit)
-      << "   [" << range_text(e) << "]\n    " << e.meaning << "\n";
+  for (const auto& [key, e] : all_entries(p, s)) {
+    o << key << " = " << value_text(e) << unit_after(e) << "   [" << range_text(e) << "]\n    "
+      << e.meaning << "\n";
   }
   return o.str();
 }
 
-std::string params_json_text(const core::PipelineParams& p) {
+std::string params_json_text(const core::PipelineParams& p, const core::PipelineSetup& s) {
   json a = json::array();
-  for (const ParamEntry& e : core::pipeline_param_entries(p)) {
-    json j{{"key", "pipeline." + e.key}, {"default", value_of(e)}, {"unit", e.unit},
-           {"meaning", e.meaning}};
+  for (const auto& [key, e] : all_entries(p, s)) {
+    json j{{"key", key}, {"default", value_of(e)}, {"unit", e.unit}, {"meaning", e.meaning}};
     if (e.type == ParamEntry::Type::Choice)
       j["choices"] = e.choices;
-    else if (e.type != ParamEntry::Type::Boolean)
+    else if (e.type == ParamEntry::Type::Number || e.type == ParamEntry::Type::Integer)
       j["range"] = json::array({e.min, e.max});
     a.push_back(j);
   }
   return a.dump(2) + "\n";
 }
 
-std::string params_markdown(const core::PipelineParams& p) {
+std::string params_markdown(const core::PipelineParams& p, const core::PipelineSetup& s) {
   std::ostringstream o;
   o << "# Pipeline parameters\n\n"
-       "Every key a scenario's `pipeline:` section (or `--set pipeline.KEY=VALUE`) takes, with "
-       "its default, range and meaning. Written by `tracetwin params --markdown`; a test fails "
-       "when this page and the code differ.\n\n"
+       "Every key a scenario's `pipeline:` and `calibration:` sections (or `--set KEY=VALUE`) "
+       "take, with its default, range and meaning. Written by `tracetwin params --markdown`; a "
+       "test fails when this page and the code differ.\n\n"
        "| key | default | range | meaning |\n|---|---|---|---|\n";
   auto cell = [](const std::string& s) {  // a table cell: its own bars escaped
     std::string out;
@@ -114,15 +134,14 @@ std::string params_markdown(const core::PipelineParams& p) {
     }
     return out;
   };
-  for (const ParamEntry& e : core::pipeline_param_entries(p)) {
-    o << "| `pipeline." << e.key << "` | " << value_text(e)
-      << (e.unit.empty() || e.automatic ? "" : " " + e.unit) << " | " << cell(range_text(e))
-      << " | " << cell(e.meaning) << " |\n";
+  for (const auto& [key, e] : all_entries(p, s)) {
+    o << "| `" << key << "` | " << cell(value_text(e)) << unit_after(e) << " | "
+      << cell(range_text(e)) << " | " << cell(e.meaning) << " |\n";
   }
   return o.str();
 }
 
-std::string params_html_table(const core::PipelineParams& p) {
+std::string params_html_table(const core::PipelineParams& p, const core::PipelineSetup& s) {
   auto escape = [](const std::string& t) {
     std::string o;
     for (char c : t) {
@@ -133,17 +152,16 @@ std::string params_html_table(const core::PipelineParams& p) {
     }
     return o;
   };
-  const auto defaults = core::pipeline_param_entries();
-  const auto used = core::pipeline_param_entries(p);
+  const auto defaults = all_entries({}, {});
+  const auto used = all_entries(p, s);
   std::ostringstream o;
   o << "<table class=\"params\"><tr><th>key</th><th>value</th><th>meaning</th></tr>";
   for (std::size_t i = 0; i < used.size(); ++i) {
-    const ParamEntry& e = used[i];
-    const bool changed = i < defaults.size() && value_of(e) != value_of(defaults[i]);
-    o << "<tr" << (changed ? " class=\"set\"" : "") << "><td><code>pipeline." << escape(e.key)
-      << "</code></td><td>" << escape(value_text(e));
-    if (!e.unit.empty() && !e.automatic) o << ' ' << escape(e.unit);
-    if (changed) o << " (default " << escape(value_text(defaults[i])) << ')';
+    const auto& [key, e] = used[i];
+    const bool changed = i < defaults.size() && value_of(e) != value_of(defaults[i].second);
+    o << "<tr" << (changed ? " class=\"set\"" : "") << "><td><code>" << escape(key)
+      << "</code></td><td>" << escape(value_text(e)) << escape(unit_after(e));
+    if (changed) o << " (default " << escape(value_text(defaults[i].second)) << ')';
     o << "</td><td>" << escape(e.meaning) << "</td></tr>";
   }
   o << "</table>";

@@ -11,18 +11,19 @@
 
 namespace tracetwin::tools {
 
-/// report.json's `parameters`: every pipeline.* key with its resolved value, nested by section
-/// as in the scenario file, and the run's calibration settings under `calibration`.
+/// report.json's `parameters`: every pipeline.* and calibration.* key with its resolved value,
+/// nested by section as in the scenario file.
 nlohmann::ordered_json parameters_json(const core::PipelineParams& p, const core::PipelineSetup& s);
 
-/// `tracetwin params`: every pipeline.* key with its default, range, unit and meaning, as
-/// aligned text, as a JSON array, or as the Markdown page docs/parameters.md.
-std::string params_text(const core::PipelineParams& p = {});
-std::string params_json_text(const core::PipelineParams& p = {});
-std::string params_markdown(const core::PipelineParams& p = {});
+/// `tracetwin params`: every pipeline.* and calibration.* key with its default (or its value in
+/// p and s), range, unit and meaning, as aligned text, as a JSON array, or as the Markdown page
+/// docs/parameters.md.
+std::string params_text(const core::PipelineParams& p = {}, const core::PipelineSetup& s = {});
+std::string params_json_text(const core::PipelineParams& p = {}, const core::PipelineSetup& s = {});
+std::string params_markdown(const core::PipelineParams& p = {}, const core::PipelineSetup& s = {});
 
-/// An HTML table of every pipeline.* key with its value in `p`, unit and meaning; the rows whose
-/// value differs from the default are marked (class "set").
-std::string params_html_table(const core::PipelineParams& p);
+/// An HTML table of every pipeline.* and calibration.* key with its value in `p` and `s`, unit
+/// and meaning; the rows whose value differs from the default are marked (class "set").
+std::string params_html_table(const core::PipelineParams& p, const core::PipelineSetup& s);
 
 }  // namespace tracetwin::tools

@@ -148,9 +148,7 @@ std::string report_html(const LoadedScenario& ls, const core::PipelineResult& r,
     for (const auto& o : ls.overrides) h << " <code>" << html_text(o) << "</code>";
     h << "</p>";
   }
-  h << params_html_table(ls.pipeline) << "<p>calibration settings:</p><pre>"
-    << html_text(json_text(parameters_json(ls.pipeline, ls.setup)["calibration"], 1))
-    << "</pre></details>";
+  h << params_html_table(ls.pipeline, ls.setup) << "</details>";
   if (training) {
     h << "<h2>The demonstration, as a trainer scores it</h2><p id=\"training\"><b>"
       << sig3(training->score) << " / 100</b></p><ul>";

@@ -45,7 +45,9 @@ PipelineParams load_pipeline_params(hal::ConfigSection pipeline);
 /// One key of `pipeline:` as a scenario file writes it: its value in the file's units (mm,
 /// deg, s), its range and what it means. The reader above and this list walk the same table.
 struct ParamEntry {
-  enum class Type { Number, Integer, Boolean, Choice };
+  /// Vector: [x, y, z] in `unit` (values); File: a path (text, empty when none); Poses: a
+  /// list of poses (number: how many).
+  enum class Type { Number, Integer, Boolean, Choice, Text, File, Vector, Poses };
   std::string key;  ///< "section.key", or "key" at the top of `pipeline:`
   Type type = Type::Number;
   std::string unit;  ///< "mm", "deg", "mm/s", "s", or empty for a ratio or count
@@ -54,8 +56,10 @@ struct ParamEntry {
   std::string meaning;
   double number = 0.0;     ///< Number, Integer
   bool flag = false;       ///< Boolean
-  std::string text;        ///< Choice
-  bool automatic = false;  ///< unset: the pipeline derives it in the run ("auto")
+  std::string text;        ///< Choice, Text, File
+  std::vector<double> values;  ///< Vector
+  bool automatic = false;      ///< unset: the pipeline derives it in the run ("auto"; a Vector:
+                               ///< calibrated in the run)
 };
 
 /// Every pipeline parameter with its value in `params`, in the order of the file's sections.

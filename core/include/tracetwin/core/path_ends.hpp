@@ -1,6 +1,6 @@
-// Trimming a demonstrated path's ends to the scanned edge (issue tracker, robustness): a
-// contact path along an edge ends where the edge ends. A hand that runs on past the end, or
-// falls off it round the part's corner, leaves points the edge does not carry.
+// Trimming a demonstrated path's ends to the scanned edge: a contact path along an edge ends
+// where the edge ends. A hand that runs on past the end, or falls off it round the part's
+// corner, leaves points the edge does not carry.
 #pragma once
 
 #include <cstddef>

@@ -29,6 +29,17 @@
 namespace tracetwin::core {
 
 /// The cell's fixed facts and calibrations (the scenario's `calibration:` section).
+/// The drawings' values, the setup's defaults: the tool's TCP 200 mm along the flange's and
+/// the tool body's z axis (models/ia20), the Kinect's optical frame on its mount.
+inline Eigen::Isometry3d drawing_tcp() {
+  return Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 1e-3 * 200.0));
+}
+inline ScannerCalibration drawing_scanner_mount() {
+  ScannerCalibration c;
+  c.T_body_scanner = Eigen::Translation3d(1e-3 * 37.5, 0.0, 1e-3 * 21.0);
+  return c;
+}
+
 struct PipelineSetup {
   std::string pen_body = "pen";
   /// `pen.tip_mm`: a tip offset calibrated before (e.g. by `tracetwin calibrate pen`), pen frame.
@@ -42,12 +53,14 @@ struct PipelineSetup {
   /// `tool.body_tcp_xyz_mm` (`_rpy_deg`): the TCP in the tool body's frame. Given, it is used as
   /// calibrated; absent, the drawing's (0, 0, 200 mm) orientation is kept and its position is
   /// calibrated by the stage "tool calibration" (the tip pivoted in a fixed cone).
-  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_toolbody_tcp = drawing_tcp();
   bool tool_tcp_given = false;
   int tool_poses = 5;  ///< `tool.poses`: orientations of the tip in the cone (pivot_calibrate)
   /// `tool.max_rms_mm`: the tool's pivot residual bound, as the pen's (pen.max_rms_mm).
   double tool_max_rms_m = 1e-3;
-  Eigen::Isometry3d T_flange_tcp = Eigen::Isometry3d::Identity();    ///< the program's tool
+  Eigen::Isometry3d T_flange_tcp = drawing_tcp();  ///< the program's tool
+  /// `robot.file`: a robot–tracker calibration, read into robot_calibration.
+  std::string robot_calibration_file;
   /// Robot–tracker calibration from a file; when empty the pipeline calibrates first.
   std::optional<RobotTrackerCalibration> robot_calibration;
   int calibration_poses = 20;
@@ -58,8 +71,10 @@ struct PipelineSetup {
   /// `scanner`: from `file` (e.g. by `tracetwin calibrate scanner`), used as it is; otherwise
   /// the drawing's mount (`body_scanner_xyz_mm`, `body_scanner_rpy_deg`) is only the starting
   /// guess of the stage "scanner calibration" (hand-eye, aimed at the work body).
-  ScannerCalibration scanner;
+  ScannerCalibration scanner = drawing_scanner_mount();
+  std::string scanner_calibration_file;  ///< `scanner.file`, read into scanner
   bool scanner_from_file = false;
+  std::string cell_calibration_file;  ///< `file`: gives every calibration the scenario does not
   /// `scanner.hand_eye`: {tilt_deg, azimuths, max_rms_mm, max_sigma_mm, max_sigma_deg}.
   HandEyeParams hand_eye;
   /// `scanner.hand_eye.tilt_deg`: the tilted views' turn from straight down. Opposite views
@@ -102,6 +117,9 @@ struct PipelineSetup {
 /// resolve against the scenario's directory. Problems go to the section's diagnostics; a
 /// calibration file that does not parse throws hal::ConfigError naming it.
 PipelineSetup load_pipeline_setup(hal::ConfigSection calibration, std::uint64_t seed);
+/// Every `calibration:` key with its value in `setup`, range, unit and meaning: the list
+/// load_pipeline_setup reads.
+std::vector<ParamEntry> calibration_param_entries(const PipelineSetup& setup = {});
 
 /// Waypoints (T_work_tcp) placed by T_tracker_work and sampled every `spacing_m` along the
 /// polyline (positions linear, orientations slerped), the waypoints themselves included.
@@ -169,7 +187,7 @@ struct PipelineResult {
   Eigen::Vector3d pen_tip_offset = Eigen::Vector3d::Zero();  ///< the tip the run used
   /// The tool tip's pivot calibration when the run made it (no tool.body_tcp_xyz_mm given).
   std::optional<PivotCalibration> tool_calibration;
-  Eigen::Isometry3d T_toolbody_tcp = Eigen::Isometry3d::Identity();  ///< the TCP the run used
+  Eigen::Isometry3d T_toolbody_tcp = drawing_tcp();  ///< the TCP the run used
   /// The scanner's hand-eye calibration when the run made it (no scanner file given).
   std::optional<HandEyeCalibration> scanner_calibration;
   ScannerCalibration scanner;  ///< the scanner calibration the run used

@@ -30,10 +30,9 @@ struct KinectSettings {
   /// white noise averaged over this many pixels along a row (the disparity direction) and
   /// across rows (9 × 9: the block-matching window, REFERENCE.md section 2). Real Kinect v1
   /// plane residuals are correlated longer along rows: lag-1 0.67 along, 0.48 across, 1/e at
-  /// about 3 px (the issue tracker's measurement on a public Kinect v1 RGB-D benchmark), which
-  /// `correlated_fraction: 0.7` with a 9 × 3 window gives (0.62, 0.47). Not the default yet:
-  /// the scenario bounds are measured with the isotropic window, and several scenarios change
-  /// their verdict with any change of the scan noise (issue tracker, robustness).
+  /// about 3 px (measured on plane patches of a public Kinect v1 RGB-D benchmark's frames),
+  /// which `correlated_fraction: 0.7` with a 9 × 3 window gives (0.62, 0.47). Not the default:
+  /// the scenario bounds are measured with the isotropic window.
   int correlation_window_px = 9;
   int correlation_rows_px = 9;
   /// `correlated_fraction`: share of the axial noise variance that is correlated.
