@@ -3,7 +3,11 @@ add_library(tracetwin_core
   src/calibration.cpp
   src/cell_calibration.cpp
   src/cloud.cpp
+  src/target_frames.cpp
   src/execution.cpp
+  src/robot_calibration.cpp
+  src/program.cpp
+  src/correction.cpp
   src/face_boundary.cpp
   src/geometry.cpp
   src/hand_eye.cpp
@@ -15,6 +19,7 @@ add_library(tracetwin_core
   src/pipeline_setup.cpp
   src/reconstruction.cpp
   src/registration.cpp
+  src/fusion.cpp
   src/scanning.cpp
   src/segmentation.cpp
 )

@@ -9,6 +9,7 @@
 #include "box_scan.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/target_frames.hpp"
 
 using namespace tracetwin;
 using Eigen::Vector3d;

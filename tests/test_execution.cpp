@@ -10,8 +10,12 @@
 
 #include "sim_fixtures.hpp"
 #include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/correction.hpp"
 #include "tracetwin/core/errors.hpp"
 #include "tracetwin/core/execution.hpp"
+#include "tracetwin/core/program.hpp"
+#include "tracetwin/core/robot_calibration.hpp"
+#include "tracetwin/core/target_frames.hpp"
 #include "tracetwin/hal/config.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/hal/rotation.hpp"

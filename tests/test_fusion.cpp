@@ -9,6 +9,7 @@
 #include "path_curves.hpp"
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/errors.hpp"
+#include "tracetwin/core/fusion.hpp"
 #include "tracetwin/core/path.hpp"
 #include "tracetwin/core/path_ends.hpp"
 #include "tracetwin/core/registration.hpp"
@@ -19,19 +20,37 @@ using namespace tracetwin;
 using namespace tracetwin::testing;
 using Eigen::Vector3d;
 
-TEST(Registration, HornMatchesKabschAndIsExact) {
+// The rigid fit every stage uses (Eigen::umeyama) recovers a transform exactly from
+// noiseless pairs, and minimises the squared error with noise: any small turn or shift of its
+// answer fits worse.
+TEST(Registration, TheRigidFitIsExactAndLeastSquares) {
   std::mt19937_64 rng(1);
   const Eigen::Isometry3d T = random_pose(rng);
-  std::normal_distribution<double> n(0.0, 0.1);
-  core::Points a, b;
+  std::normal_distribution<double> n(0.0, 0.1), noise(0.0, 1e-3);
+  core::Points a, b, c;
   for (int i = 0; i < 20; ++i) {
     a.emplace_back(n(rng), n(rng), n(rng));
     b.push_back(T * a.back());
+    c.push_back(b.back() + Vector3d(noise(rng), noise(rng), noise(rng)));
   }
-  const Eigen::Isometry3d H = core::horn_fit(a, b);
+  const Eigen::Isometry3d H = hal::rigid_fit(a, b);
   EXPECT_LT(hal::position_distance(H, T), 1e-12);
   EXPECT_LT(hal::rotation_distance(H, T), 1e-12);
-  EXPECT_LT(hal::rotation_distance(H, hal::rigid_fit(a, b)), 1e-12);
+  auto cost = [&](const Eigen::Isometry3d& F) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) s += (F * a[i] - c[i]).squaredNorm();
+    return s;
+  };
+  const Eigen::Isometry3d F = hal::rigid_fit(a, c);
+  for (int axis = 0; axis < 3; ++axis) {
+    for (double d : {-1e-4, 1e-4}) {
+      Eigen::Isometry3d turned = F, shifted = F;
+      turned.linear() = Eigen::AngleAxisd(d, Vector3d::Unit(axis)) * F.linear();
+      shifted.translation() += d * Vector3d::Unit(axis);
+      EXPECT_GT(cost(turned), cost(F));
+      EXPECT_GT(cost(shifted), cost(F));
+    }
+  }
 }
 
 namespace {

@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 
 namespace tracetwin::hal {
 
@@ -11,20 +11,10 @@ Eigen::Isometry3d rigid_fit(const std::vector<Eigen::Vector3d>& from,
   if (from.size() != to.size() || from.size() < 3) {
     throw std::invalid_argument("rigid_fit: needs at least 3 corresponding pairs");
   }
-  const double n = static_cast<double>(from.size());
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < from.size(); ++i) ca += from[i], cb += to[i];
-  ca /= n;
-  cb /= n;
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < from.size(); ++i) H += (from[i] - ca) * (to[i] - cb).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = svd.matrixV() * D * svd.matrixU().transpose();
-  T.translation() = cb - T.linear() * ca;
-  return T;
+  // The points as the columns of 3 × n matrices, in place (a Vector3d is three packed doubles).
+  const auto n = static_cast<Eigen::Index>(from.size());
+  const Eigen::Map<const Eigen::Matrix3Xd> a(from.front().data(), 3, n), b(to.front().data(), 3, n);
+  return Eigen::Isometry3d(Eigen::umeyama(a, b, false));
 }
 
 }  // namespace tracetwin::hal

@@ -11,7 +11,9 @@
 #include <pcl/kdtree/kdtree_flann.h>
 
 #include "tracetwin/core/cloud.hpp"
+#include "tracetwin/core/fusion.hpp"
 #include "tracetwin/core/registration.hpp"
+#include "tracetwin/core/target_frames.hpp"
 // core's internal neighbour search (core/src), beside PCL's
 #include "pcl_points.hpp"
 #include "point_index.hpp"

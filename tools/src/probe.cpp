@@ -12,8 +12,11 @@
 #include <fstream>
 #include "images.hpp"
 #include "tracetwin/core/calibration.hpp"
+#include "tracetwin/core/correction.hpp"
 #include "tracetwin/core/execution.hpp"
 #include "tracetwin/core/pipeline.hpp"
+#include "tracetwin/core/program.hpp"
+#include "tracetwin/core/robot_calibration.hpp"
 #include "tracetwin/core/scanning.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"

@@ -5,12 +5,14 @@
 
 #include "tracetwin/core/cloud.hpp"
 #include "tracetwin/core/face_boundary.hpp"
-#include "tracetwin/core/execution.hpp"
+#include "tracetwin/core/fusion.hpp"
 #include "tracetwin/core/kalman.hpp"
 #include "tracetwin/core/path.hpp"
+#include "tracetwin/core/path_ends.hpp"
+#include "tracetwin/core/program.hpp"
 #include "tracetwin/core/registration.hpp"
 #include "tracetwin/core/scanning.hpp"
-#include "tracetwin/core/path_ends.hpp"
+#include "tracetwin/core/target_frames.hpp"
 #include "tracetwin/hal/config.hpp"
 
 #include <string>

@@ -1,5 +1,6 @@
-// Least-squares rigid transform between corresponding point sets (Kabsch/Umeyama without
-// scale, via SVD). Shared by the simulated tracker, calibrations and registration.
+// Least-squares rigid transform between corresponding point sets: Eigen::umeyama without
+// scale (Umeyama 1991; the same optimum as Horn's quaternion method). Shared by the simulated
+// tracker, the calibrations and the registration.
 #pragma once
 
 #include <vector>
