@@ -109,9 +109,15 @@ class Run {
     T_body_tcp = setup_.T_toolbody_tcp;
     r.T_toolbody_tcp = T_body_tcp;
   }
+  /// Every stage in order; a stage's error ends the run with the result so far.
   PipelineResult all();
 
  private:
+  // The stages: the calibrations the setup does not give, a given path or a taught one (none
+  // when only the calibrations are asked for), then the program and its runs.
+  void stages();
+  // Teach until the path is accepted, scan, fuse: the target frames from a demonstration.
+  void taught_path();
   void stage(const std::string& name, bool compute, const std::function<void()>& body);
   void note_time(double t);
   Isometry3d measure_work(const std::string& stage_name);
@@ -163,65 +169,7 @@ class Run {
 
 PipelineResult Run::all() {
   try {
-    // The controller first: a run on a robot it cannot reach or power has failed, in a stage.
-    stage("connect robot", false, [&] { stage_connect_robot(); });
-    if (setup_.robot_calibration) {
-      r.robot_calibration = *setup_.robot_calibration;
-    } else {
-      stage("robot calibration", false, [&] { stage_calibrate_robot(); });
-    }
-    frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
-    if (!setup_.tool_tcp_given) {
-      stage("tool calibration", false, [&] { stage_calibrate_tool(); });
-    }
-
-    if (!setup_.given_path.empty()) {
-      if (setup_.calibrations_only) return r;
-      // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
-      // placed where the tracker sees it and sampled every given_path_spacing.
-      r.fusion = "given path";
-      stage("given path", false, [&] { stage_follow_given_path(); });
-    } else {
-      r.scanner = setup_.scanner;
-      r.camera_intrinsics = camera_.intrinsics();
-      if (!setup_.scanner_from_file) {
-        stage("scanner calibration", false, [&] { stage_calibrate_scanner(); });
-      }
-      if (setup_.pen_tip_offset) {
-        r.pen_tip_offset = *setup_.pen_tip_offset;
-      } else {
-        stage("pen calibration", false, [&] { stage_calibrate_pen(); });
-      }
-      if (setup_.calibrations_only) return r;
-      // The demonstration and the path made of it, until the person reviewing it accepts it.
-      do {
-        stage("teach", false, [&] { stage_teach(); });
-        stage("filter", true, [&] { stage_filter(); });
-        stage("segment", true, [&] { stage_segment(); });
-        stage("reconstruct path", true, [&] { stage_reconstruct_path_only(); });
-      } while (!obs.accept("path", r));
-      stage("scan planning", true, [&] { stage_plan_scan_views(); });
-      stage("scan", false, [&] { stage_scan(); });
-      // The views' ICP is the pipeline's own computation, not the robot's motion.
-      stage("scan merge", true, [&] { stage_merge(); });
-      stage("cloud", true, [&] { stage_cloud(); });
-      // Stretches the first scans left with no corner point get views of their own.
-      if (const auto unseen = unseen_stretches(); !unseen.empty()) {
-        const std::size_t before = r.scans.size();
-        stage("added views", false, [&] { stage_added_views(unseen); });
-        if (r.scans.size() > before) {
-          stage("scan merge", true, [&] { stage_merge(); });
-          stage("cloud", true, [&] { stage_cloud(); });
-        }
-      }
-      stage("registration", true, [&] { stage_registration(); });
-      stage("reconstruct", true, [&] { stage_reconstruct(); });
-      stage("target frames", true, [&] { stage_target_frames(); });
-    }
-    stage("program", true, [&] { stage_program(); });
-    stage("test run", false, [&] { stage_test_run(); });
-    stage("local correction", true, [&] { stage_local_correction(); });
-    stage("final run", false, [&] { stage_final_run(); });
+    stages();
   } catch (const StageError& e) {
     r.failed_stage = e.stage();
     r.error = e.what();
@@ -239,6 +187,72 @@ PipelineResult Run::all() {
   if (!current.empty() && !r.failed_stage.empty()) obs.stage_failed(current);
   r.simulated_seconds = first_time < 0.0 ? 0.0 : last_time - first_time;
   return r;
+}
+
+void Run::stages() {
+  // The controller first: a run on a robot it cannot reach or power has failed, in a stage.
+  stage("connect robot", false, [&] { stage_connect_robot(); });
+  if (setup_.robot_calibration) {
+    r.robot_calibration = *setup_.robot_calibration;
+  } else {
+    stage("robot calibration", false, [&] { stage_calibrate_robot(); });
+  }
+  frames.T_base_tracker = r.robot_calibration.T_tracker_base.inverse();
+  if (!setup_.tool_tcp_given) {
+    stage("tool calibration", false, [&] { stage_calibrate_tool(); });
+  }
+
+  if (!setup_.given_path.empty()) {
+    if (setup_.calibrations_only) return;
+    // A given path (thesis §8.1's test path): the waypoints in the work object's frame,
+    // placed where the tracker sees it and sampled every given_path_spacing.
+    r.fusion = "given path";
+    stage("given path", false, [&] { stage_follow_given_path(); });
+  } else {
+    r.scanner = setup_.scanner;
+    r.camera_intrinsics = camera_.intrinsics();
+    if (!setup_.scanner_from_file) {
+      stage("scanner calibration", false, [&] { stage_calibrate_scanner(); });
+    }
+    if (setup_.pen_tip_offset) {
+      r.pen_tip_offset = *setup_.pen_tip_offset;
+    } else {
+      stage("pen calibration", false, [&] { stage_calibrate_pen(); });
+    }
+    if (setup_.calibrations_only) return;
+    taught_path();
+  }
+  stage("program", true, [&] { stage_program(); });
+  stage("test run", false, [&] { stage_test_run(); });
+  stage("local correction", true, [&] { stage_local_correction(); });
+  stage("final run", false, [&] { stage_final_run(); });
+}
+
+void Run::taught_path() {
+  // The demonstration and the path made of it, until the person reviewing it accepts it.
+  do {
+    stage("teach", false, [&] { stage_teach(); });
+    stage("filter", true, [&] { stage_filter(); });
+    stage("segment", true, [&] { stage_segment(); });
+    stage("reconstruct path", true, [&] { stage_reconstruct_path_only(); });
+  } while (!obs.accept("path", r));
+  stage("scan planning", true, [&] { stage_plan_scan_views(); });
+  stage("scan", false, [&] { stage_scan(); });
+  // The views' ICP is the pipeline's own computation, not the robot's motion.
+  stage("scan merge", true, [&] { stage_merge(); });
+  stage("cloud", true, [&] { stage_cloud(); });
+  // Stretches the first scans left with no corner point get views of their own.
+  if (const auto unseen = unseen_stretches(); !unseen.empty()) {
+    const std::size_t before = r.scans.size();
+    stage("added views", false, [&] { stage_added_views(unseen); });
+    if (r.scans.size() > before) {
+      stage("scan merge", true, [&] { stage_merge(); });
+      stage("cloud", true, [&] { stage_cloud(); });
+    }
+  }
+  stage("registration", true, [&] { stage_registration(); });
+  stage("reconstruct", true, [&] { stage_reconstruct(); });
+  stage("target frames", true, [&] { stage_target_frames(); });
 }
 
 void Run::note_time(double t) {
