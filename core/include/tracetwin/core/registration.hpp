@@ -71,11 +71,11 @@ struct PathRegistration {
 };
 
 /// ICP of the path to the edge points: translation-only from the identity, and (rotation_gain
-/// > 0) rigid (Besl–McKay with Horn's quaternion) from several initial transforms (identity and
-/// ± initial_angle about the path's three principal axes through its centroid), the lowest
-/// final RMS of those; the rigid result is kept when its RMS is below rotation_gain times the
-/// translation-only one. Throws StageError("registration")
-/// for fewer than 3 edge points or path points.
+/// > 0) rigid (Besl–McKay, each step a least-squares rigid fit, hal::rigid_fit) from several
+/// initial transforms (identity and ± initial_angle about the path's three principal axes through
+/// its centroid), the lowest final RMS of those; the rigid result is kept when its RMS is below
+/// rotation_gain times the translation-only one. Throws StageError("registration") for fewer than 3
+/// edge points or path points.
 PathRegistration register_path(const Points& path, const Points& edge_points,
                                const RegistrationParams& params);
 /// The same with every start composed after `initial` (a coarse alignment found otherwise).
