@@ -19,7 +19,6 @@
 #include "pcl_points.hpp"
 #include "point_index.hpp"
 #include "tracetwin/core/errors.hpp"
-#include "tracetwin/hal/rigid_fit.hpp"
 
 namespace tracetwin::core {
 
@@ -27,12 +26,8 @@ using Eigen::Isometry3d;
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-namespace {
 using detail::to_pcl;
-pcl::PointXYZ pt(const Vector3d& x) {
-  return detail::to_pcl_point(x);
-}
-}  // namespace
+using detail::to_pcl_point;
 
 namespace {
 // PCA frame of a set, the in-plane coordinates of its points, and their polynomial.
@@ -91,7 +86,7 @@ std::vector<Segment> segments_the_scan_confirms(const Points& path,
       if ((break_before && (path[i] - path[seg.first]).norm() < 2.0 * band_m) ||
           (break_after && (path[i] - path[seg.last]).norm() < 2.0 * band_m))
         continue;
-      tree.radiusSearch(pt(path[i]), band_m, idx, d2);
+      tree.radiusSearch(to_pcl_point(path[i]), band_m, idx, d2);
       for (int k : idx) {
         const Vector3d& e = edges[static_cast<std::size_t>(k)];
         const double s = dir.dot(e - a);
@@ -149,7 +144,7 @@ double share_over_face(const Points& path, const Points& surface, double radius_
   for (std::size_t i = 0; i < path.size(); ++i) {
     const Vector3d t =
         (path[std::min(i + 1, path.size() - 1)] - path[i > 0 ? i - 1 : 0]).normalized();
-    if (tree.radiusSearch(pt(path[i]), radius_m, idx, d2) < 10) continue;
+    if (tree.radiusSearch(to_pcl_point(path[i]), radius_m, idx, d2) < 10) continue;
     Points ns;
     for (int k : idx) ns.push_back(surface[static_cast<std::size_t>(k)]);
     const Pca sp = pca(ns);
@@ -177,7 +172,8 @@ EdgeCoverage edge_coverage(const Points& path, const Points& edges, double radiu
     std::vector<int> idx(1);
     std::vector<float> d2(1);
     for (std::size_t i = 0; i < path.size(); ++i)
-      near[i] = tree.nearestKSearch(pt(path[i]), 1, idx, d2) == 1 && d2[0] <= radius_m * radius_m;
+      near[i] = tree.nearestKSearch(to_pcl_point(path[i]), 1, idx, d2) == 1 &&
+                d2[0] <= radius_m * radius_m;
   }
   std::size_t count = 0;
   for (std::size_t i = 0, run = 0; i < path.size(); ++i) {
@@ -356,7 +352,7 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
   // edge, no face to project onto (a path across a face's rounded rim there would be pulled
   // millimetres off). It keeps the path's own polynomial.
   auto edge_beside = [&](const Vector3d& x) {
-    return !edge.empty() && et.nearestKSearch(pt(x), 1, idx, d2) == 1 &&
+    return !edge.empty() && et.nearestKSearch(to_pcl_point(x), 1, idx, d2) == 1 &&
            d2[0] <= 4.0 * p.radius_m * p.radius_m;
   };
   std::vector<FacePoint> faces;
@@ -375,11 +371,11 @@ Points reconstruct_with_surface(const Points& path, const Points& edge, const Po
     Points ns;
     bool near_edge = false;
     if (!edge.empty() &&
-        et.radiusSearch(pt(path[i]), p.radius_m, idx, d2) >= static_cast<int>(need)) {
+        et.radiusSearch(to_pcl_point(path[i]), p.radius_m, idx, d2) >= static_cast<int>(need)) {
       for (int k : idx) ns.push_back(edge[static_cast<std::size_t>(k)]);
       near_edge = true;
     } else if (!surface.empty() && !edge_beside(path[i])) {
-      st.nearestKSearch(pt(path[i]), p.surface_k, idx, d2);
+      st.nearestKSearch(to_pcl_point(path[i]), p.surface_k, idx, d2);
       for (int k : idx) ns.push_back(surface[static_cast<std::size_t>(k)]);
     }
     const LocalFit fp = local_fit(np, p.degree);

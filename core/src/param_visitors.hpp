@@ -164,4 +164,21 @@ class Lister {
   std::vector<std::string> prefix_;
 };
 
+// Every parameter `visit(values, walker)` walks, with its value in `values` (a copy: the walk
+// writes back what it read, which for a lister is what was there).
+template <class T, class Visit>
+std::vector<ParamEntry> listed(T values, Visit visit) {
+  Lister lister;
+  visit(values, lister);
+  return std::move(lister.entries);
+}
+
+// `values` read from `section` by the same walk; finish() reports the keys no walk read.
+template <class T, class Visit>
+void load(T& values, hal::ConfigSection section, Visit visit) {
+  Loader loader(std::move(section));
+  visit(values, loader);
+  loader.finish();
+}
+
 }  // namespace tracetwin::core::detail

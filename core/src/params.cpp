@@ -316,17 +316,12 @@ void visit(PipelineParams& p, V& v) {
 
 PipelineParams load_pipeline_params(hal::ConfigSection s) {
   PipelineParams p;
-  detail::Loader loader(std::move(s));
-  visit(p, loader);
-  loader.finish();
+  detail::load(p, std::move(s), [](auto& values, auto& v) { visit(values, v); });
   return p;
 }
 
 std::vector<ParamEntry> pipeline_param_entries(const PipelineParams& params) {
-  PipelineParams p = params;  // the visit writes back what it read: nothing, for a lister
-  detail::Lister lister;
-  visit(p, lister);
-  return std::move(lister.entries);
+  return detail::listed(params, [](auto& values, auto& v) { visit(values, v); });
 }
 
 }  // namespace tracetwin::core

@@ -208,8 +208,7 @@ void merge_calibration_file(const hal::ConfigSection& c, PipelineSetup& s) {
 PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
   PipelineSetup s;
   s.seed = seed;
-  detail::Loader loader(c);
-  visit_calibration(s, loader);
+  detail::load(s, c, [](auto& values, auto& v) { visit_calibration(values, v); });
   if (!s.robot_calibration_file.empty())
     s.robot_calibration = read_robot_calibration(s.robot_calibration_file);
   if (!s.scanner_calibration_file.empty()) {
@@ -217,15 +216,11 @@ PipelineSetup load_pipeline_setup(hal::ConfigSection c, std::uint64_t seed) {
     s.scanner_from_file = true;
   }
   merge_calibration_file(c, s);
-  loader.finish();
   return s;
 }
 
 std::vector<ParamEntry> calibration_param_entries(const PipelineSetup& setup) {
-  PipelineSetup s = setup;  // the visit writes back what it read: nothing, for a lister
-  detail::Lister lister;
-  visit_calibration(s, lister);
-  return std::move(lister.entries);
+  return detail::listed(setup, [](auto& values, auto& v) { visit_calibration(values, v); });
 }
 
 }  // namespace tracetwin::core
