@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "live_coach.hpp"
 #include "training_score.hpp"
 
 namespace tt = tracetwin;
@@ -113,4 +114,28 @@ TEST(TrainingScore, ATakeThatNeverReachesTheTaskIsRefused) {
   auto far = take(0.0, 0.1, 0.04, none);
   for (auto& f : far) f.pose.translation().y() += 0.05;
   EXPECT_THROW(tt::tools::score_demonstration(far, kTip, straight_task()), std::invalid_argument);
+}
+
+// While the pen traces: a 3 mm bump from 60 to 80 mm at 40 mm/s is off the task for 0.5 s and is
+// said once, a quarter second in, where the pen then is (70 mm); a clean take at the same speed
+// gets no hint; a take at 120 mm/s is told to slow down, one at 10 mm/s to speed up.
+TEST(LiveCoach, SaysWhatTheScoreWouldWhileThePenTraces) {
+  auto hints = [](const std::vector<tt::hal::RigidBodySample>& pen) {
+    tt::tools::LiveCoach coach(straight_task());
+    std::vector<std::string> out;
+    for (const auto& s : pen)
+      if (auto h = coach.sample(s.time_s, s.pose * kTip)) out.push_back(*h);
+    return out;
+  };
+  EXPECT_TRUE(hints(take(0.0, 0.1, 0.04, none)).empty());
+  const auto off =
+      hints(take(0.0, 0.1, 0.04, [](double x) { return (x > 0.06 && x < 0.08) ? 3e-3 : 0.0; }));
+  ASSERT_EQ(off.size(), 1u);
+  EXPECT_NE(off[0].find("3.0 mm off the task at 7"), std::string::npos) << off[0];
+  const auto fast = hints(take(0.0, 0.1, 0.12, none));
+  ASSERT_FALSE(fast.empty());
+  EXPECT_NE(fast[0].find("slow down: 120 mm/s"), std::string::npos) << fast[0];
+  const auto slow = hints(take(0.0, 0.1, 0.01, none));
+  ASSERT_FALSE(slow.empty());
+  EXPECT_NE(slow[0].find("a little faster: 10 mm/s"), std::string::npos) << slow[0];
 }

@@ -55,6 +55,7 @@ add_library(tracetwin_cli STATIC
   src/sweep_report.cpp
   src/tune.cpp
   src/training_score.cpp
+  src/live_coach.cpp
   src/ui_server.cpp
   src/ui.cpp
   src/generate.cpp

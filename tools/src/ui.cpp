@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <sqlite3.h>
 
+#include "live_coach.hpp"
 #include "output_folder.hpp"
 #include "run.hpp"
 #include "tracetwin/core/pipeline.hpp"
@@ -362,6 +363,7 @@ class UiApp : public core::PipelineObserver {
     if (stage == "teach") {
       trace_.clear();
       teaching_ = true;
+      coach_.emplace(task_);
     }
     server_->broadcast(json{{"type", "stage"}, {"stage", stage}, {"state", "started"}}.dump());
   }
@@ -603,6 +605,9 @@ class UiApp : public core::PipelineObserver {
       const double dev = distance_to_task(task_, tip) * 1e3;
       const Eigen::Vector3d v = T_view_tracker_ * tip;
       pending_.push_back({r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), r2(dev)});
+      if (coach_)
+        if (auto hint = coach_->sample(f.time_s, tip))
+          server_->broadcast(json{{"type", "coach"}, {"t", r2(f.time_s)}, {"text", *hint}}.dump());
     }
   }
   void flush_trace_locked() {
@@ -735,6 +740,7 @@ class UiApp : public core::PipelineObserver {
   Eigen::Isometry3d T_view_tracker_ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d tip_ = Eigen::Vector3d::Zero();
   bool have_tip_ = false, teaching_ = false, paced_ = false;
+  std::optional<LiveCoach> coach_;  // hints while the operator demonstrates
   std::vector<int> bodies_;
   std::chrono::steady_clock::time_point last_frame_, last_trace_, pace_wall0_;
   double pace_sim0_ = -1.0;

@@ -5,8 +5,19 @@ import { OrbitControls } from '/lib/OrbitControls.js';
 
 const $ = (id) => document.getElementById(id);
 // What a test (and a curious user) can read: window.tt.
-const tt = (window.tt = { frames: 0, trace: 0, geoms: 0, steps: {}, errors: [], done: null,
-                          score: null, attempts: [], hello: null, data: {} });
+const tt = (window.tt = {
+  frames: 0,
+  trace: 0,
+  geoms: 0,
+  steps: {},
+  errors: [],
+  done: null,
+  score: null,
+  attempts: [],
+  hello: null,
+  data: {},
+  coach: []
+});
 
 // ---- 3D view ----
 const view = $('view');
@@ -305,6 +316,16 @@ function onMessage(m) {
     case 'trace':
       addTrace(m.points);
       break;
+    case 'coach': {  // a hint while the pen traces: the newest first, the last five kept
+      tt.coach.push(m.text);
+      const li = document.createElement('li');
+      li.textContent = `${m.t.toFixed(1)} s: ${m.text}`;
+      const list = $('coach');
+      if (list.querySelector('.quiet')) list.innerHTML = '';
+      list.prepend(li);
+      while (list.children.length > 5) list.lastChild.remove();
+      break;
+    }
     case 'data':
       tt.data[m.what] = m.points.length / 3;
       if (m.what === 'target_axes') setTargetAxes(tt.targetTips || [], m.points);
@@ -312,7 +333,11 @@ function onMessage(m) {
       if (m.what === 'targets') tt.targetTips = m.points;
       break;
     case 'stage':
-      if (m.stage === 'teach' && m.state === 'started') clearTrace();
+      if (m.stage === 'teach' && m.state === 'started') {
+        clearTrace();
+        tt.coach = [];
+        $('coach').innerHTML = '<li class="quiet">hints appear here as the take goes</li>';
+      }
       break;
     case 'step':
       stepState(m.step, m.state, m);

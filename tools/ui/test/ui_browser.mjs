@@ -194,7 +194,7 @@ async function main() {
   const t = await startUi('train', ['--train', '--trainee', 'alice']);
   const tr = await openPage(t.url, 'train');
   await until('the train panel', () => tt(tr.page, () => window.tt.hello.mode === 'train'));
-  const scores = [];
+  const scores = [], coached = [];
   for (const lateral of ['3', '0.3']) {
     await tr.page.evaluate((v) => { document.getElementById('lateral').value = v; }, lateral);
     await press(tr.page, '#attempt');
@@ -204,6 +204,12 @@ async function main() {
     await until(`attempt ${n}'s score`, () => tt(tr.page, (k) => window.tt.attempts.length === k, n), 300);
     const s = await tt(tr.page, () => window.tt.score);
     if (typeof s.score !== 'number' || !Array.isArray(s.hints) || !s.series) fail('a score without figures');
+    // A hand 3 mm off on average leaves the task by more than the 1.5 mm a hint is said at, and
+    // is told so while it traces.
+    const coach = await tt(tr.page, () => window.tt.coach);
+    if (lateral === '3' && !coach.some((h) => h.includes('mm off the task')))
+      fail(`no live hint while a 3 mm hand traced: ${JSON.stringify(coach)}`);
+    coached.push(coach.length);
     scores.push(s.score);
   }
   await shot(tr.page, 'training.png');
@@ -244,7 +250,7 @@ async function main() {
     await rp.close();
   }
 
-  console.log(`ok: guided run = tracetwin run (seed ${seed}); refusals: ${refusals.length}; training scores ${scores.map((s) => s.toFixed(1))}`);
+  console.log(`ok: guided run = tracetwin run (seed ${seed}); refusals: ${refusals.length}; training scores ${scores.map((s) => s.toFixed(1))}, live hints ${coached}`);
 }
 
 main()
