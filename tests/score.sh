@@ -41,6 +41,16 @@ sys.exit(0 if a == b else 1)
 PY
 # The careless hand's hint names a stretch off the task.
 grep -q "you left the task by" "$tmp/score_3.0.json" || fail "no stretch named at 3.0 mm"
+# A recorded take scores as it did when it was taken (score --replay of run --record).
+"$exe" run "$scenario" --seed 3 --set operator.lateral_rms_mm=0.8 --record "$tmp/rec" \
+  --out "$tmp/recorded" >"$tmp/rec.log" 2>&1 || fail "record: $(tail -3 "$tmp/rec.log")"
+"$exe" score --replay "$tmp/rec" --json --out "$tmp/replayed" >"$tmp/replayed.json" \
+  2>"$tmp/replayed.log" || fail "score --replay: $(cat "$tmp/replayed.log")"
+cmp -s "$tmp/replayed.json" "$tmp/score_0.8.json" || fail "the recorded take scored differently"
+rc=0
+out=$("$exe" score --replay "$tmp/rec" "$scenario" 2>&1) || rc=$?
+[ "$rc" -eq 2 ] && grep -q "takes the recording's scenario" <<<"$out" ||
+  fail "score --replay with a scenario: exit $rc: $out"
 # Same seed, same score.
 "$exe" score "$scenario" --seed 3 --set operator.lateral_rms_mm=0.8 --json --out "$tmp/again" \
   >"$tmp/again.json" 2>"$tmp/again.log" || fail "second score: $(cat "$tmp/again.log")"

@@ -133,13 +133,15 @@ const char* kDetails = R"(  tracetwin check [SCENARIO] [--set KEY=VALUE ...] [--
       Prints the gain over the defaults (and on check_seeds / check_replays it did not see)
       and writes DIR/best.yaml (default out/sweeps/<name>) for --overlay.
   tracetwin score [SCENARIO] [--seed N] [--set KEY=VALUE ...] [--json] [--series] [--out DIR]
+  tracetwin score --replay DIR [--json] [--series] [--out DIR]
       Operator training, headless: the scenario's demonstration (the simulated operator,
       operator.* sets its skill) scored against the task's ground truth as a trainer would:
       deviation max / mean along the task, coverage of its start and end, speed and tilt
       steadiness, pauses, hints, and the outcome the pipeline then achieves. Prints the score
       (--json: one JSON object, --series with the per-sample deviation); the run's report in
       DIR (default out/<scenario>_score). Exit 0 when scored, 2 when there was nothing to
-      score (an error before or in the teach stage).
+      score (an error before or in the teach stage). --replay: the take of a twin's recorded
+      run (run --record DIR), replayed and scored the same way.
   tracetwin ui [SCENARIO] [--port N] [--bind ADDR] [--speed X] [--out DIR] [--set ...]
   tracetwin ui [SCENARIO] --train [--trainee NAME] [--db FILE] [...]
       The cell in a browser (http://127.0.0.1:N/, default port 8080; --bind 0.0.0.0 opens it
@@ -414,18 +416,29 @@ Command add_ui(CLI::App& top) {
 }
 
 struct ScoreArgs {
-  std::string out_dir;
+  std::string out_dir, replay_dir;
   bool json = false, series = false;
 };
 
 int score(const ScenarioArgs& s, const ScoreArgs& a) {
   const auto registry = tt::make_registry();
-  const auto loaded = tt::load_and_validate(s.scenario, s.overrides, registry);
+  if (!a.replay_dir.empty() && s.given())
+    throw std::invalid_argument(
+        "score --replay takes the recording's scenario: no SCENARIO, "
+        "--set, --overlay or --seed");
+  tt::LoadedScenario loaded;
+  if (a.replay_dir.empty()) {
+    loaded = tt::load_and_validate(s.scenario, s.overrides, registry);
+  } else {  // a recorded take: the recorded run replayed, its demonstration scored
+    const auto recorded = tt::read_recorded_run(a.replay_dir);
+    loaded = tt::load_and_validate(recorded.scenario, recorded.overrides, registry);
+  }
+  const std::string what = a.replay_dir.empty() ? s.scenario : a.replay_dir;
   if (!loaded.twin)
-    throw std::invalid_argument("score: " + s.scenario +
+    throw std::invalid_argument("score: " + what +
                                 " is not a twin scenario: a score needs the task's ground truth");
   if (!loaded.setup.given_path.empty())
-    throw std::invalid_argument("score: " + s.scenario +
+    throw std::invalid_argument("score: " + what +
                                 " executes a given path: there is no demonstration to score");
   const std::string out_dir =
       a.out_dir.empty() ? "out/" + loaded.scenario.name + "_score" : a.out_dir;
@@ -434,6 +447,7 @@ int score(const ScenarioArgs& s, const ScoreArgs& a) {
   tt::RunOptions opt;
   opt.progress = false;
   opt.training = &result;
+  opt.replay_dir = a.replay_dir;
   tt::run_scenario(loaded, out_dir, opt);
   if (!result) {
     std::cerr << "tracetwin: score: nothing to score (see " << out_dir << "/report.json)\n";
@@ -453,6 +467,8 @@ Command add_score(CLI::App& top) {
   c->add_flag("--json", a->json, "the score as one JSON object");
   c->add_flag("--series", a->series, "with the per-sample deviation")->needs("--json");
   c->add_option("--out", a->out_dir, "the run's output folder")->type_name("DIR");
+  c->add_option("--replay", a->replay_dir, "score a recorded take (a twin's run --record DIR)")
+      ->type_name("DIR");
   return {c, [s, a] { return score(*s, *a); }};
 }
 
