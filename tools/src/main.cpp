@@ -541,21 +541,26 @@ Command add_generate(CLI::App& top) {
           }};
 }
 
+// One "key.path: value" line per figure of `j`: objects opened, arrays and texts as they are.
+void print_figures(const nlohmann::ordered_json& j, const std::string& prefix) {
+  for (const auto& [key, value] : j.items()) {
+    const std::string path = prefix.empty() ? key : prefix + "." + key;
+    if (value.is_object())
+      print_figures(value, path);
+    else
+      std::cout << path << ": " << (value.is_string() ? value.get<std::string>() : value.dump())
+                << '\n';
+  }
+}
+
 // A probe's JSON as it is (--json), or one "key.path: value" line per figure.
 int print_probe(bool json, const std::function<int(std::ostream&)>& probe) {
   std::ostringstream text;
   const int rc = probe(text);
-  if (json) {
+  if (json)
     std::cout << text.str();
-    return rc;
-  }
-  const auto flat = nlohmann::json::parse(text.str()).flatten();
-  for (const auto& [path, value] : flat.items()) {
-    std::string key = path.substr(1);
-    std::replace(key.begin(), key.end(), '/', '.');
-    std::cout << key << ": " << (value.is_string() ? value.get<std::string>() : value.dump())
-              << '\n';
-  }
+  else
+    print_figures(nlohmann::ordered_json::parse(text.str()), "");
   return rc;
 }
 
