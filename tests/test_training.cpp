@@ -120,11 +120,16 @@ TEST(TrainingScore, ATakeThatNeverReachesTheTaskIsRefused) {
 // said once, a quarter second in, where the pen then is (70 mm); a clean take at the same speed
 // gets no hint; a take at 120 mm/s is told to slow down, one at 10 mm/s to speed up.
 TEST(LiveCoach, SaysWhatTheScoreWouldWhileThePenTraces) {
-  auto hints = [](const std::vector<tt::hal::RigidBodySample>& pen) {
-    tt::tools::LiveCoach coach(straight_task());
+  const tt::sim::TaskCurve task = straight_task();
+  const std::vector<double> arc = tt::tools::task_arc_lengths(task);
+  auto hints = [&](const std::vector<tt::hal::RigidBodySample>& pen) {
+    tt::tools::LiveCoach coach;
     std::vector<std::string> out;
-    for (const auto& s : pen)
-      if (auto h = coach.sample(s.time_s, s.pose * kTip)) out.push_back(*h);
+    for (const auto& s : pen) {
+      const Vector3d tip = s.pose * kTip;
+      if (auto h = coach.sample(s.time_s, tip, tt::tools::place_on_task(task, arc, tip)))
+        out.push_back(*h);
+    }
     return out;
   };
   EXPECT_TRUE(hints(take(0.0, 0.1, 0.04, none)).empty());

@@ -6,7 +6,6 @@
 #include <optional>
 #include <string>
 #include <utility>
-#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -16,14 +15,14 @@ namespace tracetwin::tools {
 
 class LiveCoach {
  public:
-  /// `task`: the task's true curve, in the frame of the samples (the tracker's).
-  explicit LiveCoach(sim::TaskCurve task, TrainingParams params = {});
+  explicit LiveCoach(TrainingParams params = {}) : p_(params) {}
 
-  /// One tracked tip position (m) at time `t_s`; a hint when one is due: the tip farther off
+  /// One tracked tip position (m) at time `t_s` and its place against the task (place_on_task,
+  /// the task's true curve in the samples' frame); a hint when one is due: the tip farther off
   /// the task than params.deviation_hint_mm for kHoldS (once until it is back within half of
   /// that), or the tip's speed outside the advised band while on the task (above it for
   /// kHoldS, below it but moving for twice that); each kind at most every kRepeatS.
-  std::optional<std::string> sample(double t_s, const Eigen::Vector3d& tip);
+  std::optional<std::string> sample(double t_s, const Eigen::Vector3d& tip, const TaskPlace& at);
 
   /// How long a condition must last before it is said, and how soon it may be said again (s):
   /// a quarter second is longer than the hand's tremor (8-12 Hz, REFERENCE.md §4) and shorter
@@ -35,8 +34,6 @@ class LiveCoach {
   // True when `now` held since `since` for `hold` and the last hint of `kind` is old enough.
   bool due(Kind kind, bool now, double t, double hold);
 
-  sim::TaskCurve task_;
-  std::vector<double> arc_;  // arc length of each task point, m
   TrainingParams p_;
   std::deque<std::pair<double, Eigen::Vector3d>> recent_;  // the last smoothing_s of samples
   double since_[kKinds] = {-1.0, -1.0, -1.0};

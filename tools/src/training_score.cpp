@@ -43,25 +43,20 @@ OnCurve closest(const sim::TaskCurve& c, const std::vector<double>* arc, const E
 
 double part(double x, double ref) { return std::exp(-std::max(0.0, x) / ref); }
 
-std::string fixed(double v, int digits) {
+}  // namespace
+
+std::string fixed_text(double v, int digits) {
   std::ostringstream o;
   o << std::fixed << std::setprecision(digits) << v;
   return o.str();
 }
-
-}  // namespace
 
 TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
                                   const Eigen::Vector3d& tip_offset, const sim::TaskCurve& task,
                                   const TrainingParams& p) {
   if (task.points.size() < 2 || task.normals.size() != task.points.size())
     throw std::invalid_argument("training score: the task curve has fewer than 2 points");
-  std::vector<double> arc(task.points.size() + 1, 0.0);
-  for (std::size_t i = 1; i <= task.points.size(); ++i) {
-    const std::size_t k = i % task.points.size();
-    if (i == task.points.size() && !task.closed) break;
-    arc[i] = arc[i - 1] + (task.points[k] - task.points[i - 1]).norm();
-  }
+  const std::vector<double> arc = task_arc_lengths(task);
   TrainingScore s;
   const double length = task.closed ? arc.back() : arc[task.points.size() - 1];
   s.task_length_mm = length * 1e3;
@@ -94,7 +89,7 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
     }
   if (first >= all.size())
     throw std::invalid_argument("training score: no pen sample came within " +
-                                fixed(p.on_task_mm, 0) + " mm of the task");
+                                fixed_text(p.on_task_mm, 0) + " mm of the task");
   std::vector<Sample> take(all.begin() + static_cast<std::ptrdiff_t>(first),
                            all.begin() + static_cast<std::ptrdiff_t>(last) + 1);
 
@@ -244,40 +239,55 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
   }
   std::sort(off.begin(), off.end(), [](const Stretch& a, const Stretch& b) { return a.max > b.max; });
   for (std::size_t i = 0; i < off.size() && i < 3; ++i)
-    s.hints.push_back("you left the task by " + fixed(off[i].max, 1) + " mm between " +
-                      fixed(off[i].from, 0) + " and " + fixed(std::max(off[i].to, off[i].from + 1), 0) +
-                      " mm along it");
+    s.hints.push_back("you left the task by " + fixed_text(off[i].max, 1) + " mm between " +
+                      fixed_text(off[i].from, 0) + " and " +
+                      fixed_text(std::max(off[i].to, off[i].from + 1), 0) + " mm along it");
   if (off.size() > 3)
     s.hints.push_back("and " + std::to_string(off.size() - 3) + " more stretches beyond " +
-                      fixed(p.deviation_hint_mm, 1) + " mm");
+                      fixed_text(p.deviation_hint_mm, 1) + " mm");
   const std::string advised =
-      fixed(p.speed_min_mm_s, 0) + "-" + fixed(p.speed_max_mm_s, 0) + " mm/s advised";
+      fixed_text(p.speed_min_mm_s, 0) + "-" + fixed_text(p.speed_max_mm_s, 0) + " mm/s advised";
   if (s.speed_mean_mm_s > p.speed_max_mm_s)
-    s.hints.push_back("slow down: " + fixed(s.speed_mean_mm_s, 0) + " mm/s against " + advised);
+    s.hints.push_back("slow down: " + fixed_text(s.speed_mean_mm_s, 0) + " mm/s against " +
+                      advised);
   else if (moving > 0 && s.speed_mean_mm_s < p.speed_min_mm_s)
-    s.hints.push_back("speed up: " + fixed(s.speed_mean_mm_s, 0) + " mm/s against " + advised);
+    s.hints.push_back("speed up: " + fixed_text(s.speed_mean_mm_s, 0) + " mm/s against " + advised);
   if (s.speed_cv > p.speed_cv_ref * 0.693)
-    s.hints.push_back("keep a steadier speed: it varied by " + fixed(100.0 * s.speed_cv, 0) +
+    s.hints.push_back("keep a steadier speed: it varied by " + fixed_text(100.0 * s.speed_cv, 0) +
                       " % (standard deviation over mean)");
   const double gap_hint = p.coverage_ref_mm * 0.693;
   if (s.start_gap_mm > gap_hint)
-    s.hints.push_back("start at the task's start: you began " + fixed(s.start_gap_mm, 1) +
+    s.hints.push_back("start at the task's start: you began " + fixed_text(s.start_gap_mm, 1) +
                       " mm after it");
   if (s.end_gap_mm > gap_hint)
-    s.hints.push_back("go on to the task's end: you stopped " + fixed(s.end_gap_mm, 1) +
+    s.hints.push_back("go on to the task's end: you stopped " + fixed_text(s.end_gap_mm, 1) +
                       " mm short of it");
   if (s.tilt_std_deg > p.tilt_std_ref_deg * 0.693)
-    s.hints.push_back("hold the pen at a steadier tilt: it varied by " + fixed(s.tilt_std_deg, 1) +
-                      "° (standard deviation) about " + fixed(s.tilt_mean_deg, 0) + "°");
+    s.hints.push_back("hold the pen at a steadier tilt: it varied by " +
+                      fixed_text(s.tilt_std_deg, 1) + "° (standard deviation) about " +
+                      fixed_text(s.tilt_mean_deg, 0) + "°");
   if (s.pauses > 0)
-    s.hints.push_back("you paused " + std::to_string(s.pauses) + (s.pauses == 1 ? " time" : " times") +
-                      " (" + fixed(s.paused_s, 1) + " s in all): keep the pen moving");
+    s.hints.push_back("you paused " + std::to_string(s.pauses) +
+                      (s.pauses == 1 ? " time" : " times") + " (" + fixed_text(s.paused_s, 1) +
+                      " s in all): keep the pen moving");
   return s;
 }
 
-double distance_to_task(const sim::TaskCurve& task, const Eigen::Vector3d& p) {
-  if (task.points.size() < 2 || task.normals.size() != task.points.size()) return 0.0;
-  return closest(task, nullptr, p).distance_m;
+std::vector<double> task_arc_lengths(const sim::TaskCurve& task) {
+  std::vector<double> arc(task.points.size() + 1, 0.0);
+  for (std::size_t i = 1; i <= task.points.size(); ++i) {
+    const std::size_t k = i % task.points.size();
+    if (i == task.points.size() && !task.closed) break;
+    arc[i] = arc[i - 1] + (task.points[k] - task.points[i - 1]).norm();
+  }
+  return arc;
+}
+
+TaskPlace place_on_task(const sim::TaskCurve& task, const std::vector<double>& arc,
+                        const Eigen::Vector3d& p) {
+  if (task.points.size() < 2 || task.normals.size() != task.points.size()) return {};
+  const OnCurve on = closest(task, &arc, p);
+  return {on.distance_m, on.arc_m};
 }
 
 nlohmann::json training_json(const TrainingScore& s, bool with_series) {
@@ -319,23 +329,25 @@ nlohmann::json training_json(const TrainingScore& s, bool with_series) {
 
 std::string training_text(const TrainingScore& s) {
   std::ostringstream o;
-  o << "score " << fixed(s.score, 1) << " / 100 (deviation max " << fixed(s.deviation_max_mm, 2)
-    << " mm, mean " << fixed(s.deviation_mean_mm, 2) << " mm; speed "
-    << fixed(s.speed_mean_mm_s, 0) << " mm/s, varied " << fixed(100.0 * s.speed_cv, 0)
-    << " %; tilt " << fixed(s.tilt_mean_deg, 0) << "° ± " << fixed(s.tilt_std_deg, 1) << "°; "
-    << s.pauses << " pauses)\n";
+  o << "score " << fixed_text(s.score, 1) << " / 100 (deviation max "
+    << fixed_text(s.deviation_max_mm, 2) << " mm, mean " << fixed_text(s.deviation_mean_mm, 2)
+    << " mm; speed " << fixed_text(s.speed_mean_mm_s, 0) << " mm/s, varied "
+    << fixed_text(100.0 * s.speed_cv, 0) << " %; tilt " << fixed_text(s.tilt_mean_deg, 0) << "° ± "
+    << fixed_text(s.tilt_std_deg, 1) << "°; " << s.pauses << " pauses)\n";
   for (const auto& q : s.parts)
-    o << "  " << q.name << ": " << fixed(q.value, 2) << " (weight " << fixed(q.weight, 2) << ")\n";
+    o << "  " << q.name << ": " << fixed_text(q.value, 2) << " (weight " << fixed_text(q.weight, 2)
+      << ")\n";
   if (s.outcome.present) {
     o << "  outcome: ";
     if (!s.outcome.failed_stage.empty())
       o << "the run stopped in stage '" << s.outcome.failed_stage << "'";
     else
       o << (s.outcome.pass ? "within bounds" : "missed a bound") << ", reconstructed max "
-        << (s.outcome.reconstructed_max_mm ? fixed(*s.outcome.reconstructed_max_mm, 2) : "-")
+        << (s.outcome.reconstructed_max_mm ? fixed_text(*s.outcome.reconstructed_max_mm, 2) : "-")
         << " mm, executed corrected max "
-        << (s.outcome.executed_corrected_max_mm ? fixed(*s.outcome.executed_corrected_max_mm, 2)
-                                                : "-")
+        << (s.outcome.executed_corrected_max_mm
+                ? fixed_text(*s.outcome.executed_corrected_max_mm, 2)
+                : "-")
         << " mm";
     o << "\n";
   }

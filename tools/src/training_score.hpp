@@ -92,8 +92,19 @@ TrainingScore score_demonstration(const std::vector<hal::RigidBodySample>& pen,
                                   const Eigen::Vector3d& tip_offset, const sim::TaskCurve& task,
                                   const TrainingParams& params = {});
 
-/// The distance of `p` from the task curve (same frame), m: the live trace's colour.
-double distance_to_task(const sim::TaskCurve& task, const Eigen::Vector3d& p);
+/// `v` with `digits` decimals (the hints' numbers).
+std::string fixed_text(double v, int digits);
+
+/// Each task point's arc length from the task's start, m (one more entry: a closed task's way
+/// back to its first point).
+std::vector<double> task_arc_lengths(const sim::TaskCurve& task);
+/// Where `p` (same frame) is against the task: its distance from the curve and the arc length
+/// of the nearest point, m (`arc` from task_arc_lengths); zeros for a task of < 2 points.
+struct TaskPlace {
+  double distance_m = 0.0, arc_m = 0.0;
+};
+TaskPlace place_on_task(const sim::TaskCurve& task, const std::vector<double>& arc,
+                        const Eigen::Vector3d& p);
 
 /// The score as JSON (report.json `training`, `tracetwin score --json`). `with_series` adds the
 /// per-sample arrays.

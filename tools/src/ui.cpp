@@ -363,7 +363,7 @@ class UiApp : public core::PipelineObserver {
     if (stage == "teach") {
       trace_.clear();
       teaching_ = true;
-      coach_.emplace(task_);
+      coach_.emplace();
     }
     server_->broadcast(json{{"type", "stage"}, {"stage", stage}, {"state", "started"}}.dump());
   }
@@ -531,6 +531,7 @@ class UiApp : public core::PipelineObserver {
   void hook_world(const std::shared_ptr<sim::World>& world, const sim::TaskCurve& task) {
     std::lock_guard<std::mutex> l(m_);
     task_ = task;
+    task_arc_ = task_arc_lengths(task_);
     const Eigen::Isometry3d T_tracker_world = sim::GroundTruth(world).T_tracker_world();
     T_view_tracker_ = T_tracker_world.inverse();  // the view is the world frame (z up)
     tip_ = base_.setup.pen_tip_offset.value_or(Eigen::Vector3d::Zero());
@@ -602,11 +603,12 @@ class UiApp : public core::PipelineObserver {
     for (const auto& b : f.bodies) {
       if (b.name != base_.setup.pen_body || !b.valid) continue;
       const Eigen::Vector3d tip = b.pose * tip_;
-      const double dev = distance_to_task(task_, tip) * 1e3;
+      const TaskPlace at = place_on_task(task_, task_arc_, tip);
       const Eigen::Vector3d v = T_view_tracker_ * tip;
-      pending_.push_back({r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), r2(dev)});
+      pending_.push_back(
+          {r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), r2(at.distance_m * 1e3)});
       if (coach_)
-        if (auto hint = coach_->sample(f.time_s, tip))
+        if (auto hint = coach_->sample(f.time_s, tip, at))
           server_->broadcast(json{{"type", "coach"}, {"t", r2(f.time_s)}, {"text", *hint}}.dump());
     }
   }
@@ -741,6 +743,7 @@ class UiApp : public core::PipelineObserver {
   Eigen::Vector3d tip_ = Eigen::Vector3d::Zero();
   bool have_tip_ = false, teaching_ = false, paced_ = false;
   std::optional<LiveCoach> coach_;  // hints while the operator demonstrates
+  std::vector<double> task_arc_;    // task_'s arc lengths (task_arc_lengths)
   std::vector<int> bodies_;
   std::chrono::steady_clock::time_point last_frame_, last_trace_, pace_wall0_;
   double pace_sim0_ = -1.0;
