@@ -5,6 +5,7 @@ add_library(tracetwin_sim
   src/depth_renderer.cpp
   src/devices.cpp
   src/ground_truth.cpp
+  src/mixed_tracker.cpp
   src/operator.cpp
   src/robot_survey.cpp
   src/scene_geometry.cpp

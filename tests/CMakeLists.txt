@@ -168,6 +168,8 @@ target_link_libraries(test_hand_eye PRIVATE tracetwin_sim tracetwin_core)
 
 tracetwin_test(test_tracker test_tracker.cpp)
 target_link_libraries(test_tracker PRIVATE tracetwin_sim tracetwin_core mujoco::mujoco)
+tracetwin_test(test_mixed_tracker test_mixed_tracker.cpp)
+target_link_libraries(test_mixed_tracker PRIVATE tracetwin_sim)
 add_test(NAME cli_probe_camera COMMAND tracetwin probe camera scenarios/default.yaml --json
          --out ${CMAKE_CURRENT_BINARY_DIR}/probe_camera
          WORKING_DIRECTORY ${TRACETWIN_SOURCE_DIR})
@@ -269,6 +271,12 @@ add_test(NAME score_gets_worse_with_a_noisier_hand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/score.sh $<TARGET_FILE:tracetwin>
                  ${TRACETWIN_SOURCE_DIR})
 set_tests_properties(score_gets_worse_with_a_noisier_hand PROPERTIES TIMEOUT 600)
+# Training with the real pen: the pen and work from NatNet (the emulator), the rest the twin's;
+# the twin's work placed at the tracked one, a recorded attempt replayed, a stopped tracker exit 2.
+add_test(NAME score_with_the_real_pen_over_natnet
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/real_pen.sh $<TARGET_FILE:tracetwin>
+                 ${TRACETWIN_SOURCE_DIR})
+set_tests_properties(score_with_the_real_pen_over_natnet PROPERTIES TIMEOUT 300)
 # Two draws of the generated family (scenarios/families/table.yaml) within their bounds, one of
 # them only with a view added on a stretch the first scans left unseen.
 add_test(NAME family_subset_within_bounds

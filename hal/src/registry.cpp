@@ -34,7 +34,7 @@ std::unique_ptr<Device> create_one(const std::map<std::string, D>& table, const 
                                    const DeviceConfig& dev, SharedResources& shared) {
   const D* d = find_driver(table, dev);
   if (!d) {
-    throw UnknownDriverError(s.file + ": devices." + dev.kind + ".driver: unknown " + dev.kind +
+    throw UnknownDriverError(s.file + ": " + dev.settings.path() + ".driver: unknown " + dev.kind +
                              " driver '" + dev.driver + "': expected one of " + known_list(table));
   }
   return d->create(DeviceContext{s, dev, shared});
@@ -50,6 +50,14 @@ void DeviceRegistry::validate(const Scenario& scenario) const {
 std::unique_ptr<Tracker> DeviceRegistry::create_tracker(const Scenario& s,
                                                         SharedResources& shared) const {
   return create_one<Tracker>(trackers_, s, s.tracker, shared);
+}
+void DeviceRegistry::validate_tracker(const Scenario& s, const DeviceConfig& device) const {
+  validate_one(trackers_, s, device);
+}
+std::unique_ptr<Tracker> DeviceRegistry::create_tracker(const Scenario& s,
+                                                        const DeviceConfig& device,
+                                                        SharedResources& shared) const {
+  return create_one<Tracker>(trackers_, s, device, shared);
 }
 std::unique_ptr<DepthCamera> DeviceRegistry::create_camera(const Scenario& s,
                                                            SharedResources& shared) const {

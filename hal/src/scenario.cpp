@@ -6,19 +6,17 @@
 
 namespace tracetwin::hal {
 
-namespace {
-DeviceConfig read_device(ConfigSection& devices, const std::string& kind) {
+DeviceConfig read_device(ConfigSection& parent, const std::string& key, const std::string& kind) {
   DeviceConfig d;
   d.kind = kind;
-  d.settings = devices.section(kind);
-  if (!devices.has(kind)) {
-    devices.error(kind, "is required: expected a section with at least `driver: NAME`");
+  d.settings = parent.section(key);
+  if (!parent.has(key)) {
+    parent.error(key, "is required: expected a section with at least `driver: NAME`");
     return d;
   }
   d.driver = d.settings.required_text("driver");
   return d;
 }
-}  // namespace
 
 bool is_scenario_name(const std::string& n) {
   return !n.empty() && n.size() <= 100 && n[0] != '.' &&
@@ -83,9 +81,9 @@ Scenario read_scenario(ConfigSection root, const std::string& file,
   s.calibration = root.section("calibration");
   ConfigSection devices = root.section("devices");
   if (!root.has("devices")) root.error("devices", "is required: expected tracker, camera, robot");
-  s.tracker = read_device(devices, "tracker");
-  s.camera = read_device(devices, "camera");
-  s.robot = read_device(devices, "robot");
+  s.tracker = read_device(devices, "tracker", "tracker");
+  s.camera = read_device(devices, "camera", "camera");
+  s.robot = read_device(devices, "robot", "robot");
   devices.finish();
   root.finish();
   return s;

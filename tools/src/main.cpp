@@ -695,7 +695,7 @@ Command add_serve(CLI::App& top) {
               const auto registry = tt::make_registry();
               const auto loaded =
                   tt::load_and_validate(args[i]->scenario, args[i]->overrides, registry);
-              if (!loaded.twin)
+              if (!loaded.twin || loaded.scenario.tracker.driver != "sim")
                 throw std::invalid_argument(
                     "serve: the scenario must describe the twin (sim drivers and a cell)");
               return tt::serve(loaded, *kinds[i].second);

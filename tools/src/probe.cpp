@@ -250,6 +250,10 @@ core::PivotCalibration pivot_in_twin(sim::Operator& op, hal::Tracker& tracker,
 }  // namespace
 
 int calibrate_pen(const LoadedScenario& ls, std::ostream& out) {
+  if (ls.scenario.tracker.driver != "sim")
+    throw std::invalid_argument("calibrate pen pivots the twin's pen; " + ls.scenario.file +
+                                " names tracker driver '" + ls.scenario.tracker.driver +
+                                "': a real pen is calibrated by the run's pen calibration stage");
   auto world = sim::make_world(ls.cell, ls.scenario.seed);
   sim::SimRobot robot(world, sim::load_sim_robot_settings(ls.scenario.robot.settings));
   sim::SimTracker tracker(world, sim::load_tracker_settings(ls.scenario.tracker.settings));

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -138,7 +139,7 @@ void write_truth(const std::string& file, const std::string& recording_id,
     put_points(c->points);
     put_points(c->normals);
   }
-  put_points({truth.pen_tip, truth.tool_tcp});
+  put_points({truth.pen_tip.value_or(Eigen::Vector3d::Constant(std::nan(""))), truth.tool_tcp});
   const Eigen::Matrix3d R = truth.T_body_scanner.linear();
   put_points({truth.T_body_scanner.translation(), R.col(0), R.col(1), R.col(2)});
   put_points({Eigen::Vector3d(truth.depth_camera.focal_scale, truth.depth_camera.principal_px.x(),
@@ -204,7 +205,7 @@ RecordedTruth read_truth(const std::string& file, const std::string& recording_i
   }
   const core::Points tip = get_points();
   if (tip.size() != 2) throw fail("the pen tip and the tool's tip are not two points");
-  truth.pen_tip = tip[0];
+  if (tip[0].allFinite()) truth.pen_tip = tip[0];
   truth.tool_tcp = tip[1];
   const core::Points mount = get_points();
   if (mount.size() != 4) throw fail("the scanner mount is not a translation and three axes");

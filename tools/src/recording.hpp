@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,7 +44,9 @@ RecordedRun begin_recording(const std::string& dir, const std::string& scenario_
 /// What the evaluator knows of the twin that a replay cannot recompute.
 struct RecordedTruth {
   sim::TaskCurve curve, curve_now;   ///< the true curve when taught and at the final run
-  Eigen::Vector3d pen_tip = Eigen::Vector3d::Zero();  ///< the real tip, pen frame
+  /// The real tip, pen frame; unknown when a person demonstrated with a real pen (written as
+  /// NaN).
+  std::optional<Eigen::Vector3d> pen_tip;
   Eigen::Vector3d tool_tcp = Eigen::Vector3d::Zero();  ///< the tool's real tip, tool frame
   /// The Kinect's real optical frame in the scanner body's frame.
   Eigen::Isometry3d T_body_scanner = Eigen::Isometry3d::Identity();

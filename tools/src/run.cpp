@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -235,7 +236,8 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
   sim::TaskCurve curve, curve_now;
   bool have_truth = world != nullptr;
   std::optional<Eigen::Vector3d> true_pen_tip;  // the real tip (cell.errors.pen_tip), pen frame
-  if (world) true_pen_tip = world->site_offset(world->site_id("pen_tip"));
+  if (world && !person_demonstrates(ls.scenario))  // a person's real pen: not the twin's
+    true_pen_tip = world->site_offset(world->site_id("pen_tip"));
   std::optional<Eigen::Vector3d> true_tcp;  // the tool's real tip (cell.errors.tool_tcp)
   if (world) true_tcp = world->site_offset(world->site_id("tcp"));
   std::optional<sim::DepthCameraTruth> true_camera;  // the Kinect's real intrinsics, distortion
@@ -261,7 +263,11 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
       have_truth = true;
       phase = "pipeline";
       rec.on_tool_tip = [](int, int) { return true; };  // the recording holds the frames
-      r = pipeline.run(drivers::replay_demonstration_done(*tracker), &rec);
+      // A person's take ended with the real tracker's take: the recorded frames say when.
+      r = pipeline.run(person_demonstrates(ls.scenario)
+                           ? std::function<bool()>{}
+                           : drivers::replay_demonstration_done(*tracker),
+                       &rec);
     } else {
       r = pipeline.run({}, &rec);
     }
@@ -290,34 +296,40 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     curve =
         given ? given_path_truth(*world, truth, ls.setup.given_path) : truth.curve(ls.cell.task);
     if (opt.on_devices) opt.on_devices(world, curve);
-    sim::Operator op(world, ls.operator_settings);
-    // The pen lies beside the table until the operator picks it up to calibrate or teach.
-    op.hold(twin_operator::pen_away());
+    // The twin's operator, unless a person demonstrates at a real tracker (then the twin's pen
+    // follows the real one, and the take ends when the real take does).
+    std::optional<sim::Operator> op;
+    if (!person_demonstrates(ls.scenario)) {
+      op.emplace(world, ls.operator_settings);
+      // The pen lies beside the table until the operator picks it up to calibrate or teach.
+      op->hold(twin_operator::pen_away());
+    }
     rec.on_stage = [&](const std::string& stage, bool started) {
       if (stage == "test run" && started && ls.cell.T_world_work_moved) {
         world->set_mocap_pose(world->body_id("work"), *ls.cell.T_world_work_moved);
         world->advance(0.05);  // let the platform settle where the operator put it
       }
-      if (stage != "teach" && stage != "pen calibration") return;
+      if (!op || (stage != "teach" && stage != "pen calibration")) return;
       if (!started)
-        op.hold(twin_operator::pen_away());
+        op->hold(twin_operator::pen_away());
       else if (stage == "teach")
-        op.start(curve);
+        op->start(curve);
       else
-        twin_operator::pivot(op);
+        twin_operator::pivot(*op);
     };
     if (auto* sim_robot = dynamic_cast<sim::SimRobot*>(pendant))
       rec.on_tool_tip = [&world, sim_robot](int pose, int poses) {
         return twin_operator::tool_tip_in_cone(*sim_robot, *world, pose, poses);
       };
-    std::function<bool()> done = [&] { return op.done(); };
+    std::function<bool()> done;
+    if (op) done = [&] { return op->done(); };
     if (record) done = drivers::record_demonstration_done(*tracker, done);
     r = pipeline.run(done, &rec);
     curve_now = given ? given_path_truth(*world, truth, ls.setup.given_path)
                       : truth.curve(ls.cell.task);  // where the object is now
     if (record)
       write_truth((fs::path(opt.record_dir) / "truth.rec").string(), recording.id,
-                  {curve, curve_now, *true_pen_tip, *true_tcp, *true_mount, *true_camera}, rec);
+                  {curve, curve_now, true_pen_tip, *true_tcp, *true_mount, *true_camera}, rec);
   } else {
     // Real devices: the tracker records the demonstration (teach stage), no ground truth.
     r = pipeline.run({}, &rec);
@@ -332,11 +344,12 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
     if (!f.parent_path().empty()) fs::create_directories(f.parent_path());
     write_file(f.string(), yaml);
     std::cout << yaml;
-    if (world && true_pen_tip && true_tcp && true_mount) {  // the twin knows the truth
+    if (world && true_tcp && true_mount) {  // the twin knows the truth
       const Eigen::Vector3d axis(0.0, 0.0, ls.pipeline.scan.standoff_m);
-      std::cout << "# against the twin's truth: pen tip "
-                << (r.pen_tip_offset - *true_pen_tip).norm() * 1e3 << " mm, TCP "
-                << (r.T_toolbody_tcp.translation() - *true_tcp).norm() * 1e3
+      std::cout << "# against the twin's truth: ";
+      if (true_pen_tip)
+        std::cout << "pen tip " << (r.pen_tip_offset - *true_pen_tip).norm() * 1e3 << " mm, ";
+      std::cout << "TCP " << (r.T_toolbody_tcp.translation() - *true_tcp).norm() * 1e3
                 << " mm, scanner mount "
                 << (r.scanner.T_body_scanner * axis - *true_mount * axis).norm() * 1e3
                 << " mm at the stand-off\n";

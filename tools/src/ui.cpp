@@ -306,6 +306,12 @@ class UiApp : public core::PipelineObserver {
       json settings = json::object();
       for (const char* k : {"lateral_rms_mm", "speed_mm_s", "tilt_deg", "pause_rate_hz"}) {
         if (!j.contains(k)) continue;
+        if (person_demonstrates(base_.scenario))
+          return error(client,
+                       std::string("attempt: ") + k +
+                           " sets the simulated hand; here a person demonstrates at the real "
+                           "tracker",
+                       l);
         if (!j[k].is_number())
           return error(client, std::string("attempt: ") + k + " must be a number", l);
         const double v = j[k];
@@ -479,6 +485,7 @@ class UiApp : public core::PipelineObserver {
             {"scenario", base_.scenario.name},
             {"mode", o_.train ? "train" : "guided"},
             {"trainee", o_.train ? json(o_.trainee) : json(nullptr)},
+            {"demonstration", person_demonstrates(base_.scenario) ? "person" : "twin"},
             {"steps", s},
             {"operator",
              {{"lateral_rms_mm", base_.operator_settings.lateral_rms_m * 1e3},

@@ -2,14 +2,64 @@
 
 #include "tracetwin/drivers/register.hpp"
 #include "tracetwin/hal/kinematics.hpp"
+#include "tracetwin/sim/mixed_tracker.hpp"
+#include "tracetwin/sim/sim_tracker.hpp"
 
 namespace tracetwin::tools {
+
+namespace {
+// `driver: mixed`: a person at a real tracker (`real:`, any tracker driver but the twin's),
+// the robot's bodies seen by the twin's tracker (`twin:`, driver sim's keys).
+void add_mixed_tracker(hal::DeviceRegistry& r) {
+  const auto parts = std::make_shared<const hal::DeviceRegistry>(r);
+  auto real_of = [parts](hal::ConfigSection& s) {
+    hal::DeviceConfig real = hal::read_device(s, "real", "tracker");
+    if (real.driver == "sim" || real.driver == "mixed") {
+      std::string known;
+      for (const auto& d : parts->tracker_drivers())
+        if (d != "sim") known += (known.empty() ? "" : ", ") + d;
+      real.settings.error("driver", "expected a real tracker's driver (" + known +
+                                        "): the twin's own tracker is `twin:`");
+      real.driver.clear();
+    }
+    return real;
+  };
+  r.add_tracker(
+      "mixed",
+      {"the bodies a real tracker streams (a person's pen, the work) in the twin's tracker",
+       [parts, real_of](hal::ConfigSection s, const hal::Scenario& scenario) {
+         sim::load_tracker_settings(s.section("twin"));
+         const hal::DeviceConfig real = real_of(s);
+         if (!real.driver.empty()) parts->validate_tracker(scenario, real);
+         s.finish();
+       },
+       [parts, real_of](const hal::DeviceContext& c) -> std::unique_ptr<hal::Tracker> {
+         hal::ConfigSection s = c.device.settings;
+         auto world = c.shared.get_or_create<sim::World>("sim.world", [&] {
+           return sim::make_world(sim::load_cell(c.scenario.cell), c.scenario.seed);
+         });
+         auto twin = std::make_unique<sim::SimTracker>(
+             world, sim::load_tracker_settings(s.section("twin")));
+         const hal::DeviceConfig real = real_of(s);
+         if (real.driver.empty())
+           throw std::runtime_error(c.scenario.file + ": " + s.path() +
+                                    ".real.driver: expected a real tracker");
+         return std::make_unique<sim::MixedTracker>(
+             world, std::move(twin), parts->create_tracker(c.scenario, real, c.shared));
+       }});
+}
+}  // namespace
 
 hal::DeviceRegistry make_registry() {
   hal::DeviceRegistry r;
   sim::register_devices(r);
   drivers::register_devices(r);
+  add_mixed_tracker(r);
   return r;
+}
+
+bool person_demonstrates(const hal::Scenario& s) {
+  return s.tracker.driver == "mixed";
 }
 
 std::unique_ptr<Devices> make_devices(const LoadedScenario& ls, const DeviceWrappers& wrap) {
@@ -57,9 +107,14 @@ LoadedScenario load_and_validate(const std::string& file, const std::vector<std:
                                  const hal::DeviceRegistry& registry) {
   hal::Scenario s = hal::load_scenario(file, overrides);
   LoadedScenario out{s, {}, {}, {}, {}, {}, false, overrides};
-  out.twin = s.tracker.driver == "sim" || s.camera.driver == "sim" || s.robot.driver == "sim";
+  out.twin = s.tracker.driver == "sim" || person_demonstrates(s) || s.camera.driver == "sim" ||
+             s.robot.driver == "sim";
   const bool has_cell = out.twin || s.root.has("cell");
   if (has_cell) out.cell = sim::load_cell(s.cell);
+  if (person_demonstrates(s) && out.cell.T_world_work_moved)
+    s.cell.error("work_pose_after_programming",
+                 "a person at a real tracker moves the real work (the twin's follows the tracked "
+                 "one): remove it");
   out.pipeline = core::load_pipeline_params(s.pipeline);
   out.operator_settings = sim::load_operator_settings(s.operator_);
   out.setup = core::load_pipeline_setup(s.calibration, s.seed);

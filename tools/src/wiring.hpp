@@ -16,6 +16,9 @@ namespace tracetwin::tools {
 
 /// Every driver this build knows.
 hal::DeviceRegistry make_registry();
+/// The demonstration is a person's at a real tracker (`devices.tracker.driver: mixed`): the
+/// twin's operator stays out of it, and the take ends when the real tracker's take does.
+bool person_demonstrates(const hal::Scenario& scenario);
 
 /// A scenario with every section read and validated by the layer that owns it.
 struct LoadedScenario {

@@ -240,8 +240,12 @@ $('redo').onclick = () => { send({ cmd: 'redo' }); };
 $('retry-go').onclick = () => send({ cmd: 'retry' });
 $('abort').onclick = () => send({ cmd: 'abort' });
 $('restart').onclick = () => send({ cmd: 'restart' });
-$('attempt').onclick = () => send({ cmd: 'attempt', lateral_rms_mm: Number($('lateral').value),
-                                    speed_mm_s: Number($('speed').value) });
+$('attempt').onclick = () =>
+    send(tt.hello && tt.hello.demonstration === 'person' ? {cmd: 'attempt'} : {
+      cmd: 'attempt',
+      lateral_rms_mm: Number($('lateral').value),
+      speed_mm_s: Number($('speed').value)
+    });
 
 function showScore(m) {
   tt.score = m;
@@ -296,6 +300,8 @@ function onMessage(m) {
       if (m.mode === 'guided') stepsList(m.steps);
       if (m.mode === 'train') {
         $('trainee').textContent = m.trainee;
+        $('hand').hidden = m.demonstration === 'person';
+        $('person').hidden = m.demonstration !== 'person';
         $('lateral').value = m.operator.lateral_rms_mm;
         $('speed').value = m.operator.speed_mm_s;
       }

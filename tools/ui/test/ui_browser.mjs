@@ -2,8 +2,9 @@
 // (puppeteer-core with the system browser): a guided run from its first step to the final run
 // through the page's own buttons gives the report `tracetwin run` gives; the live view moves
 // while the operator demonstrates; bad messages, a step out of order and a second page are
-// refused with a clear message while the run goes on; a training attempt gets a score; the
-// CLI's report.html opens with no console errors and shows its verdict and bounds.
+// refused with a clear message while the run goes on; a training attempt gets a score, one
+// with the pen from a NatNet tracker (the emulator) too; the CLI's report.html opens with no
+// console errors and shows its verdict and bounds.
 // Screenshots go to OUT_DIR. Usage: node ui_browser.mjs TRACETWIN SOURCE_DIR OUT_DIR [CHROMIUM]
 import puppeteer from 'puppeteer-core';
 import { spawn, spawnSync } from 'node:child_process';
@@ -43,12 +44,12 @@ async function shot(page, name) {
     .then(() => 'ok', (e) => e.message), t]);
   if (r !== 'ok') console.log(`note: screenshot ${name} not taken (${r})`);
 }
-async function startUi(name, extra) {
+async function startUi(name, extra, scn = scenario) {
   const ready = path.join(out, name + '.ready');
   const log = fs.openSync(path.join(out, name + '.log'), 'w');
   // Twice real time while the operator demonstrates: the live view gets its frames (one per
   // 33 ms of wall time) whatever the twin's own speed; the other stages run as fast as they can.
-  const p = spawn(exe, ['ui', scenario, '--seed', seed, '--port', '0', '--speed', '2', '--out',
+  const p = spawn(exe, ['ui', scn, '--seed', seed, '--port', '0', '--speed', '2', '--out',
     path.join(out, name), '--ready-file', ready, ...extra], { stdio: ['ignore', log, log] });
   const exited = new Promise((r) => p.on('exit', (code, sig) => r({ code, sig })));
   servers.push(p);
@@ -217,6 +218,33 @@ async function main() {
   if (tr.problems.length) fail(tr.problems.join('\n'));
   t.proc.kill('SIGTERM');
   await t.exited;
+
+  // ---- training with the real pen: a person at a NatNet tracker (the emulator's hand) ----
+  {
+    const ready = path.join(out, 'natnet.ready');
+    const log = fs.openSync(path.join(out, 'natnet.log'), 'w');
+    const nn = spawn(exe, ['serve', 'natnet', scenario, '--speed', '2', '--port', '41710',
+      '--ready-file', ready], { stdio: ['ignore', log, log] });
+    servers.push(nn);
+    await until('the NatNet emulator to listen', () => fs.existsSync(ready), 60);
+    const pu = await startUi('person', ['--train', '--trainee', 'bob', '--set',
+      'devices.tracker.real.command_port=41710'], path.join(src, 'scenarios/hardware/real_pen.yaml'));
+    const pp = await openPage(pu.url, 'person');
+    const panel = await tt(pp.page, () => ({ demo: window.tt.hello.demonstration,
+      hand: document.getElementById('hand').hidden, person: document.getElementById('person').hidden }));
+    if (panel.demo !== 'person' || !panel.hand || panel.person)
+      fail('the real pen\'s panel: ' + JSON.stringify(panel));
+    await press(pp.page, '#attempt');
+    await until('the real pen\'s trace', () => tt(pp.page, () => window.tt.trace > 50), 120);
+    await until('the real pen\'s score', () => tt(pp.page, () => window.tt.attempts.length === 1), 300);
+    const s = await tt(pp.page, () => window.tt.score);
+    if (typeof s.score !== 'number' || !(s.coverage > 0.9)) fail('the real pen\'s score: ' + JSON.stringify(s));
+    await shot(pp.page, 'training_real_pen.png');
+    if (pp.problems.length) fail(pp.problems.join('\n'));
+    pu.proc.kill('SIGTERM');
+    await pu.exited;
+    nn.kill('SIGTERM');
+  }
   // ---- the CLI's report.html: no console errors, the verdict banner, every bound ----
   {
     const rp = await browser.newPage();

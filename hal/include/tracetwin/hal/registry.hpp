@@ -71,6 +71,10 @@ class DeviceRegistry {
   void validate(const Scenario& scenario) const;
 
   std::unique_ptr<Tracker> create_tracker(const Scenario& s, SharedResources& shared) const;
+  /// A tracker section nested in another driver's (a mixed tracker's `real:`).
+  void validate_tracker(const Scenario& s, const DeviceConfig& device) const;
+  std::unique_ptr<Tracker> create_tracker(const Scenario& s, const DeviceConfig& device,
+                                          SharedResources& shared) const;
   std::unique_ptr<DepthCamera> create_camera(const Scenario& s, SharedResources& shared) const;
   std::unique_ptr<Robot> create_robot(const Scenario& s, SharedResources& shared) const;
 

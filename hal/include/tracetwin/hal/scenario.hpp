@@ -52,6 +52,9 @@ Scenario load_scenario(const std::string& file, const std::vector<std::string>& 
 /// As load_scenario, from the file's text (`file` names it in messages and resolves paths).
 Scenario parse_scenario(const std::string& text, const std::string& file,
                         const std::vector<std::string>& overrides = {});
+/// The device section `key` of `parent` (its `driver:` read; a missing section or driver is an
+/// issue at `parent`): `devices.tracker`, or one nested in another driver's section.
+DeviceConfig read_device(ConfigSection& parent, const std::string& key, const std::string& kind);
 /// The scenario's top level from a loaded root section.
 Scenario read_scenario(ConfigSection root, const std::string& file,
                        const std::vector<std::string>& overrides);
