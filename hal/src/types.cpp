@@ -118,4 +118,7 @@ void Tracker::start_recording() {
   throw std::runtime_error(
       "this tracker cannot be asked to record a demonstration (no end-of-teaching signal)");
 }
+void Tracker::stop_recording() {
+  throw std::runtime_error("this tracker cannot be asked to stop a take");
+}
 }  // namespace tracetwin::hal

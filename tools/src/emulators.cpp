@@ -339,6 +339,10 @@ int serve(const LoadedScenario& ls, const ServeOptions& o) {
       // The echo is cut: a request near UDP's 64 kB would not fit in a reply.
       return "Unrecognized command: " + cmd.substr(0, 200) + (cmd.size() > 200 ? "..." : "");
     };
+    // A client connecting is a new run (a trainee's next attempt): its takes start over.
+    natnet->on_connect = [&] {
+      if (!recording) pivot_next = !ls.setup.pen_tip_offset;
+    };
   }
   std::unique_ptr<MotoRosEmulator> motoros;
   if (o.motoros) {

@@ -322,7 +322,7 @@ int run_and_write(const LoadedScenario& ls, OutputFolder& out, const RunOptions&
         return twin_operator::tool_tip_in_cone(*sim_robot, *world, pose, poses);
       };
     std::function<bool()> done;
-    if (op) done = [&] { return op->done(); };
+    if (op) done = [&] { return op->done() || (opt.take_stopped && opt.take_stopped()); };
     if (record) done = drivers::record_demonstration_done(*tracker, done);
     r = pipeline.run(done, &rec);
     curve_now = given ? given_path_truth(*world, truth, ls.setup.given_path)

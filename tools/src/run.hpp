@@ -35,6 +35,9 @@ struct RunOptions {
   /// The twin only (not a replay): called once its devices are made, before the pipeline
   /// runs, with its world and the task's true curve (tracker frame): a live view hooks it.
   std::function<void(std::shared_ptr<sim::World>, const sim::TaskCurve&)> on_devices;
+  /// The twin's operator: polled while it pivots or demonstrates; true ends the take there (the
+  /// person pressed stop). A real tracker's take is stopped by Tracker::stop_recording instead.
+  std::function<bool()> take_stopped;
 };
 
 /// Runs the scenario's pipeline and writes DIR/report.json, report.html, the programs (.JBI,

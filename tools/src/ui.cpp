@@ -220,6 +220,7 @@ class LiveTracker : public hal::Tracker {
     return inner_->measure(body, duration_s);
   }
   void start_recording() override { inner_->start_recording(); }
+  void stop_recording() override { inner_->stop_recording(); }
 
  private:
   std::unique_ptr<hal::Tracker> inner_;
@@ -299,6 +300,20 @@ class UiApp : public core::PipelineObserver {
       if (busy_) return error(client, "a run is in progress", l);
       driver_ = client;
       start_guided_locked();
+    } else if (cmd == "stop_take") {
+      if (!in_take_) return error(client, "no take is being recorded now", l);
+      driver_ = client;
+      if (!person_demonstrates(base_.scenario)) {
+        take_stop_ = true;  // the twin's operator puts the pen down
+        return;
+      }
+      // The tracking system stops the take (Motive's StopRecording); under the lock, so that
+      // the run cannot end and take its tracker away meanwhile.
+      try {
+        live_->stop_recording();
+      } catch (const std::exception& e) {
+        return error(client, std::string("stop_take: ") + e.what(), l);
+      }
     } else if (cmd == "attempt") {
       if (!o_.train) return error(client, "attempts are for --train; this is a guided run", l);
       if (busy_) return error(client, "an attempt is in progress", l);
@@ -324,10 +339,11 @@ class UiApp : public core::PipelineObserver {
       driver_ = client;
       start_attempt_locked(extra, settings);
     } else {
-      return error(client,
-                   "unknown command '" + cmd +
-                       "' (expected step, accept, redo, retry, abort, restart or attempt)",
-                   l);
+      return error(
+          client,
+          "unknown command '" + cmd +
+              "' (expected step, accept, redo, retry, abort, restart, attempt or stop_take)",
+          l);
     }
   }
 
@@ -363,7 +379,9 @@ class UiApp : public core::PipelineObserver {
       publish_locked("step:" + step, step_msg(step, "running"));
     }
     stage_ = stage;
-    paced_ = o_.speed > 0.0 && (stage == "teach" || stage == "pen calibration");
+    in_take_ = stage == "teach" || stage == "pen calibration";
+    if (in_take_) take_stop_ = false;
+    paced_ = o_.speed > 0.0 && in_take_;
     pace_wall0_ = std::chrono::steady_clock::now();
     pace_sim0_ = -1.0;
     if (stage == "teach") {
@@ -376,13 +394,13 @@ class UiApp : public core::PipelineObserver {
   void stage_finished(const std::string& stage, double seconds) override {
     std::lock_guard<std::mutex> l(m_);
     flush_trace_locked();
-    teaching_ = paced_ = false;
+    teaching_ = paced_ = in_take_ = false;
     server_->broadcast(
         json{{"type", "stage"}, {"stage", stage}, {"state", "finished"}, {"seconds", seconds}}.dump());
   }
   void stage_failed(const std::string& stage) override {
     std::lock_guard<std::mutex> l(m_);
-    teaching_ = paced_ = false;
+    teaching_ = paced_ = in_take_ = false;
     server_->broadcast(json{{"type", "stage"}, {"stage", stage}, {"state", "failed"}}.dump());
   }
   void stage_result(const std::string& stage, const core::PipelineResult& r) override {
@@ -635,9 +653,12 @@ class UiApp : public core::PipelineObserver {
       hook_world(w, c);
     };
     opt.wrap.tracker = [this](std::unique_ptr<hal::Tracker> t) -> std::unique_ptr<hal::Tracker> {
-      return std::make_unique<LiveTracker>(
+      auto live = std::make_unique<LiveTracker>(
           std::move(t), [this](const hal::TrackerFrame& f) { on_tracker_frame(f); });
+      live_ = live.get();
+      return live;
     };
+    opt.take_stopped = [this] { return take_stop_.load(); };
     return opt;
   }
 
@@ -749,6 +770,9 @@ class UiApp : public core::PipelineObserver {
   Eigen::Isometry3d T_view_tracker_ = Eigen::Isometry3d::Identity();
   Eigen::Vector3d tip_ = Eigen::Vector3d::Zero();
   bool have_tip_ = false, teaching_ = false, paced_ = false;
+  bool in_take_ = false;                // the pen's pivot or the demonstration is being taken
+  std::atomic<bool> take_stop_{false};  // the page asked the twin's operator to stop
+  LiveTracker* live_ = nullptr;         // the run's tracker as the page sees it
   std::optional<LiveCoach> coach_;  // hints while the operator demonstrates
   std::vector<double> task_arc_;    // task_'s arc lengths (task_arc_lengths)
   std::vector<int> bodies_;

@@ -240,6 +240,7 @@ $('redo').onclick = () => { send({ cmd: 'redo' }); };
 $('retry-go').onclick = () => send({ cmd: 'retry' });
 $('abort').onclick = () => send({ cmd: 'abort' });
 $('restart').onclick = () => send({ cmd: 'restart' });
+$('stop-take').onclick = () => send({cmd: 'stop_take'});
 $('attempt').onclick = () =>
     send(tt.hello && tt.hello.demonstration === 'person' ? {cmd: 'attempt'} : {
       cmd: 'attempt',
@@ -339,6 +340,8 @@ function onMessage(m) {
       if (m.what === 'targets') tt.targetTips = m.points;
       break;
     case 'stage':
+      if (m.stage === 'teach' || m.stage === 'pen calibration')
+        $('stop-take').hidden = m.state !== 'started';
       if (m.stage === 'teach' && m.state === 'started') {
         clearTrace();
         tt.coach = [];

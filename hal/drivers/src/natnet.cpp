@@ -305,6 +305,11 @@ void NatNetTracker::start_recording() {
   if (r.rfind("Unrecognized", 0) == 0 || r.rfind("Error", 0) == 0)
     throw std::runtime_error("natnet: StartRecording refused by the server: " + r);
 }
+void NatNetTracker::stop_recording() {
+  const std::string r = command("StopRecording");
+  if (r.rfind("Unrecognized", 0) == 0 || r.rfind("Error", 0) == 0)
+    throw std::runtime_error("natnet: StopRecording refused by the server: " + r);
+}
 
 std::string NatNetTracker::command(const std::string& text) {
   {
@@ -400,6 +405,7 @@ void NatNetServer::poll(double timeout_s) {
         }
         reply(natnet::kServerInfo, natnet::encode_server_info(info));
         if (!settings_.multicast) clients_[from] = wall_now();
+        if (on_connect) on_connect();
         break;
       }
       case natnet::kEchoRequest: {

@@ -507,6 +507,9 @@ class RecordingTracker final : public hal::Tracker {
   void start_recording() override {
     recorded_void(*out_, kStartRecording, kNoArguments, [&] { inner_->start_recording(); });
   }
+  /// Not recorded: it may come from another thread (a page's button), and the frames that follow
+  /// carry its effect (the take's end), which is what a replay reads.
+  void stop_recording() override { inner_->stop_recording(); }
   std::shared_ptr<Out> out_shared() const { return out_; }
 
  private:

@@ -81,6 +81,21 @@ async function press(page, selector) {
   if (!ok) fail(`button ${selector} is missing, hidden or disabled`);
 }
 
+// An attempt the person stops from the page while the pen is on the task: the rest of the task
+// is left out, and the score says so (the full attempts leave none out).
+async function stoppedAttempt(page, k) {
+  await press(page, '#attempt');
+  await until('the attempt to start', () => tt(page, () => window.tt.done === null), 30);
+  await until('the trace to be under way', () => tt(page, () => window.tt.trace > 300), 120);
+  await press(page, '#stop-take');
+  await until(`stopped attempt ${k}'s score`, () => tt(page, (n) => window.tt.attempts.length === n, k), 300);
+  const s = await tt(page, () => window.tt.score);
+  if (!(s.end_gap_mm > 10) || !(s.coverage < 0.95))
+    fail(`a take stopped midway left out ${s.end_gap_mm} mm, coverage ${s.coverage}`);
+  if (!(await tt(page, () => document.getElementById('stop-take').hidden))) fail('stop shown after the take');
+  return s;
+}
+
 async function main() {
   // The CLI's run of the same scenario and seed: the guided run must report the same.
   const cli = spawnSync(exe, ['run', scenario, '--seed', seed, '--out', path.join(out, 'cli')],
@@ -112,7 +127,7 @@ async function main() {
     w.onmessage = (e) => {
       const m = JSON.parse(e.data);
       if (m.type === 'error') got.push(m.message);
-      if (got.length === 5) { w.close(); resolve(got); }
+      if (got.length === 6) { w.close(); resolve(got); }
     };
     w.onopen = () => {
       w.send('not json at all');
@@ -120,11 +135,12 @@ async function main() {
       w.send(new Uint8Array([1, 2, 3]));
       w.send('{"cmd": "step", "step": "scan"}');
       w.send('{"cmd": "step"}');
+      w.send('{"cmd": "stop_take"}');
     };
     setTimeout(() => resolve(got), 10000);
   }));
   const want = ['not a JSON object', "unknown command 'fly'", 'binary messages', "step 'scan' is not next: next is 'calibrate'",
-    'step needs "step"'];
+    'step needs "step"', 'no take is being recorded now'];
   for (const w of want)
     if (!refusals.some((r) => r.includes(w))) fail(`no refusal '${w}' in ${JSON.stringify(refusals)}`);
 
@@ -215,6 +231,7 @@ async function main() {
   }
   await shot(tr.page, 'training.png');
   if (!(scores[1] > scores[0])) fail(`the careful attempt did not score better: ${scores}`);
+  await stoppedAttempt(tr.page, 3);
   if (tr.problems.length) fail(tr.problems.join('\n'));
   t.proc.kill('SIGTERM');
   await t.exited;
@@ -240,6 +257,7 @@ async function main() {
     const s = await tt(pp.page, () => window.tt.score);
     if (typeof s.score !== 'number' || !(s.coverage > 0.9)) fail('the real pen\'s score: ' + JSON.stringify(s));
     await shot(pp.page, 'training_real_pen.png');
+    await stoppedAttempt(pp.page, 2);  // Motive's take stopped from the page (StopRecording)
     if (pp.problems.length) fail(pp.problems.join('\n'));
     pu.proc.kill('SIGTERM');
     await pu.exited;

@@ -34,6 +34,10 @@ class Tracker {
   /// twin's emulator, when the demonstration is over). Throws std::runtime_error where the
   /// tracker cannot be asked.
   virtual void start_recording();
+  /// Asks the tracking system to stop the take (Motive: StopRecording): the person ends it from
+  /// the pipeline's side instead of the tracking system's. Throws std::runtime_error where the
+  /// tracker cannot be asked.
+  virtual void stop_recording();
 };
 
 }  // namespace tracetwin::hal

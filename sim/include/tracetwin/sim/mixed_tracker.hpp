@@ -53,6 +53,7 @@ class MixedTracker final : public hal::Tracker {
   hal::TrackerFrame next_frame() override;
   /// The real tracking system records the take (Motive: the person stops it).
   void start_recording() override;
+  void stop_recording() override { real_->stop_recording(); }
 
   /// Where the twin's work was last placed (world frame), and how often it was placed.
   Eigen::Isometry3d T_world_work() const { return placed_; }

@@ -92,6 +92,8 @@ class NatNetTracker final : public hal::Tracker {
   hal::RigidBodySample measure(const std::string& body, double duration_s) override;
   /// Motive's "StartRecording"; the response must not be an error.
   void start_recording() override;
+  /// Motive's "StopRecording"; the response must not be an error.
+  void stop_recording() override;
   /// Sends a Motive command string (REQUEST) and waits for its RESPONSE.
   std::string command(const std::string& text);
 
@@ -153,6 +155,8 @@ class NatNetServer {
   int data_port() const;
   /// Called for a REQUEST command string; returns the RESPONSE text.
   std::function<std::string(const std::string&)> on_command;
+  /// Called for each CONNECT answered (a client may send several).
+  std::function<void()> on_connect;
   std::size_t clients() const { return clients_.size(); }
   int command_port() const { return command_->local_port(); }
   std::uint64_t rejected() const { return rejected_; }
