@@ -297,11 +297,12 @@ endif()
 add_test(NAME ui_in_a_real_browser
          COMMAND ${TRACETWIN_NODE} ${TRACETWIN_SOURCE_DIR}/tools/ui/test/ui_browser.mjs
                  $<TARGET_FILE:tracetwin> ${TRACETWIN_SOURCE_DIR}
-                 ${CMAKE_CURRENT_BINARY_DIR}/ui_browser ${TRACETWIN_CHROMIUM})
+                 ${CMAKE_CURRENT_BINARY_DIR}/ui_browser ${TRACETWIN_CHROMIUM}
+                 ${TRACETWIN_FAKENECT_DIR})
 set_tests_properties(ui_in_a_real_browser PROPERTIES TIMEOUT 900)
 # The ui refuses what it cannot serve before it listens, naming the option.
 foreach(bad "trainee_is_a_plain_name|default.yaml|--train|--trainee|../x|=--trainee '../x': 1-40 letters"
-            "needs_the_twin|hardware/real_cell.yaml|=is not a twin scenario"
+            "training_needs_the_twin|hardware/real_cell.yaml|--train|=is not a twin scenario"
             "bind_is_an_address|default.yaml|--bind|nonsense|=--bind nonsense: not an IP address")
   string(FIND "${bad}" "|=" at)
   string(SUBSTRING "${bad}" 0 ${at} args)

@@ -231,9 +231,9 @@ class UiApp : public core::PipelineObserver {
  public:
   explicit UiApp(const UiOptions& o) : o_(o), registry_(make_registry()) {
     base_ = load_and_validate(o.scenario, o.overrides, registry_);
-    if (!base_.twin)
-      throw std::invalid_argument("ui: " + o.scenario +
-                                  " is not a twin scenario: the live cell needs the twin");
+    if (o.train && !base_.twin)
+      throw std::invalid_argument("ui --train: " + o.scenario +
+                                  " is not a twin scenario: a score needs the task's truth");
     if (o.train && !base_.setup.given_path.empty())
       throw std::invalid_argument("ui --train: " + o.scenario +
                                   " executes a given path: there is no demonstration to train");
@@ -243,6 +243,8 @@ class UiApp : public core::PipelineObserver {
     out_ = o.out_dir.empty() ? "out/" + base_.scenario.name + (o.train ? "_train" : "_ui")
                              : o.out_dir;
     fs::create_directories(out_);
+    tip_ = base_.setup.pen_tip_offset.value_or(Eigen::Vector3d::Zero());
+    have_tip_ = base_.setup.pen_tip_offset.has_value();
     if (o.train) db_ = std::make_unique<AttemptDb>(o.db.empty() ? out_ + "/training.sqlite" : o.db);
   }
 
@@ -504,6 +506,7 @@ class UiApp : public core::PipelineObserver {
             {"mode", o_.train ? "train" : "guided"},
             {"trainee", o_.train ? json(o_.trainee) : json(nullptr)},
             {"demonstration", person_demonstrates(base_.scenario) ? "person" : "twin"},
+            {"cell", base_.twin ? "twin" : "real"},
             {"steps", s},
             {"operator",
              {{"lateral_rms_mm", base_.operator_settings.lateral_rms_m * 1e3},
@@ -624,18 +627,39 @@ class UiApp : public core::PipelineObserver {
   }
   void on_tracker_frame(const hal::TrackerFrame& f) {
     std::lock_guard<std::mutex> l(m_);
+    if (!base_.twin) real_cell_frame(f);
     if (!teaching_ || !have_tip_) return;
     for (const auto& b : f.bodies) {
       if (b.name != base_.setup.pen_body || !b.valid) continue;
       const Eigen::Vector3d tip = b.pose * tip_;
-      const TaskPlace at = place_on_task(task_, task_arc_, tip);
       const Eigen::Vector3d v = T_view_tracker_ * tip;
+      if (task_.points.size() < 2) {  // a real cell: no truth to measure the trace against
+        pending_.push_back({r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), nullptr});
+        continue;
+      }
+      const TaskPlace at = place_on_task(task_, task_arc_, tip);
       pending_.push_back(
           {r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), r2(at.distance_m * 1e3)});
       if (coach_)
         if (auto hint = coach_->sample(f.time_s, tip, at))
           server_->broadcast(json{{"type", "coach"}, {"t", r2(f.time_s)}, {"text", *hint}}.dump());
     }
+  }
+  // A real cell has no world to draw: the tracked bodies as the tracker sees them (tracker
+  // frame, wall-time decimated as the twin's frames are), and the trace flushed from here.
+  void real_cell_frame(const hal::TrackerFrame& f) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_frame_ < std::chrono::milliseconds(33)) return;
+    last_frame_ = now;
+    json bodies = json::array();
+    for (const auto& b : f.bodies) {
+      json p = b.valid ? pose_json(T_view_tracker_ * b.pose) : json::array();
+      p.insert(p.begin(), b.name);
+      bodies.push_back(p);
+    }
+    server_->broadcast(json{{"type", "tracked"}, {"t", r2(f.time_s)}, {"bodies", bodies}}.dump(),
+                       true);
+    if (now - last_trace_ >= std::chrono::milliseconds(100)) flush_trace_locked();
   }
   void flush_trace_locked() {
     last_trace_ = std::chrono::steady_clock::now();

@@ -7,6 +7,7 @@ const $ = (id) => document.getElementById(id);
 // What a test (and a curious user) can read: window.tt.
 const tt = (window.tt = {
   frames: 0,
+  tracked: 0,
   trace: 0,
   geoms: 0,
   steps: {},
@@ -89,6 +90,15 @@ function geomMesh(g) {
   place(m, g.pose);
   return m;
 }
+const tracked = new Map();
+function trackedAxes(name) {
+  if (!tracked.has(name)) {
+    const a = new THREE.AxesHelper(80);
+    scene.add(a);
+    tracked.set(name, a);
+  }
+  return tracked.get(name);
+}
 function body(id) {
   if (!bodies.has(id)) {
     const grp = new THREE.Group();
@@ -150,6 +160,7 @@ const traceLine = new THREE.Line(traceGeo, new THREE.LineBasicMaterial({ vertexC
 traceLine.frustumCulled = false;
 scene.add(traceLine);
 function devColor(d) {
+  if (d === null) return [0.3, 0.3, 0.3];  // a real cell: no truth to measure it against
   if (d < 0.75) return [0.17, 0.63, 0.17];
   if (d < 1.5) return [0.84, 0.63, 0.0];
   return [0.84, 0.15, 0.16];
@@ -295,7 +306,8 @@ function onMessage(m) {
     case 'hello':
       tt.hello = m;
       $('mode').textContent = m.mode === 'train' ? '— training' : '— guided run';
-      $('scenario').textContent = 'scenario: ' + m.scenario;
+      $('scenario').textContent = 'scenario: ' + m.scenario +
+          (m.cell === 'real' ? ' (a real cell: the tracked bodies as axes, no model)' : '');
       $('guided').hidden = m.mode !== 'guided';
       $('train').hidden = m.mode !== 'train';
       if (m.mode === 'guided') stepsList(m.steps);
@@ -320,6 +332,17 @@ function onMessage(m) {
       tt.frames++;
       for (const b of m.bodies) place(body(b[0]), b.slice(1));
       break;
+    case 'tracked': {  // a real cell: each tracked body as axes where the tracker sees it
+      tt.tracked++;
+      const seen = [];
+      for (const [name, ...p] of m.bodies) {
+        const a = trackedAxes(name);
+        a.visible = p.length === 7;
+        if (a.visible) place(a, p), seen.push(...p.slice(0, 3));
+      }
+      if (tt.tracked === 1) frameView(seen);
+      break;
+    }
     case 'trace':
       addTrace(m.points);
       break;

@@ -5,13 +5,15 @@
 // refused with a clear message while the run goes on; a training attempt gets a score, one
 // with the pen from a NatNet tracker (the emulator) too; the CLI's report.html opens with no
 // console errors and shows its verdict and bounds.
-// Screenshots go to OUT_DIR. Usage: node ui_browser.mjs TRACETWIN SOURCE_DIR OUT_DIR [CHROMIUM]
+// With FAKENECT_LIB_DIR, a guided run on a real cell's drivers too (hardware/loopback.yaml
+// against the twin's emulators and fakenect). Screenshots go to OUT_DIR.
+// Usage: node ui_browser.mjs TRACETWIN SOURCE_DIR OUT_DIR [CHROMIUM [FAKENECT_LIB_DIR]]
 import puppeteer from 'puppeteer-core';
 import { spawn, spawnSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 
-const [exe, src, out, chromium = '/usr/bin/chromium'] = process.argv.slice(2);
+const [exe, src, out, chromium = '/usr/bin/chromium', fakenect = ''] = process.argv.slice(2);
 fs.rmSync(out, { recursive: true, force: true });
 fs.mkdirSync(out, { recursive: true });
 const scenario = path.join(src, 'scenarios/default.yaml');
@@ -44,13 +46,14 @@ async function shot(page, name) {
     .then(() => 'ok', (e) => e.message), t]);
   if (r !== 'ok') console.log(`note: screenshot ${name} not taken (${r})`);
 }
-async function startUi(name, extra, scn = scenario) {
+async function startUi(name, extra, scn = scenario, seeded = true, env = {}) {
   const ready = path.join(out, name + '.ready');
   const log = fs.openSync(path.join(out, name + '.log'), 'w');
   // Twice real time while the operator demonstrates: the live view gets its frames (one per
   // 33 ms of wall time) whatever the twin's own speed; the other stages run as fast as they can.
-  const p = spawn(exe, ['ui', scn, '--seed', seed, '--port', '0', '--speed', '2', '--out',
-    path.join(out, name), '--ready-file', ready, ...extra], { stdio: ['ignore', log, log] });
+  const p = spawn(exe, ['ui', scn, ...(seeded ? ['--seed', seed] : []), '--port', '0', '--speed', '2',
+    '--out', path.join(out, name), '--ready-file', ready, ...extra],
+  { stdio: ['ignore', log, log], env: { ...process.env, ...env } });
   const exited = new Promise((r) => p.on('exit', (code, sig) => r({ code, sig })));
   servers.push(p);
   await until(name + ' to listen', () => fs.existsSync(ready), 60);
@@ -263,6 +266,49 @@ async function main() {
     await pu.exited;
     nn.kill('SIGTERM');
   }
+  // ---- a guided run on a real cell's drivers: NatNet, libfreenect (fakenect), MotoROS ----
+  if (fakenect) {
+    // The Kinect's frames as the twin captured them on the same scenario and seed (as
+    // tests/e2e_loopback.sh does: the run asks for them in the same order).
+    const kin = path.join(out, 'kinect');
+    const d = spawnSync(exe, ['dump', 'fakenect', scenario, kin, '--set',
+      'calibration.tool.body_tcp_xyz_mm=[0,0,200]'], { encoding: 'utf8' });
+    if (d.status !== 0) fail('dump fakenect: ' + d.stderr);
+    const ready = path.join(out, 'cell.ready');
+    const log = fs.openSync(path.join(out, 'cell.log'), 'w');
+    const cell = spawn(exe, ['serve', 'cell', scenario, '--speed', '8', '--port', '41810',
+      '--motion-port', '40340', '--state-port', '40341', '--ready-file', ready], { stdio: ['ignore', log, log] });
+    servers.push(cell);
+    await until('the emulated cell to listen', () => fs.existsSync(ready), 60);
+    const ru = await startUi('real', ['--set', 'devices.tracker.command_port=41810', '--set',
+      'devices.robot.motion_port=40340', '--set', 'devices.robot.state_port=40341'],
+    path.join(src, 'scenarios/hardware/loopback.yaml'), false, { LD_LIBRARY_PATH: fakenect, FAKENECT_PATH: kin });
+    const rp = await openPage(ru.url, 'real');
+    if ((await tt(rp.page, () => window.tt.hello.cell)) !== 'real') fail('the real cell is not said to be one');
+    for (const step of order) {
+      await until(`real: step ${step} to wait`, () => tt(rp.page, (s) => window.tt.steps[s] === 'waiting', step), 300);
+      await press(rp.page, `button[data-step="${step}"]`);
+      if (step === 'teach') {
+        // The tracked bodies move and the pen's trace grows (grey: no truth to measure it by).
+        const f0 = await tt(rp.page, () => window.tt.tracked);
+        await until('real: the trace', () => tt(rp.page, () => window.tt.trace > 50), 120);
+        await until('real: tracked frames', () => tt(rp.page, (f) => window.tt.tracked > f + 5, f0));
+        await until('real: the review', () => tt(rp.page, () => window.tt.steps.teach === 'review'), 300);
+        await press(rp.page, '#accept');
+      }
+    }
+    const rd = await until('the real cell\'s run to end', () => tt(rp.page, () => window.tt.done), 600);
+    await shot(rp.page, 'guided_real_cell.png');
+    if (!rd.report || rd.exit === 2) fail('the real cell\'s guided run: ' + JSON.stringify(rd.report && rd.report.error));
+    const sc = rd.report.metrics.self_consistency;
+    if (!sc || !sc.corrected || !(sc.corrected.points > 100)) fail('no self-consistency: ' + JSON.stringify(sc));
+    if (rp.problems.length) fail(rp.problems.join('\n'));
+    ru.proc.kill('SIGTERM');
+    await ru.exited;
+    cell.kill('SIGTERM');
+    fs.rmSync(kin, { recursive: true, force: true });  // some 500 MB of depth frames
+  }
+
   // ---- the CLI's report.html: no console errors, the verdict banner, every bound ----
   {
     const rp = await browser.newPage();
