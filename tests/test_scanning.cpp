@@ -465,3 +465,23 @@ TEST(ScanMerge, AViewWhoseBodyTheTrackerFitsPoorlyIsLeftOut) {
   off[1].left_out.clear();
   EXPECT_TRUE(core::leave_out_poorly_tracked(off, 0.0).empty());
 }
+
+// The merge keeps only what the cloud stage crops to: with a box, the points inside it, in the
+// scans' order, and none of a view left out; the cloud then holds the same points it would
+// have cropped from the whole merge (the default report is unchanged by it).
+TEST(ScanMerge, WithABoxOnlyThePointsInsideItAreCopied) {
+  std::vector<core::Scan> scans(3);
+  for (std::size_t k = 0; k < scans.size(); ++k)
+    for (int i = 0; i < 10; ++i)
+      scans[k].points.push_back(Vector3d(0.1 * i, 0.01 * static_cast<double>(k), 0.0));
+  scans[1].left_out = "poorly tracked";
+  const Eigen::AlignedBox3d box(Vector3d(0.15, -1.0, -1.0), Vector3d(0.45, 1.0, 1.0));
+  const core::Points all = core::merge_scans(scans, core::ScanParams{});
+  const core::Points kept = core::merge_scans(scans, core::ScanParams{}, &box);
+  core::Points want;
+  for (const auto& p : all)
+    if (box.contains(p)) want.push_back(p);
+  ASSERT_EQ(all.size(), 20u);
+  ASSERT_EQ(kept.size(), 6u);  // x = 0.2, 0.3, 0.4 of scans 0 and 2
+  EXPECT_EQ(kept, want);
+}

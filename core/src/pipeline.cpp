@@ -186,7 +186,7 @@ PipelineResult Run::all() {
   }
   if (!current.empty() && !r.failed_stage.empty()) obs.stage_failed(current);
   r.simulated_seconds = first_time < 0.0 ? 0.0 : last_time - first_time;
-  return r;
+  return std::move(r);  // the run ends here: its scans (full depth frames) are not copied
 }
 
 void Run::stages() {
@@ -607,7 +607,14 @@ void Run::leave_out_poorly_tracked_views() {
 
 // The views in one cloud (tracked poses; ICP when merge_icp).
 void Run::stage_merge() {
-  merged = merge_scans(r.scans, params_.scan);
+  // The box the cloud stage crops to first (process_cloud): the points outside it go there.
+  Eigen::AlignedBox3d box;
+  for (const auto& x : r.path_reconstructed) box.extend(x);
+  box.min().array() -= params_.cloud.crop_radius_m;
+  box.max().array() += params_.cloud.crop_radius_m;
+  merged = merge_scans(r.scans, params_.scan, &box);
+  // None there: the cloud stage says so with every point scanned counted.
+  if (merged.empty()) merged = merge_scans(r.scans, params_.scan);
 }
 
 // Cropped, outliers removed, smoothed, with normals and curvature (§5.3).

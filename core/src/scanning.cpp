@@ -656,11 +656,11 @@ std::vector<std::size_t> leave_out_poorly_tracked(std::vector<Scan>& scans, doub
   return out;
 }
 
-Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
+Points merge_scans(std::vector<Scan>& scans, const ScanParams& params,
+                   const Eigen::AlignedBox3d* keep) {
   std::size_t first = 0;
   while (first < scans.size() && !scans[first].left_out.empty()) ++first;
   if (first == scans.size()) throw StageError("scan", "no scans to merge");
-  Points all = scans[first].points;
   if (params.merge_icp && scans.size() > 1) {
     const Points reference = every_nth(scans[first].points, 20000);
     for (std::size_t k = first + 1; k < scans.size(); ++k) {
@@ -696,13 +696,22 @@ Points merge_scans(std::vector<Scan>& scans, const ScanParams& params) {
       for (auto& p : scans[k].points) p = r.T * p;
     }
   }
-  std::size_t total = all.size();
-  for (std::size_t k = first + 1; k < scans.size(); ++k)
-    if (scans[k].left_out.empty()) total += scans[k].points.size();
-  all.reserve(total);  // one allocation for the merged cloud
-  for (std::size_t k = first + 1; k < scans.size(); ++k)
-    if (scans[k].left_out.empty())
+  Points all;
+  if (!keep) {
+    std::size_t total = 0;
+    for (std::size_t k = first; k < scans.size(); ++k)
+      if (scans[k].left_out.empty()) total += scans[k].points.size();
+    all.reserve(total);  // one allocation for the merged cloud
+  }
+  for (std::size_t k = first; k < scans.size(); ++k) {
+    if (!scans[k].left_out.empty()) continue;
+    if (!keep) {
       all.insert(all.end(), scans[k].points.begin(), scans[k].points.end());
+      continue;
+    }
+    for (const auto& p : scans[k].points)
+      if (keep->contains(p)) all.push_back(p);
+  }
   return all;
 }
 

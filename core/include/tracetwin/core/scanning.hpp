@@ -226,7 +226,11 @@ bool poorly_tracked(const std::vector<Scan>& scans, const Scan& scan, double rat
 /// §5.3: scans after the first are aligned to it by ICP on their overlap (point to point,
 /// pairs within merge_max_pair_m; a scan with fewer than 100 overlapping points is left as
 /// measured), then all points are concatenated. Scans left out (Scan::left_out) take no part.
-Points merge_scans(std::vector<Scan>& scans, const ScanParams& params);
+/// `keep`: only the points inside it are concatenated (the box around the path the cloud is
+/// cropped to: a frame's other points are most of it, and copying them costs more than the
+/// merge), in the same order.
+Points merge_scans(std::vector<Scan>& scans, const ScanParams& params,
+                   const Eigen::AlignedBox3d* keep = nullptr);
 
 /// The scanner calibration as YAML (`body`, `body_scanner`: {xyz_mm, quat_wxyz}) and back;
 /// reading throws hal::ConfigError naming the file, line and field.
