@@ -25,6 +25,14 @@ using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
 using detail::to_pcl;
 
+Eigen::AlignedBox3d crop_box(const Points& path, double crop_radius_m) {
+  Eigen::AlignedBox3d box;
+  for (const auto& x : path) box.extend(x);
+  box.min().array() -= crop_radius_m;
+  box.max().array() += crop_radius_m;
+  return box;
+}
+
 Points SurfaceCloud::edge_points() const {
   Points e;
   for (std::size_t i = 0; i < points.size(); ++i)
@@ -134,10 +142,7 @@ namespace {
 Cloud::Ptr crop_to_path(const Points& cloud, const Points& path, const CloudParams& p) {
   Cloud::Ptr c(new Cloud);
   const double r2 = p.crop_radius_m * p.crop_radius_m;
-  Eigen::AlignedBox3d box;
-  for (const auto& x : path) box.extend(x);
-  box.min().array() -= p.crop_radius_m;
-  box.max().array() += p.crop_radius_m;
+  const Eigen::AlignedBox3d box = crop_box(path, p.crop_radius_m);
   std::vector<std::size_t> in_box;
   Points queries;
   for (std::size_t i = 0; i < cloud.size(); ++i)

@@ -607,11 +607,8 @@ void Run::leave_out_poorly_tracked_views() {
 
 // The views in one cloud (tracked poses; ICP when merge_icp).
 void Run::stage_merge() {
-  // The box the cloud stage crops to first (process_cloud): the points outside it go there.
-  Eigen::AlignedBox3d box;
-  for (const auto& x : r.path_reconstructed) box.extend(x);
-  box.min().array() -= params_.cloud.crop_radius_m;
-  box.max().array() += params_.cloud.crop_radius_m;
+  // Only what the cloud stage keeps after its first crop (the points outside go there anyway).
+  const Eigen::AlignedBox3d box = crop_box(r.path_reconstructed, params_.cloud.crop_radius_m);
   merged = merge_scans(r.scans, params_.scan, &box);
   // None there: the cloud stage says so with every point scanned counted.
   if (merged.empty()) merged = merge_scans(r.scans, params_.scan);

@@ -151,13 +151,10 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed) {
   return world;
 }
 
-namespace {
 std::shared_ptr<World> shared_world(const hal::DeviceContext& c) {
   return c.shared.get_or_create<World>(
       "sim.world", [&] { return make_world(load_cell(c.scenario.cell), c.scenario.seed); });
 }
-
-}  // namespace
 
 void register_devices(hal::DeviceRegistry& registry) {
   registry.add_tracker(

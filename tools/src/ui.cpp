@@ -603,15 +603,14 @@ class UiApp : public core::PipelineObserver {
   void on_physics(sim::World& w) {
     std::unique_lock<std::mutex> l(m_);
     const auto now = std::chrono::steady_clock::now();
-    if (now - last_frame_ >= std::chrono::milliseconds(33)) {
-      last_frame_ = now;
+    if (frame_due_locked(now)) {
       server_->broadcast(json{{"type", "frame"},
                               {"t", std::round(w.time() * 1e3) / 1e3},
                               {"stage", stage_},
                               {"bodies", frame_bodies(w)}}
                              .dump(),
                          true);
-      if (now - last_trace_ >= std::chrono::milliseconds(100)) flush_trace_locked();
+      if (now - last_trace_ >= kTracePeriod) flush_trace_locked();
     }
     if (paced_) {
       if (pace_sim0_ < 0.0) {
@@ -633,14 +632,11 @@ class UiApp : public core::PipelineObserver {
       if (b.name != base_.setup.pen_body || !b.valid) continue;
       const Eigen::Vector3d tip = b.pose * tip_;
       const Eigen::Vector3d v = T_view_tracker_ * tip;
-      if (task_.points.size() < 2) {  // a real cell: no truth to measure the trace against
-        pending_.push_back({r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), nullptr});
-        continue;
-      }
-      const TaskPlace at = place_on_task(task_, task_arc_, tip);
-      pending_.push_back(
-          {r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3), r2(at.distance_m * 1e3)});
-      if (coach_)
+      const bool truth = task_.points.size() >= 2;  // none on a real cell: the trace uncoloured
+      const TaskPlace at = truth ? place_on_task(task_, task_arc_, tip) : TaskPlace{};
+      pending_.push_back({r2(v.x() * 1e3), r2(v.y() * 1e3), r2(v.z() * 1e3),
+                          truth ? json(r2(at.distance_m * 1e3)) : json(nullptr)});
+      if (truth && coach_)
         if (auto hint = coach_->sample(f.time_s, tip, at))
           server_->broadcast(json{{"type", "coach"}, {"t", r2(f.time_s)}, {"text", *hint}}.dump());
     }
@@ -649,8 +645,7 @@ class UiApp : public core::PipelineObserver {
   // frame, wall-time decimated as the twin's frames are), and the trace flushed from here.
   void real_cell_frame(const hal::TrackerFrame& f) {
     const auto now = std::chrono::steady_clock::now();
-    if (now - last_frame_ < std::chrono::milliseconds(33)) return;
-    last_frame_ = now;
+    if (!frame_due_locked(now)) return;
     json bodies = json::array();
     for (const auto& b : f.bodies) {
       json p = b.valid ? pose_json(T_view_tracker_ * b.pose) : json::array();
@@ -659,7 +654,15 @@ class UiApp : public core::PipelineObserver {
     }
     server_->broadcast(json{{"type", "tracked"}, {"t", r2(f.time_s)}, {"bodies", bodies}}.dump(),
                        true);
-    if (now - last_trace_ >= std::chrono::milliseconds(100)) flush_trace_locked();
+    if (now - last_trace_ >= kTracePeriod) flush_trace_locked();
+  }
+  // The live view's frames: about 30 a second of wall time, whatever the run's own rate; the
+  // trace's points go out in batches every 100 ms.
+  static constexpr std::chrono::milliseconds kFramePeriod{33}, kTracePeriod{100};
+  bool frame_due_locked(std::chrono::steady_clock::time_point now) {
+    if (now - last_frame_ < kFramePeriod) return false;
+    last_frame_ = now;
+    return true;
   }
   void flush_trace_locked() {
     last_trace_ = std::chrono::steady_clock::now();

@@ -35,9 +35,7 @@ void add_mixed_tracker(hal::DeviceRegistry& r) {
        },
        [parts, real_of](const hal::DeviceContext& c) -> std::unique_ptr<hal::Tracker> {
          hal::ConfigSection s = c.device.settings;
-         auto world = c.shared.get_or_create<sim::World>("sim.world", [&] {
-           return sim::make_world(sim::load_cell(c.scenario.cell), c.scenario.seed);
-         });
+         const auto world = sim::shared_world(c);
          auto twin = std::make_unique<sim::SimTracker>(
              world, sim::load_tracker_settings(s.section("twin")));
          const hal::DeviceConfig real = real_of(s);

@@ -300,15 +300,16 @@ hal::RigidBodySample NatNetTracker::measure(const std::string& body, double dura
   return hal::Tracker::measure(body, duration_s);
 }
 
-void NatNetTracker::start_recording() {
-  const std::string r = command("StartRecording");
+void NatNetTracker::take_command(const std::string& text) {
+  const std::string r = command(text);
   if (r.rfind("Unrecognized", 0) == 0 || r.rfind("Error", 0) == 0)
-    throw std::runtime_error("natnet: StartRecording refused by the server: " + r);
+    throw std::runtime_error("natnet: " + text + " refused by the server: " + r);
+}
+void NatNetTracker::start_recording() {
+  take_command("StartRecording");
 }
 void NatNetTracker::stop_recording() {
-  const std::string r = command("StopRecording");
-  if (r.rfind("Unrecognized", 0) == 0 || r.rfind("Error", 0) == 0)
-    throw std::runtime_error("natnet: StopRecording refused by the server: " + r);
+  take_command("StopRecording");
 }
 
 std::string NatNetTracker::command(const std::string& text) {

@@ -78,6 +78,9 @@ struct SurfaceCloud {
   Points edge_points() const;
 };
 
+/// The box process_cloud crops to first: the path's bounding box grown by `crop_radius_m`.
+Eigen::AlignedBox3d crop_box(const Points& path, double crop_radius_m);
+
 /// Crop to the path's neighbourhood, radius then statistical outlier removal, MLS smoothing
 /// with normals, normals flipped toward `scanner_origin`, curvature by PCA, edge points.
 /// Throws StageError("cloud") when no point lies near the path or nothing survives.

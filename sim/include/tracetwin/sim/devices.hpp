@@ -78,5 +78,8 @@ std::shared_ptr<World> make_world(const CellConfig& cell, std::uint64_t seed);
 /// Registers the "sim" tracker, camera and robot drivers. The devices of one run share one
 /// World, kept in the run's hal::SharedResources under "sim.world".
 void register_devices(hal::DeviceRegistry& registry);
+/// The one world a run's simulated devices share (`sim.world` in its shared resources), made
+/// from the scenario's cell on first use.
+std::shared_ptr<World> shared_world(const hal::DeviceContext& context);
 
 }  // namespace tracetwin::sim

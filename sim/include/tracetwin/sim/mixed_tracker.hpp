@@ -55,10 +55,8 @@ class MixedTracker final : public hal::Tracker {
   void start_recording() override;
   void stop_recording() override { real_->stop_recording(); }
 
-  /// Where the twin's work was last placed (world frame), and how often it was placed.
-  Eigen::Isometry3d T_world_work() const { return placed_; }
+  /// How often the twin's work was placed at the real one (the first, then each move).
   int placements() const { return placements_; }
-  std::vector<std::string> real_bodies() const { return real_names_; }
 
  private:
   void receive();

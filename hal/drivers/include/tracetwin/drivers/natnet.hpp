@@ -106,6 +106,8 @@ class NatNetTracker final : public hal::Tracker {
 
  private:
   std::optional<natnet::Message> receive(UdpSocket& s, double timeout_s);
+  /// A take's command (StartRecording, StopRecording); an error response throws.
+  void take_command(const std::string& text);
   hal::TrackerFrame convert(const natnet::FrameOfData& raw) const;
   void receiver();
   NatNetSettings settings_;
