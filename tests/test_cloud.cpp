@@ -2,9 +2,11 @@
 // 250 x 120 x 80 mm box with Kinect-like noise and outliers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <tuple>
 
 #include "box_scan.hpp"
 #include "tracetwin/core/cloud.hpp"
@@ -341,4 +343,63 @@ TEST(CloudProcessing, ACloudOverItsPointBudgetIsSampledCoarser) {
   EXPECT_GT(front, 100);
   cp.max_points = static_cast<int>(2 * free.after_radius);
   EXPECT_DOUBLE_EQ(core::process_cloud(scan, kScanner, top_front_edge(), cp).voxel_m, 2e-3);
+}
+
+// A view added for a stretch whose front face the first views missed: the cloud processed
+// again there finds the stretch's corner points, keeps the rest as it was, and with no new
+// point gives back the cloud it started from (every stage's neighbourhood within reach, the
+// voxels aligned to the axes, the first cloud's outlier bound and edge curvature).
+TEST(CloudProcessing, AnUpdateNearAnAddedViewChangesTheCloudOnlyThere) {
+  std::mt19937_64 rng(4);
+  const core::Points all = scan_box(rng);
+  auto in_stretch = [](const Vector3d& p) { return p.x() >= 0.0 && p.x() <= 0.04; };
+  core::Points first;  // the front face unseen along the stretch
+  for (const auto& p : all)
+    if (!(in_stretch(p) && p.y() < -kHalf.y() + 5e-3 && p.z() < 0.08 - 2e-3)) first.push_back(p);
+  core::CloudParams cp;
+  cp.voxel_m = 1e-3;
+  const core::Points path = top_front_edge();
+  const core::SurfaceCloud before = core::process_cloud(first, kScanner, path, cp);
+  core::Points region;
+  for (const auto& p : path)
+    if (in_stretch(p)) region.push_back(p);
+  const std::vector<Eigen::AlignedBox3d> inner{core::crop_box(region, cp.crop_radius_m)};
+  auto sorted = [](core::Points p) {
+    std::sort(p.begin(), p.end(), [](const Vector3d& a, const Vector3d& b) {
+      return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
+    });
+    return p;
+  };
+  // No new point: the same cloud.
+  const core::SurfaceCloud same = core::update_cloud(before, first, kScanner, path, {region}, cp);
+  const core::Points a = sorted(before.points), b = sorted(same.points);
+  ASSERT_EQ(a.size(), b.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+  EXPECT_LT(worst, 1e-9);
+  // The added view's points: outside the region the points as they were, in their order.
+  const core::SurfaceCloud updated = core::update_cloud(before, all, kScanner, path, {region}, cp);
+  core::Points kept, outside;
+  std::size_t again = 0;
+  for (const auto& p : before.points)
+    if (!core::within_any(inner, p)) kept.push_back(p);
+  for (const auto& p : updated.points)
+    core::within_any(inner, p) ? void(++again) : outside.push_back(p);
+  ASSERT_EQ(outside.size(), kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) EXPECT_EQ(outside[i], kept[i]);
+  auto corners_in_stretch = [&](const core::SurfaceCloud& c) {
+    int n = 0;
+    for (const auto& p : core::corner_points(c, cp.corner_radius_m, cp.corner_exclude_m,
+                                             cp.corner_sagitta_m, false))
+      n += p.x() > 0.005 && p.x() < 0.035 && edge_distance(p) < 1e-3;
+    return n;
+  };
+  const int before_n = corners_in_stretch(before), after_n = corners_in_stretch(updated);
+  std::printf(
+      "update: %zu of %zu points processed again; corner points on the stretch: %d "
+      "before, %d after\n",
+      again, updated.points.size(), before_n, after_n);
+  EXPECT_EQ(before_n, 0);
+  EXPECT_GT(after_n, 20);
+  EXPECT_LT(again, updated.points.size() * 3 / 4);
 }

@@ -91,8 +91,10 @@ Cloud radius_outliers_removed(const Cloud& c, double radius, int min_neighbours)
 
 // Statistical outlier removal against the neighbourhood: d_i is a point's mean distance to its
 // k nearest neighbours, r_i = d_i / median of their d_j (1 where the sampling is even, however
-// sparse), and a point goes when r_i > μ + c·σ of all r.
-Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_sigma) {
+// sparse), and a point goes when r_i > μ + c·σ of all r (`limit`: that bound, given when
+// positive, set when not).
+Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_sigma,
+                                         double& limit) {
   const std::size_t n = c->size();
   const Points pts = detail::from_pcl(*c);
   // k + 1 nearest: the first is the point itself.
@@ -125,10 +127,12 @@ Cloud local_statistical_outliers_removed(const Cloud::Ptr& c, int k, double c_si
   }
   // The ratios' centre and spread taken robustly (median, 1.4826 × MAD): the outliers do not
   // widen the bound that is to find them.
-  const double mid = median(r);
-  std::vector<double> dev(n);
-  for (std::size_t i = 0; i < n; ++i) dev[i] = std::abs(r[i] - mid);
-  const double limit = mid + c_sigma * kMadToSigma * median(dev);
+  if (!(limit > 0.0)) {
+    const double mid = median(r);
+    std::vector<double> dev(n);
+    for (std::size_t i = 0; i < n; ++i) dev[i] = std::abs(r[i] - mid);
+    limit = mid + c_sigma * kMadToSigma * median(dev);
+  }
   Cloud out;
   for (std::size_t i = 0; i < n; ++i)
     if (r[i] <= limit) out.push_back((*c)[i]);
@@ -194,7 +198,8 @@ Cloud::Ptr outliers_removed(const Cloud::Ptr& c, const CloudParams& p, SurfaceCl
   out.after_radius = c2->size();
   Cloud::Ptr c3(new Cloud);
   if (c2->size() > static_cast<std::size_t>(p.sor_neighbours) && p.sor_local) {
-    *c3 = local_statistical_outliers_removed(c2, p.sor_neighbours, p.sor_stddev);
+    *c3 = local_statistical_outliers_removed(c2, p.sor_neighbours, p.sor_stddev,
+                                             out.outlier_ratio_limit);
   } else if (c2->size() > static_cast<std::size_t>(p.sor_neighbours)) {
     pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
     sor.setInputCloud(c2);
@@ -248,8 +253,8 @@ void smoothed_with_normals(const Cloud::Ptr& c, const Vector3d& origin, const Cl
 }
 
 // Curvature (surface variation) by PCA of the neighbours within curvature_radius; edges: the
-// top edge_fraction of it.
-void mark_edges(const CloudParams& p, SurfaceCloud& out) {
+// top edge_fraction of it, or (edge_curvature >= 0) the points at or above that curvature.
+void mark_edges(const CloudParams& p, SurfaceCloud& out, double edge_curvature = -1.0) {
   // Unsorted neighbours: their sums do not need an order.
   std::vector<std::vector<int>> nbs;
   std::vector<std::vector<float>> nds;
@@ -272,13 +277,17 @@ void mark_edges(const CloudParams& p, SurfaceCloud& out) {
     const double sum = ev.sum();
     out.curvature[i] = sum > 0 ? std::max(0.0, ev[0]) / sum : 0.0;
   }
-  std::vector<double> sorted = out.curvature;
-  const auto k = static_cast<std::size_t>(
-      std::floor((1.0 - p.edge_fraction) * static_cast<double>(sorted.size())));
-  std::nth_element(sorted.begin(),
-                   sorted.begin() + static_cast<std::ptrdiff_t>(std::min(k, sorted.size() - 1)),
-                   sorted.end());
-  const double threshold = sorted[std::min(k, sorted.size() - 1)];
+  double threshold = edge_curvature;
+  if (threshold < 0.0) {
+    std::vector<double> sorted = out.curvature;
+    const auto k = static_cast<std::size_t>(
+        std::floor((1.0 - p.edge_fraction) * static_cast<double>(sorted.size())));
+    std::nth_element(sorted.begin(),
+                     sorted.begin() + static_cast<std::ptrdiff_t>(std::min(k, sorted.size() - 1)),
+                     sorted.end());
+    threshold = sorted[std::min(k, sorted.size() - 1)];
+  }
+  out.edge_curvature = threshold;
   out.edge.assign(out.points.size(), 0);
   for (std::size_t i = 0; i < out.points.size(); ++i)
     out.edge[i] = out.curvature[i] >= threshold && threshold > 0.0;
@@ -296,6 +305,66 @@ SurfaceCloud process_cloud(const Points& cloud, const Vector3d& origin, const Po
   if (p.voxel_m > 0.0) c = thinned_to_budget(c, p, out.voxel_m);
   smoothed_with_normals(outliers_removed(c, p, out), origin, p, out);
   mark_edges(p, out);
+  return out;
+}
+
+double cloud_reach_m(const CloudParams& p) {
+  return 2.0 * p.outlier_radius_m + p.mls_radius_m + p.curvature_radius_m + p.corner_radius_m;
+}
+
+bool within_any(const std::vector<Eigen::AlignedBox3d>& boxes, const Vector3d& x) {
+  for (const auto& b : boxes)
+    if (b.contains(x)) return true;
+  return false;
+}
+
+SurfaceCloud update_cloud(const SurfaceCloud& before, const Points& merged, const Vector3d& origin,
+                          const Points& path, const std::vector<Points>& regions,
+                          const CloudParams& p) {
+  if (regions.empty()) return before;
+  // PCL's global rule has no bound to carry over: the whole cloud again.
+  if (!p.sor_local) return process_cloud(merged, origin, path, p);
+  std::vector<Eigen::AlignedBox3d> inner, outer;
+  for (const Points& region : regions) {
+    inner.push_back(crop_box(region, p.crop_radius_m));
+    outer.push_back(crop_box(region, p.crop_radius_m + cloud_reach_m(p)));
+  }
+  Points near;
+  for (const auto& x : merged)
+    if (within_any(outer, x)) near.push_back(x);
+  SurfaceCloud part;
+  part.input = near.size();
+  part.outlier_ratio_limit = before.outlier_ratio_limit;
+  if (near.empty()) throw StageError("cloud", "no scan point lies near the views added");
+  Cloud::Ptr c = crop_to_path(near, path, p);
+  part.cropped = c->size();
+  if (before.voxel_m > 0.0) {
+    // The voxels are aligned to the frame's axes, not to the cloud: the same cubes as before.
+    CloudParams fixed = p;
+    fixed.voxel_m = before.voxel_m;
+    fixed.max_points = 0;
+    c = thinned_to_budget(c, fixed, part.voxel_m);
+  }
+  smoothed_with_normals(outliers_removed(c, p, part), origin, p, part);
+  mark_edges(p, part, before.edge_curvature);
+  SurfaceCloud out;
+  out.input = merged.size();
+  out.cropped = before.cropped + part.cropped;
+  out.after_radius = before.after_radius + part.after_radius;
+  out.after_statistical = before.after_statistical + part.after_statistical;
+  out.voxel_m = before.voxel_m;
+  out.edge_curvature = before.edge_curvature;
+  out.outlier_ratio_limit = before.outlier_ratio_limit;
+  auto keep = [&out](const SurfaceCloud& from, std::size_t i) {
+    out.points.push_back(from.points[i]);
+    out.normals.push_back(from.normals[i]);
+    out.curvature.push_back(from.curvature[i]);
+    out.edge.push_back(from.edge[i]);
+  };
+  for (std::size_t i = 0; i < before.points.size(); ++i)
+    if (!within_any(inner, before.points[i])) keep(before, i);
+  for (std::size_t i = 0; i < part.points.size(); ++i)
+    if (within_any(inner, part.points[i])) keep(part, i);
   return out;
 }
 
@@ -442,13 +511,14 @@ std::optional<Vector3d> corner_point_at(const SurfaceCloud& cloud, const std::ve
 }  // namespace
 
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m, double sagitta_m,
-                     bool keep_unfitted) {
+                     bool keep_unfitted, const std::vector<Eigen::AlignedBox3d>* within) {
   // The edge points' neighbourhoods (nearest first), then each edge point's corner fitted from
   // its own: both cores, each result at its edge point's place, collected in order.
   std::vector<std::size_t> edge;
   Points at;
   for (std::size_t i = 0; i < cloud.points.size(); ++i)
-    if (cloud.edge[i]) edge.push_back(i), at.push_back(cloud.points[i]);
+    if (cloud.edge[i] && (!within || within_any(*within, cloud.points[i])))
+      edge.push_back(i), at.push_back(cloud.points[i]);
   std::vector<std::vector<int>> nbs;
   std::vector<std::vector<float>> nds;
   detail::PointIndex(cloud.points).radius(at, radius_m, true, nbs, nds);

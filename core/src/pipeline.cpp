@@ -138,6 +138,7 @@ class Run {
   void stage_scan();
   void stage_merge();
   void stage_cloud();
+  void stage_cloud_update();
   void stage_added_views(const std::vector<std::pair<double, double>>& unseen);
   void leave_out_poorly_tracked_views();
   std::vector<std::pair<double, double>> unseen_stretches() const;
@@ -247,7 +248,7 @@ void Run::taught_path() {
     stage("added views", false, [&] { stage_added_views(unseen); });
     if (r.scans.size() > before) {
       stage("scan merge", true, [&] { stage_merge(); });
-      stage("cloud", true, [&] { stage_cloud(); });
+      stage("cloud", true, [&] { stage_cloud_update(); });
     }
   }
   stage("registration", true, [&] { stage_registration(); });
@@ -627,6 +628,34 @@ void Run::stage_cloud() {
   if (!params_.registration.none)
     r.edges = corner_points(r.cloud, params_.cloud.corner_radius_m, params_.cloud.corner_exclude_m,
                             params_.cloud.corner_sagitta_m, params_.cloud.corner_keep_unfitted);
+}
+
+// The cloud again with the added views, only around the stretches the first views left with
+// no corner point near (those the views were added for, and any shorter gap): the rest of the
+// cloud and its corner points stay as the first views gave them.
+void Run::stage_cloud_update() {
+  const std::vector<double> arc = arc_lengths(r.path_reconstructed);
+  std::vector<Points> regions;
+  for (const auto& [from, to] :
+       edge_coverage(r.path_reconstructed, r.edges, params_.fusion.radius_m).gaps) {
+    Points region;
+    for (std::size_t i = 0; i < arc.size(); ++i)
+      if (arc[i] >= from && arc[i] <= to) region.push_back(r.path_reconstructed[i]);
+    if (!region.empty()) regions.push_back(std::move(region));
+  }
+  const CloudParams& cp = params_.cloud;
+  const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
+  r.cloud = update_cloud(r.cloud, merged, scanner_origin, r.path_reconstructed, regions, cp);
+  if (params_.registration.none) return;
+  std::vector<Eigen::AlignedBox3d> inner;
+  for (const Points& region : regions) inner.push_back(crop_box(region, cp.crop_radius_m));
+  Points edges;
+  for (const auto& e : r.edges)
+    if (!within_any(inner, e)) edges.push_back(e);
+  const Points added = corner_points(r.cloud, cp.corner_radius_m, cp.corner_exclude_m,
+                                     cp.corner_sagitta_m, cp.corner_keep_unfitted, &inner);
+  edges.insert(edges.end(), added.begin(), added.end());
+  r.edges = std::move(edges);
 }
 
 // Stretches of the path-only path at least kUnconfirmedStretch long with no corner point within

@@ -75,6 +75,9 @@ struct SurfaceCloud {
   std::vector<std::uint8_t> edge;        ///< 1 for the top `edge_fraction` by curvature
   std::size_t input = 0, cropped = 0, after_radius = 0, after_statistical = 0;
   double voxel_m = 0.0;  ///< the voxel edge used (CloudParams::voxel_m, grown by max_points)
+  double edge_curvature = 0.0;  ///< the curvature at and above which a point is an edge
+  double outlier_ratio_limit =
+      0.0;  ///< sor_local: the neighbour-distance ratio beyond which a point went
   Points edge_points() const;
 };
 
@@ -86,6 +89,24 @@ Eigen::AlignedBox3d crop_box(const Points& path, double crop_radius_m);
 /// Throws StageError("cloud") when no point lies near the path or nothing survives.
 SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_origin,
                            const Points& path, const CloudParams& params);
+
+/// How far around a point the cloud's stages look before its corner point is fitted: the
+/// outlier tests (twice the outlier radius: the local test compares a point's neighbours with
+/// theirs), MLS, the curvature's neighbourhood and the corner's face planes, one after another.
+double cloud_reach_m(const CloudParams& params);
+
+/// True when x lies in one of the boxes.
+bool within_any(const std::vector<Eigen::AlignedBox3d>& boxes, const Eigen::Vector3d& x);
+
+/// `before` (process_cloud's result) processed again near `regions` (stretches of the path
+/// that views were added for) with every point of `merged` (all the views): the points within
+/// crop_box(region, crop_radius) of a region are those process_cloud of `merged` would give
+/// there (each stage's neighbourhood lies within the points processed again, cloud_reach_m
+/// farther out), at `before`'s voxel and edge curvature; `before`'s other points stay as they
+/// were. The cost is that of the regions' points, not of the whole path's.
+SurfaceCloud update_cloud(const SurfaceCloud& before, const Points& merged,
+                          const Eigen::Vector3d& scanner_origin, const Points& path,
+                          const std::vector<Points>& regions, const CloudParams& params);
 
 /// Edge points moved onto the corner: around each edge point, the cloud's normals form two
 /// tight clusters (the two faces); a plane is fitted to each face's points within `radius_m`
@@ -99,8 +120,10 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// stretch along the edge where a plane stays within about sagitta_m of it.
 /// keep_unfitted false: an edge point where no two faces are found is left out instead of
 /// kept as it is (it lies on the one face seen, inside the corner).
+/// within: only the edge points inside one of these boxes (none: all).
 Points corner_points(const SurfaceCloud& cloud, double radius_m, double exclude_m = 0.0,
-                     double sagitta_m = 0.0, bool keep_unfitted = true);
+                     double sagitta_m = 0.0, bool keep_unfitted = true,
+                     const std::vector<Eigen::AlignedBox3d>* within = nullptr);
 
 /// Edge directions (thesis §6.4, "direction space"): at every edge point (in the order of
 /// edge_points()), d_s = n × c, c the principal curvature direction, taken as the direction
