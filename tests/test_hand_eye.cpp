@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/Eigenvalues>
+
 #include "tracetwin/core/hand_eye.hpp"
+#include "tracetwin/core/scanning.hpp"
 #include "tracetwin/hal/kinematics.hpp"
 #include "tracetwin/sim/devices.hpp"
 #include "tracetwin/sim/ground_truth.hpp"
@@ -42,11 +45,12 @@ struct TwinCell {
   sim::SimKinect kinect;
   Isometry3d T_true, T_tracker_base;
   core::ScannerCalibration drawing;  // models/ia20/ia20.xml: 37.5, 0, 21 mm, not turned
-  TwinCell(const sim::CellConfig& c, std::uint64_t seed)
+  TwinCell(const sim::CellConfig& c, std::uint64_t seed,
+           const sim::KinectSettings& kinect_settings = {})
       : world(sim::make_world(c, seed)),
         robot(world, sim::SimRobotSettings{}),
         tracker(world, sim::TrackerSettings{}),
-        kinect(world, sim::KinectSettings{}) {
+        kinect(world, kinect_settings) {
     robot.connect();
     T_true = world->body_pose(world->body_id("scanner")).inverse() *
              world->camera_pose(world->camera_id("kinect_depth"));
@@ -173,4 +177,78 @@ TEST(HandEyeOnTheTwin, ThinningInImageCellsLeavesNoBiasFromSingleFrameNoise) {
   // depth noise, set it.
   EXPECT_LT(err[0], 0.3);
   EXPECT_GT(err[1], 0.5);  // 0.87 mm measured
+}
+
+// A Kinect whose dot-pattern error stays while the camera stays (static_pattern): the frames of
+// one pose cannot average it, poses a few millimetres apart can. The box's top scanned from
+// straight above its front edge with the true mount, in 5 mm patches against the true height:
+// the spread between patches with five sub-poses over +-10 mm is about 1/sqrt(5) of one pose's
+// (independent patterns; the white share, already averaged over the frames, sets the floor):
+// below 1/1.6, and neither has a common offset.
+TEST(ScanOnTheTwin, SubPosesAverageAnErrorThatStaysWhileTheCameraStays) {
+  sim::KinectSettings ks;
+  ks.static_pattern = true;
+  ks.correlated_fraction = 0.7;
+  ks.correlation_rows_px = 3;
+  TwinCell cell(box_cell(), 3, ks);
+  const sim::GroundTruth truth(cell.world);
+  const Isometry3d T_world_tracker = truth.T_tracker_world().inverse();
+  const sim::TaskCurve edge = truth.curve("top_front_edge");
+  const Vector3d top = edge.points[edge.points.size() / 2];  // on the box's top, at its edge
+  const Vector3d up = truth.T_tracker_world().linear() * Vector3d::UnitZ();
+  const Isometry3d T_world_flange = cell.robot.T_world_base() * cell.robot.flange_pose();
+  const Isometry3d T_flange_scanner = T_world_flange.inverse() *
+                                      cell.world->body_pose(cell.world->body_id("scanner")) *
+                                      cell.T_true;
+  core::ScanParams params;
+  std::vector<Isometry3d> targets{
+      core::scanner_target(top, up, cell.T_tracker_base.translation(), params.standoff_m)};
+  std::vector<Isometry3d> flange;
+  core::reachable_scan_poses(cell.robot, targets, cell.T_tracker_base.inverse(), T_flange_scanner,
+                             params, flange);
+  core::ScannerCalibration cal;
+  cal.body = "scanner";
+  cal.T_body_scanner = cell.T_true;
+  auto scatter_mm = [&](int sub_poses) {
+    params.sub_poses = sub_poses;
+    const auto scans =
+        core::acquire_scans(cell.robot, cell.tracker, cell.kinect, flange, cal, params);
+    // The box's top within 40 mm of the view's centre: the points within 5 mm of its true
+    // height (a window about the truth: one about the highest point would cut the scatter's
+    // low tail, the more the more points, and bias the heights up).
+    core::Points near;
+    const Vector3d c = T_world_tracker * top;
+    for (const auto& p : scans.front().points) {
+      const Vector3d w = T_world_tracker * p;
+      if (std::hypot(w.x() - c.x(), w.y() - c.y()) < 0.04 && std::abs(w.z() - c.z()) < 0.005)
+        near.push_back(w);
+    }
+    EXPECT_GT(near.size(), 500u);
+    // Each 5 mm patch's mean height against the true top (the task edge's height): what a
+    // face fit over a patch, and a corner point with it, carries. RMS over the patches.
+    const double z_true = (T_world_tracker * top).z();
+    double sum2 = 0.0, sum = 0.0;
+    int patches = 0;
+    for (double dx = -0.035; dx <= 0.035; dx += 0.01)
+      for (double dy = -0.035; dy <= 0.035; dy += 0.01) {
+        double z = 0.0;
+        int n = 0;
+        for (const auto& w : near)
+          if (std::hypot(w.x() - c.x() - dx, w.y() - c.y() - dy) < 0.005) z += w.z(), ++n;
+        if (n < 20) continue;
+        sum2 += std::pow(z / n - z_true, 2);
+        sum += z / n - z_true;
+        ++patches;
+      }
+    EXPECT_GT(patches, 10);
+    const double mean = sum / std::max(1, patches);
+    const double spread = std::sqrt(std::max(0.0, sum2 / std::max(1, patches) - mean * mean));
+    std::printf("%d sub-poses, %d patches: mean offset %.3f mm, spread %.3f mm\n", sub_poses,
+                patches, mean * 1e3, spread * 1e3);
+    // Unbiased: the common offset within a third of the pattern's spread between patches.
+    EXPECT_LT(std::abs(mean), spread / 3.0);
+    return spread * 1e3;
+  };
+  const double one = scatter_mm(1), five = scatter_mm(5);
+  EXPECT_LT(five, one / 1.6);
 }

@@ -481,7 +481,9 @@ HandEyeRun calibrate_scanner_in_place(hal::Robot& robot, hal::Tracker& tracker,
       progress("view " + std::to_string(k + 1) + " of " + std::to_string(flange.size()));
     ScannerCalibration raw = initial;  // the device's own points: the fit finds the correction
     raw.depth = DepthCorrection{};
-    auto one = acquire_scans(robot, tracker, camera, {flange[k]}, raw, scan);
+    ScanParams view = scan;
+    view.sub_poses = 1;  // a view's points in its own camera frame
+    auto one = acquire_scans(robot, tracker, camera, {flange[k]}, raw, view);
     Scan& s = one.front();
     views.push_back({std::move(s.frame.points), s.T_tracker_body});
     run.body_poses.push_back(s.T_tracker_body);

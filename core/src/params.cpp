@@ -227,6 +227,11 @@ void visit_scan(PipelineParams& p, V& v) {
            "merge ICP: nor when it moves the scan's points farther (RMS) than this");
   v.integer("frames_per_scan", p.scan.frames_per_scan, 1, 100,
             "depth frames averaged per pixel at each scan pose");
+  v.integer(
+      "sub_poses", p.scan.sub_poses, 1, 9,
+      "each scan pose taken from this many poses shifted along the flange's x, frames shared");
+  v.length("sub_pose_spread_mm", p.scan.sub_pose_spread_m, 0.0, 100.0, "mm",
+           "the sub-poses lie within +- this of the scan pose");
   v.integer("max_added_views", p.scan.max_added_views, 0, 32,
             "side views added on stretches of the path the first scans left with no corner point");
   v.number("max_marker_error_ratio", p.scan.max_marker_error_ratio, 0.0, 100.0, "",

@@ -564,36 +564,51 @@ hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size
   return out;
 }
 
+double sub_pose_offset_m(int j, int k, double spread_m) {
+  return k <= 1 ? 0.0 : spread_m * (2.0 * j / (k - 1) - 1.0);
+}
+
 std::vector<Scan> acquire_scans(hal::Robot& robot, hal::Tracker& tracker, hal::DepthCamera& camera,
                                 const std::vector<Isometry3d>& targets,
                                 const ScannerCalibration& cal, const ScanParams& params) {
   if (targets.empty()) throw StageError("scan", "no scan poses");
   std::vector<Scan> scans;
+  const int K = std::max(1, params.sub_poses);
   for (std::size_t k = 0; k < targets.size(); ++k) {
-    hal::ToolPoseWaypoint w;
-    w.pose = targets[k];
-    w.motion = hal::MotionType::Joint;
-    w.joint_speed_fraction = params.joint_speed_fraction;
-    robot.move_to(w);
-    if (params.settle_s > 0.0) tracker.measure(cal.body, params.settle_s);  // lets time pass
-    const hal::RigidBodySample s = tracker.measure(cal.body, params.measure_s);
-    if (!s.valid) {
-      throw StageError("scan", "the tracker does not see the scanner's body '" + cal.body +
-                                   "' at scan pose " + std::to_string(k));
-    }
     Scan scan;
-    scan.frame = capture_averaged(camera, params.frames_per_scan, k);
-    if (scan.frame.points.empty()) {
-      throw StageError("scan", "the depth frame at scan pose " + std::to_string(k) +
-                                   " has no valid pixel (nothing within the camera's range)");
+    for (int j = 0; j < K; ++j) {
+      hal::ToolPoseWaypoint w;
+      w.pose = targets[k] *
+               Eigen::Translation3d(sub_pose_offset_m(j, K, params.sub_pose_spread_m), 0.0, 0.0);
+      w.motion = hal::MotionType::Joint;
+      w.joint_speed_fraction = params.joint_speed_fraction;
+      robot.move_to(w);
+      if (params.settle_s > 0.0) tracker.measure(cal.body, params.settle_s);  // lets time pass
+      const hal::RigidBodySample s = tracker.measure(cal.body, params.measure_s);
+      if (!s.valid) {
+        throw StageError("scan", "the tracker does not see the scanner's body '" + cal.body +
+                                     "' at scan pose " + std::to_string(k));
+      }
+      hal::DepthFrame frame = capture_averaged(camera, std::max(1, params.frames_per_scan / K), k);
+      if (frame.points.empty()) {
+        throw StageError("scan", "the depth frame at scan pose " + std::to_string(k) +
+                                     " has no valid pixel (nothing within the camera's range)");
+      }
+      cal.depth.apply(frame.points);  // the camera's calibrated intrinsics and distortion
+      const Isometry3d T_tracker_scanner = s.pose * cal.T_body_scanner;  // eq. 5.5
+      if (j == 0) {
+        scan.T_tracker_body = s.pose;
+        scan.body_marker_error_m = s.mean_marker_error_m;
+        scan.body_markers = s.markers_used;
+        scan.T_tracker_scanner = T_tracker_scanner;
+      } else {
+        scan.body_marker_error_m = std::max(scan.body_marker_error_m, s.mean_marker_error_m);
+        scan.body_markers = std::min(scan.body_markers, s.markers_used);
+      }
+      scan.points.reserve(scan.points.size() + frame.points.size());
+      for (const auto& p : frame.points) scan.points.push_back(T_tracker_scanner * p);
+      if (j == 0) scan.frame = std::move(frame);
     }
-    cal.depth.apply(scan.frame.points);  // the camera's calibrated intrinsics and distortion
-    scan.T_tracker_body = s.pose;
-    scan.body_marker_error_m = s.mean_marker_error_m;
-    scan.body_markers = s.markers_used;
-    scan.T_tracker_scanner = s.pose * cal.T_body_scanner;  // eq. 5.5
-    scan.points.reserve(scan.frame.points.size());
-    for (const auto& p : scan.frame.points) scan.points.push_back(scan.T_tracker_scanner * p);
     scans.push_back(std::move(scan));
   }
   return scans;

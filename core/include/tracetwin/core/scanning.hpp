@@ -89,6 +89,12 @@ struct ScanParams {
   /// second at 30 Hz per pose, take its 1.24 mm axial σ at 0.55 m (Nguyen et al., REFERENCE.md
   /// section 2) to 0.32 mm, below the ~0.3-0.5 mm the hand leaves after filtering.
   int frames_per_scan = 15;
+  /// `sub_poses` / `sub_pose_spread_mm`: each scan pose taken from this many poses shifted
+  /// along the flange's x axis across ± the spread, the frames shared among them, the points of
+  /// each placed by its own tracked pose: a depth camera's error that stays while the camera
+  /// and the scene stay is drawn anew at each, and the cloud averages them. 1: one pose.
+  int sub_poses = 1;
+  double sub_pose_spread_m = 10e-3;
   /// `max_added_views`: after the first scans, each stretch of the path with no corner point
   /// near it (the face beyond the edge unseen there, measured from the cloud) gets a side view
   /// of its own, centred on it, up to this many in all; 0: none. A stretch's own view stands
@@ -208,6 +214,10 @@ struct Scan {
 /// `frames` depth frames of a still view averaged per pixel (a pixel counts when valid in at
 /// least half of them); one frame as it came when frames <= 1. `pose` names the view in errors.
 hal::DepthFrame capture_averaged(hal::DepthCamera& camera, int frames, std::size_t pose = 0);
+
+/// Sub-pose j of k (ScanParams::sub_poses): the scan pose shifted this far along the flange's x,
+/// evenly across ± the spread (0 for one).
+double sub_pose_offset_m(int j, int k, double spread_m);
 
 /// Moves to each flange target (MOVJ), waits settle_s, measures the scanner's body with the
 /// tracker (not the robot's belief, §5.3), captures one depth frame and transforms it into the
