@@ -363,7 +363,7 @@ TEST(CloudProcessing, AnUpdateNearAnAddedViewChangesTheCloudOnlyThere) {
   core::Points region;
   for (const auto& p : path)
     if (in_stretch(p)) region.push_back(p);
-  const std::vector<Eigen::AlignedBox3d> inner{core::crop_box(region, cp.crop_radius_m)};
+  const std::vector<Eigen::AlignedBox3d> inner = core::crop_boxes({region}, cp.crop_radius_m);
   auto sorted = [](core::Points p) {
     std::sort(p.begin(), p.end(), [](const Vector3d& a, const Vector3d& b) {
       return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());

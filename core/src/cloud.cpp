@@ -312,6 +312,13 @@ double cloud_reach_m(const CloudParams& p) {
   return 2.0 * p.outlier_radius_m + p.mls_radius_m + p.curvature_radius_m + p.corner_radius_m;
 }
 
+std::vector<Eigen::AlignedBox3d> crop_boxes(const std::vector<Points>& paths,
+                                            double crop_radius_m) {
+  std::vector<Eigen::AlignedBox3d> out;
+  for (const Points& path : paths) out.push_back(crop_box(path, crop_radius_m));
+  return out;
+}
+
 bool within_any(const std::vector<Eigen::AlignedBox3d>& boxes, const Vector3d& x) {
   for (const auto& b : boxes)
     if (b.contains(x)) return true;
@@ -324,11 +331,9 @@ SurfaceCloud update_cloud(const SurfaceCloud& before, const Points& merged, cons
   if (regions.empty()) return before;
   // PCL's global rule has no bound to carry over: the whole cloud again.
   if (!p.sor_local) return process_cloud(merged, origin, path, p);
-  std::vector<Eigen::AlignedBox3d> inner, outer;
-  for (const Points& region : regions) {
-    inner.push_back(crop_box(region, p.crop_radius_m));
-    outer.push_back(crop_box(region, p.crop_radius_m + cloud_reach_m(p)));
-  }
+  const std::vector<Eigen::AlignedBox3d> inner = crop_boxes(regions, p.crop_radius_m);
+  const std::vector<Eigen::AlignedBox3d> outer =
+      crop_boxes(regions, p.crop_radius_m + cloud_reach_m(p));
   Points near;
   for (const auto& x : merged)
     if (within_any(outer, x)) near.push_back(x);

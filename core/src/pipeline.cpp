@@ -647,8 +647,7 @@ void Run::stage_cloud_update() {
   const Vector3d scanner_origin = r.scans.front().T_tracker_scanner.translation();
   r.cloud = update_cloud(r.cloud, merged, scanner_origin, r.path_reconstructed, regions, cp);
   if (params_.registration.none) return;
-  std::vector<Eigen::AlignedBox3d> inner;
-  for (const Points& region : regions) inner.push_back(crop_box(region, cp.crop_radius_m));
+  const std::vector<Eigen::AlignedBox3d> inner = crop_boxes(regions, cp.crop_radius_m);
   Points edges;
   for (const auto& e : r.edges)
     if (!within_any(inner, e)) edges.push_back(e);

@@ -95,6 +95,9 @@ SurfaceCloud process_cloud(const Points& cloud, const Eigen::Vector3d& scanner_o
 /// theirs), MLS, the curvature's neighbourhood and the corner's face planes, one after another.
 double cloud_reach_m(const CloudParams& params);
 
+/// crop_box of each of the paths.
+std::vector<Eigen::AlignedBox3d> crop_boxes(const std::vector<Points>& paths, double crop_radius_m);
+
 /// True when x lies in one of the boxes.
 bool within_any(const std::vector<Eigen::AlignedBox3d>& boxes, const Eigen::Vector3d& x);
 
